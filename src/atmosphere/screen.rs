@@ -1,0 +1,164 @@
+//! Von Kármán phase screens by the FFT method with Johansson & Gavel (1994) sub-harmonics
+//! (three levels of 3×3 low-frequency modes), and von Kármán theory for tests.
+
+use crate::fft::{Fft2, signed_index};
+use crate::reconstruct::filters::von_karman_psd;
+use ndarray::Array2;
+use num_complex::Complex64;
+use rand::Rng;
+use rand_distr::StandardNormal;
+use rustfft::FftPlanner;
+use std::f64::consts::PI;
+
+/// A square phase screen in radians (at the wavelength its r0 is given at), pixel pitch `dx_m`.
+#[derive(Debug, Clone)]
+pub struct PhaseScreen {
+    pub phase_rad: Array2<f64>,
+    pub dx_m: f64,
+}
+
+impl PhaseScreen {
+    /// Draws an `n × n` von Kármán screen. Without sub-harmonics the screen is periodic and its
+    /// lowest frequency is `1/(n dx)`; with them, frequencies down to `1/(27 n dx)` are added.
+    pub fn von_karman(
+        n: usize,
+        dx_m: f64,
+        r0_m: f64,
+        outer_scale_m: f64,
+        subharmonics: bool,
+        rng: &mut impl Rng,
+    ) -> Self {
+        let df = 1.0 / (n as f64 * dx_m);
+        let mut c = vec![Complex64::new(0.0, 0.0); n * n];
+        for p in 0..n {
+            let fy = signed_index(p, n) as f64 * df;
+            for q in 0..n {
+                let fx = signed_index(q, n) as f64 * df;
+                let (a, b): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
+                if p == 0 && q == 0 {
+                    continue;
+                }
+                let amp = von_karman_psd((fx * fx + fy * fy).sqrt(), r0_m, outer_scale_m).sqrt() * df;
+                c[p * n + q] = Complex64::new(a, b) * amp;
+            }
+        }
+        let fft = Fft2::new(n, &mut FftPlanner::new());
+        let mut s = fft.make_scratch();
+        fft.inverse(&mut c, &mut s);
+        let mut phase = Array2::from_shape_fn((n, n), |(i, j)| c[i * n + j].re);
+        if subharmonics {
+            let mut low = Array2::<f64>::zeros((n, n));
+            for level in 1..=3 {
+                let dfp = df / 3f64.powi(level);
+                for i in -1i32..=1 {
+                    for j in -1i32..=1 {
+                        let (a, b): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
+                        if i == 0 && j == 0 {
+                            continue;
+                        }
+                        let (fx, fy) = (j as f64 * dfp, i as f64 * dfp);
+                        let amp = von_karman_psd((fx * fx + fy * fy).sqrt(), r0_m, outer_scale_m).sqrt() * dfp;
+                        let cn = Complex64::new(a, b) * amp;
+                        // Separable phasor: e^{2πi fx x} e^{2πi fy y}.
+                        let ex: Vec<Complex64> =
+                            (0..n).map(|col| Complex64::from_polar(1.0, 2.0 * PI * fx * col as f64 * dx_m)).collect();
+                        for row in 0..n {
+                            let ey = cn * Complex64::from_polar(1.0, 2.0 * PI * fy * row as f64 * dx_m);
+                            for col in 0..n {
+                                low[[row, col]] += (ey * ex[col]).re;
+                            }
+                        }
+                    }
+                }
+            }
+            let mean = low.mean().unwrap_or(0.0);
+            phase.zip_mut_with(&low, |p, l| *p += l - mean);
+        }
+        Self { phase_rad: phase, dx_m }
+    }
+
+    /// Side in pixels.
+    pub fn n(&self) -> usize {
+        self.phase_rad.nrows()
+    }
+
+    /// Bicubic (Keys, a = −½) sample of an `out`-sized window whose pixel `(0, 0)` sits at
+    /// screen coordinates `(x0_px, y0_px)` (fractional pixels, columns = x), added to `out` with
+    /// weight `scale`. Separable: x pass into `tmp`, then y pass. Coordinates wrap periodically.
+    pub fn add_window(&self, x0_px: f64, y0_px: f64, scale: f64, out: &mut Array2<f64>, tmp: &mut Vec<f64>) {
+        let n = self.n() as i64;
+        let (ix, fx) = (x0_px.floor() as i64, x0_px - x0_px.floor());
+        let (iy, fy) = (y0_px.floor() as i64, y0_px - y0_px.floor());
+        let (wx, wy) = (keys_weights(fx), keys_weights(fy));
+        let (rows, cols) = out.dim();
+        tmp.resize((rows + 3) * cols, 0.0);
+        let ph = &self.phase_rad;
+        let cols_idx: Vec<[usize; 4]> = (0..cols)
+            .map(|c| std::array::from_fn(|b| (ix + c as i64 + b as i64 - 1).rem_euclid(n) as usize))
+            .collect();
+        for r in 0..rows + 3 {
+            let yy = (iy + r as i64 - 1).rem_euclid(n) as usize;
+            let row = ph.row(yy);
+            for (c, idx) in cols_idx.iter().enumerate() {
+                tmp[r * cols + c] = wx[0] * row[idx[0]] + wx[1] * row[idx[1]] + wx[2] * row[idx[2]] + wx[3] * row[idx[3]];
+            }
+        }
+        for r in 0..rows {
+            for c in 0..cols {
+                let v = wy[0] * tmp[r * cols + c]
+                    + wy[1] * tmp[(r + 1) * cols + c]
+                    + wy[2] * tmp[(r + 2) * cols + c]
+                    + wy[3] * tmp[(r + 3) * cols + c];
+                out[[r, c]] += scale * v;
+            }
+        }
+    }
+}
+
+/// Keys cubic-convolution weights for the samples at offsets −1, 0, 1, 2 of a fractional position `t`.
+fn keys_weights(t: f64) -> [f64; 4] {
+    let a = -0.5;
+    let k = |x: f64| {
+        let x = x.abs();
+        if x <= 1.0 {
+            (a + 2.0) * x.powi(3) - (a + 3.0) * x.powi(2) + 1.0
+        } else if x < 2.0 {
+            a * x.powi(3) - 5.0 * a * x.powi(2) + 8.0 * a * x - 4.0 * a
+        } else {
+            0.0
+        }
+    };
+    [k(t + 1.0), k(t), k(1.0 - t), k(2.0 - t)]
+}
+
+/// Phase variance of von Kármán turbulence, rad²:
+/// `σ² = (24Γ(6/5)/5)^{5/6} Γ(11/6)Γ(5/6)/(2π^{8/3}) (L0/r0)^{5/3}`.
+pub fn von_karman_variance(r0_m: f64, outer_scale_m: f64) -> f64 {
+    0.086_314_329_911_834_6 * (outer_scale_m / r0_m).powf(5.0 / 3.0)
+}
+
+/// Modified Bessel function `K_ν(x)`, `x > 0`, from `∫₀^∞ e^{−x cosh t} cosh(νt) dt`.
+pub fn bessel_k(nu: f64, x: f64) -> f64 {
+    let t_max = (2.0 * (60.0 / x).max(1.0)).ln().max(1.0) + 2.0;
+    let steps = 4000;
+    let h = t_max / steps as f64;
+    let f = |t: f64| (-x * t.cosh()).exp() * (nu * t).cosh();
+    let mut s = 0.5 * (f(0.0) + f(t_max));
+    for k in 1..steps {
+        s += f(k as f64 * h);
+    }
+    s * h
+}
+
+/// Von Kármán phase structure function `D(ρ) = 2[σ² − C(ρ)]`, rad², with
+/// `C(ρ) = c'(L0/r0)^{5/3}(2πρ/L0)^{5/6}K_{5/6}(2πρ/L0)`, `c' = (24Γ(6/5)/5)^{5/6}Γ(11/6)/(2^{5/6}π^{8/3})`.
+pub fn von_karman_structure_function(rho_m: f64, r0_m: f64, outer_scale_m: f64) -> f64 {
+    if rho_m <= 0.0 {
+        return 0.0;
+    }
+    let u = 2.0 * PI * rho_m / outer_scale_m;
+    let c = 0.085_830_681_062_285_5;
+    let cov = c * (outer_scale_m / r0_m).powf(5.0 / 3.0) * u.powf(5.0 / 6.0) * bessel_k(5.0 / 6.0, u);
+    2.0 * (von_karman_variance(r0_m, outer_scale_m) - cov)
+}
+

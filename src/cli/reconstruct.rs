@@ -1,0 +1,177 @@
+//! `fourier-ao reconstruct`: the Fourier reconstructor on user data.
+
+use super::input_error;
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use fourier_ao::io::{npy, write_atomic};
+use fourier_ao::reconstruct::{Extension, FilterKind, FourierConfig, FourierReconstructor, Mmse, ModeRemoval, ReconGrid};
+use ndarray::Array2;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum ExtensionArg {
+    None,
+    Hudgin,
+    Edge,
+    Gerchberg,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum FilterArg {
+    Rigaut,
+    Hudgin,
+    ModifiedHudgin,
+    Fried,
+    Antialias,
+}
+
+/// Inputs are 2-D nL×nL arrays in C order indexed [row = y][col = x]. Slopes are f64 (or f32)
+/// phase differences across one lenslet pitch d, in radians at the WFS wavelength, centred on each
+/// lenslet; values outside valid lenslets are ignored. The mask may be bool, uint8 or float
+/// (non-zero = valid). The output is the f64 phase in radians on the pupil pixel grid
+/// (nL·P × nL·P, pixel centres at (j + ½)·d/P), piston removed over the valid lenslets.
+#[derive(Args, Debug)]
+#[command(verbatim_doc_comment)]
+pub struct ReconstructArgs {
+    /// x slopes, nL×nL .npy (radians of phase difference across d)
+    #[arg(long, value_name = "SX.npy")]
+    pub slopes_x: PathBuf,
+    /// y slopes, nL×nL .npy (radians of phase difference across d)
+    #[arg(long, value_name = "SY.npy")]
+    pub slopes_y: PathBuf,
+    /// valid-lenslet mask, nL×nL .npy (bool, uint8 or float; non-zero = valid)
+    #[arg(long, value_name = "MASK.npy")]
+    pub valid: PathBuf,
+    /// slope extension outside the pupil
+    #[arg(long, value_enum, default_value = "gerchberg")]
+    pub extension: ExtensionArg,
+    /// Gerchberg iterations (with --extension gerchberg)
+    #[arg(long, default_value_t = 2)]
+    pub iterations: usize,
+    /// extension window n: grid points added on each side (N = nL + 2n must be even)
+    #[arg(long, default_value_t = 3)]
+    pub window: usize,
+    /// apply the periodic condition (paper Eq. 5) after the extension
+    #[arg(long)]
+    pub periodic: bool,
+    /// slope model of the reconstruction filter
+    #[arg(long, value_enum, default_value = "rigaut")]
+    pub filter: FilterArg,
+    /// WFS pixels (and output samples) per lenslet, P
+    #[arg(long, default_value_t = 6)]
+    pub pixels_per_lenslet: usize,
+    /// lenslet pitch d in metres
+    #[arg(long, default_value_t = 0.2)]
+    pub pitch_m: f64,
+    /// MMSE weight γ (0 = least squares; 1 = MMSE); needs --noise-var and --r0-m
+    #[arg(long)]
+    pub gamma: Option<f64>,
+    /// slope-noise variance, rad² of phase difference across d
+    #[arg(long)]
+    pub noise_var: Option<f64>,
+    /// Fried parameter at the WFS wavelength, metres
+    #[arg(long)]
+    pub r0_m: Option<f64>,
+    /// outer scale, metres
+    #[arg(long, default_value_t = 30.0)]
+    pub outer_scale_m: f64,
+    /// remove global and local waffle from the reconstruction
+    #[arg(long)]
+    pub waffle_filter: bool,
+    /// output phase on the pupil pixel grid, radians (.npy, f64)
+    #[arg(long, value_name = "PHASE.npy")]
+    pub out: PathBuf,
+    /// also write the phase on the N×N reconstruction grid (lenslet corners), radians
+    #[arg(long, value_name = "GRID.npy")]
+    pub out_grid: Option<PathBuf>,
+}
+
+/// Reads a 2-D array, naming the file in every error.
+fn read_array(path: &Path, what: &str, allow_mask_types: bool) -> anyhow::Result<Array2<f64>> {
+    let bytes = std::fs::read(path).map_err(|e| input_error(format!("{} ({what}): cannot read: {e}", path.display())))?;
+    let arr = npy::parse(&bytes).map_err(|e| input_error(format!("{} ({what}): {e}", path.display())))?;
+    let float = matches!(arr.dtype.as_str(), "<f8" | "<f4");
+    if !float && !allow_mask_types {
+        return Err(input_error(format!("{} ({what}): dtype '{}' is not float64/float32", path.display(), arr.dtype)));
+    }
+    if let Some(((r, c), v)) = arr.data.indexed_iter().find(|(_, v)| !v.is_finite()) {
+        return Err(input_error(format!("{} ({what}): non-finite value {v} at [row {r}, col {c}]", path.display())));
+    }
+    if arr.data.nrows() != arr.data.ncols() {
+        return Err(input_error(format!(
+            "{} ({what}): shape {}×{} is not square (nL×nL lenslets)",
+            path.display(),
+            arr.data.nrows(),
+            arr.data.ncols()
+        )));
+    }
+    Ok(arr.data)
+}
+
+pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
+    let sx = read_array(&a.slopes_x, "x slopes", false)?;
+    let sy = read_array(&a.slopes_y, "y slopes", false)?;
+    let mask = read_array(&a.valid, "valid mask", true)?;
+    let nl = sx.nrows();
+    for (arr, path, what) in [(&sy, &a.slopes_y, "y slopes"), (&mask, &a.valid, "valid mask")] {
+        if arr.dim() != sx.dim() {
+            return Err(input_error(format!(
+                "{} ({what}): shape {}×{} differs from the x slopes' {nl}×{nl} ({})",
+                path.display(),
+                arr.nrows(),
+                arr.ncols(),
+                a.slopes_x.display()
+            )));
+        }
+    }
+    let valid = mask.mapv(|v| v != 0.0);
+    let grid = ReconGrid::new(nl, a.window, a.pitch_m, a.pixels_per_lenslet).map_err(|e| input_error(e.to_string()))?;
+    let mmse = match (a.gamma, a.noise_var, a.r0_m) {
+        (None, _, _) if !matches!(a.filter, FilterArg::Antialias) => None,
+        (gamma, Some(noise_var_rad2), Some(r0_m)) => {
+            Some(Mmse { gamma: gamma.unwrap_or(0.0), noise_var_rad2, r0_m, outer_scale_m: a.outer_scale_m })
+        }
+        _ => return Err(input_error("--gamma and --filter antialias need --noise-var and --r0-m")),
+    };
+    let config = FourierConfig {
+        filter: match a.filter {
+            FilterArg::Rigaut => FilterKind::Rigaut,
+            FilterArg::Hudgin => FilterKind::Hudgin,
+            FilterArg::ModifiedHudgin => FilterKind::ModifiedHudgin,
+            FilterArg::Fried => FilterKind::Fried,
+            FilterArg::Antialias => FilterKind::Antialias,
+        },
+        extension: match a.extension {
+            ExtensionArg::None => Extension::None,
+            ExtensionArg::Hudgin => Extension::Hudgin,
+            ExtensionArg::Edge => Extension::Edge,
+            ExtensionArg::Gerchberg => Extension::Gerchberg { iterations: a.iterations },
+        },
+        periodic: a.periodic,
+        modes: ModeRemoval { global_waffle: a.waffle_filter, local_waffle: a.waffle_filter, piston: false },
+        mmse,
+        aliasing_gain: 1.0,
+    };
+    let r = FourierReconstructor::new(&grid, &valid, &config).map_err(|e| input_error(e.to_string()))?;
+    let mut s = r.make_scratch();
+    let (sx, sy) = (sx.as_standard_layout().to_owned(), sy.as_standard_layout().to_owned());
+    r.reconstruct(sx.as_slice().expect("standard layout"), sy.as_slice().expect("standard layout"), &mut s);
+    let side = r.pupil_side();
+    let mut phase = Array2::zeros((side, side));
+    r.phase_pupil(&mut s, phase.as_slice_mut().expect("standard layout"));
+    write_atomic(&a.out, &npy::to_bytes(&phase)).with_context(|| format!("writing {}", a.out.display()))?;
+    if let Some(path) = &a.out_grid {
+        let n = grid.n();
+        let mut g = Array2::zeros((n, n));
+        r.phase_grid(&mut s, g.as_slice_mut().expect("standard layout"));
+        write_atomic(path, &npy::to_bytes(&g)).with_context(|| format!("writing {}", path.display()))?;
+    }
+    eprintln!(
+        "reconstructed {nl}×{nl} slopes ({} valid) on a {}×{} grid → {} ({side}×{side} px)",
+        r.n_valid(),
+        grid.n(),
+        grid.n(),
+        a.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,86 @@
+//! Residual-phase metrics: windowed radially averaged PSD (rad² m² against cycles/m) and rms.
+
+use crate::fft::Fft2;
+use ndarray::Array2;
+use num_complex::Complex64;
+use rustfft::FftPlanner;
+use std::f64::consts::PI;
+
+/// Circular Hann window `½ + ½cos(2πR/N)` for `R ≤ N/2` (OOMAO `fourierReconstructor.window`).
+pub fn circular_hann(n: usize) -> Array2<f64> {
+    let c = n as f64 / 2.0;
+    Array2::from_shape_fn((n, n), |(i, j)| {
+        let r = ((i as f64 + 0.5 - c).powi(2) + (j as f64 + 0.5 - c).powi(2)).sqrt();
+        if r <= c { 0.5 + 0.5 * (2.0 * PI * r / n as f64).cos() } else { 0.0 }
+    })
+}
+
+/// A planned PSD estimator for `n × n` maps of pitch `dx_m`.
+#[derive(Clone)]
+pub struct PsdEstimator {
+    n: usize,
+    dx_m: f64,
+    window: Array2<f64>,
+    window_power: f64,
+    fft: Fft2,
+}
+
+impl PsdEstimator {
+    pub fn new(n: usize, dx_m: f64) -> Self {
+        let window = circular_hann(n);
+        let window_power = window.iter().map(|w| w * w).sum();
+        Self { n, dx_m, window, window_power, fft: Fft2::new(n, &mut FftPlanner::new()) }
+    }
+
+    /// 2-D PSD in FFT order, `W(f_k) = |DFT(φ·w)|² Δx² / Σw²` (rad² m²), so that
+    /// `Σ_k W Δf² = Σ(φw)²/Σw²` (Parseval). The mean of `φ·w/⟨w⟩` is removed first.
+    pub fn psd_2d(&self, phase: &Array2<f64>) -> Vec<f64> {
+        let n = self.n;
+        let wsum: f64 = self.window.sum();
+        let mean = phase.iter().zip(&self.window).map(|(p, w)| p * w).sum::<f64>() / wsum;
+        let mut buf: Vec<Complex64> =
+            phase.iter().zip(&self.window).map(|(p, w)| Complex64::new((p - mean) * w, 0.0)).collect();
+        let mut s = self.fft.make_scratch();
+        self.fft.forward(&mut buf, &mut s);
+        let _ = n;
+        buf.iter().map(|z| z.norm_sqr() * self.dx_m * self.dx_m / self.window_power).collect()
+    }
+
+    /// Frequency step `Δf = 1/(N Δx)`.
+    pub fn df(&self) -> f64 {
+        1.0 / (self.n as f64 * self.dx_m)
+    }
+
+    /// Radial average of a 2-D PSD in rings of `Δf`: `(f cycles/m, W rad² m²)`, excluding `f = 0`.
+    pub fn radial(&self, psd: &[f64]) -> Vec<(f64, f64)> {
+        let n = self.n;
+        let bins = n / 2;
+        let mut sum = vec![0.0; bins + 1];
+        let mut cnt = vec![0usize; bins + 1];
+        for p in 0..n {
+            let ky = crate::fft::signed_index(p, n) as f64;
+            for q in 0..n {
+                let kx = crate::fft::signed_index(q, n) as f64;
+                let b = (kx * kx + ky * ky).sqrt().round() as usize;
+                if b <= bins {
+                    sum[b] += psd[p * n + q];
+                    cnt[b] += 1;
+                }
+            }
+        }
+        (1..=bins).filter(|&b| cnt[b] > 0).map(|b| (b as f64 * self.df(), sum[b] / cnt[b] as f64)).collect()
+    }
+}
+
+/// Variance of `values` over `mask` (> 0), mean removed.
+pub fn masked_variance(values: &Array2<f64>, mask: &Array2<f64>) -> f64 {
+    let (mut s, mut s2, mut c) = (0.0, 0.0, 0.0);
+    for (v, m) in values.iter().zip(mask) {
+        if *m > 0.0 {
+            s += v;
+            s2 += v * v;
+            c += 1.0;
+        }
+    }
+    if c == 0.0 { 0.0 } else { s2 / c - (s / c).powi(2) }
+}

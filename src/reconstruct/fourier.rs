@@ -1,0 +1,336 @@
+//! The Fourier reconstructor: extension → periodic condition → filter (Eq. 3) → mode removal →
+//! phase on the grid and, Fourier-interpolated, on the pupil pixel grid.
+//!
+//! Plans, filters and masks are built once in [`FourierReconstructor::new`]; each frame works in a
+//! caller-owned [`FourierScratch`] and allocates nothing.
+
+use super::ReconError;
+use super::extension::{
+    Extension, GerchbergProjector, GerchbergScratch, edge_correction, gerchberg_extend, hudgin_extension,
+    periodic_condition,
+};
+use super::filters::{FilterKind, ForwardModel, Mmse, ReconFilter};
+use super::grid::ReconGrid;
+use super::modes::{ModeRemoval, mode_filter};
+use crate::fft::{Fft2, Fft2Scratch, fft_position, signed_index};
+use ndarray::Array2;
+use num_complex::Complex64;
+use rustfft::FftPlanner;
+use std::f64::consts::PI;
+
+/// Everything that defines one reconstructor besides its geometry.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FourierConfig {
+    pub filter: FilterKind,
+    pub extension: Extension,
+    /// Apply the periodic condition (Eq. 5) after the extension.
+    pub periodic: bool,
+    pub modes: ModeRemoval,
+    /// Wiener term of Eq. 3; `None` is least squares (`γ = 0`).
+    pub mmse: Option<Mmse>,
+    /// Gain `k_A` of the aliasing term (anti-alias filter only).
+    pub aliasing_gain: f64,
+}
+
+impl Default for FourierConfig {
+    /// The paper's choice: Rigaut filter, Gerchberg extension, least squares.
+    fn default() -> Self {
+        Self {
+            filter: FilterKind::Rigaut,
+            extension: Extension::Gerchberg { iterations: 2 },
+            periodic: true,
+            modes: ModeRemoval::default(),
+            mmse: None,
+            aliasing_gain: 1.0,
+        }
+    }
+}
+
+/// Per-frame buffers. After [`FourierReconstructor::reconstruct`], `sx`/`sy` hold the extended
+/// slopes (`N × N`, radians) and `spectrum` the phase spectrum scaled so that the phase on the grid
+/// is `Re(IDFT(spectrum))`.
+#[derive(Clone)]
+pub struct FourierScratch {
+    pub sx: Vec<f64>,
+    pub sy: Vec<f64>,
+    pub spectrum: Vec<Complex64>,
+    work: Vec<Complex64>,
+    gerchberg: GerchbergScratch,
+    fft: Fft2Scratch,
+    hr: Vec<Complex64>,
+    fft_hr: Fft2Scratch,
+}
+
+/// A planned Fourier reconstructor for one grid, pupil and configuration.
+#[derive(Clone)]
+pub struct FourierReconstructor {
+    grid: ReconGrid,
+    config: FourierConfig,
+    valid: Array2<bool>,
+    mask: Vec<bool>,
+    fft: Fft2,
+    fft_hr: Fft2,
+    projector: GerchbergProjector,
+    /// Packed filter: `φ̃(k) = a(k)·Z(k) + b(k)·conj(Z(−k))` with `Z = DFT(s_x + i s_y)`, which equals
+    /// `H(k)(R̃_x s̃_x + R̃_y s̃_y)/N²`.
+    a: Vec<Complex64>,
+    b: Vec<Complex64>,
+    /// Half-pixel shift onto pupil pixel centres, `e^{2πi(f_x+f_y)d/(2P)}`.
+    hr_shift: Vec<Complex64>,
+    /// Grid indices of the phase points of valid lenslets (their corners), for piston removal.
+    valid_points: Vec<usize>,
+    /// Pupil-grid indices of the pixels of valid lenslets.
+    valid_pixels: Vec<usize>,
+}
+
+impl FourierReconstructor {
+    /// Builds plans and filters. `valid` is the `nL × nL` valid-lenslet mask.
+    pub fn new(grid: &ReconGrid, valid: &Array2<bool>, config: &FourierConfig) -> Result<Self, ReconError> {
+        let (nl, w, n) = (grid.n_lenslets, grid.window, grid.n());
+        if valid.dim() != (nl, nl) {
+            return Err(ReconError::Invalid(format!(
+                "valid-lenslet mask is {}×{}, expected {nl}×{nl}",
+                valid.nrows(),
+                valid.ncols()
+            )));
+        }
+        if !valid.iter().any(|&v| v) {
+            return Err(ReconError::Invalid("valid-lenslet mask has no valid lenslet".into()));
+        }
+        if config.extension == Extension::Edge && w == 0 {
+            return Err(ReconError::Invalid("edge correction needs an extension window ≥ 1".into()));
+        }
+        if let Some(m) = &config.mmse {
+            let ok = m.gamma >= 0.0
+                && m.gamma.is_finite()
+                && m.noise_var_rad2 >= 0.0
+                && m.noise_var_rad2.is_finite()
+                && m.r0_m > 0.0
+                && m.outer_scale_m > 0.0;
+            if !ok {
+                return Err(ReconError::Invalid(format!(
+                    "MMSE needs γ ≥ 0, noise variance ≥ 0, r0 > 0 and L0 > 0, got {m:?}"
+                )));
+            }
+        } else if config.filter == FilterKind::Antialias {
+            return Err(ReconError::Invalid(
+                "the anti-alias filter needs r0 and L0 (give the MMSE statistics)".into(),
+            ));
+        }
+        let mut planner = FftPlanner::new();
+        let fft = Fft2::new(n, &mut planner);
+        let fft_hr = Fft2::new(n * grid.pixels_per_lenslet, &mut planner);
+        let g = ForwardModel::new(config.filter, grid);
+        let r = ReconFilter::new(config.filter, grid, &g, config.mmse.as_ref(), config.aliasing_gain);
+        let h = mode_filter(&config.modes, grid);
+        let norm = 1.0 / (n * n) as f64;
+        let i = Complex64::i();
+        let (mut a, mut b) = (Vec::with_capacity(n * n), Vec::with_capacity(n * n));
+        for k in 0..n * n {
+            let hk = h.as_ref().map_or(Complex64::new(1.0, 0.0), |h| h[k]);
+            a.push(hk * (r.rx[k] - i * r.ry[k]) * 0.5 * norm);
+            b.push(hk * (r.rx[k] + i * r.ry[k]) * 0.5 * norm);
+        }
+        let delta = grid.pitch_m / (2.0 * grid.pixels_per_lenslet as f64);
+        let mut hr_shift = Vec::with_capacity(n * n);
+        for p in 0..n {
+            for q in 0..n {
+                let f = grid.freq_per_m(p) + grid.freq_per_m(q);
+                hr_shift.push(Complex64::from_polar(1.0, 2.0 * PI * f * delta));
+            }
+        }
+        let padded = grid.pad(valid);
+        let mask: Vec<bool> = padded.iter().copied().collect();
+        let valid_points = (0..n * n).filter(|&k| mask[k]).collect();
+        let p = grid.pixels_per_lenslet;
+        let npx = nl * p;
+        let valid_pixels = (0..npx * npx).filter(|&k| valid[[(k / npx) / p, (k % npx) / p]]).collect();
+        let _ = w;
+        Ok(Self {
+            grid: grid.clone(),
+            config: config.clone(),
+            valid: valid.clone(),
+            mask,
+            fft,
+            fft_hr,
+            projector: GerchbergProjector::new(&g),
+            a,
+            b,
+            hr_shift,
+            valid_points,
+            valid_pixels,
+        })
+    }
+
+    pub fn grid(&self) -> &ReconGrid {
+        &self.grid
+    }
+
+    pub fn config(&self) -> &FourierConfig {
+        &self.config
+    }
+
+    pub fn valid(&self) -> &Array2<bool> {
+        &self.valid
+    }
+
+    /// Padded `N × N` valid mask (row-major).
+    pub fn mask(&self) -> &[bool] {
+        &self.mask
+    }
+
+    /// Number of valid lenslets.
+    pub fn n_valid(&self) -> usize {
+        self.valid_points.len()
+    }
+
+    /// Side of the pupil pixel grid, `nL·P`.
+    pub fn pupil_side(&self) -> usize {
+        self.grid.n_lenslets * self.grid.pixels_per_lenslet
+    }
+
+    pub fn make_scratch(&self) -> FourierScratch {
+        let n = self.grid.n();
+        let nh = self.fft_hr.n();
+        let z = Complex64::new(0.0, 0.0);
+        FourierScratch {
+            sx: vec![0.0; n * n],
+            sy: vec![0.0; n * n],
+            spectrum: vec![z; n * n],
+            work: vec![z; n * n],
+            gerchberg: GerchbergScratch::new(n),
+            fft: self.fft.make_scratch(),
+            hr: vec![z; nh * nh],
+            fft_hr: self.fft_hr.make_scratch(),
+        }
+    }
+
+    /// Pads the `nL × nL` slopes (zeros outside valid lenslets), extends them and applies the
+    /// periodic condition if configured; the result is left in `s.sx`, `s.sy`.
+    ///
+    /// # Panics
+    /// If the slices are not `nL²` long.
+    pub fn extend(&self, sx: &[f64], sy: &[f64], s: &mut FourierScratch) {
+        let (nl, w, n) = (self.grid.n_lenslets, self.grid.window, self.grid.n());
+        assert!(sx.len() == nl * nl && sy.len() == nl * nl, "slopes must be nL×nL");
+        s.sx.fill(0.0);
+        s.sy.fill(0.0);
+        for m in 0..nl {
+            for q in 0..nl {
+                if self.valid[[m, q]] {
+                    s.sx[(m + w) * n + q + w] = sx[m * nl + q];
+                    s.sy[(m + w) * n + q + w] = sy[m * nl + q];
+                }
+            }
+        }
+        match self.config.extension {
+            Extension::None => {}
+            Extension::Hudgin => hudgin_extension(&mut s.sx, &mut s.sy, &self.mask, n),
+            Extension::Edge => edge_correction(&mut s.sx, &mut s.sy, &self.mask, n),
+            Extension::Gerchberg { iterations } => gerchberg_extend(
+                &mut s.sx,
+                &mut s.sy,
+                &self.mask,
+                iterations,
+                &self.projector,
+                &self.fft,
+                &mut s.gerchberg,
+                &mut s.fft,
+            ),
+        }
+        if self.config.periodic {
+            periodic_condition(&mut s.sx, &mut s.sy, n);
+        }
+    }
+
+    /// Full reconstruction of one frame: extension, then the phase spectrum in `s.spectrum`
+    /// (one packed complex FFT of `s_x + i s_y`).
+    pub fn reconstruct(&self, sx: &[f64], sy: &[f64], s: &mut FourierScratch) {
+        self.extend(sx, sy, s);
+        self.spectrum_from_extended(s);
+    }
+
+    /// Phase spectrum from the extended slopes already in `s.sx`, `s.sy`.
+    pub fn spectrum_from_extended(&self, s: &mut FourierScratch) {
+        let n = self.grid.n();
+        for k in 0..n * n {
+            s.work[k] = Complex64::new(s.sx[k], s.sy[k]);
+        }
+        self.fft.forward(&mut s.work, &mut s.fft);
+        for p in 0..n {
+            let pm = (n - p) % n;
+            for q in 0..n {
+                let qm = (n - q) % n;
+                let k = p * n + q;
+                s.spectrum[k] = self.a[k] * s.work[k] + self.b[k] * s.work[pm * n + qm].conj();
+            }
+        }
+    }
+
+    /// Reconstructed phase on the full `N × N` grid (lenslet corners), radians, not masked and with
+    /// the piston of the filter (zero mean over the grid).
+    pub fn phase_grid(&self, s: &mut FourierScratch, out: &mut [f64]) {
+        s.work.copy_from_slice(&s.spectrum);
+        self.fft.inverse(&mut s.work, &mut s.fft);
+        for (o, z) in out.iter_mut().zip(&s.work) {
+            *o = z.re;
+        }
+    }
+
+    /// Phase at the corners of the valid lenslets (in mask order), piston removed over them.
+    pub fn phase_valid_points(&self, s: &mut FourierScratch, out: &mut [f64]) {
+        s.work.copy_from_slice(&s.spectrum);
+        self.fft.inverse(&mut s.work, &mut s.fft);
+        for (o, &k) in out.iter_mut().zip(&self.valid_points) {
+            *o = s.work[k].re;
+        }
+        remove_mean(out);
+    }
+
+    /// Fourier-interpolated phase on the `nL·P × nL·P` pupil pixel grid, pixel centres at
+    /// `(j + ½)·d/P` from the pupil's corner; piston removed over the pixels of valid lenslets.
+    pub fn phase_pupil(&self, s: &mut FourierScratch, out: &mut [f64]) {
+        let (n, w, p) = (self.grid.n(), self.grid.window, self.grid.pixels_per_lenslet);
+        let nh = n * p;
+        let side = self.pupil_side();
+        assert_eq!(out.len(), side * side, "pupil phase must be (nL·P)²");
+        s.hr.fill(Complex64::new(0.0, 0.0));
+        for r in 0..n {
+            let rr = fft_position(signed_index(r, n), nh);
+            for c in 0..n {
+                let cc = fft_position(signed_index(c, n), nh);
+                s.hr[rr * nh + cc] = s.spectrum[r * n + c] * self.hr_shift[r * n + c];
+            }
+        }
+        self.fft_hr.inverse(&mut s.hr, &mut s.fft_hr);
+        let off = w * p;
+        for i in 0..side {
+            for j in 0..side {
+                out[i * side + j] = s.hr[(i + off) * nh + j + off].re;
+            }
+        }
+        let mean = self.valid_pixels.iter().map(|&k| out[k]).sum::<f64>() / self.valid_pixels.len() as f64;
+        out.iter_mut().for_each(|v| *v -= mean);
+    }
+
+    /// Convenience: reconstruct and return the pupil-grid phase as an array.
+    pub fn reconstruct_pupil(&self, sx: &Array2<f64>, sy: &Array2<f64>) -> Array2<f64> {
+        let mut s = self.make_scratch();
+        let side = self.pupil_side();
+        let sx = sx.as_standard_layout();
+        let sy = sy.as_standard_layout();
+        self.reconstruct(sx.as_slice().unwrap(), sy.as_slice().unwrap(), &mut s);
+        let mut out = Array2::zeros((side, side));
+        self.phase_pupil(&mut s, out.as_slice_mut().unwrap());
+        out
+    }
+}
+
+/// Subtracts the mean of a slice in place.
+pub fn remove_mean(v: &mut [f64]) {
+    if v.is_empty() {
+        return;
+    }
+    let m = v.iter().sum::<f64>() / v.len() as f64;
+    v.iter_mut().for_each(|x| *x -= m);
+}

@@ -1,0 +1,142 @@
+//! Dense matrix–vector-multiply (MVM) least-squares reconstructor, the baseline the paper's
+//! operation count compares with (`N²` per frame, §3.3, Fig. 2).
+//!
+//! The interaction matrix is built from the same slope model as the Fourier reconstructor: column
+//! `j` is the response of the filter's `G̃` (on the periodic `N × N` grid) to a unit phase at grid
+//! point `j`; rows are the x then y slopes of the valid lenslets. The reconstructor is the
+//! pseudo-inverse (thin SVD, relative tolerance `rcond`), computed once; each frame is one
+//! dense product with faer.
+
+use super::ReconError;
+use super::filters::{FilterKind, ForwardModel};
+use super::grid::ReconGrid;
+use crate::fft::Fft2;
+use faer::{Accum, Mat, Par};
+use ndarray::Array2;
+use num_complex::Complex64;
+use rustfft::FftPlanner;
+
+/// Which phase points the MVM solves for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PhasePoints {
+    /// Every point of the `N × N` grid (periodic square; for tests against the Fourier LS).
+    FullGrid,
+    /// Corners touched by a valid lenslet (four per lenslet), the usual SH/Fried MVM support.
+    PupilCorners,
+}
+
+/// A planned MVM reconstructor `φ = R s`.
+pub struct MvmReconstructor {
+    /// `R`, `N_φ × 2N_s`, column-major (faer).
+    pub matrix: Mat<f64>,
+    /// Grid index of each phase unknown.
+    pub phase_points: Vec<usize>,
+    /// Grid index of each valid slope (x and y share them).
+    pub slope_points: Vec<usize>,
+}
+
+/// Interaction matrix `G` (`2N_s × N_φ`) of a filter's slope model restricted to the given points.
+pub fn interaction_matrix(
+    kind: FilterKind,
+    grid: &ReconGrid,
+    slope_points: &[usize],
+    phase_points: &[usize],
+) -> Mat<f64> {
+    let n = grid.n();
+    let g = ForwardModel::new(kind, grid);
+    let fft = Fft2::new(n, &mut FftPlanner::new());
+    let mut fs = fft.make_scratch();
+    let ns = slope_points.len();
+    let mut out = Mat::<f64>::zeros(2 * ns, phase_points.len());
+    let mut bx = vec![Complex64::new(0.0, 0.0); n * n];
+    let mut by = bx.clone();
+    // Response to an impulse at grid point 0; other points follow by circular shift.
+    let mut delta = vec![Complex64::new(0.0, 0.0); n * n];
+    delta[0] = Complex64::new(1.0, 0.0);
+    fft.forward(&mut delta, &mut fs);
+    for k in 0..n * n {
+        bx[k] = g.gx[k] * delta[k] / (n * n) as f64;
+        by[k] = g.gy[k] * delta[k] / (n * n) as f64;
+    }
+    fft.inverse(&mut bx, &mut fs);
+    fft.inverse(&mut by, &mut fs);
+    for (j, &pj) in phase_points.iter().enumerate() {
+        let (pr, pc) = (pj / n, pj % n);
+        for (i, &si) in slope_points.iter().enumerate() {
+            let (sr, sc) = (si / n, si % n);
+            let k = ((sr + n - pr) % n) * n + (sc + n - pc) % n;
+            out[(i, j)] = bx[k].re;
+            out[(ns + i, j)] = by[k].re;
+        }
+    }
+    out
+}
+
+impl MvmReconstructor {
+    /// Least-squares MVM for the `nL × nL` valid mask padded on `grid`.
+    pub fn new(
+        kind: FilterKind,
+        grid: &ReconGrid,
+        valid: &Array2<bool>,
+        points: PhasePoints,
+        rcond: f64,
+    ) -> Result<Self, ReconError> {
+        let (nl, w, n) = (grid.n_lenslets, grid.window, grid.n());
+        if valid.dim() != (nl, nl) {
+            return Err(ReconError::Invalid("valid mask does not match the grid".into()));
+        }
+        let slope_points: Vec<usize> = (0..nl * nl)
+            .filter(|&k| valid[[k / nl, k % nl]])
+            .map(|k| (k / nl + w) * n + k % nl + w)
+            .collect();
+        let phase_points: Vec<usize> = match points {
+            PhasePoints::FullGrid => (0..n * n).collect(),
+            PhasePoints::PupilCorners => {
+                let mut touched = vec![false; n * n];
+                for &s in &slope_points {
+                    let (r, c) = (s / n, s % n);
+                    for (dr, dc) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                        touched[((r + dr) % n) * n + (c + dc) % n] = true;
+                    }
+                }
+                (0..n * n).filter(|&k| touched[k]).collect()
+            }
+        };
+        let g = interaction_matrix(kind, grid, &slope_points, &phase_points);
+        let matrix = pseudo_inverse(&g, rcond)?;
+        Ok(Self { matrix, phase_points, slope_points })
+    }
+
+    /// Wraps an arbitrary matrix of the true shape (for timing where the real one is impractical).
+    pub fn from_matrix(matrix: Mat<f64>) -> Self {
+        Self { matrix, phase_points: Vec::new(), slope_points: Vec::new() }
+    }
+
+    pub fn n_slopes(&self) -> usize {
+        self.matrix.ncols()
+    }
+
+    pub fn n_phase(&self) -> usize {
+        self.matrix.nrows()
+    }
+
+    /// `φ = R s` (one dense product, single thread). `slopes` = x then y of the valid lenslets.
+    pub fn apply(&self, slopes: &Mat<f64>, phase: &mut Mat<f64>) {
+        faer::linalg::matmul::matmul(phase.as_mut(), Accum::Replace, self.matrix.as_ref(), slopes.as_ref(), 1.0, Par::Seq);
+    }
+}
+
+/// Moore–Penrose pseudo-inverse by thin SVD, singular values below `rcond·σ_max` dropped.
+pub fn pseudo_inverse(a: &Mat<f64>, rcond: f64) -> Result<Mat<f64>, ReconError> {
+    let svd = a.thin_svd().map_err(|e| ReconError::Invalid(format!("SVD failed: {e:?}")))?;
+    let (u, s, v) = (svd.U(), svd.S().column_vector(), svd.V());
+    let smax = (0..s.nrows()).map(|i| s[i]).fold(0.0f64, f64::max);
+    let mut vs = v.to_owned();
+    for j in 0..s.nrows() {
+        let inv = if s[j] > rcond * smax { 1.0 / s[j] } else { 0.0 };
+        for i in 0..vs.nrows() {
+            vs[(i, j)] *= inv;
+        }
+    }
+    Ok(&vs * u.transpose())
+}

@@ -1,0 +1,146 @@
+//! Science camera (paper §4: K band, 2.179 µm): PSFs with zero padding, long exposures, Strehl
+//! ratio by the OTF (on-axis) definition and from the PSF peak, Maréchal cross-check and the
+//! azimuthal contrast profile.
+
+use crate::fft::Fft2;
+use ndarray::Array2;
+use num_complex::Complex64;
+use rustfft::FftPlanner;
+use std::f64::consts::PI;
+
+/// A planned science camera for one pupil.
+#[derive(Clone)]
+pub struct ScienceCamera {
+    pub wavelength_m: f64,
+    /// Zero-padding factor (≥ 2 for Nyquist sampling: one PSF pixel = λ/(pad·D)).
+    pub pad: usize,
+    pupil: Array2<f64>,
+    fft: Fft2,
+    /// Diffraction-limited on-axis value `|Σ A|²` and peak, for Strehl normalisation.
+    dl_on_axis: f64,
+    pupil_energy: f64,
+    dl_psf: Array2<f64>,
+}
+
+/// Buffers for one PSF.
+#[derive(Clone)]
+pub struct CameraScratch {
+    field: Vec<Complex64>,
+    fft: crate::fft::Fft2Scratch,
+}
+
+impl ScienceCamera {
+    pub fn new(pupil: &Array2<f64>, wavelength_m: f64, pad: usize) -> Self {
+        let n = pupil.nrows() * pad.max(1);
+        let fft = Fft2::new(n, &mut FftPlanner::new());
+        let sum: f64 = pupil.sum();
+        let energy: f64 = pupil.iter().map(|a| a * a).sum();
+        let mut cam = Self {
+            wavelength_m,
+            pad: pad.max(1),
+            pupil: pupil.clone(),
+            fft,
+            dl_on_axis: sum * sum,
+            pupil_energy: energy,
+            dl_psf: Array2::zeros((n, n)),
+        };
+        let mut s = cam.make_scratch();
+        let flat = Array2::zeros(pupil.dim());
+        cam.dl_psf = cam.psf(&flat, &mut s);
+        cam
+    }
+
+    pub fn make_scratch(&self) -> CameraScratch {
+        let n = self.fft.n();
+        CameraScratch { field: vec![Complex64::new(0.0, 0.0); n * n], fft: self.fft.make_scratch() }
+    }
+
+    /// PSF side in pixels.
+    pub fn psf_side(&self) -> usize {
+        self.fft.n()
+    }
+
+    /// Phase in radians at the camera wavelength for an OPD in metres.
+    pub fn phase_rad(&self, opd_m: f64) -> f64 {
+        2.0 * PI * opd_m / self.wavelength_m
+    }
+
+    /// Instantaneous Strehl, OTF (on-axis) definition: `|Σ A e^{iφ}|² / |Σ A|²` (sensitive to tilt).
+    pub fn strehl_on_axis(&self, opd_m: &Array2<f64>) -> f64 {
+        let (mut re, mut im) = (0.0, 0.0);
+        for (a, o) in self.pupil.iter().zip(opd_m) {
+            if *a > 0.0 {
+                let (s, c) = self.phase_rad(*o).sin_cos();
+                re += a * c;
+                im += a * s;
+            }
+        }
+        (re * re + im * im) / self.dl_on_axis
+    }
+
+    /// PSF (centred, `fftshift`ed) normalised so the diffraction-limited PSF sums to 1 over the
+    /// full field... in units of the diffraction-limited peak: `PSF(0) = Strehl` on axis.
+    pub fn psf(&self, opd_m: &Array2<f64>, s: &mut CameraScratch) -> Array2<f64> {
+        let n = self.fft.n();
+        let np = self.pupil.nrows();
+        s.field.fill(Complex64::new(0.0, 0.0));
+        for i in 0..np {
+            for j in 0..np {
+                let a = self.pupil[[i, j]];
+                if a > 0.0 {
+                    s.field[i * n + j] = Complex64::from_polar(a, self.phase_rad(opd_m[[i, j]]));
+                }
+            }
+        }
+        self.fft.forward(&mut s.field, &mut s.fft);
+        let h = n / 2;
+        Array2::from_shape_fn((n, n), |(i, j)| s.field[((i + h) % n) * n + (j + h) % n].norm_sqr() / self.dl_on_axis)
+    }
+
+    /// Strehl of an accumulated PSF (mean of `psf()` frames) by the OTF definition: the on-axis
+    /// value over the diffraction-limited one, both normalised to their total energy.
+    pub fn strehl_of_psf(&self, psf: &Array2<f64>) -> f64 {
+        let n = self.fft.n();
+        let total: f64 = psf.sum();
+        let dl_total = self.pupil_energy * (n * n) as f64 / self.dl_on_axis;
+        psf[[n / 2, n / 2]] / total * dl_total
+    }
+
+    /// Strehl from the PSF peak (insensitive to a global tilt), energy-normalised.
+    pub fn strehl_peak(&self, psf: &Array2<f64>) -> f64 {
+        let n = self.fft.n();
+        let total: f64 = psf.sum();
+        let dl_total = self.pupil_energy * (n * n) as f64 / self.dl_on_axis;
+        psf.iter().copied().fold(0.0, f64::max) / total * dl_total
+    }
+
+    /// Diffraction-limited PSF (peak 1).
+    pub fn diffraction_limited(&self) -> &Array2<f64> {
+        &self.dl_psf
+    }
+
+    /// Azimuthal mean of `psf / peak_DL` in rings of `λ/D` width out to `max_lambda_over_d`;
+    /// returns `(radius λ/D, contrast)`.
+    pub fn contrast_profile(&self, psf: &Array2<f64>, max_lambda_over_d: f64) -> Vec<(f64, f64)> {
+        let n = self.fft.n();
+        let c = (n / 2) as f64;
+        let pad = self.pad as f64;
+        let bins = (max_lambda_over_d * 4.0) as usize;
+        let mut sum = vec![0.0; bins];
+        let mut cnt = vec![0usize; bins];
+        for ((i, j), v) in psf.indexed_iter() {
+            let r = ((i as f64 - c).powi(2) + (j as f64 - c).powi(2)).sqrt() / pad;
+            let b = (r * 4.0) as usize;
+            if b < bins {
+                sum[b] += v;
+                cnt[b] += 1;
+            }
+        }
+        (0..bins).filter(|&b| cnt[b] > 0).map(|b| ((b as f64 + 0.5) / 4.0, sum[b] / cnt[b] as f64)).collect()
+    }
+}
+
+/// Maréchal estimate `exp(−σ²)` for a phase variance `σ²` in rad² at the science wavelength.
+pub fn marechal(var_rad2: f64) -> f64 {
+    (-var_rad2).exp()
+}

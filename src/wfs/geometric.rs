@@ -1,0 +1,46 @@
+//! Geometric Shack–Hartmann (OOMAO `geomGrad`): per lenslet, the mean over its pixel rows of the
+//! phase difference between the last and first illuminated pixel, rescaled from the
+//! `(j_r − j_l)·d/P` span to one pitch `d`. For a fully illuminated lenslet this is the difference
+//! over `d − d/P` that the Rigaut filter models (paper §2).
+
+use ndarray::Array2;
+
+/// Slopes (radians of phase difference across `d`) of `phase_rad` sampled `p` pixels per lenslet on
+/// an `nL·p` square grid, with pupil transmission `pupil` (> 0 = illuminated). Lenslets with no row
+/// of two illuminated pixels get 0; the caller masks invalid lenslets.
+pub fn geometric_slopes(phase_rad: &Array2<f64>, pupil: &Array2<f64>, n_lenslets: usize) -> (Array2<f64>, Array2<f64>) {
+    let p = phase_rad.nrows() / n_lenslets;
+    let mut sx = Array2::zeros((n_lenslets, n_lenslets));
+    let mut sy = Array2::zeros((n_lenslets, n_lenslets));
+    for m in 0..n_lenslets {
+        for q in 0..n_lenslets {
+            let (r0, c0) = (m * p, q * p);
+            let lit = |i: usize, j: usize| pupil[[r0 + i, c0 + j]] > 0.0;
+            let (mut num, mut den) = (0.0, 0.0);
+            for i in 0..p {
+                if let (Some(l), Some(r)) = ((0..p).find(|&j| lit(i, j)), (0..p).rev().find(|&j| lit(i, j))) {
+                    if r > l {
+                        num += phase_rad[[r0 + i, c0 + r]] - phase_rad[[r0 + i, c0 + l]];
+                        den += (r - l) as f64;
+                    }
+                }
+            }
+            if den > 0.0 {
+                sx[[m, q]] = num / den * p as f64;
+            }
+            let (mut num, mut den) = (0.0, 0.0);
+            for j in 0..p {
+                if let (Some(t), Some(b)) = ((0..p).find(|&i| lit(i, j)), (0..p).rev().find(|&i| lit(i, j))) {
+                    if b > t {
+                        num += phase_rad[[r0 + b, c0 + j]] - phase_rad[[r0 + t, c0 + j]];
+                        den += (b - t) as f64;
+                    }
+                }
+            }
+            if den > 0.0 {
+                sy[[m, q]] = num / den * p as f64;
+            }
+        }
+    }
+    (sx, sy)
+}

@@ -1,0 +1,6 @@
+//! Integration tests, one binary (one link), one module per concept.
+
+mod cli;
+mod common;
+mod physics;
+mod reconstruct;
