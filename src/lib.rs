@@ -11,3 +11,10 @@ pub mod atmosphere;
 pub mod wfs;
 pub mod science;
 pub mod metrics;
+pub mod control;
+pub mod experiment;
+#[cfg(feature = "viz")]
+pub mod record;
+pub mod tables;
+pub mod bench;
+pub mod figures;

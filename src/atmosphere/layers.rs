@@ -21,7 +21,7 @@ pub struct LayerSpec {
 
 /// Turbulence statistics shared by all layers.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct AtmosphereSpec {
     /// Fried parameter at `r0_wavelength_m`, metres.
     pub r0_m: f64,

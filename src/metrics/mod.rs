@@ -1,5 +1,7 @@
 //! Residual-phase metrics: windowed radially averaged PSD (rad² m² against cycles/m) and rms.
 
+pub mod budget;
+
 use crate::fft::Fft2;
 use ndarray::Array2;
 use num_complex::Complex64;

@@ -1,0 +1,11 @@
+//! Experiments: TOML spec → validated plan (sweeps × seeds → jobs) → run (rayon, cache).
+//! This is the only module of the library that uses rayon.
+
+pub mod build;
+pub mod plan;
+pub mod run;
+pub mod registry;
+pub mod spec;
+
+pub use plan::{ConfigError, Plan, Point};
+pub use run::{JobRecord, RunOptions, run_plan};

@@ -1,0 +1,315 @@
+//! Runs a [`Plan`]: jobs (sweep point × seed) in a fixed order, fanned out with rayon, each
+//! cached on disk under a hash of its resolved configuration so an interrupted run resumes.
+//!
+//! Random streams: every job's atmosphere and WFS-noise streams are ChaCha8 generators seeded
+//! from `(experiment stream key, purpose, seed)` only — the same for every sweep point of the
+//! experiment (common random numbers), so differences between points are paired and nothing
+//! depends on threads or timing. Open-loop jobs that differ only in their reconstructor share
+//! one simulation (the measurement does not depend on the reconstructor).
+
+use super::build::{atmosphere_steps, build_atmosphere, build_reconstructor, build_system, slope_noise_var};
+use super::plan::Plan;
+use super::spec::PointConfig;
+use crate::control::{FrameObserver, LoopMode, NoObserver, Products, RunOutput};
+use crate::io::{npy, write_atomic};
+use crate::reconstruct::noise::noise_propagation_exact;
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use ndarray::Array2;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Bump when the model changes on purpose: invalidates every cached job.
+pub const MODEL_VERSION: &str = "fourier-ao model 1";
+
+/// Everything a finished job produced (what the tables and figures read).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct JobRecord {
+    pub experiment: String,
+    pub point: usize,
+    pub case: String,
+    pub label: String,
+    pub overrides: Vec<(String, String)>,
+    pub seed: u64,
+    pub config: PointConfig,
+    pub output: RunOutput,
+    /// Exact noise-propagation coefficient of the reconstructor (open-loop definition).
+    pub eta: Option<f64>,
+    /// Closed-loop noise propagation measured through the loop.
+    pub eta_loop: Option<f64>,
+    /// Slope-noise variance of the WFS (analytic), rad².
+    pub slope_noise_var_rad2: f64,
+    pub wall_s: f64,
+    #[serde(skip)]
+    pub psf: Option<Array2<f64>>,
+}
+
+/// How to run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    pub out_dir: PathBuf,
+    pub rerun: bool,
+    pub progress: bool,
+    pub threads: Option<usize>,
+}
+
+/// 64-bit FNV-1a over byte strings (separated), stable across platforms and versions.
+pub fn fnv1a(parts: &[&[u8]]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in parts {
+        for &b in *p {
+            h ^= b as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        h ^= 0xff;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// The random stream for `purpose` of `seed` in experiment stream `stream`.
+pub fn stream_rng(stream: &str, purpose: &str, seed: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(fnv1a(&[stream.as_bytes(), purpose.as_bytes(), &seed.to_le_bytes()]))
+}
+
+/// Configuration text that determines a job's numbers (recording options excluded).
+fn physics_text(c: &PointConfig) -> String {
+    let mut c = c.clone();
+    c.outputs.rerun = false;
+    c.outputs.log_every = 1;
+    serde_json::to_string(&c).expect("serialisable")
+}
+
+fn job_hash(plan: &Plan, c: &PointConfig, seed: u64) -> String {
+    format!("{:016x}", fnv1a(&[MODEL_VERSION.as_bytes(), plan.stream.as_bytes(), physics_text(c).as_bytes(), &seed.to_le_bytes()]))
+}
+
+fn cache_dir(out: &Path, plan: &Plan) -> PathBuf {
+    out.join("cache").join(&plan.stream)
+}
+
+/// Recording path of a job.
+pub fn recording_path(out: &Path, plan: &Plan, point: usize, seed: u64) -> PathBuf {
+    let p = &plan.points[point];
+    out.join("recordings").join(&plan.name).join(format!("{:03}-{}-seed{seed:02}.rrd", p.index, p.slug()))
+}
+
+fn load_cached(path: &Path, want_psf: bool) -> Option<JobRecord> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let mut rec: JobRecord = serde_json::from_str(&text).ok()?;
+    if want_psf {
+        let bytes = std::fs::read(path.with_extension("psf.npy")).ok()?;
+        rec.psf = Some(npy::parse(&bytes).ok()?.data);
+    }
+    Some(rec)
+}
+
+fn store(path: &Path, rec: &JobRecord) -> anyhow::Result<()> {
+    if let Some(psf) = &rec.psf {
+        write_atomic(&path.with_extension("psf.npy"), &npy::to_bytes(psf))?;
+    }
+    write_atomic(path, serde_json::to_string(rec)?.as_bytes())?;
+    Ok(())
+}
+
+/// Exact η per point (cached), `None` where not asked for.
+fn point_etas(plan: &Plan, out: &Path) -> anyhow::Result<Vec<Option<f64>>> {
+    plan.points
+        .par_iter()
+        .map(|p| {
+            if !p.config.outputs.eta {
+                return Ok(None);
+            }
+            let c = &p.config;
+            let key = fnv1a(&[MODEL_VERSION.as_bytes(), b"eta", serde_json::to_string(&(&c.system, &c.reconstructor))?.as_bytes()]);
+            let path = out.join("cache").join("eta").join(format!("{key:016x}.json"));
+            if let Some(v) = std::fs::read_to_string(&path).ok().and_then(|t| t.trim().parse::<f64>().ok()) {
+                return Ok(Some(v));
+            }
+            let system = build_system(c);
+            let r = build_reconstructor(c, slope_noise_var(c, &system));
+            let eta = noise_propagation_exact(&r);
+            write_atomic(&path, format!("{eta:e}").as_bytes())?;
+            Ok(Some(eta))
+        })
+        .collect()
+}
+
+/// Jobs sharing one simulation: `(point, seed)` pairs.
+fn groups(plan: &Plan) -> Vec<Vec<(usize, u64)>> {
+    let mut groups: Vec<(String, Vec<(usize, u64)>)> = Vec::new();
+    for &seed in &plan.seeds {
+        for p in &plan.points {
+            let c = &p.config;
+            if c.loop_.mode == LoopMode::Open {
+                let key = format!("{seed}|{}", serde_json::to_string(&(&c.system, &c.atmosphere, &c.loop_)).expect("serialisable"));
+                if let Some(g) = groups.iter_mut().find(|(k, _)| *k == key) {
+                    g.1.push((p.index, seed));
+                    continue;
+                }
+                groups.push((key, vec![(p.index, seed)]));
+            } else {
+                groups.push((String::new(), vec![(p.index, seed)]));
+            }
+        }
+    }
+    groups.into_iter().map(|(_, g)| g).collect()
+}
+
+/// Runs every job of `plan` (or loads it from the cache); records in (point, seed) order.
+pub fn run_plan(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Vec<JobRecord>> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads.unwrap_or(0)).build()?;
+    pool.install(|| run_in_pool(plan, opts))
+}
+
+fn run_in_pool(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Vec<JobRecord>> {
+    let etas = point_etas(plan, &opts.out_dir)?;
+    let groups = groups(plan);
+    let n_jobs: usize = groups.iter().map(|g| g.len()).sum();
+    let pb = if opts.progress { ProgressBar::new(n_jobs as u64) } else { ProgressBar::hidden() };
+    pb.set_style(
+        ProgressStyle::with_template("{prefix:>18} [{bar:30}] {pos}/{len} jobs, {elapsed} elapsed, ETA {eta}")
+            .expect("template")
+            .progress_chars("=> "),
+    );
+    pb.set_prefix(plan.name.clone());
+    let results: Vec<anyhow::Result<Vec<JobRecord>>> = groups
+        .par_iter()
+        .map(|g| {
+            let r = run_group(plan, g, &etas, opts);
+            pb.inc(g.len() as u64);
+            r
+        })
+        .collect();
+    pb.finish_and_clear();
+    let mut records = Vec::with_capacity(n_jobs);
+    for r in results {
+        records.extend(r?);
+    }
+    records.sort_by_key(|r| (r.point, r.seed));
+    Ok(records)
+}
+
+fn run_group(plan: &Plan, group: &[(usize, u64)], etas: &[Option<f64>], opts: &RunOptions) -> anyhow::Result<Vec<JobRecord>> {
+    let dir = cache_dir(&opts.out_dir, plan);
+    let mut done = Vec::new();
+    let mut todo = Vec::new();
+    for &(point, seed) in group {
+        let c = &plan.points[point].config;
+        let path = dir.join(format!("{}.json", job_hash(plan, c, seed)));
+        // A cached job is reused as it is; its recording was written when it was computed
+        // (possibly under another experiment sharing the stream).
+        match load_cached(&path, c.outputs.psf) {
+            Some(rec) => done.push(rec),
+            None => todo.push((point, seed, path)),
+        }
+    }
+    if todo.is_empty() {
+        return Ok(done);
+    }
+    let t0 = Instant::now();
+    let seed = todo[0].1;
+    let c0 = &plan.points[todo[0].0].config;
+    let system = build_system(c0);
+    let noise_var = slope_noise_var(c0, &system);
+    let recons: Vec<_> = todo.iter().map(|(p, _, _)| build_reconstructor(&plan.points[*p].config, noise_var)).collect();
+    let mut atm = build_atmosphere(c0, atmosphere_steps(c0), &mut stream_rng(&plan.stream, "atmosphere", seed));
+    let mut rng = stream_rng(&plan.stream, "wfs-noise", seed);
+    let mut recorders = Vec::new();
+    for (p, s, _) in &todo {
+        recorders.push(open_recorder(plan, *p, *s, opts)?);
+    }
+    let mut none: Vec<NoObserver> = todo.iter().map(|_| NoObserver).collect();
+    let mut observers: Vec<&mut dyn FrameObserver> = Vec::new();
+    for (r, n) in recorders.iter_mut().zip(none.iter_mut()) {
+        match r {
+            Some(r) => observers.push(r.observer()),
+            None => observers.push(n),
+        }
+    }
+    let products = Products { psf: c0.outputs.psf, psd: c0.outputs.psd, snapshot: c0.outputs.snapshot };
+    let recon_refs: Vec<_> = recons.iter().collect();
+    let outputs = system.run(&recon_refs, &mut atm, &c0.loop_.params(), products, &mut rng, &mut observers);
+    drop(observers);
+    let share = t0.elapsed().as_secs_f64() / todo.len() as f64;
+    for ((((point, seed, path), mut output), recon), recorder) in todo.into_iter().zip(outputs).zip(&recons).zip(recorders) {
+        let pt = &plan.points[point];
+        let eta_loop = (pt.config.outputs.loop_eta && pt.config.loop_.mode == LoopMode::Closed).then(|| {
+            let mut r = stream_rng(&plan.stream, "loop-noise", seed);
+            system.loop_noise_propagation(recon, &pt.config.loop_.params(), 100, 50, &mut r)
+        });
+        let psf = output.psf.take();
+        if let Some(rec) = recorder {
+            rec.finish(&output, psf.as_ref())?;
+        }
+        let rec = JobRecord {
+            experiment: plan.name.clone(),
+            point,
+            case: pt.case.clone(),
+            label: pt.label(),
+            overrides: pt.overrides.clone(),
+            seed,
+            config: pt.config.clone(),
+            output,
+            eta: etas[point],
+            eta_loop,
+            slope_noise_var_rad2: noise_var,
+            wall_s: share,
+            psf,
+        };
+        store(&path, &rec).with_context(|| format!("writing cache {}", path.display()))?;
+        done.push(rec);
+    }
+    Ok(done)
+}
+
+#[cfg(feature = "viz")]
+mod rec {
+    use super::*;
+    use crate::record::JobRecorder;
+
+    pub struct Recorder(pub JobRecorder);
+    impl Recorder {
+        pub fn observer(&mut self) -> &mut dyn FrameObserver {
+            &mut self.0
+        }
+        pub fn finish(self, out: &RunOutput, psf: Option<&Array2<f64>>) -> anyhow::Result<()> {
+            self.0.finish(out, psf).map(|_| ())
+        }
+    }
+
+    pub fn open(plan: &Plan, point: usize, seed: u64, opts: &RunOptions) -> anyhow::Result<Option<Recorder>> {
+        let c = &plan.points[point].config;
+        if !(opts.rerun && c.outputs.rerun) {
+            return Ok(None);
+        }
+        let path = recording_path(&opts.out_dir, plan, point, seed);
+        let id = format!("{}-{:03}-seed{seed:02}", plan.name, point);
+        let name = format!("{} / {} / seed {seed}", plan.name, plan.points[point].label());
+        let grid_n = c.system.n_lenslets + 2 * c.reconstructor.window;
+        Ok(Some(Recorder(JobRecorder::create(&path, &id, &name, c.outputs.log_every, c.system.n_lenslets, grid_n)?)))
+    }
+}
+
+#[cfg(not(feature = "viz"))]
+mod rec {
+    use super::*;
+    pub struct Recorder;
+    impl Recorder {
+        pub fn observer(&mut self) -> &mut dyn FrameObserver {
+            unreachable!()
+        }
+        pub fn finish(self, _: &RunOutput, _: Option<&Array2<f64>>) -> anyhow::Result<()> {
+            Ok(())
+        }
+    }
+    pub fn open(_: &Plan, _: usize, _: u64, _: &RunOptions) -> anyhow::Result<Option<Recorder>> {
+        Ok(None)
+    }
+}
+
+use rec::open as open_recorder;
