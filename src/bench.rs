@@ -82,52 +82,121 @@ pub fn bench_fourier(nl: usize, window: usize, ext: Extension, periodic: bool, f
     }
 }
 
-/// Dense MVM time per frame; the real least-squares matrix up to `exact_max` lenslets, above it a
-/// random matrix of the true shape (phase unknowns × slopes).
+/// Largest matrix timed whole (entries); larger ones are timed on a row block and scaled.
+const MVM_MAX_ENTRIES: usize = 40_000_000;
+
+/// Dense MVM time per frame: the real least-squares matrix up to `exact_max` lenslets; above it a
+/// random matrix of the true shape (phase unknowns × slopes), and where even that exceeds
+/// 320 MB, a block of its rows, the time scaled by the row ratio (a matrix–vector product is
+/// memory-bound and linear in the rows).
 pub fn bench_mvm(nl: usize, exact_max: usize, frames: usize) -> BenchRow {
     let p = 6;
     let pupil = circular_pupil(nl * p, 0.0);
     let valid = valid_from_pupil(&pupil, nl, 0.5);
     let n_valid = valid.iter().filter(|&&v| v).count();
     let exact = nl <= exact_max;
-    let mvm = if exact {
+    // Phase unknowns of the true problem: corners touched by valid lenslets.
+    let n_phase_true = {
+        let mut touched = std::collections::BTreeSet::new();
+        for ((m, q), &v) in valid.indexed_iter() {
+            if v {
+                for (a, b) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+                    touched.insert((m + a, q + b));
+                }
+            }
+        }
+        touched.len()
+    };
+    let (mvm, scale) = if exact {
         let grid = ReconGrid::new(nl, 1, 8.0 / nl as f64, p).expect("valid grid");
-        MvmReconstructor::new(FilterKind::Fried, &grid, &valid, PhasePoints::PupilCorners, 1e-6).expect("pseudo-inverse")
+        (MvmReconstructor::new(FilterKind::Fried, &grid, &valid, PhasePoints::PupilCorners, 1e-6).expect("pseudo-inverse"), 1.0)
     } else {
-        // Phase unknowns of the true problem: corners touched by valid lenslets ≈ n_valid + perimeter.
-        let n_phase = n_valid + 2 * nl + 4 * (nl as f64).sqrt() as usize;
+        let rows = n_phase_true.min(MVM_MAX_ENTRIES / (2 * n_valid)).max(1);
         let mut rng = ChaCha8Rng::seed_from_u64(2);
-        MvmReconstructor::from_matrix(Mat::from_fn(n_phase, 2 * n_valid, |_, _| rng.random_range(-1.0..1.0)))
+        let m = Mat::from_fn(rows, 2 * n_valid, |_, _| rng.random_range(-1.0..1.0));
+        (MvmReconstructor::from_matrix(m), n_phase_true as f64 / rows as f64)
     };
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let slopes = Mat::from_fn(mvm.n_slopes(), 1, |_, _| rng.random_range(-1.0..1.0));
     let mut phase = Mat::zeros(mvm.n_phase(), 1);
-    let us = time_us(frames, || mvm.apply(&slopes, &mut phase));
+    let us = time_us(frames, || mvm.apply(&slopes, &mut phase)) * scale;
     BenchRow {
         n_lenslets: nl,
         reconstructor: "mvm".into(),
         iterations: 0,
         precision: "f64".into(),
         us_per_frame: us,
-        n_modes: mvm.n_phase(),
-        n_slopes: mvm.n_slopes(),
+        n_modes: n_phase_true,
+        n_slopes: 2 * n_valid,
         exact_matrix: exact,
     }
+}
+
+/// Smallest window ≥ 3 making `N = nL + 2n` even and 7-smooth (fast FFT sizes); the paper's
+/// N = 46 (= 2·23) would time the FFT library's prime-size path instead of the method.
+pub fn fft_friendly_window(nl: usize) -> usize {
+    let smooth = |mut n: usize| {
+        for p in [2, 3, 5, 7] {
+            while n % p == 0 {
+                n /= p;
+            }
+        }
+        n == 1
+    };
+    (3..64).find(|w| (nl + 2 * w) % 2 == 0 && smooth(nl + 2 * w)).unwrap_or(3)
 }
 
 /// All rows for the given sizes and Gerchberg iterations (window 3, periodic for Hudgin/edge).
 pub fn bench_all(sizes: &[usize], iterations: &[usize], frames: usize, mvm_exact_max: usize) -> Vec<BenchRow> {
     let mut rows = Vec::new();
     for &nl in sizes {
-        let w = if nl % 2 == 0 { 3 } else { 4 };
-        rows.push(bench_fourier(nl, w, Extension::None, true, frames));
-        rows.push(bench_fourier(nl, w, Extension::Hudgin, true, frames));
-        rows.push(bench_fourier(nl, w, Extension::Edge, true, frames));
+        let w = fft_friendly_window(nl);
+        let f = if nl > 100 { (frames / 4).max(5) } else { frames };
+        rows.push(bench_fourier(nl, w, Extension::None, true, f));
+        rows.push(bench_fourier(nl, w, Extension::Hudgin, true, f));
+        rows.push(bench_fourier(nl, w, Extension::Edge, true, f));
         for &it in iterations {
-            rows.push(bench_fourier(nl, w, Extension::Gerchberg { iterations: it }, false, frames));
+            rows.push(bench_fourier(nl, w, Extension::Gerchberg { iterations: it }, false, f));
         }
         let mvm_frames = if nl > 100 { (frames / 10).max(5) } else { frames };
         rows.push(bench_mvm(nl, mvm_exact_max, mvm_frames));
     }
     rows
+}
+
+/// End-to-end closed-loop frame rate of a configuration and its time split per stage.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct E2eRow {
+    pub frames: usize,
+    pub frames_per_s: f64,
+    pub atmosphere_ms: f64,
+    pub wfs_ms: f64,
+    pub reconstruction_ms: f64,
+    pub science_ms: f64,
+}
+
+/// Runs `frames` closed-loop frames of `config` on this thread and reports the split.
+pub fn bench_e2e(config: &crate::experiment::spec::PointConfig, frames: usize) -> E2eRow {
+    use crate::experiment::build::{build_atmosphere, build_reconstructor, build_system, slope_noise_var};
+    let mut c = config.clone();
+    c.loop_.warmup_frames = 0;
+    c.loop_.exposure_frames = frames;
+    let system = build_system(&c);
+    let recon = build_reconstructor(&c, slope_noise_var(&c, &system));
+    let mut atm = build_atmosphere(&c, frames + 1, &mut ChaCha8Rng::seed_from_u64(4));
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let t = Instant::now();
+    let mut none = crate::control::NoObserver;
+    let out = system.run(&[&recon], &mut atm, &c.loop_.params(), crate::control::Products::default(), &mut rng, &mut [&mut none]);
+    let wall = t.elapsed().as_secs_f64();
+    let tm = out[0].times;
+    let ms = |s: f64| s / frames as f64 * 1e3;
+    E2eRow {
+        frames,
+        frames_per_s: frames as f64 / wall,
+        atmosphere_ms: ms(tm.atmosphere_s),
+        wfs_ms: ms(tm.wfs_s),
+        reconstruction_ms: ms(tm.reconstruction_s),
+        science_ms: ms(tm.science_s),
+    }
 }

@@ -18,3 +18,4 @@ pub mod record;
 pub mod tables;
 pub mod bench;
 pub mod figures;
+pub mod reference;

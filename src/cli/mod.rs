@@ -1,6 +1,7 @@
 //! Subcommands. Library errors caused by what the user gave are wrapped in [`InputError`] so that
 //! `main` exits with code 2.
 
+mod bench;
 mod check;
 mod reconstruct;
 mod report;
@@ -62,6 +63,10 @@ pub enum Command {
     List,
     /// Reproduce every figure and table of the paper (`all`) or one of them.
     Reproduce(reproduce::ReproduceArgs),
+    /// `reference update [--fast]`: rewrite the regression references from a fresh run.
+    Reference(check::ReferenceArgs),
+    /// Time the reconstructors (tables/bench.csv) and the end-to-end loop (tables/bench_e2e.csv).
+    Bench(bench::BenchArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -78,6 +83,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
+        Command::Bench(args) => bench::run(args, &cli.out, quick).map(|_| ExitCode::SUCCESS),
+        Command::Reference(args) => check::reference(args, &opts, quick).map(|_| ExitCode::SUCCESS),
         Command::Reproduce(args) => reproduce::run(args, &opts, quick).map(|ok| if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE }),
     }
 }

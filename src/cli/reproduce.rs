@@ -126,6 +126,6 @@ pub fn run(a: &ReproduceArgs, opts: &RunOptions, quick: bool) -> anyhow::Result<
         report::readme(&results, dir, &opts.out_dir, quick, t0.elapsed().as_secs_f64())?;
     }
     eprintln!("reproduce {}: {:.1} s", a.id, t0.elapsed().as_secs_f64());
-    let ok = if a.check { super::check::check(&results, &opts.out_dir)? } else { true };
+    let ok = if a.check { super::check::check(&results, quick)? } else { true };
     Ok(ok)
 }

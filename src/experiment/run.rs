@@ -24,7 +24,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Bump when the model changes on purpose: invalidates every cached job.
-pub const MODEL_VERSION: &str = "fourier-ao model 1";
+pub const MODEL_VERSION: &str = "fourier-ao model 2";
 
 /// Everything a finished job produced (what the tables and figures read).
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -240,7 +240,7 @@ fn run_group(plan: &Plan, group: &[(usize, u64)], etas: &[Option<f64>], opts: &R
         let pt = &plan.points[point];
         let eta_loop = (pt.config.outputs.loop_eta && pt.config.loop_.mode == LoopMode::Closed).then(|| {
             let mut r = stream_rng(&plan.stream, "loop-noise", seed);
-            system.loop_noise_propagation(recon, &pt.config.loop_.params(), 100, 50, &mut r)
+            system.loop_noise_propagation(recon, &pt.config.loop_.params(), 70, 30, &mut r)
         });
         let psf = output.psf.take();
         if let Some(rec) = recorder {

@@ -13,6 +13,8 @@ use super::filters::{FilterKind, ForwardModel, Mmse, ReconFilter};
 use super::grid::ReconGrid;
 use super::modes::{ModeRemoval, mode_filter};
 use crate::fft::{Fft2, Fft2Scratch, fft_position, signed_index};
+use rustfft::Fft;
+use std::sync::Arc;
 use ndarray::Array2;
 use num_complex::Complex64;
 use rustfft::FftPlanner;
@@ -57,8 +59,11 @@ pub struct FourierScratch {
     work: Vec<Complex64>,
     gerchberg: GerchbergScratch,
     fft: Fft2Scratch,
-    hr: Vec<Complex64>,
-    fft_hr: Fft2Scratch,
+    /// `N` rows of the zero-padded spectrum after the row transforms (`N × nh`).
+    hr_rows: Vec<Complex64>,
+    /// The `nL·P` needed columns, transposed (`nL·P × nh`).
+    hr_cols: Vec<Complex64>,
+    hr_scratch: Vec<Complex64>,
 }
 
 /// A planned Fourier reconstructor for one grid, pupil and configuration.
@@ -69,7 +74,8 @@ pub struct FourierReconstructor {
     valid: Array2<bool>,
     mask: Vec<bool>,
     fft: Fft2,
-    fft_hr: Fft2,
+    /// Inverse 1-D FFT of the interpolation size `nh = N·P`.
+    ifft_hr: Arc<dyn Fft<f64>>,
     projector: GerchbergProjector,
     /// Packed filter: `φ̃(k) = a(k)·Z(k) + b(k)·conj(Z(−k))` with `Z = DFT(s_x + i s_y)`, which equals
     /// `H(k)(R̃_x s̃_x + R̃_y s̃_y)/N²`.
@@ -119,7 +125,7 @@ impl FourierReconstructor {
         }
         let mut planner = FftPlanner::new();
         let fft = Fft2::new(n, &mut planner);
-        let fft_hr = Fft2::new(n * grid.pixels_per_lenslet, &mut planner);
+        let ifft_hr = planner.plan_fft_inverse(n * grid.pixels_per_lenslet);
         let g = ForwardModel::new(config.filter, grid);
         let r = ReconFilter::new(config.filter, grid, &g, config.mmse.as_ref(), config.aliasing_gain);
         let h = mode_filter(&config.modes, grid);
@@ -145,14 +151,13 @@ impl FourierReconstructor {
         let p = grid.pixels_per_lenslet;
         let npx = nl * p;
         let valid_pixels = (0..npx * npx).filter(|&k| valid[[(k / npx) / p, (k % npx) / p]]).collect();
-        let _ = w;
         Ok(Self {
             grid: grid.clone(),
             config: config.clone(),
             valid: valid.clone(),
             mask,
             fft,
-            fft_hr,
+            ifft_hr,
             projector: GerchbergProjector::new(&g),
             a,
             b,
@@ -191,7 +196,8 @@ impl FourierReconstructor {
 
     pub fn make_scratch(&self) -> FourierScratch {
         let n = self.grid.n();
-        let nh = self.fft_hr.n();
+        let nh = n * self.grid.pixels_per_lenslet;
+        let side = self.pupil_side();
         let z = Complex64::new(0.0, 0.0);
         FourierScratch {
             sx: vec![0.0; n * n],
@@ -200,8 +206,9 @@ impl FourierReconstructor {
             work: vec![z; n * n],
             gerchberg: GerchbergScratch::new(n),
             fft: self.fft.make_scratch(),
-            hr: vec![z; nh * nh],
-            fft_hr: self.fft_hr.make_scratch(),
+            hr_rows: vec![z; n * nh],
+            hr_cols: vec![z; side * nh],
+            hr_scratch: vec![z; self.ifft_hr.get_inplace_scratch_len()],
         }
     }
 
@@ -293,20 +300,30 @@ impl FourierReconstructor {
         let (n, w, p) = (self.grid.n(), self.grid.window, self.grid.pixels_per_lenslet);
         let nh = n * p;
         let side = self.pupil_side();
+        let off = w * p;
         assert_eq!(out.len(), side * side, "pupil phase must be (nL·P)²");
-        s.hr.fill(Complex64::new(0.0, 0.0));
+        // Zero-padded interpolation `Re(IDFT_nh(embed(φ̃·shift)))`, using its sparsity: only the N
+        // spectrum rows are non-zero (N row transforms) and only the nL·P pupil columns are
+        // needed (nL·P column transforms) — instead of 2·nh transforms of the full square.
+        s.hr_rows.fill(Complex64::new(0.0, 0.0));
         for r in 0..n {
-            let rr = fft_position(signed_index(r, n), nh);
             for c in 0..n {
                 let cc = fft_position(signed_index(c, n), nh);
-                s.hr[rr * nh + cc] = s.spectrum[r * n + c] * self.hr_shift[r * n + c];
+                s.hr_rows[r * nh + cc] = s.spectrum[r * n + c] * self.hr_shift[r * n + c];
             }
         }
-        self.fft_hr.inverse(&mut s.hr, &mut s.fft_hr);
-        let off = w * p;
-        for i in 0..side {
+        self.ifft_hr.process_with_scratch(&mut s.hr_rows, &mut s.hr_scratch);
+        s.hr_cols.fill(Complex64::new(0.0, 0.0));
+        for r in 0..n {
+            let rr = fft_position(signed_index(r, n), nh);
             for j in 0..side {
-                out[i * side + j] = s.hr[(i + off) * nh + j + off].re;
+                s.hr_cols[j * nh + rr] = s.hr_rows[r * nh + off + j];
+            }
+        }
+        self.ifft_hr.process_with_scratch(&mut s.hr_cols, &mut s.hr_scratch);
+        for j in 0..side {
+            for i in 0..side {
+                out[i * side + j] = s.hr_cols[j * nh + off + i].re;
             }
         }
         let mean = self.valid_pixels.iter().map(|&k| out[k]).sum::<f64>() / self.valid_pixels.len() as f64;

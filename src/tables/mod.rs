@@ -3,6 +3,7 @@
 //! confidence interval of the mean and number of seeds), plus `<experiment>_provenance.toml`.
 //! Aggregation is an exact, ordered fold in Rust; polars does the columnar I/O.
 
+use crate::experiment::spec::ExtensionName;
 use crate::experiment::{JobRecord, Plan};
 use crate::experiment::run::MODEL_VERSION;
 use crate::io::write_atomic;
@@ -101,7 +102,12 @@ fn config_columns<'a>(rows: impl Iterator<Item = &'a JobRecord> + Clone) -> Vec<
         Column::new("mode".into(), r(|j| format!("{:?}", j.config.loop_.mode).to_lowercase())),
         Column::new("filter".into(), r(|j| j.config.reconstructor.filter.name().to_string())),
         Column::new("extension".into(), r(|j| format!("{:?}", j.config.reconstructor.extension).to_lowercase())),
-        Column::new("iterations".into(), rows.clone().map(|j| j.config.reconstructor.iterations as u32).collect::<Vec<u32>>()),
+        Column::new(
+            "iterations".into(),
+            rows.clone()
+                .map(|j| if j.config.reconstructor.extension == ExtensionName::Gerchberg { j.config.reconstructor.iterations as u32 } else { 0 })
+                .collect::<Vec<u32>>(),
+        ),
         Column::new("window".into(), rows.clone().map(|j| j.config.reconstructor.window as u32).collect::<Vec<u32>>()),
         Column::new("periodic".into(), rows.clone().map(|j| j.config.reconstructor.periodic).collect::<Vec<bool>>()),
         Column::new("waffle_filters".into(), rows.clone().map(|j| j.config.reconstructor.global_waffle || j.config.reconstructor.local_waffle).collect::<Vec<bool>>()),

@@ -137,30 +137,41 @@ impl DiffractiveSh {
     pub fn spot(&self, phase_rad: &Array2<f64>, m: usize, q: usize, s: &mut ShScratch) {
         let p = self.pupil_px / self.n_lenslets;
         let nd = self.settings.detector_pixels;
+        let npx = self.pupil_px;
+        let amp = self.amplitude.as_slice().expect("standard layout");
+        let ph = phase_rad.as_slice().expect("standard layout");
         for j in 0..p {
+            let row = (m * p + j) * npx + q * p;
             for k in 0..p {
-                let (r, c) = (m * p + j, q * p + k);
-                s.field[j * p + k] = Complex64::from_polar(self.amplitude[[r, c]], phase_rad[[r, c]]);
+                let a = amp[row + k];
+                let (sn, cs) = ph[row + k].sin_cos();
+                s.field[j * p + k] = Complex64::new(a * cs, a * sn);
             }
         }
         // tmp[a][k] = Σ_j W[a][j] E[j][k]  (rows → detector y)
         for a in 0..nd {
+            let w = &self.dft[a * p..a * p + p];
             for k in 0..p {
-                let mut acc = Complex64::new(0.0, 0.0);
+                let (mut re, mut im) = (0.0, 0.0);
                 for j in 0..p {
-                    acc += self.dft[a * p + j] * s.field[j * p + k];
+                    let (x, y) = (w[j], s.field[j * p + k]);
+                    re += x.re * y.re - x.im * y.im;
+                    im += x.re * y.im + x.im * y.re;
                 }
-                s.tmp[a * p + k] = acc;
+                s.tmp[a * p + k] = Complex64::new(re, im);
             }
         }
         let norm = 1.0 / (4.0 * (p * p) as f64);
         for a in 0..nd {
+            let t = &s.tmp[a * p..a * p + p];
             for b in 0..nd {
-                let mut acc = Complex64::new(0.0, 0.0);
+                let w = &self.dft[b * p..b * p + p];
+                let (mut re, mut im) = (0.0, 0.0);
                 for k in 0..p {
-                    acc += s.tmp[a * p + k] * self.dft[b * p + k];
+                    re += t[k].re * w[k].re - t[k].im * w[k].im;
+                    im += t[k].re * w[k].im + t[k].im * w[k].re;
                 }
-                s.spot[a * nd + b] = acc.norm_sqr() * norm;
+                s.spot[a * nd + b] = (re * re + im * im) * norm;
             }
         }
     }
@@ -185,7 +196,7 @@ impl DiffractiveSh {
             self.spot(phase_rad, m, q, s);
             if self.settings.noise {
                 for px in s.spot.iter_mut() {
-                    let photons = if *px > 0.0 { Poisson::new(*px).map(|d| d.sample(rng)).unwrap_or(0.0) } else { 0.0 };
+                    let photons = poisson(*px, rng);
                     let read: f64 = rng.sample(StandardNormal);
                     *px = photons + self.settings.read_noise_e * read;
                 }
@@ -211,6 +222,27 @@ impl DiffractiveSh {
         let var_px = second / total + self.settings.read_noise_e.powi(2) * geometry / total.powi(2);
         var_px * self.rad_per_px.powi(2)
     }
+}
+
+/// A Poisson deviate of mean `lambda`: inversion by sequential search for `λ < 30` (one uniform,
+/// exact), `rand_distr`'s PTRS sampler above.
+pub fn poisson(lambda: f64, rng: &mut impl Rng) -> f64 {
+    if lambda <= 0.0 {
+        return 0.0;
+    }
+    if lambda >= 30.0 {
+        return Poisson::new(lambda).map(|d| d.sample(rng)).unwrap_or(lambda);
+    }
+    let u: f64 = rng.random();
+    let mut p = (-lambda).exp();
+    let mut cdf = p;
+    let mut k = 0.0;
+    while u > cdf && k < 200.0 {
+        k += 1.0;
+        p *= lambda / k;
+        cdf += p;
+    }
+    k
 }
 
 /// Centre of gravity `(x, y)` in pixels (0 = centre of the first pixel) of an `n × n` spot, after

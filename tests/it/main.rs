@@ -2,5 +2,7 @@
 
 mod cli;
 mod common;
+mod harness;
 mod physics;
 mod reconstruct;
+mod regression;
