@@ -48,13 +48,27 @@ pub fn time_us(frames: usize, mut f: impl FnMut()) -> f64 {
 }
 
 /// Fourier reconstructor time per frame (slopes → phase spectrum → phase at the valid points).
-pub fn bench_fourier(nl: usize, window: usize, ext: Extension, periodic: bool, frames: usize) -> BenchRow {
+pub fn bench_fourier(
+    nl: usize,
+    window: usize,
+    ext: Extension,
+    periodic: bool,
+    frames: usize,
+) -> BenchRow {
     let p = 6;
     let pupil = circular_pupil(nl * p, 0.0);
     let valid = valid_from_pupil(&pupil, nl, 0.5);
     let grid = ReconGrid::new(nl, window, 8.0 / nl as f64, p).expect("valid grid");
-    let r = FourierReconstructor::new(&grid, &valid, &FourierConfig { extension: ext, periodic, ..FourierConfig::default() })
-        .expect("valid config");
+    let r = FourierReconstructor::new(
+        &grid,
+        &valid,
+        &FourierConfig {
+            extension: ext,
+            periodic,
+            ..FourierConfig::default()
+        },
+    )
+    .expect("valid config");
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let sx: Vec<f64> = (0..nl * nl).map(|_| rng.random_range(-1.0..1.0)).collect();
     let sy: Vec<f64> = (0..nl * nl).map(|_| rng.random_range(-1.0..1.0)).collect();
@@ -109,12 +123,25 @@ pub fn bench_mvm(nl: usize, exact_max: usize, frames: usize) -> BenchRow {
     };
     let (mvm, scale) = if exact {
         let grid = ReconGrid::new(nl, 1, 8.0 / nl as f64, p).expect("valid grid");
-        (MvmReconstructor::new(FilterKind::Fried, &grid, &valid, PhasePoints::PupilCorners, 1e-6).expect("pseudo-inverse"), 1.0)
+        (
+            MvmReconstructor::new(
+                FilterKind::Fried,
+                &grid,
+                &valid,
+                PhasePoints::PupilCorners,
+                1e-6,
+            )
+            .expect("pseudo-inverse"),
+            1.0,
+        )
     } else {
         let rows = n_phase_true.min(MVM_MAX_ENTRIES / (2 * n_valid)).max(1);
         let mut rng = ChaCha8Rng::seed_from_u64(2);
         let m = Mat::from_fn(rows, 2 * n_valid, |_, _| rng.random_range(-1.0..1.0));
-        (MvmReconstructor::from_matrix(m), n_phase_true as f64 / rows as f64)
+        (
+            MvmReconstructor::from_matrix(m),
+            n_phase_true as f64 / rows as f64,
+        )
     };
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let slopes = Mat::from_fn(mvm.n_slopes(), 1, |_, _| rng.random_range(-1.0..1.0));
@@ -137,28 +164,49 @@ pub fn bench_mvm(nl: usize, exact_max: usize, frames: usize) -> BenchRow {
 pub fn fft_friendly_window(nl: usize) -> usize {
     let smooth = |mut n: usize| {
         for p in [2, 3, 5, 7] {
-            while n % p == 0 {
+            while n.is_multiple_of(p) {
                 n /= p;
             }
         }
         n == 1
     };
-    (3..64).find(|w| (nl + 2 * w) % 2 == 0 && smooth(nl + 2 * w)).unwrap_or(3)
+    (3..64)
+        .find(|w| (nl + 2 * w).is_multiple_of(2) && smooth(nl + 2 * w))
+        .unwrap_or(3)
 }
 
 /// All rows for the given sizes and Gerchberg iterations (window 3, periodic for Hudgin/edge).
-pub fn bench_all(sizes: &[usize], iterations: &[usize], frames: usize, mvm_exact_max: usize) -> Vec<BenchRow> {
+pub fn bench_all(
+    sizes: &[usize],
+    iterations: &[usize],
+    frames: usize,
+    mvm_exact_max: usize,
+) -> Vec<BenchRow> {
     let mut rows = Vec::new();
     for &nl in sizes {
         let w = fft_friendly_window(nl);
-        let f = if nl > 100 { (frames / 4).max(5) } else { frames };
+        let f = if nl > 100 {
+            (frames / 4).max(5)
+        } else {
+            frames
+        };
         rows.push(bench_fourier(nl, w, Extension::None, true, f));
         rows.push(bench_fourier(nl, w, Extension::Hudgin, true, f));
         rows.push(bench_fourier(nl, w, Extension::Edge, true, f));
         for &it in iterations {
-            rows.push(bench_fourier(nl, w, Extension::Gerchberg { iterations: it }, false, f));
+            rows.push(bench_fourier(
+                nl,
+                w,
+                Extension::Gerchberg { iterations: it },
+                false,
+                f,
+            ));
         }
-        let mvm_frames = if nl > 100 { (frames / 10).max(5) } else { frames };
+        let mvm_frames = if nl > 100 {
+            (frames / 10).max(5)
+        } else {
+            frames
+        };
         rows.push(bench_mvm(nl, mvm_exact_max, mvm_frames));
     }
     rows
@@ -177,7 +225,9 @@ pub struct E2eRow {
 
 /// Runs `frames` closed-loop frames of `config` on this thread and reports the split.
 pub fn bench_e2e(config: &crate::experiment::spec::PointConfig, frames: usize) -> E2eRow {
-    use crate::experiment::build::{build_atmosphere, build_reconstructor, build_system, slope_noise_var};
+    use crate::experiment::build::{
+        build_atmosphere, build_reconstructor, build_system, slope_noise_var,
+    };
     let mut c = config.clone();
     c.loop_.warmup_frames = 0;
     c.loop_.exposure_frames = frames;
@@ -187,7 +237,14 @@ pub fn bench_e2e(config: &crate::experiment::spec::PointConfig, frames: usize) -
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let t = Instant::now();
     let mut none = crate::control::NoObserver;
-    let out = system.run(&[&recon], &mut atm, &c.loop_.params(), crate::control::Products::default(), &mut rng, &mut [&mut none]);
+    let out = system.run(
+        &[&recon],
+        &mut atm,
+        &c.loop_.params(),
+        crate::control::Products::default(),
+        &mut rng,
+        &mut [&mut none],
+    );
     let wall = t.elapsed().as_secs_f64();
     let tm = out[0].times;
     let ms = |s: f64| s / frames as f64 * 1e3;

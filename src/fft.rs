@@ -32,7 +32,12 @@ impl Fft2 {
         let scratch_len = forward
             .get_inplace_scratch_len()
             .max(inverse.get_inplace_scratch_len());
-        Self { n, forward, inverse, scratch_len }
+        Self {
+            n,
+            forward,
+            inverse,
+            scratch_len,
+        }
     }
 
     pub fn n(&self) -> usize {
@@ -86,7 +91,11 @@ pub fn transpose_square<T: Copy>(src: &[T], dst: &mut [T], n: usize) {
 /// Signed frequency index of FFT-order position `k` on an `n`-point axis (Nyquist → `−n/2`).
 #[inline]
 pub fn signed_index(k: usize, n: usize) -> i64 {
-    if k < n / 2 { k as i64 } else { k as i64 - n as i64 }
+    if k < n / 2 {
+        k as i64
+    } else {
+        k as i64 - n as i64
+    }
 }
 
 /// FFT-order position of signed index `kk` on an `m`-point axis.

@@ -3,19 +3,19 @@
 //!
 //! Numerics (`fft`, `optics`, `reconstruct`) do no I/O; the harness modules (`io`, CLI) do.
 
-pub mod fft;
-pub mod io;
-pub mod optics;
-pub mod reconstruct;
 pub mod atmosphere;
-pub mod wfs;
-pub mod science;
-pub mod metrics;
+pub mod bench;
 pub mod control;
 pub mod experiment;
+pub mod fft;
+pub mod figures;
+pub mod io;
+pub mod metrics;
+pub mod optics;
+pub mod reconstruct;
 #[cfg(feature = "viz")]
 pub mod record;
-pub mod tables;
-pub mod bench;
-pub mod figures;
 pub mod reference;
+pub mod science;
+pub mod tables;
+pub mod wfs;

@@ -51,7 +51,15 @@ pub fn rows_of(summaries: &[PointSummary]) -> Vec<RefRow> {
 pub fn to_csv(rows: &[RefRow]) -> String {
     let mut s = format!("{HEADER}\n");
     for r in rows {
-        s.push_str(&format!("{},{},{},{:.6},{:.6},{}\n", r.experiment, r.label.replace(',', ";"), r.quantity, r.reference, r.tolerance, r.n_seeds));
+        s.push_str(&format!(
+            "{},{},{},{:.6},{:.6},{}\n",
+            r.experiment,
+            r.label.replace(',', ";"),
+            r.quantity,
+            r.reference,
+            r.tolerance,
+            r.n_seeds
+        ));
     }
     s
 }
@@ -64,16 +72,25 @@ pub fn from_csv(text: &str) -> Result<Vec<RefRow>, String> {
         }
         let c: Vec<&str> = line.split(',').collect();
         if c.len() != 6 {
-            return Err(format!("line {}: expected 6 columns, got {}", i + 1, c.len()));
+            return Err(format!(
+                "line {}: expected 6 columns, got {}",
+                i + 1,
+                c.len()
+            ));
         }
-        let num = |k: usize| c[k].parse::<f64>().map_err(|_| format!("line {}: bad number '{}'", i + 1, c[k]));
+        let num = |k: usize| {
+            c[k].parse::<f64>()
+                .map_err(|_| format!("line {}: bad number '{}'", i + 1, c[k]))
+        };
         out.push(RefRow {
             experiment: c[0].into(),
             label: c[1].into(),
             quantity: c[2].into(),
             reference: num(3)?,
             tolerance: num(4)?,
-            n_seeds: c[5].parse().map_err(|_| format!("line {}: bad seed count", i + 1))?,
+            n_seeds: c[5]
+                .parse()
+                .map_err(|_| format!("line {}: bad seed count", i + 1))?,
         });
     }
     Ok(out)
@@ -88,21 +105,27 @@ pub struct Comparison {
 
 impl Comparison {
     pub fn pass(&self) -> bool {
-        self.now.is_some_and(|v| (v - self.row.reference).abs() <= self.row.tolerance)
+        self.now
+            .is_some_and(|v| (v - self.row.reference).abs() <= self.row.tolerance)
     }
 }
 
 /// Compares fresh summaries with the reference rows of the same experiments.
 pub fn compare(refs: &[RefRow], fresh: &[PointSummary]) -> Vec<Comparison> {
     let now = rows_of(fresh);
-    let experiments: std::collections::BTreeSet<&str> = fresh.iter().map(|s| s.experiment.as_str()).collect();
+    let experiments: std::collections::BTreeSet<&str> =
+        fresh.iter().map(|s| s.experiment.as_str()).collect();
     refs.iter()
         .filter(|r| experiments.contains(r.experiment.as_str()))
         .map(|r| Comparison {
             row: r.clone(),
             now: now
                 .iter()
-                .find(|n| n.experiment == r.experiment && n.label.replace(',', ";") == r.label && n.quantity == r.quantity)
+                .find(|n| {
+                    n.experiment == r.experiment
+                        && n.label.replace(',', ";") == r.label
+                        && n.quantity == r.quantity
+                })
                 .map(|n| n.reference),
         })
         .collect()

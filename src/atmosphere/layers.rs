@@ -45,7 +45,11 @@ impl Default for AtmosphereSpec {
             r0_m: 0.15,
             r0_wavelength_m: 0.55e-6,
             outer_scale_m: 30.0,
-            layers: vec![layer(0.7, 0.0, 5.0, 0.0), layer(0.25, 4000.0, 10.0, 45.0), layer(0.05, 10000.0, 20.0, 180.0)],
+            layers: vec![
+                layer(0.7, 0.0, 5.0, 0.0),
+                layer(0.25, 4000.0, 10.0, 45.0),
+                layer(0.05, 10000.0, 20.0, 180.0),
+            ],
             subharmonics: true,
         }
     }
@@ -71,25 +75,53 @@ pub struct FrozenFlow {
 
 impl FrozenFlow {
     /// Draws the screens for a run of `steps` frames of `frame_s` seconds.
-    pub fn new(spec: &AtmosphereSpec, n_px: usize, dx_m: f64, frame_s: f64, steps: usize, rng: &mut impl Rng) -> Self {
+    pub fn new(
+        spec: &AtmosphereSpec,
+        n_px: usize,
+        dx_m: f64,
+        frame_s: f64,
+        steps: usize,
+        rng: &mut impl Rng,
+    ) -> Self {
         let t_total = frame_s * steps as f64;
         let layers = spec
             .layers
             .iter()
             .map(|l| {
                 let theta = l.wind_direction_deg.to_radians();
-                let (vx, vy) = (l.wind_speed_m_per_s * theta.cos() / dx_m, l.wind_speed_m_per_s * theta.sin() / dx_m);
+                let (vx, vy) = (
+                    l.wind_speed_m_per_s * theta.cos() / dx_m,
+                    l.wind_speed_m_per_s * theta.sin() / dx_m,
+                );
                 let travel = (vx.abs().max(vy.abs()) * t_total).ceil() as usize;
                 let n = screen_size(n_px + travel + 8).max(2 * n_px);
                 let r0_l = spec.r0_m * l.fraction.powf(-3.0 / 5.0);
-                let screen = PhaseScreen::von_karman(n, dx_m, r0_l, spec.outer_scale_m, spec.subharmonics, rng);
+                let screen = PhaseScreen::von_karman(
+                    n,
+                    dx_m,
+                    r0_l,
+                    spec.outer_scale_m,
+                    spec.subharmonics,
+                    rng,
+                );
                 // φ(x, t) = φ₀(x − v t): the window moves against the wind over the screen.
                 let x0 = 3.0 + (vx * t_total).max(0.0);
                 let y0 = 3.0 + (vy * t_total).max(0.0);
-                Layer { screen, x0_px: x0, y0_px: y0, vx_px: vx * frame_s, vy_px: vy * frame_s }
+                Layer {
+                    screen,
+                    x0_px: x0,
+                    y0_px: y0,
+                    vx_px: vx * frame_s,
+                    vy_px: vy * frame_s,
+                }
             })
             .collect();
-        Self { layers, n_px, opd_per_rad: spec.r0_wavelength_m / (2.0 * PI), tmp: Vec::new() }
+        Self {
+            layers,
+            n_px,
+            opd_per_rad: spec.r0_wavelength_m / (2.0 * PI),
+            tmp: Vec::new(),
+        }
     }
 
     /// Turbulent OPD (metres) on the pupil grid at frame `step` (overwrites `out`).
@@ -99,7 +131,8 @@ impl FrozenFlow {
         for l in &self.layers {
             let x = l.x0_px - l.vx_px * step as f64;
             let y = l.y0_px - l.vy_px * step as f64;
-            l.screen.add_window(x, y, self.opd_per_rad, out, &mut self.tmp);
+            l.screen
+                .add_window(x, y, self.opd_per_rad, out, &mut self.tmp);
         }
     }
 }

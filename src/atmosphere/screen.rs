@@ -38,7 +38,8 @@ impl PhaseScreen {
                 if p == 0 && q == 0 {
                     continue;
                 }
-                let amp = von_karman_psd((fx * fx + fy * fy).sqrt(), r0_m, outer_scale_m).sqrt() * df;
+                let amp =
+                    von_karman_psd((fx * fx + fy * fy).sqrt(), r0_m, outer_scale_m).sqrt() * df;
                 c[p * n + q] = Complex64::new(a, b) * amp;
             }
         }
@@ -52,18 +53,25 @@ impl PhaseScreen {
                 let dfp = df / 3f64.powi(level);
                 for i in -1i32..=1 {
                     for j in -1i32..=1 {
-                        let (a, b): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
+                        let (a, b): (f64, f64) =
+                            (rng.sample(StandardNormal), rng.sample(StandardNormal));
                         if i == 0 && j == 0 {
                             continue;
                         }
                         let (fx, fy) = (j as f64 * dfp, i as f64 * dfp);
-                        let amp = von_karman_psd((fx * fx + fy * fy).sqrt(), r0_m, outer_scale_m).sqrt() * dfp;
+                        let amp = von_karman_psd((fx * fx + fy * fy).sqrt(), r0_m, outer_scale_m)
+                            .sqrt()
+                            * dfp;
                         let cn = Complex64::new(a, b) * amp;
                         // Separable phasor: e^{2πi fx x} e^{2πi fy y}.
-                        let ex: Vec<Complex64> =
-                            (0..n).map(|col| Complex64::from_polar(1.0, 2.0 * PI * fx * col as f64 * dx_m)).collect();
+                        let ex: Vec<Complex64> = (0..n)
+                            .map(|col| {
+                                Complex64::from_polar(1.0, 2.0 * PI * fx * col as f64 * dx_m)
+                            })
+                            .collect();
                         for row in 0..n {
-                            let ey = cn * Complex64::from_polar(1.0, 2.0 * PI * fy * row as f64 * dx_m);
+                            let ey =
+                                cn * Complex64::from_polar(1.0, 2.0 * PI * fy * row as f64 * dx_m);
                             for col in 0..n {
                                 low[[row, col]] += (ey * ex[col]).re;
                             }
@@ -74,7 +82,10 @@ impl PhaseScreen {
             let mean = low.mean().unwrap_or(0.0);
             phase.zip_mut_with(&low, |p, l| *p += l - mean);
         }
-        Self { phase_rad: phase, dx_m }
+        Self {
+            phase_rad: phase,
+            dx_m,
+        }
     }
 
     /// Side in pixels.
@@ -85,7 +96,14 @@ impl PhaseScreen {
     /// Bicubic (Keys, a = −½) sample of an `out`-sized window whose pixel `(0, 0)` sits at
     /// screen coordinates `(x0_px, y0_px)` (fractional pixels, columns = x), added to `out` with
     /// weight `scale`. Separable: x pass into `tmp`, then y pass. Coordinates wrap periodically.
-    pub fn add_window(&self, x0_px: f64, y0_px: f64, scale: f64, out: &mut Array2<f64>, tmp: &mut Vec<f64>) {
+    pub fn add_window(
+        &self,
+        x0_px: f64,
+        y0_px: f64,
+        scale: f64,
+        out: &mut Array2<f64>,
+        tmp: &mut Vec<f64>,
+    ) {
         let n = self.n() as i64;
         let (ix, fx) = (x0_px.floor() as i64, x0_px - x0_px.floor());
         let (iy, fy) = (y0_px.floor() as i64, y0_px - y0_px.floor());
@@ -100,7 +118,10 @@ impl PhaseScreen {
             let yy = (iy + r as i64 - 1).rem_euclid(n) as usize;
             let row = ph.row(yy);
             for (c, idx) in cols_idx.iter().enumerate() {
-                tmp[r * cols + c] = wx[0] * row[idx[0]] + wx[1] * row[idx[1]] + wx[2] * row[idx[2]] + wx[3] * row[idx[3]];
+                tmp[r * cols + c] = wx[0] * row[idx[0]]
+                    + wx[1] * row[idx[1]]
+                    + wx[2] * row[idx[2]]
+                    + wx[3] * row[idx[3]];
             }
         }
         for r in 0..rows {
@@ -158,7 +179,7 @@ pub fn von_karman_structure_function(rho_m: f64, r0_m: f64, outer_scale_m: f64) 
     }
     let u = 2.0 * PI * rho_m / outer_scale_m;
     let c = 0.085_830_681_062_285_5;
-    let cov = c * (outer_scale_m / r0_m).powf(5.0 / 3.0) * u.powf(5.0 / 6.0) * bessel_k(5.0 / 6.0, u);
+    let cov =
+        c * (outer_scale_m / r0_m).powf(5.0 / 3.0) * u.powf(5.0 / 6.0) * bessel_k(5.0 / 6.0, u);
     2.0 * (von_karman_variance(r0_m, outer_scale_m) - cov)
 }
-

@@ -17,17 +17,52 @@ pub fn run(_: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
     let item = find("fig-ops").expect("registered");
     let spec = ops_spec(item, quick)?;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
-    let rows = if std::env::var_os("FOURIER_AO_E2E_ONLY").is_some() { Vec::new() } else { pool.install(|| bench_all(&spec.n_lenslets, &spec.iterations, spec.frames, spec.mvm_exact_max_lenslets)) };
+    let rows = if std::env::var_os("FOURIER_AO_E2E_ONLY").is_some() {
+        Vec::new()
+    } else {
+        pool.install(|| {
+            bench_all(
+                &spec.n_lenslets,
+                &spec.iterations,
+                spec.frames,
+                spec.mvm_exact_max_lenslets,
+            )
+        })
+    };
     write_frame(&mut bench_frame(&rows)?, &out.join("tables").join("bench"))?;
-    println!("{:>5} {:<18} {:>4} {:>12} {:>10}", "nL", "reconstructor", "it", "µs/frame", "MVM/this");
+    println!(
+        "{:>5} {:<18} {:>4} {:>12} {:>10}",
+        "nL", "reconstructor", "it", "µs/frame", "MVM/this"
+    );
     for r in &rows {
-        let mvm = rows.iter().find(|m| m.n_lenslets == r.n_lenslets && m.reconstructor == "mvm").map_or(f64::NAN, |m| m.us_per_frame);
-        let note = if r.reconstructor == "mvm" && !r.exact_matrix { " (matrix of the true shape, random entries)" } else { "" };
-        println!("{:>5} {:<18} {:>4} {:>12.1} {:>10.1}{note}", r.n_lenslets, r.reconstructor, r.iterations, r.us_per_frame, mvm / r.us_per_frame);
+        let mvm = rows
+            .iter()
+            .find(|m| m.n_lenslets == r.n_lenslets && m.reconstructor == "mvm")
+            .map_or(f64::NAN, |m| m.us_per_frame);
+        let note = if r.reconstructor == "mvm" && !r.exact_matrix {
+            " (matrix of the true shape, random entries)"
+        } else {
+            ""
+        };
+        println!(
+            "{:>5} {:<18} {:>4} {:>12.1} {:>10.1}{note}",
+            r.n_lenslets,
+            r.reconstructor,
+            r.iterations,
+            r.us_per_frame,
+            mvm / r.us_per_frame
+        );
     }
     let sphere = find("fig-cl-psf").expect("registered");
-    let plan = Plan::from_toml(sphere.text, sphere.file, false, Some(1)).map_err(|e| super::input_error(e.to_string()))?;
-    let mut config = plan.points.iter().find(|p| p.case.starts_with("gerchberg")).expect("case").config.clone();
+    let plan = Plan::from_toml(sphere.text, sphere.file, false, Some(1))
+        .map_err(|e| super::input_error(e.to_string()))?;
+    let mut config = plan
+        .points
+        .iter()
+        .find(|p| p.case.starts_with("gerchberg"))
+        .expect("case")
+        .config
+        .clone();
     config.outputs.psf = false;
     if std::env::var_os("FOURIER_AO_NO_NOISE").is_some() {
         config.system.noise = false;

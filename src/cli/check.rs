@@ -14,7 +14,11 @@ use std::path::{Path, PathBuf};
 
 /// Reference file of a full or quick run.
 pub fn reference_path(quick: bool) -> PathBuf {
-    PathBuf::from("results/reference").join(if quick { "reference-quick.csv" } else { "reference.csv" })
+    PathBuf::from("results/reference").join(if quick {
+        "reference-quick.csv"
+    } else {
+        "reference.csv"
+    })
 }
 
 /// The fast regression set used by `cargo test --release`.
@@ -22,7 +26,10 @@ pub const FAST_TOML: &str = "tests/data/regression/fast.toml";
 pub const FAST_REFERENCE: &str = "tests/data/regression/fast_reference.csv";
 
 pub fn print_comparisons(cmp: &[Comparison]) -> bool {
-    println!("{:<18} {:<52} {:<9} {:>10} {:>10} {:>9}  result", "experiment", "point", "quantity", "reference", "now", "tolerance");
+    println!(
+        "{:<18} {:<52} {:<9} {:>10} {:>10} {:>9}  result",
+        "experiment", "point", "quantity", "reference", "now", "tolerance"
+    );
     let mut ok = true;
     for c in cmp {
         let pass = c.pass();
@@ -43,13 +50,28 @@ pub fn print_comparisons(cmp: &[Comparison]) -> bool {
 
 pub fn check(results: &BTreeMap<&str, ExperimentResult>, quick: bool) -> anyhow::Result<bool> {
     let path = reference_path(quick);
-    let text = std::fs::read_to_string(&path).map_err(|e| super::input_error(format!("{}: {e} (run `fourier-ao reference update{}`)", path.display(), if quick { " --quick" } else { "" })))?;
-    let refs = from_csv(&text).map_err(|e| super::input_error(format!("{}: {e}", path.display())))?;
-    let fresh: Vec<PointSummary> = results.values().flat_map(|r| r.summary.iter().cloned()).collect();
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        super::input_error(format!(
+            "{}: {e} (run `fourier-ao reference update{}`)",
+            path.display(),
+            if quick { " --quick" } else { "" }
+        ))
+    })?;
+    let refs =
+        from_csv(&text).map_err(|e| super::input_error(format!("{}: {e}", path.display())))?;
+    let fresh: Vec<PointSummary> = results
+        .values()
+        .flat_map(|r| r.summary.iter().cloned())
+        .collect();
     let cmp = compare(&refs, &fresh);
     let ok = print_comparisons(&cmp);
     let failed = cmp.iter().filter(|c| !c.pass()).count();
-    eprintln!("--check: {} of {} quantities within tolerance{}", cmp.len() - failed, cmp.len(), if ok { "" } else { " — FAILED" });
+    eprintln!(
+        "--check: {} of {} quantities within tolerance{}",
+        cmp.len() - failed,
+        cmp.len(),
+        if ok { "" } else { " — FAILED" }
+    );
     Ok(ok && !cmp.is_empty())
 }
 
@@ -64,11 +86,16 @@ pub struct ReferenceArgs {
 
 pub fn reference(a: &ReferenceArgs, opts: &RunOptions, quick: bool) -> anyhow::Result<()> {
     if a.action != "update" {
-        return Err(super::input_error(format!("unknown reference action '{}'; use `reference update`", a.action)));
+        return Err(super::input_error(format!(
+            "unknown reference action '{}'; use `reference update`",
+            a.action
+        )));
     }
     if a.fast {
-        let text = std::fs::read_to_string(FAST_TOML).map_err(|e| super::input_error(format!("{FAST_TOML}: {e}")))?;
-        let plan = Plan::from_toml(&text, FAST_TOML, false, None).map_err(|e| super::input_error(e.to_string()))?;
+        let text = std::fs::read_to_string(FAST_TOML)
+            .map_err(|e| super::input_error(format!("{FAST_TOML}: {e}")))?;
+        let plan = Plan::from_toml(&text, FAST_TOML, false, None)
+            .map_err(|e| super::input_error(e.to_string()))?;
         let records = run_plan(&plan, opts)?;
         let rows = rows_of(&summarise(&records));
         write_atomic(Path::new(FAST_REFERENCE), to_csv(&rows).as_bytes())?;
@@ -76,15 +103,36 @@ pub fn reference(a: &ReferenceArgs, opts: &RunOptions, quick: bool) -> anyhow::R
         return Ok(());
     }
     let mut rows = Vec::new();
-    let mut prov = format!("# Provenance of reference{}.csv\ngit_commit = {:?}\nmodel_version = {:?}\n\n", if quick { "-quick" } else { "" }, git_commit(), fourier_ao::experiment::run::MODEL_VERSION);
-    for item in ITEMS.iter().filter(|i| !matches!(i.id, "table1" | "fig-ops")) {
+    let mut prov = format!(
+        "# Provenance of reference{}.csv\ngit_commit = {:?}\nmodel_version = {:?}\n\n",
+        if quick { "-quick" } else { "" },
+        git_commit(),
+        fourier_ao::experiment::run::MODEL_VERSION
+    );
+    for item in ITEMS
+        .iter()
+        .filter(|i| !matches!(i.id, "table1" | "fig-ops"))
+    {
         let r = run_item(item, opts, quick)?;
         rows.extend(rows_of(&r.summary));
-        prov.push_str(&format!("[{}]\nfile = {:?}\nseeds = {:?}\nfile_hash = \"{:016x}\"\n\n", item.id, item.file, r.plan.seeds, fourier_ao::experiment::run::fnv1a(&[item.text.as_bytes()])));
+        prov.push_str(&format!(
+            "[{}]\nfile = {:?}\nseeds = {:?}\nfile_hash = \"{:016x}\"\n\n",
+            item.id,
+            item.file,
+            r.plan.seeds,
+            fourier_ao::experiment::run::fnv1a(&[item.text.as_bytes()])
+        ));
     }
     let path = reference_path(quick);
     write_atomic(&path, to_csv(&rows).as_bytes())?;
-    write_atomic(&path.with_file_name(if quick { "provenance-quick.toml" } else { "provenance.toml" }), prov.as_bytes())?;
+    write_atomic(
+        &path.with_file_name(if quick {
+            "provenance-quick.toml"
+        } else {
+            "provenance.toml"
+        }),
+        prov.as_bytes(),
+    )?;
     eprintln!("wrote {}: {} rows", path.display(), rows.len());
     Ok(())
 }

@@ -23,7 +23,11 @@ pub fn input_error(msg: impl Into<String>) -> anyhow::Error {
 }
 
 #[derive(Parser, Debug)]
-#[command(name = "fourier-ao", version, about = "Reproduction harness for Bond et al. 2017, iterative Fourier-domain wave-front reconstruction")]
+#[command(
+    name = "fourier-ao",
+    version,
+    about = "Reproduction harness for Bond et al. 2017, iterative Fourier-domain wave-front reconstruction"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -85,6 +89,12 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Bench(args) => bench::run(args, &cli.out, quick).map(|_| ExitCode::SUCCESS),
         Command::Reference(args) => check::reference(args, &opts, quick).map(|_| ExitCode::SUCCESS),
-        Command::Reproduce(args) => reproduce::run(args, &opts, quick).map(|ok| if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE }),
+        Command::Reproduce(args) => reproduce::run(args, &opts, quick).map(|ok| {
+            if ok {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            }
+        }),
     }
 }

@@ -4,7 +4,9 @@ use super::input_error;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use fourier_ao::io::{npy, write_atomic};
-use fourier_ao::reconstruct::{Extension, FilterKind, FourierConfig, FourierReconstructor, Mmse, ModeRemoval, ReconGrid};
+use fourier_ao::reconstruct::{
+    Extension, FilterKind, FourierConfig, FourierReconstructor, Mmse, ModeRemoval, ReconGrid,
+};
 use ndarray::Array2;
 use std::path::{Path, PathBuf};
 
@@ -88,14 +90,23 @@ pub struct ReconstructArgs {
 
 /// Reads a 2-D array, naming the file in every error.
 fn read_array(path: &Path, what: &str, allow_mask_types: bool) -> anyhow::Result<Array2<f64>> {
-    let bytes = std::fs::read(path).map_err(|e| input_error(format!("{} ({what}): cannot read: {e}", path.display())))?;
-    let arr = npy::parse(&bytes).map_err(|e| input_error(format!("{} ({what}): {e}", path.display())))?;
+    let bytes = std::fs::read(path)
+        .map_err(|e| input_error(format!("{} ({what}): cannot read: {e}", path.display())))?;
+    let arr =
+        npy::parse(&bytes).map_err(|e| input_error(format!("{} ({what}): {e}", path.display())))?;
     let float = matches!(arr.dtype.as_str(), "<f8" | "<f4");
     if !float && !allow_mask_types {
-        return Err(input_error(format!("{} ({what}): dtype '{}' is not float64/float32", path.display(), arr.dtype)));
+        return Err(input_error(format!(
+            "{} ({what}): dtype '{}' is not float64/float32",
+            path.display(),
+            arr.dtype
+        )));
     }
     if let Some(((r, c), v)) = arr.data.indexed_iter().find(|(_, v)| !v.is_finite()) {
-        return Err(input_error(format!("{} ({what}): non-finite value {v} at [row {r}, col {c}]", path.display())));
+        return Err(input_error(format!(
+            "{} ({what}): non-finite value {v} at [row {r}, col {c}]",
+            path.display()
+        )));
     }
     if arr.data.nrows() != arr.data.ncols() {
         return Err(input_error(format!(
@@ -113,7 +124,10 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
     let sy = read_array(&a.slopes_y, "y slopes", false)?;
     let mask = read_array(&a.valid, "valid mask", true)?;
     let nl = sx.nrows();
-    for (arr, path, what) in [(&sy, &a.slopes_y, "y slopes"), (&mask, &a.valid, "valid mask")] {
+    for (arr, path, what) in [
+        (&sy, &a.slopes_y, "y slopes"),
+        (&mask, &a.valid, "valid mask"),
+    ] {
         if arr.dim() != sx.dim() {
             return Err(input_error(format!(
                 "{} ({what}): shape {}×{} differs from the x slopes' {nl}×{nl} ({})",
@@ -125,13 +139,21 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
         }
     }
     let valid = mask.mapv(|v| v != 0.0);
-    let grid = ReconGrid::new(nl, a.window, a.pitch_m, a.pixels_per_lenslet).map_err(|e| input_error(e.to_string()))?;
+    let grid = ReconGrid::new(nl, a.window, a.pitch_m, a.pixels_per_lenslet)
+        .map_err(|e| input_error(e.to_string()))?;
     let mmse = match (a.gamma, a.noise_var, a.r0_m) {
         (None, _, _) if !matches!(a.filter, FilterArg::Antialias) => None,
-        (gamma, Some(noise_var_rad2), Some(r0_m)) => {
-            Some(Mmse { gamma: gamma.unwrap_or(0.0), noise_var_rad2, r0_m, outer_scale_m: a.outer_scale_m })
+        (gamma, Some(noise_var_rad2), Some(r0_m)) => Some(Mmse {
+            gamma: gamma.unwrap_or(0.0),
+            noise_var_rad2,
+            r0_m,
+            outer_scale_m: a.outer_scale_m,
+        }),
+        _ => {
+            return Err(input_error(
+                "--gamma and --filter antialias need --noise-var and --r0-m",
+            ));
         }
-        _ => return Err(input_error("--gamma and --filter antialias need --noise-var and --r0-m")),
     };
     let config = FourierConfig {
         filter: match a.filter {
@@ -145,26 +167,42 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
             ExtensionArg::None => Extension::None,
             ExtensionArg::Hudgin => Extension::Hudgin,
             ExtensionArg::Edge => Extension::Edge,
-            ExtensionArg::Gerchberg => Extension::Gerchberg { iterations: a.iterations },
+            ExtensionArg::Gerchberg => Extension::Gerchberg {
+                iterations: a.iterations,
+            },
         },
         periodic: a.periodic,
-        modes: ModeRemoval { global_waffle: a.waffle_filter, local_waffle: a.waffle_filter, piston: false },
+        modes: ModeRemoval {
+            global_waffle: a.waffle_filter,
+            local_waffle: a.waffle_filter,
+            piston: false,
+        },
         mmse,
         aliasing_gain: 1.0,
     };
-    let r = FourierReconstructor::new(&grid, &valid, &config).map_err(|e| input_error(e.to_string()))?;
+    let r = FourierReconstructor::new(&grid, &valid, &config)
+        .map_err(|e| input_error(e.to_string()))?;
     let mut s = r.make_scratch();
-    let (sx, sy) = (sx.as_standard_layout().to_owned(), sy.as_standard_layout().to_owned());
-    r.reconstruct(sx.as_slice().expect("standard layout"), sy.as_slice().expect("standard layout"), &mut s);
+    let (sx, sy) = (
+        sx.as_standard_layout().to_owned(),
+        sy.as_standard_layout().to_owned(),
+    );
+    r.reconstruct(
+        sx.as_slice().expect("standard layout"),
+        sy.as_slice().expect("standard layout"),
+        &mut s,
+    );
     let side = r.pupil_side();
     let mut phase = Array2::zeros((side, side));
     r.phase_pupil(&mut s, phase.as_slice_mut().expect("standard layout"));
-    write_atomic(&a.out, &npy::to_bytes(&phase)).with_context(|| format!("writing {}", a.out.display()))?;
+    write_atomic(&a.out, &npy::to_bytes(&phase))
+        .with_context(|| format!("writing {}", a.out.display()))?;
     if let Some(path) = &a.out_grid {
         let n = grid.n();
         let mut g = Array2::zeros((n, n));
         r.phase_grid(&mut s, g.as_slice_mut().expect("standard layout"));
-        write_atomic(path, &npy::to_bytes(&g)).with_context(|| format!("writing {}", path.display()))?;
+        write_atomic(path, &npy::to_bytes(&g))
+            .with_context(|| format!("writing {}", path.display()))?;
     }
     eprintln!(
         "reconstructed {nl}×{nl} slopes ({} valid) on a {}×{} grid → {} ({side}×{side} px)",

@@ -47,31 +47,48 @@ pub struct OpsQuick {
 }
 
 pub fn ops_spec(item: &Item, quick: bool) -> anyhow::Result<OpsSpec> {
-    let mut s: OpsSpec = toml::from_str(item.text).map_err(|e| input_error(format!("{}: {}", item.file, e.to_string().replace('\n', " | "))))?;
-    if quick {
-        if let Some(q) = &s.quick {
-            if let Some(n) = &q.n_lenslets {
-                s.n_lenslets = n.clone();
-            }
-            if let Some(f) = q.frames {
-                s.frames = f;
-            }
+    let mut s: OpsSpec = toml::from_str(item.text).map_err(|e| {
+        input_error(format!(
+            "{}: {}",
+            item.file,
+            e.to_string().replace('\n', " | ")
+        ))
+    })?;
+    if quick && let Some(q) = &s.quick {
+        if let Some(n) = &q.n_lenslets {
+            s.n_lenslets = n.clone();
+        }
+        if let Some(f) = q.frames {
+            s.frames = f;
         }
     }
     if s.n_lenslets.iter().any(|&n| n < 2) || s.frames == 0 {
-        return Err(input_error(format!("{}: n_lenslets must be ≥ 2 and frames ≥ 1", item.file)));
+        return Err(input_error(format!(
+            "{}: n_lenslets must be ≥ 2 and frames ≥ 1",
+            item.file
+        )));
     }
     Ok(s)
 }
 
 /// Runs one experiment item and writes its tables.
 pub fn run_item(item: &Item, opts: &RunOptions, quick: bool) -> anyhow::Result<ExperimentResult> {
-    let plan = Plan::from_toml(item.text, item.file, quick, None).map_err(|e| input_error(e.to_string()))?;
+    let plan = Plan::from_toml(item.text, item.file, quick, None)
+        .map_err(|e| input_error(e.to_string()))?;
     let t0 = Instant::now();
     let records = run_plan(&plan, opts)?;
     let summary = write_experiment_tables(&plan, &records, &opts.out_dir)?;
-    eprintln!("  {:<20} {:>4} jobs {:>7.1} s", plan.name, records.len(), t0.elapsed().as_secs_f64());
-    Ok(ExperimentResult { plan, records, summary })
+    eprintln!(
+        "  {:<20} {:>4} jobs {:>7.1} s",
+        plan.name,
+        records.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(ExperimentResult {
+        plan,
+        records,
+        summary,
+    })
 }
 
 pub fn run(a: &ReproduceArgs, opts: &RunOptions, quick: bool) -> anyhow::Result<bool> {
@@ -92,17 +109,31 @@ pub fn run(a: &ReproduceArgs, opts: &RunOptions, quick: bool) -> anyhow::Result<
     for item in items {
         match item.id {
             "table1" => {
-                let plan = Plan::from_toml(item.text, item.file, quick, None).map_err(|e| input_error(e.to_string()))?;
+                let plan = Plan::from_toml(item.text, item.file, quick, None)
+                    .map_err(|e| input_error(e.to_string()))?;
                 report::table1(&plan, dir, &opts.out_dir)?;
             }
             "fig-ops" => {
                 let spec = ops_spec(item, quick)?;
                 let t = Instant::now();
                 eprintln!("  {}: {}", spec.name, spec.description);
-                let rows = bench_all(&spec.n_lenslets, &spec.iterations, spec.frames, spec.mvm_exact_max_lenslets);
-                write_frame(&mut bench_frame(&rows)?, &opts.out_dir.join("tables").join("bench"))?;
+                let rows = bench_all(
+                    &spec.n_lenslets,
+                    &spec.iterations,
+                    spec.frames,
+                    spec.mvm_exact_max_lenslets,
+                );
+                write_frame(
+                    &mut bench_frame(&rows)?,
+                    &opts.out_dir.join("tables").join("bench"),
+                )?;
                 figures::fig_ops(&rows, dir)?;
-                eprintln!("  {:<20} {:>4} rows {:>7.1} s", "fig-ops", rows.len(), t.elapsed().as_secs_f64());
+                eprintln!(
+                    "  {:<20} {:>4} rows {:>7.1} s",
+                    "fig-ops",
+                    rows.len(),
+                    t.elapsed().as_secs_f64()
+                );
             }
             id => {
                 let r = run_item(item, opts, quick)?;
@@ -123,9 +154,19 @@ pub fn run(a: &ReproduceArgs, opts: &RunOptions, quick: bool) -> anyhow::Result<
     }
     report::paper_numbers(&results, &opts.out_dir)?;
     if a.id == "all" {
-        report::readme(&results, dir, &opts.out_dir, quick, t0.elapsed().as_secs_f64())?;
+        report::readme(
+            &results,
+            dir,
+            &opts.out_dir,
+            quick,
+            t0.elapsed().as_secs_f64(),
+        )?;
     }
     eprintln!("reproduce {}: {:.1} s", a.id, t0.elapsed().as_secs_f64());
-    let ok = if a.check { super::check::check(&results, quick)? } else { true };
+    let ok = if a.check {
+        super::check::check(&results, quick)?
+    } else {
+        true
+    };
     Ok(ok)
 }

@@ -18,8 +18,10 @@ pub struct RunArgs {
 
 /// Loads and validates an experiment file; errors are input errors (exit 2).
 pub fn load_plan(file: &std::path::Path, quick: bool, seeds: Option<u64>) -> anyhow::Result<Plan> {
-    let text = std::fs::read_to_string(file).map_err(|e| input_error(format!("{}: cannot read: {e}", file.display())))?;
-    Plan::from_toml(&text, &file.display().to_string(), quick, seeds).map_err(|e| input_error(e.to_string()))
+    let text = std::fs::read_to_string(file)
+        .map_err(|e| input_error(format!("{}: cannot read: {e}", file.display())))?;
+    Plan::from_toml(&text, &file.display().to_string(), quick, seeds)
+        .map_err(|e| input_error(e.to_string()))
 }
 
 pub fn run(a: &RunArgs, opts: &RunOptions, quick: bool) -> anyhow::Result<()> {
@@ -27,12 +29,24 @@ pub fn run(a: &RunArgs, opts: &RunOptions, quick: bool) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let records = run_plan(&plan, opts)?;
     let summary = write_experiment_tables(&plan, &records, &opts.out_dir)?;
-    eprintln!("{}: {} jobs in {:.1} s", plan.name, records.len(), t0.elapsed().as_secs_f64());
-    println!("{:<48} {:>8} {:>8} {:>8} {:>10}", "point", "SR_K", "±95%", "Maréchal", "rms [nm]");
+    eprintln!(
+        "{}: {} jobs in {:.1} s",
+        plan.name,
+        records.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    println!(
+        "{:<48} {:>8} {:>8} {:>8} {:>10}",
+        "point", "SR_K", "±95%", "Maréchal", "rms [nm]"
+    );
     for s in &summary {
         println!(
             "{:<48} {:>8.4} {:>8.4} {:>8.4} {:>10.1}",
-            s.label, s.long_strehl.mean, s.long_strehl.ci95, s.marechal.mean, s.residual_rms_nm.mean
+            s.label,
+            s.long_strehl.mean,
+            s.long_strehl.ci95,
+            s.marechal.mean,
+            s.residual_rms_nm.mean
         );
     }
     Ok(())

@@ -44,7 +44,9 @@ pub struct LoopParams {
 pub enum Wfs {
     Diffractive(Box<DiffractiveSh>),
     /// Noise-free geometric SH (the d − d_px difference), optionally with white slope noise.
-    Geometric { noise_rad: f64 },
+    Geometric {
+        noise_rad: f64,
+    },
 }
 
 /// Everything fixed for a run besides the reconstructor: pupil, WFS and camera.
@@ -168,7 +170,13 @@ impl AoSystem {
         let k = 2.0 * PI / self.wfs_wavelength_m;
         b.phase_wfs.zip_mut_with(opd_m, |p, o| *p = o * k);
         match &self.wfs {
-            Wfs::Diffractive(sh) => sh.measure(&b.phase_wfs, rng, b.sh.as_mut().expect("scratch"), &mut b.sx, &mut b.sy),
+            Wfs::Diffractive(sh) => sh.measure(
+                &b.phase_wfs,
+                rng,
+                b.sh.as_mut().expect("scratch"),
+                &mut b.sx,
+                &mut b.sy,
+            ),
             Wfs::Geometric { noise_rad } => {
                 let (sx, sy) = geometric_slopes(&b.phase_wfs, &self.pupil, self.n_lenslets);
                 b.sx.assign(&sx);
@@ -194,7 +202,10 @@ impl AoSystem {
         rng: &mut impl Rng,
         observers: &mut [&mut dyn FrameObserver],
     ) -> Vec<RunOutput> {
-        assert!(params.mode == LoopMode::Open || recons.len() == 1, "closed loop runs one reconstructor");
+        assert!(
+            params.mode == LoopMode::Open || recons.len() == 1,
+            "closed loop runs one reconstructor"
+        );
         assert_eq!(recons.len(), observers.len());
         let npx = self.pupil.nrows();
         let nl = self.n_lenslets;
@@ -231,7 +242,11 @@ impl AoSystem {
         let to_m = 1.0 / k_wfs;
         let mut psd_t: Vec<f64> = Vec::new();
         let mut shared_times = StageTimes::default();
-        let stride = if params.mode == LoopMode::Open { params.frame_stride.max(1) } else { 1 };
+        let stride = if params.mode == LoopMode::Open {
+            params.frame_stride.max(1)
+        } else {
+            1
+        };
         for step in 0..total {
             let t0 = Instant::now();
             atm.opd_m(step * stride, &mut sh.turb);
@@ -262,7 +277,11 @@ impl AoSystem {
                     lane.resid = resid;
                 }
                 let t2 = Instant::now();
-                r.reconstruct(sh.sx.as_slice().expect("std"), sh.sy.as_slice().expect("std"), &mut lane.fs);
+                r.reconstruct(
+                    sh.sx.as_slice().expect("std"),
+                    sh.sy.as_slice().expect("std"),
+                    &mut lane.fs,
+                );
                 r.phase_pupil(&mut lane.fs, lane.recon.as_slice_mut().expect("std"));
                 lane.recon.mapv_inplace(|v| v * to_m);
                 match params.mode {
@@ -369,11 +388,21 @@ impl AoSystem {
     pub fn loop_noise_propagation(
         &self,
         recon: &FourierReconstructor,
-        params: &LoopParams, frames: usize, warmup: usize, rng: &mut impl Rng) -> f64 {
+        params: &LoopParams,
+        frames: usize,
+        warmup: usize,
+        rng: &mut impl Rng,
+    ) -> f64 {
         let npx = self.pupil.nrows();
         let nl = self.n_lenslets;
         let p = npx / nl;
-        let valid_px = Array2::from_shape_fn((npx, npx), |(i, j)| if recon.valid()[[i / p, j / p]] { 1.0 } else { 0.0 });
+        let valid_px = Array2::from_shape_fn((npx, npx), |(i, j)| {
+            if recon.valid()[[i / p, j / p]] {
+                1.0
+            } else {
+                0.0
+            }
+        });
         let mut fs = recon.make_scratch();
         let mut corr = Array2::<f64>::zeros((npx, npx));
         let mut phase = Array2::<f64>::zeros((npx, npx));
@@ -385,7 +414,11 @@ impl AoSystem {
             for v in sx.iter_mut().chain(sy.iter_mut()) {
                 *v += rng.sample::<f64, _>(StandardNormal);
             }
-            recon.reconstruct(sx.as_slice().expect("std"), sy.as_slice().expect("std"), &mut fs);
+            recon.reconstruct(
+                sx.as_slice().expect("std"),
+                sy.as_slice().expect("std"),
+                &mut fs,
+            );
             recon.phase_pupil(&mut fs, phase.as_slice_mut().expect("std"));
             pending.push_back(phase.mapv(|v| v * params.gain));
             if pending.len() >= params.delay_frames.max(1) {

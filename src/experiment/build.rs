@@ -7,7 +7,9 @@ use crate::metrics::PsdEstimator;
 use crate::optics::circular_pupil;
 use crate::optics::photometry::{band_by_name, photons_per_frame};
 use crate::reconstruct::grid::valid_from_pupil;
-use crate::reconstruct::{Extension, FourierConfig, FourierReconstructor, Mmse, ModeRemoval, ReconGrid};
+use crate::reconstruct::{
+    Extension, FourierConfig, FourierReconstructor, Mmse, ModeRemoval, ReconGrid,
+};
 use crate::science::ScienceCamera;
 use crate::wfs::{DiffractiveSh, ShSettings};
 use ndarray::Array2;
@@ -26,14 +28,22 @@ pub fn pitch_m(c: &PointConfig) -> f64 {
 }
 
 pub fn wfs_wavelength_m(c: &PointConfig) -> f64 {
-    band_by_name(&c.system.wfs_band).expect("validated").wavelength_m
+    band_by_name(&c.system.wfs_band)
+        .expect("validated")
+        .wavelength_m
 }
 
 /// Photons per fully illuminated lenslet per frame.
 pub fn photons_per_lenslet(c: &PointConfig) -> f64 {
     let s = &c.system;
     let band = band_by_name(&s.wfs_band).expect("validated");
-    photons_per_frame(&band, s.magnitude, pitch_m(c).powi(2), 1.0 / s.frame_rate_hz, s.throughput)
+    photons_per_frame(
+        &band,
+        s.magnitude,
+        pitch_m(c).powi(2),
+        1.0 / s.frame_rate_hz,
+        s.throughput,
+    )
 }
 
 /// The AO system (pupil, WFS, camera) of a point.
@@ -55,7 +65,9 @@ pub fn build_system(c: &PointConfig) -> AoSystem {
         ))),
         WfsKind::Geometric => Wfs::Geometric { noise_rad: 0.0 },
     };
-    let sci = band_by_name(&s.science_band).expect("validated").wavelength_m;
+    let sci = band_by_name(&s.science_band)
+        .expect("validated")
+        .wavelength_m;
     let dx = pitch_m(c) / s.pixels_per_lenslet as f64;
     AoSystem {
         camera: ScienceCamera::new(&pupil, sci, s.psf_pad),
@@ -78,26 +90,39 @@ pub fn slope_noise_var(c: &PointConfig, system: &AoSystem) -> f64 {
 /// The Fourier reconstructor of a point.
 pub fn build_reconstructor(c: &PointConfig, noise_var_rad2: f64) -> FourierReconstructor {
     let r = &c.reconstructor;
-    let grid = ReconGrid::new(c.system.n_lenslets, r.window, pitch_m(c), c.system.pixels_per_lenslet).expect("validated");
+    let grid = ReconGrid::new(
+        c.system.n_lenslets,
+        r.window,
+        pitch_m(c),
+        c.system.pixels_per_lenslet,
+    )
+    .expect("validated");
     let (_, valid) = pupil_and_valid(c);
     // r0 scales as λ^{6/5}: the filter works in radians at the WFS wavelength.
     let r0_wfs = c.atmosphere.r0_m * (wfs_wavelength_m(c) / c.atmosphere.r0_wavelength_m).powf(1.2);
-    let mmse = (r.gamma > 0.0 || r.filter == crate::reconstruct::FilterKind::Antialias).then_some(Mmse {
-        gamma: r.gamma,
-        noise_var_rad2,
-        r0_m: r0_wfs,
-        outer_scale_m: c.atmosphere.outer_scale_m,
-    });
+    let mmse =
+        (r.gamma > 0.0 || r.filter == crate::reconstruct::FilterKind::Antialias).then_some(Mmse {
+            gamma: r.gamma,
+            noise_var_rad2,
+            r0_m: r0_wfs,
+            outer_scale_m: c.atmosphere.outer_scale_m,
+        });
     let config = FourierConfig {
         filter: r.filter,
         extension: match r.extension {
             ExtensionName::None => Extension::None,
             ExtensionName::Hudgin => Extension::Hudgin,
             ExtensionName::Edge => Extension::Edge,
-            ExtensionName::Gerchberg => Extension::Gerchberg { iterations: r.iterations },
+            ExtensionName::Gerchberg => Extension::Gerchberg {
+                iterations: r.iterations,
+            },
         },
         periodic: r.periodic,
-        modes: ModeRemoval { global_waffle: r.global_waffle, local_waffle: r.local_waffle, piston: false },
+        modes: ModeRemoval {
+            global_waffle: r.global_waffle,
+            local_waffle: r.local_waffle,
+            piston: false,
+        },
         mmse,
         aliasing_gain: r.aliasing_gain,
     };
@@ -108,12 +133,23 @@ pub fn build_reconstructor(c: &PointConfig, noise_var_rad2: f64) -> FourierRecon
 pub fn build_atmosphere(c: &PointConfig, steps: usize, rng: &mut impl Rng) -> FrozenFlow {
     let s = &c.system;
     let dx = pitch_m(c) / s.pixels_per_lenslet as f64;
-    FrozenFlow::new(&c.atmosphere, s.n_lenslets * s.pixels_per_lenslet, dx, 1.0 / s.frame_rate_hz, steps, rng)
+    FrozenFlow::new(
+        &c.atmosphere,
+        s.n_lenslets * s.pixels_per_lenslet,
+        dx,
+        1.0 / s.frame_rate_hz,
+        steps,
+        rng,
+    )
 }
 
 /// Atmosphere frames a run advances through.
 pub fn atmosphere_steps(c: &PointConfig) -> usize {
     let l = &c.loop_;
-    let stride = if l.mode == crate::control::LoopMode::Open { l.frame_stride.max(1) } else { 1 };
+    let stride = if l.mode == crate::control::LoopMode::Open {
+        l.frame_stride.max(1)
+    } else {
+        1
+    };
     (l.warmup_frames + l.exposure_frames) * stride + 1
 }

@@ -3,8 +3,8 @@
 
 pub mod build;
 pub mod plan;
-pub mod run;
 pub mod registry;
+pub mod run;
 pub mod spec;
 
 pub use plan::{ConfigError, Plan, Point};

@@ -7,7 +7,9 @@
 //! depends on threads or timing. Open-loop jobs that differ only in their reconstructor share
 //! one simulation (the measurement does not depend on the reconstructor).
 
-use super::build::{atmosphere_steps, build_atmosphere, build_reconstructor, build_system, slope_noise_var};
+use super::build::{
+    atmosphere_steps, build_atmosphere, build_reconstructor, build_system, slope_noise_var,
+};
 use super::plan::Plan;
 use super::spec::PointConfig;
 use crate::control::{FrameObserver, LoopMode, NoObserver, Products, RunOutput};
@@ -73,7 +75,11 @@ pub fn fnv1a(parts: &[&[u8]]) -> u64 {
 
 /// The random stream for `purpose` of `seed` in experiment stream `stream`.
 pub fn stream_rng(stream: &str, purpose: &str, seed: u64) -> ChaCha8Rng {
-    ChaCha8Rng::seed_from_u64(fnv1a(&[stream.as_bytes(), purpose.as_bytes(), &seed.to_le_bytes()]))
+    ChaCha8Rng::seed_from_u64(fnv1a(&[
+        stream.as_bytes(),
+        purpose.as_bytes(),
+        &seed.to_le_bytes(),
+    ]))
 }
 
 /// Configuration text that determines a job's numbers (recording options excluded).
@@ -85,7 +91,15 @@ fn physics_text(c: &PointConfig) -> String {
 }
 
 fn job_hash(plan: &Plan, c: &PointConfig, seed: u64) -> String {
-    format!("{:016x}", fnv1a(&[MODEL_VERSION.as_bytes(), plan.stream.as_bytes(), physics_text(c).as_bytes(), &seed.to_le_bytes()]))
+    format!(
+        "{:016x}",
+        fnv1a(&[
+            MODEL_VERSION.as_bytes(),
+            plan.stream.as_bytes(),
+            physics_text(c).as_bytes(),
+            &seed.to_le_bytes()
+        ])
+    )
 }
 
 fn cache_dir(out: &Path, plan: &Plan) -> PathBuf {
@@ -95,7 +109,11 @@ fn cache_dir(out: &Path, plan: &Plan) -> PathBuf {
 /// Recording path of a job.
 pub fn recording_path(out: &Path, plan: &Plan, point: usize, seed: u64) -> PathBuf {
     let p = &plan.points[point];
-    out.join("recordings").join(&plan.name).join(format!("{:03}-{}-seed{seed:02}.rrd", p.index, p.slug()))
+    out.join("recordings").join(&plan.name).join(format!(
+        "{:03}-{}-seed{seed:02}.rrd",
+        p.index,
+        p.slug()
+    ))
 }
 
 fn load_cached(path: &Path, want_psf: bool) -> Option<JobRecord> {
@@ -125,9 +143,19 @@ fn point_etas(plan: &Plan, out: &Path) -> anyhow::Result<Vec<Option<f64>>> {
                 return Ok(None);
             }
             let c = &p.config;
-            let key = fnv1a(&[MODEL_VERSION.as_bytes(), b"eta", serde_json::to_string(&(&c.system, &c.reconstructor))?.as_bytes()]);
-            let path = out.join("cache").join("eta").join(format!("{key:016x}.json"));
-            if let Some(v) = std::fs::read_to_string(&path).ok().and_then(|t| t.trim().parse::<f64>().ok()) {
+            let key = fnv1a(&[
+                MODEL_VERSION.as_bytes(),
+                b"eta",
+                serde_json::to_string(&(&c.system, &c.reconstructor))?.as_bytes(),
+            ]);
+            let path = out
+                .join("cache")
+                .join("eta")
+                .join(format!("{key:016x}.json"));
+            if let Some(v) = std::fs::read_to_string(&path)
+                .ok()
+                .and_then(|t| t.trim().parse::<f64>().ok())
+            {
                 return Ok(Some(v));
             }
             let system = build_system(c);
@@ -146,7 +174,11 @@ fn groups(plan: &Plan) -> Vec<Vec<(usize, u64)>> {
         for p in &plan.points {
             let c = &p.config;
             if c.loop_.mode == LoopMode::Open {
-                let key = format!("{seed}|{}", serde_json::to_string(&(&c.system, &c.atmosphere, &c.loop_)).expect("serialisable"));
+                let key = format!(
+                    "{seed}|{}",
+                    serde_json::to_string(&(&c.system, &c.atmosphere, &c.loop_))
+                        .expect("serialisable")
+                );
                 if let Some(g) = groups.iter_mut().find(|(k, _)| *k == key) {
                     g.1.push((p.index, seed));
                     continue;
@@ -162,7 +194,9 @@ fn groups(plan: &Plan) -> Vec<Vec<(usize, u64)>> {
 
 /// Runs every job of `plan` (or loads it from the cache); records in (point, seed) order.
 pub fn run_plan(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Vec<JobRecord>> {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(opts.threads.unwrap_or(0)).build()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads.unwrap_or(0))
+        .build()?;
     pool.install(|| run_in_pool(plan, opts))
 }
 
@@ -170,11 +204,17 @@ fn run_in_pool(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Vec<JobRecord>>
     let etas = point_etas(plan, &opts.out_dir)?;
     let groups = groups(plan);
     let n_jobs: usize = groups.iter().map(|g| g.len()).sum();
-    let pb = if opts.progress { ProgressBar::new(n_jobs as u64) } else { ProgressBar::hidden() };
+    let pb = if opts.progress {
+        ProgressBar::new(n_jobs as u64)
+    } else {
+        ProgressBar::hidden()
+    };
     pb.set_style(
-        ProgressStyle::with_template("{prefix:>18} [{bar:30}] {pos}/{len} jobs, {elapsed} elapsed, ETA {eta}")
-            .expect("template")
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{prefix:>18} [{bar:30}] {pos}/{len} jobs, {elapsed} elapsed, ETA {eta}",
+        )
+        .expect("template")
+        .progress_chars("=> "),
     );
     pb.set_prefix(plan.name.clone());
     let results: Vec<anyhow::Result<Vec<JobRecord>>> = groups
@@ -194,7 +234,12 @@ fn run_in_pool(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Vec<JobRecord>>
     Ok(records)
 }
 
-fn run_group(plan: &Plan, group: &[(usize, u64)], etas: &[Option<f64>], opts: &RunOptions) -> anyhow::Result<Vec<JobRecord>> {
+fn run_group(
+    plan: &Plan,
+    group: &[(usize, u64)],
+    etas: &[Option<f64>],
+    opts: &RunOptions,
+) -> anyhow::Result<Vec<JobRecord>> {
     let dir = cache_dir(&opts.out_dir, plan);
     let mut done = Vec::new();
     let mut todo = Vec::new();
@@ -216,8 +261,15 @@ fn run_group(plan: &Plan, group: &[(usize, u64)], etas: &[Option<f64>], opts: &R
     let c0 = &plan.points[todo[0].0].config;
     let system = build_system(c0);
     let noise_var = slope_noise_var(c0, &system);
-    let recons: Vec<_> = todo.iter().map(|(p, _, _)| build_reconstructor(&plan.points[*p].config, noise_var)).collect();
-    let mut atm = build_atmosphere(c0, atmosphere_steps(c0), &mut stream_rng(&plan.stream, "atmosphere", seed));
+    let recons: Vec<_> = todo
+        .iter()
+        .map(|(p, _, _)| build_reconstructor(&plan.points[*p].config, noise_var))
+        .collect();
+    let mut atm = build_atmosphere(
+        c0,
+        atmosphere_steps(c0),
+        &mut stream_rng(&plan.stream, "atmosphere", seed),
+    );
     let mut rng = stream_rng(&plan.stream, "wfs-noise", seed);
     let mut recorders = Vec::new();
     for (p, s, _) in &todo {
@@ -231,17 +283,31 @@ fn run_group(plan: &Plan, group: &[(usize, u64)], etas: &[Option<f64>], opts: &R
             None => observers.push(n),
         }
     }
-    let products = Products { psf: c0.outputs.psf, psd: c0.outputs.psd, snapshot: c0.outputs.snapshot };
+    let products = Products {
+        psf: c0.outputs.psf,
+        psd: c0.outputs.psd,
+        snapshot: c0.outputs.snapshot,
+    };
     let recon_refs: Vec<_> = recons.iter().collect();
-    let outputs = system.run(&recon_refs, &mut atm, &c0.loop_.params(), products, &mut rng, &mut observers);
+    let outputs = system.run(
+        &recon_refs,
+        &mut atm,
+        &c0.loop_.params(),
+        products,
+        &mut rng,
+        &mut observers,
+    );
     drop(observers);
     let share = t0.elapsed().as_secs_f64() / todo.len() as f64;
-    for ((((point, seed, path), mut output), recon), recorder) in todo.into_iter().zip(outputs).zip(&recons).zip(recorders) {
+    for ((((point, seed, path), mut output), recon), recorder) in
+        todo.into_iter().zip(outputs).zip(&recons).zip(recorders)
+    {
         let pt = &plan.points[point];
-        let eta_loop = (pt.config.outputs.loop_eta && pt.config.loop_.mode == LoopMode::Closed).then(|| {
-            let mut r = stream_rng(&plan.stream, "loop-noise", seed);
-            system.loop_noise_propagation(recon, &pt.config.loop_.params(), 70, 30, &mut r)
-        });
+        let eta_loop = (pt.config.outputs.loop_eta && pt.config.loop_.mode == LoopMode::Closed)
+            .then(|| {
+                let mut r = stream_rng(&plan.stream, "loop-noise", seed);
+                system.loop_noise_propagation(recon, &pt.config.loop_.params(), 70, 30, &mut r)
+            });
         let psf = output.psf.take();
         if let Some(rec) = recorder {
             rec.finish(&output, psf.as_ref())?;
@@ -282,16 +348,32 @@ mod rec {
         }
     }
 
-    pub fn open(plan: &Plan, point: usize, seed: u64, opts: &RunOptions) -> anyhow::Result<Option<Recorder>> {
+    pub fn open(
+        plan: &Plan,
+        point: usize,
+        seed: u64,
+        opts: &RunOptions,
+    ) -> anyhow::Result<Option<Recorder>> {
         let c = &plan.points[point].config;
         if !(opts.rerun && c.outputs.rerun) {
             return Ok(None);
         }
         let path = recording_path(&opts.out_dir, plan, point, seed);
         let id = format!("{}-{:03}-seed{seed:02}", plan.name, point);
-        let name = format!("{} / {} / seed {seed}", plan.name, plan.points[point].label());
+        let name = format!(
+            "{} / {} / seed {seed}",
+            plan.name,
+            plan.points[point].label()
+        );
         let grid_n = c.system.n_lenslets + 2 * c.reconstructor.window;
-        Ok(Some(Recorder(JobRecorder::create(&path, &id, &name, c.outputs.log_every, c.system.n_lenslets, grid_n)?)))
+        Ok(Some(Recorder(JobRecorder::create(
+            &path,
+            &id,
+            &name,
+            c.outputs.log_every,
+            c.system.n_lenslets,
+            grid_n,
+        )?)))
     }
 }
 

@@ -124,7 +124,14 @@ pub struct LoopSpec {
 
 impl Default for LoopSpec {
     fn default() -> Self {
-        Self { mode: LoopMode::Closed, gain: 0.5, delay_frames: 1, warmup_frames: 50, exposure_frames: 200, frame_stride: 1 }
+        Self {
+            mode: LoopMode::Closed,
+            gain: 0.5,
+            delay_frames: 1,
+            warmup_frames: 50,
+            exposure_frames: 200,
+            frame_stride: 1,
+        }
     }
 }
 
@@ -163,7 +170,15 @@ pub struct OutputSpec {
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        Self { rerun: true, log_every: 25, psf: false, psd: false, eta: false, loop_eta: false, snapshot: false }
+        Self {
+            rerun: true,
+            log_every: 25,
+            psf: false,
+            psd: false,
+            eta: false,
+            loop_eta: false,
+            snapshot: false,
+        }
     }
 }
 
@@ -178,7 +193,11 @@ pub struct QuickSpec {
 
 impl Default for QuickSpec {
     fn default() -> Self {
-        Self { seeds: Some(2), warmup_frames: Some(20), exposure_frames: Some(40) }
+        Self {
+            seeds: Some(2),
+            warmup_frames: Some(20),
+            exposure_frames: Some(40),
+        }
     }
 }
 

@@ -22,7 +22,12 @@ pub struct ExperimentResult {
 
 impl ExperimentResult {
     /// Summaries of `case` (and window / periodic where given), sorted by iterations.
-    pub fn select(&self, case: &str, window: Option<usize>, periodic: Option<bool>) -> Vec<&PointSummary> {
+    pub fn select(
+        &self,
+        case: &str,
+        window: Option<usize>,
+        periodic: Option<bool>,
+    ) -> Vec<&PointSummary> {
         let mut v: Vec<&PointSummary> = self
             .summary
             .iter()
@@ -40,7 +45,12 @@ impl ExperimentResult {
     }
 }
 
-fn stat_curve(label: &str, color: plotters::style::RGBColor, pts: &[&PointSummary], f: impl Fn(&PointSummary) -> Option<Stat>) -> Curve {
+fn stat_curve(
+    label: &str,
+    color: plotters::style::RGBColor,
+    pts: &[&PointSummary],
+    f: impl Fn(&PointSummary) -> Option<Stat>,
+) -> Curve {
     let mut c = Curve::new(label, color);
     for s in pts {
         if let Some(st) = f(s) {
@@ -67,32 +77,75 @@ fn seeds_note(r: &ExperimentResult) -> String {
 }
 
 /// Strehl-vs-iteration figure (open or closed loop), one panel per window.
-fn strehl_vs_iteration(r: &ExperimentResult, stem: &Path, title: &str, closed: bool) -> anyhow::Result<()> {
+fn strehl_vs_iteration(
+    r: &ExperimentResult,
+    stem: &Path,
+    title: &str,
+    closed: bool,
+) -> anyhow::Result<()> {
     let first = &r.records[0].config;
     let wfs = wfs_wavelength_m(first);
-    let sci = band_by_name(&first.system.science_band).expect("validated").wavelength_m;
+    let sci = band_by_name(&first.system.science_band)
+        .expect("validated")
+        .wavelength_m;
     let none = r.select("none", None, None).first().map(|s| s.long_strehl);
+    let none_p = r
+        .select("none + periodic", None, None)
+        .first()
+        .map(|s| s.long_strehl);
     let mut panels = Vec::new();
     for w in [3usize, 6] {
         let gp = r.select("gerchberg", Some(w), Some(true));
         let gn = r.select("gerchberg", Some(w), Some(false));
-        let max_it = gp.iter().chain(&gn).map(|s| s.first.config.reconstructor.iterations).max().unwrap_or(10) as f64;
+        let max_it = gp
+            .iter()
+            .chain(&gn)
+            .map(|s| s.first.config.reconstructor.iterations)
+            .max()
+            .unwrap_or(10) as f64;
         let mut p = Panel {
             title: format!("window n = {w} ({})", seeds_note(r)),
             x_label: "Gerchberg iterations".into(),
             y_label: "K-band Strehl (long exposure)".into(),
             ..Panel::default()
         };
-        p.curves.push(stat_curve("Gerchberg + periodic", PALETTE[0], &gp, |s| Some(s.long_strehl)));
-        p.curves.push(stat_curve("Gerchberg, no periodic", PALETTE[1], &gn, |s| Some(s.long_strehl)));
+        p.curves
+            .push(stat_curve("Gerchberg + periodic", PALETTE[0], &gp, |s| {
+                Some(s.long_strehl)
+            }));
+        p.curves
+            .push(stat_curve("Gerchberg, no periodic", PALETTE[1], &gn, |s| {
+                Some(s.long_strehl)
+            }));
         if let Some(h) = r.select("hudgin", Some(w), None).first() {
-            p.curves.push(flat_curve("Hudgin extension", PALETTE[2], h.long_strehl, max_it));
+            p.curves.push(flat_curve(
+                "Hudgin extension",
+                PALETTE[2],
+                h.long_strehl,
+                max_it,
+            ));
         }
         if let Some(st) = none {
-            p.curves.push(flat_curve("no extension, no window", PALETTE[3], st, max_it));
+            p.curves.push(flat_curve(
+                "no extension, no window",
+                PALETTE[3],
+                st,
+                max_it,
+            ));
+        }
+        if let Some(st) = none_p {
+            p.curves.push(flat_curve(
+                "no window, periodic condition",
+                PALETTE[4],
+                st,
+                max_it,
+            ));
         }
         let budget = if closed {
-            let g2 = gn.iter().find(|s| s.first.config.reconstructor.iterations == 2).or(gn.first());
+            let g2 = gn
+                .iter()
+                .find(|s| s.first.config.reconstructor.iterations == 2)
+                .or(gn.first());
             let eta = g2.and_then(|s| s.eta).unwrap_or(1.0);
             closed_loop_budget(
                 &first.atmosphere,
@@ -106,50 +159,128 @@ fn strehl_vs_iteration(r: &ExperimentResult, stem: &Path, title: &str, closed: b
         } else {
             open_loop_budget(&first.atmosphere, pitch_m(first), wfs)
         };
-        let what = if closed { "fitting+aliasing+servo+noise" } else { "fitting+aliasing" };
+        let what = if closed {
+            "fitting+aliasing+servo+noise"
+        } else {
+            "fitting+aliasing"
+        };
         // Zoom on the extensions; the no-extension reference is off-scale when far below (its value is in the legend).
-        let lo = p.curves.iter().take(3).flat_map(|c| c.points.iter().map(|q| q.1)).fold(1.0f64, f64::min);
-        p.y_range = Some(((lo - 0.03).max(0.0), 1.0));
-        p.hlines.push((format!("Maréchal, {what}: {:.3}", budget.strehl(wfs, sci)), budget.strehl(wfs, sci), PALETTE[6]));
+        let lo = p
+            .curves
+            .iter()
+            .take(3)
+            .flat_map(|c| c.points.iter().map(|q| q.1))
+            .fold(1.0f64, f64::min);
+        let y0 = (lo - 0.03).max(0.0);
+        p.y_range = Some((y0, 1.0));
+        for c in p.curves.iter_mut().skip(3) {
+            if c.points.iter().all(|q| q.1 < y0) {
+                c.points.clear();
+                c.band.clear();
+                c.label.push_str(" — below the axis");
+            }
+        }
+        p.hlines.push((
+            format!("Maréchal, {what}: {:.3}", budget.strehl(wfs, sci)),
+            budget.strehl(wfs, sci),
+            PALETTE[6],
+        ));
         panels.push(p);
     }
     line_figure(stem, title, &panels, (760, 560))
 }
 
 pub fn fig_ol_strehl(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
-    strehl_vs_iteration(r, &dir.join("fig-ol-strehl"), "Open loop: K-band Strehl vs Gerchberg iteration", false)
+    strehl_vs_iteration(
+        r,
+        &dir.join("fig-ol-strehl"),
+        "Open loop: K-band Strehl vs Gerchberg iteration",
+        false,
+    )
 }
 
 pub fn fig_cl_strehl(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
-    strehl_vs_iteration(r, &dir.join("fig-cl-strehl"), "Closed loop: K-band Strehl vs Gerchberg iteration", true)
+    strehl_vs_iteration(
+        r,
+        &dir.join("fig-cl-strehl"),
+        "Closed loop: K-band Strehl vs Gerchberg iteration",
+        true,
+    )
 }
 
-fn noise_vs_iteration(r: &ExperimentResult, stem: &Path, title: &str, closed: bool) -> anyhow::Result<()> {
+fn noise_vs_iteration(
+    r: &ExperimentResult,
+    stem: &Path,
+    title: &str,
+    closed: bool,
+) -> anyhow::Result<()> {
     let mut panels = Vec::new();
     for w in [3usize, 6] {
         let gp = r.select("gerchberg", Some(w), Some(true));
         let gn = r.select("gerchberg", Some(w), Some(false));
-        let max_it = gp.iter().chain(&gn).map(|s| s.first.config.reconstructor.iterations).max().unwrap_or(10) as f64;
-        let exact = |s: &PointSummary| s.eta.map(|e| Stat { mean: e, std: 0.0, ci95: 0.0, n: 1 });
+        let max_it = gp
+            .iter()
+            .chain(&gn)
+            .map(|s| s.first.config.reconstructor.iterations)
+            .max()
+            .unwrap_or(10) as f64;
+        let exact = |s: &PointSummary| {
+            s.eta.map(|e| Stat {
+                mean: e,
+                std: 0.0,
+                ci95: 0.0,
+                n: 1,
+            })
+        };
         let mut p = Panel {
             title: format!("window n = {w}"),
             x_label: "Gerchberg iterations".into(),
-            y_label: if closed { "noise propagation through the loop".into() } else { "noise-propagation coefficient η".into() },
+            y_label: if closed {
+                "noise propagation through the loop".into()
+            } else {
+                "noise-propagation coefficient η".into()
+            },
             ..Panel::default()
         };
         if closed {
             p.title = format!("window n = {w} ({})", seeds_note(r));
-            p.curves.push(stat_curve("Gerchberg + periodic (loop)", PALETTE[0], &gp, |s| s.eta_loop));
-            p.curves.push(stat_curve("Gerchberg, no periodic (loop)", PALETTE[1], &gn, |s| s.eta_loop));
-            if let Some(st) = r.select("hudgin", Some(w), None).first().and_then(|h| h.eta_loop) {
-                p.curves.push(flat_curve("Hudgin extension (loop)", PALETTE[2], st, max_it));
+            p.curves.push(stat_curve(
+                "Gerchberg + periodic (loop)",
+                PALETTE[0],
+                &gp,
+                |s| s.eta_loop,
+            ));
+            p.curves.push(stat_curve(
+                "Gerchberg, no periodic (loop)",
+                PALETTE[1],
+                &gn,
+                |s| s.eta_loop,
+            ));
+            if let Some(st) = r
+                .select("hudgin", Some(w), None)
+                .first()
+                .and_then(|h| h.eta_loop)
+            {
+                p.curves.push(flat_curve(
+                    "Hudgin extension (loop)",
+                    PALETTE[2],
+                    st,
+                    max_it,
+                ));
             }
         } else {
             p.title = format!("window n = {w} (exact, impulse responses)");
-            p.curves.push(stat_curve("Gerchberg + periodic", PALETTE[0], &gp, exact));
-            p.curves.push(stat_curve("Gerchberg, no periodic", PALETTE[1], &gn, exact));
-            if let Some(st) = r.select("hudgin", Some(w), None).first().and_then(|h| exact(h)) {
-                p.curves.push(flat_curve("Hudgin extension", PALETTE[2], st, max_it));
+            p.curves
+                .push(stat_curve("Gerchberg + periodic", PALETTE[0], &gp, exact));
+            p.curves
+                .push(stat_curve("Gerchberg, no periodic", PALETTE[1], &gn, exact));
+            if let Some(st) = r
+                .select("hudgin", Some(w), None)
+                .first()
+                .and_then(|h| exact(h))
+            {
+                p.curves
+                    .push(flat_curve("Hudgin extension", PALETTE[2], st, max_it));
             }
         }
         panels.push(p);
@@ -158,7 +289,12 @@ fn noise_vs_iteration(r: &ExperimentResult, stem: &Path, title: &str, closed: bo
 }
 
 pub fn fig_ol_noise(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
-    noise_vs_iteration(r, &dir.join("fig-ol-noise"), "Open loop: noise propagation (Zou & Rolland) vs Gerchberg iteration", false)
+    noise_vs_iteration(
+        r,
+        &dir.join("fig-ol-noise"),
+        "Open loop: noise propagation (Zou & Rolland) vs Gerchberg iteration",
+        false,
+    )
 }
 
 pub fn fig_cl_noise(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
@@ -170,8 +306,11 @@ pub fn fig_cl_noise(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
     )
 }
 
+/// Mean points and `(x, low, high)` band of a set of series.
+type MeanBand = (Vec<(f64, f64)>, Vec<(f64, f64, f64)>);
+
 /// Mean and 95 % band over seeds of a per-frequency series.
-fn mean_band(series: &[&Vec<(f64, f64)>]) -> (Vec<(f64, f64)>, Vec<(f64, f64, f64)>) {
+fn mean_band(series: &[&Vec<(f64, f64)>]) -> MeanBand {
     let n = series[0].len();
     let mut pts = Vec::with_capacity(n);
     let mut band = Vec::with_capacity(n);
@@ -194,23 +333,43 @@ pub fn fig_ol_psd(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
         log_y: true,
         ..Panel::default()
     };
-    let turb: Vec<&Vec<(f64, f64)>> = r.records.iter().filter(|x| x.point == 0).map(|x| &x.output.psd_turbulence).collect();
+    let turb: Vec<&Vec<(f64, f64)>> = r
+        .records
+        .iter()
+        .filter(|x| x.point == 0)
+        .map(|x| &x.output.psd_turbulence)
+        .collect();
     let (pts, _) = mean_band(&turb);
     let mut c = Curve::new("turbulence", PALETTE[6]);
     c.points = pts;
     c.markers = false;
     p.curves.push(c);
     for (i, s) in r.summary.iter().enumerate() {
-        let recs: Vec<&Vec<(f64, f64)>> = r.records_of(s.point).iter().map(|x| &x.output.psd_residual).collect();
+        let recs: Vec<&Vec<(f64, f64)>> = r
+            .records_of(s.point)
+            .iter()
+            .map(|x| &x.output.psd_residual)
+            .collect();
         let (pts, band) = mean_band(&recs);
-        let mut c = Curve::new(format!("residual: {} (SR {:.3})", s.case, s.long_strehl.mean), PALETTE[i % 6]);
+        let mut c = Curve::new(
+            format!("residual: {} (SR {:.3})", s.case, s.long_strehl.mean),
+            PALETTE[i % 6],
+        );
         c.points = pts;
         c.band = band;
         c.markers = false;
         p.curves.push(c);
     }
-    p.vlines.push((format!("waffle frequency 1/2d = {:.1} m⁻¹", 0.5 / d), 0.5 / d));
-    line_figure(&dir.join("fig-ol-psd"), "Open loop: turbulent and residual phase PSDs", &[p], (1100, 700))
+    p.vlines.push((
+        format!("waffle frequency 1/2d = {:.1} m⁻¹", 0.5 / d),
+        0.5 / d,
+    ));
+    line_figure(
+        &dir.join("fig-ol-psd"),
+        "Open loop: turbulent and residual phase PSDs",
+        &[p],
+        (1100, 700),
+    )
 }
 
 pub fn fig_cl_stability(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
@@ -225,9 +384,15 @@ pub fn fig_cl_stability(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> 
         let n = recs[0].output.strehl.len();
         // 20-step bins keep the plot readable; the band is the 95 % CI over seeds of the bin mean.
         let bin = 20;
-        let mut c = Curve::new(format!("{} (last 500 steps: {:.3})", s.case, tail_mean(&recs, 500)), PALETTE[i % 6]);
+        let mut c = Curve::new(
+            format!("{} (last 500 steps: {:.3})", s.case, tail_mean(&recs, 500)),
+            PALETTE[i % 6],
+        );
         for b in 0..n / bin {
-            let v: Vec<f64> = recs.iter().map(|x| x.output.strehl[b * bin..(b + 1) * bin].iter().sum::<f64>() / bin as f64).collect();
+            let v: Vec<f64> = recs
+                .iter()
+                .map(|x| x.output.strehl[b * bin..(b + 1) * bin].iter().sum::<f64>() / bin as f64)
+                .collect();
             let st = Stat::of(&v);
             let x = (b * bin + bin / 2) as f64;
             c.points.push((x, st.mean));
@@ -236,7 +401,12 @@ pub fn fig_cl_stability(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> 
         c.markers = false;
         p.curves.push(c);
     }
-    line_figure(&dir.join("fig-cl-stability"), "Closed loop: stability over time (global and local waffle filtered)", &[p], (1200, 650))
+    line_figure(
+        &dir.join("fig-cl-stability"),
+        "Closed loop: stability over time (global and local waffle filtered)",
+        &[p],
+        (1200, 650),
+    )
 }
 
 fn tail_mean(recs: &[&JobRecord], tail: usize) -> f64 {
@@ -280,7 +450,10 @@ pub fn contrast_profile(psf: &Array2<f64>, pad: usize, max_ld: f64) -> Vec<(f64,
             k[b] += 1;
         }
     }
-    (0..bins).filter(|&b| k[b] > 0).map(|b| ((b as f64 + 0.5) / per, s[b] / k[b] as f64)).collect()
+    (0..bins)
+        .filter(|&b| k[b] > 0)
+        .map(|b| ((b as f64 + 0.5) / per, s[b] / k[b] as f64))
+        .collect()
 }
 
 pub fn fig_cl_psf(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
@@ -296,21 +469,37 @@ pub fn fig_cl_psf(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
         ..Panel::default()
     };
     for (i, s) in r.summary.iter().enumerate() {
-        let Some(psf) = mean_psf(r, s.point) else { continue };
+        let Some(psf) = mean_psf(r, s.point) else {
+            continue;
+        };
         let n = psf.nrows();
         let half = (ctrl * pad as f64).round() as usize;
         let c = n / 2;
-        let crop = psf.slice(ndarray::s![c - half..c + half, c - half..c + half]).mapv(|v| v.max(1e-7).log10());
+        let crop = psf
+            .slice(ndarray::s![c - half..c + half, c - half..c + half])
+            .mapv(|v| v.max(1e-7).log10());
         maps.push(Heat {
-            title: format!("{} (SR {:.3} ± {:.3})", s.case, s.long_strehl.mean, s.long_strehl.ci95),
+            title: format!(
+                "{} (SR {:.3} ± {:.3})",
+                s.case, s.long_strehl.mean, s.long_strehl.ci95
+            ),
             image: crop,
-            extent: (-ctrl - 0.5 / pad as f64, ctrl - 0.5 / pad as f64, -ctrl - 0.5 / pad as f64, ctrl - 0.5 / pad as f64),
+            extent: (
+                -ctrl - 0.5 / pad as f64,
+                ctrl - 0.5 / pad as f64,
+                -ctrl - 0.5 / pad as f64,
+                ctrl - 0.5 / pad as f64,
+            ),
             x_label: "x [λ/D]".into(),
             y_label: "y [λ/D]".into(),
         });
         // Per-seed profiles for the band.
-        let per_seed: Vec<Vec<(f64, f64)>> =
-            r.records_of(s.point).iter().filter_map(|x| x.psf.as_ref()).map(|p| contrast_profile(p, pad, 20.0)).collect();
+        let per_seed: Vec<Vec<(f64, f64)>> = r
+            .records_of(s.point)
+            .iter()
+            .filter_map(|x| x.psf.as_ref())
+            .map(|p| contrast_profile(p, pad, 20.0))
+            .collect();
         let refs: Vec<&Vec<(f64, f64)>> = per_seed.iter().collect();
         let (pts, band) = mean_band(&refs);
         let mut cv = Curve::new(s.case.clone(), PALETTE[i % 6]);
@@ -319,8 +508,21 @@ pub fn fig_cl_psf(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
         cv.markers = false;
         prof.curves.push(cv);
     }
-    heat_figure(&dir.join("fig-cl-psf"), "Closed loop: long-exposure K PSFs, corrected region (log10, same scale)", &maps, -6.0, 0.0, "log10 I / I_DL peak", 620)?;
-    line_figure(&dir.join("fig-cl-psf-profile"), "Closed loop: azimuthal contrast profiles", &[prof], (1000, 640))
+    heat_figure(
+        &dir.join("fig-cl-psf"),
+        "Closed loop: long-exposure K PSFs, corrected region (log10, same scale)",
+        &maps,
+        -6.0,
+        0.0,
+        "log10 I / I_DL peak",
+        620,
+    )?;
+    line_figure(
+        &dir.join("fig-cl-psf-profile"),
+        "Closed loop: azimuthal contrast profiles",
+        &[prof],
+        (1000, 640),
+    )
 }
 
 pub fn fig_extended_slopes(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
@@ -328,20 +530,37 @@ pub fn fig_extended_slopes(r: &ExperimentResult, dir: &Path) -> anyhow::Result<(
     let mut lim = 0.0f64;
     for s in &r.summary {
         let rec = r.records_of(s.point)[0];
-        let snap = rec.output.snapshot.as_ref().ok_or_else(|| anyhow::anyhow!("no slope snapshot in {}", s.label))?;
+        let snap = rec
+            .output
+            .snapshot
+            .as_ref()
+            .ok_or_else(|| anyhow::anyhow!("no slope snapshot in {}", s.label))?;
         let n = snap.grid_n;
         let d = pitch_m(&rec.config);
         let img = Array2::from_shape_vec((n, n), snap.extended_x_rad.clone())?;
         let mask_w = (n - snap.n_lenslets) / 2;
         let _ = mask_w;
-        lim = lim.max(snap.measured_x_rad.iter().fold(0.0f64, |a, v| a.max(v.abs())));
+        lim = lim.max(
+            snap.measured_x_rad
+                .iter()
+                .fold(0.0f64, |a, v| a.max(v.abs())),
+        );
         let half = n as f64 * d / 2.0;
         let title = match s.case.as_str() {
             "original" => "original x slopes (zero padded)".to_string(),
             "hudgin" => "Hudgin extension".to_string(),
-            _ => format!("Gerchberg, {} iterations", s.first.config.reconstructor.iterations),
+            _ => format!(
+                "Gerchberg, {} iterations",
+                s.first.config.reconstructor.iterations
+            ),
         };
-        maps.push(Heat { title, image: img, extent: (-half, half, -half, half), x_label: "x [m]".into(), y_label: "y [m]".into() });
+        maps.push(Heat {
+            title,
+            image: img,
+            extent: (-half, half, -half, half),
+            x_label: "x [m]".into(),
+            y_label: "y [m]".into(),
+        });
     }
     heat_figure(
         &dir.join("fig-extended-slopes"),
@@ -360,7 +579,9 @@ pub fn fourier_ops(n: f64, n_iter: f64) -> f64 {
 }
 
 pub fn fig_ops(rows: &[BenchRow], dir: &Path) -> anyhow::Result<()> {
-    let xs: Vec<f64> = (0..=40).map(|k| 10f64.powf(2.0 + 4.0 * k as f64 / 40.0)).collect();
+    let xs: Vec<f64> = (0..=40)
+        .map(|k| 10f64.powf(2.0 + 4.0 * k as f64 / 40.0))
+        .collect();
     let mut a = Panel {
         title: "Eq. 6 vs MVM".into(),
         x_label: "number of modes N".into(),
@@ -376,9 +597,14 @@ pub fn fig_ops(rows: &[BenchRow], dir: &Path) -> anyhow::Result<()> {
         cv
     };
     a.curves.push(curve("MVM, N²", PALETTE[1], &|n| n * n));
-    a.curves.push(curve("FFT, n_iter = 0", PALETTE[0], &|n| fourier_ops(n, 0.0)));
-    a.curves.push(curve("FFT, n_iter = 10", PALETTE[2], &|n| fourier_ops(n, 10.0)));
-    a.vlines.push(("SPHERE-like 40×40 (N = 1600)".into(), 1600.0));
+    a.curves.push(curve("FFT, n_iter = 0", PALETTE[0], &|n| {
+        fourier_ops(n, 0.0)
+    }));
+    a.curves.push(curve("FFT, n_iter = 10", PALETTE[2], &|n| {
+        fourier_ops(n, 10.0)
+    }));
+    a.vlines
+        .push(("SPHERE-like 40×40 (N = 1600)".into(), 1600.0));
     a.vlines.push(("ELT-like 80×80 (N = 6400)".into(), 6400.0));
     let mut b = Panel {
         title: "measured, one core, f64 (median)".into(),
@@ -389,16 +615,33 @@ pub fn fig_ops(rows: &[BenchRow], dir: &Path) -> anyhow::Result<()> {
         ..Panel::default()
     };
     let series = |name: &str, it: usize, c| {
-        let mut cv = Curve::new(if name == "mvm" { "dense MVM (faer)".to_string() } else { format!("{name}, {it} it") }, c);
-        cv.points = rows.iter().filter(|r| r.reconstructor == name && r.iterations == it).map(|r| (r.n_lenslets as f64, r.us_per_frame)).collect();
+        let mut cv = Curve::new(
+            if name == "mvm" {
+                "dense MVM (faer)".to_string()
+            } else {
+                format!("{name}, {it} it")
+            },
+            c,
+        );
+        cv.points = rows
+            .iter()
+            .filter(|r| r.reconstructor == name && r.iterations == it)
+            .map(|r| (r.n_lenslets as f64, r.us_per_frame))
+            .collect();
         cv
     };
     b.curves.push(series("mvm", 0, PALETTE[1]));
     b.curves.push(series("fourier-hudgin", 0, PALETTE[3]));
     for (k, it) in [0usize, 2, 10].iter().enumerate() {
-        b.curves.push(series("fourier-gerchberg", *it, PALETTE[[0, 4, 2][k]]));
+        b.curves
+            .push(series("fourier-gerchberg", *it, PALETTE[[0, 4, 2][k]]));
     }
     b.vlines.push(("40×40".into(), 40.0));
     b.vlines.push(("80×80".into(), 80.0));
-    line_figure(&dir.join("fig-ops"), "Operations and time per frame: Fourier reconstruction vs MVM", &[a, b], (760, 560))
+    line_figure(
+        &dir.join("fig-ops"),
+        "Operations and time per frame: Fourier reconstruction vs MVM",
+        &[a, b],
+        (760, 560),
+    )
 }

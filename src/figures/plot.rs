@@ -15,7 +15,9 @@ static FONT: Once = Once::new();
 pub fn init_font() {
     FONT.call_once(|| {
         let bytes: &'static [u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
-        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).map_err(|_| ()).expect("valid TTF");
+        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+            .map_err(|_| ())
+            .expect("valid TTF");
     });
 }
 
@@ -45,7 +47,14 @@ pub struct Curve {
 
 impl Curve {
     pub fn new(label: impl Into<String>, color: RGBColor) -> Self {
-        Self { label: label.into(), color, points: Vec::new(), band: Vec::new(), dashed: false, markers: true }
+        Self {
+            label: label.into(),
+            color,
+            points: Vec::new(),
+            band: Vec::new(),
+            dashed: false,
+            markers: true,
+        }
     }
 }
 
@@ -81,15 +90,28 @@ fn tick(v: f64, log: bool) -> String {
 }
 
 fn ranges(p: &Panel) -> ((f64, f64), (f64, f64)) {
-    let xs = p.curves.iter().flat_map(|c| c.points.iter().map(|q| q.0)).chain(p.vlines.iter().map(|v| v.1));
+    let xs = p
+        .curves
+        .iter()
+        .flat_map(|c| c.points.iter().map(|q| q.0))
+        .chain(p.vlines.iter().map(|v| v.1));
     let ys = p
         .curves
         .iter()
-        .flat_map(|c| c.points.iter().map(|q| q.1).chain(c.band.iter().flat_map(|b| [b.1, b.2])))
+        .flat_map(|c| {
+            c.points
+                .iter()
+                .map(|q| q.1)
+                .chain(c.band.iter().flat_map(|b| [b.1, b.2]))
+        })
         .chain(p.hlines.iter().map(|h| h.1))
         .filter(|v| v.is_finite() && (!p.log_y || *v > 0.0));
-    let (mut x0, mut x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-    let (mut y0, mut y1) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let (mut x0, mut x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    let (mut y0, mut y1) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
     if !x0.is_finite() {
         (x0, x1) = (0.0, 1.0);
     }
@@ -115,7 +137,10 @@ where
 {
     let ((x0, x1), (y0, y1)) = ranges(p);
     let mut b = ChartBuilder::on(area);
-    b.caption(&p.title, ("sans-serif", 22)).margin(12).x_label_area_size(48).y_label_area_size(72);
+    b.caption(&p.title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(48)
+        .y_label_area_size(72);
     macro_rules! body {
         ($chart:expr) => {{
             let mut chart = $chart;
@@ -134,41 +159,73 @@ where
             for c in &p.curves {
                 if c.band.len() >= 2 {
                     let clip = |v: f64| v.clamp(y0, y1);
-                    let mut poly: Vec<(f64, f64)> = c.band.iter().map(|b| (b.0, clip(b.1))).collect();
+                    let mut poly: Vec<(f64, f64)> =
+                        c.band.iter().map(|b| (b.0, clip(b.1))).collect();
                     poly.extend(c.band.iter().rev().map(|b| (b.0, clip(b.2))));
-                    chart.draw_series(std::iter::once(Polygon::new(poly, c.color.mix(0.18).filled()))).map_err(err)?;
+                    chart
+                        .draw_series(std::iter::once(Polygon::new(
+                            poly,
+                            c.color.mix(0.18).filled(),
+                        )))
+                        .map_err(err)?;
                 }
-                let style = ShapeStyle { color: c.color.to_rgba(), filled: false, stroke_width: 2 };
+                let style = ShapeStyle {
+                    color: c.color.to_rgba(),
+                    filled: false,
+                    stroke_width: 2,
+                };
                 let s = if c.dashed {
                     chart
                         .draw_series(DashedLineSeries::new(c.points.iter().copied(), 8, 5, style))
                         .map_err(err)?
                 } else {
-                    chart.draw_series(LineSeries::new(c.points.iter().copied(), style)).map_err(err)?
+                    chart
+                        .draw_series(LineSeries::new(c.points.iter().copied(), style))
+                        .map_err(err)?
                 };
                 let col = c.color;
-                s.label(c.label.as_str()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
+                s.label(c.label.as_str()).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
+                });
                 if c.markers {
                     chart
-                        .draw_series(c.points.iter().map(|&(x, y)| Circle::new((x, y), 3, c.color.filled())))
+                        .draw_series(
+                            c.points
+                                .iter()
+                                .map(|&(x, y)| Circle::new((x, y), 3, c.color.filled())),
+                        )
                         .map_err(err)?;
                 }
             }
             for (label, y, col) in &p.hlines {
                 let col = *col;
                 chart
-                    .draw_series(DashedLineSeries::new([(x0, *y), (x1, *y)], 4, 4, col.stroke_width(1)))
+                    .draw_series(DashedLineSeries::new(
+                        [(x0, *y), (x1, *y)],
+                        4,
+                        4,
+                        col.stroke_width(1),
+                    ))
                     .map_err(err)?
                     .label(label.as_str())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(1)));
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(1))
+                    });
             }
             for (label, x) in &p.vlines {
                 let grey = RGBColor(120, 120, 120);
                 chart
-                    .draw_series(DashedLineSeries::new([(*x, y0), (*x, y1)], 4, 4, grey.stroke_width(1)))
+                    .draw_series(DashedLineSeries::new(
+                        [(*x, y0), (*x, y1)],
+                        4,
+                        4,
+                        grey.stroke_width(1),
+                    ))
                     .map_err(err)?
                     .label(label.as_str())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], grey.stroke_width(1)));
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], grey.stroke_width(1))
+                    });
             }
             chart
                 .configure_series_labels()
@@ -182,9 +239,18 @@ where
     }
     match (p.log_x, p.log_y) {
         (false, false) => body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?),
-        (true, false) => body!(b.build_cartesian_2d((x0..x1).log_scale(), y0..y1).map_err(err)?),
-        (false, true) => body!(b.build_cartesian_2d(x0..x1, (y0..y1).log_scale()).map_err(err)?),
-        (true, true) => body!(b.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale()).map_err(err)?),
+        (true, false) => body!(
+            b.build_cartesian_2d((x0..x1).log_scale(), y0..y1)
+                .map_err(err)?
+        ),
+        (false, true) => body!(
+            b.build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+                .map_err(err)?
+        ),
+        (true, true) => body!(
+            b.build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+                .map_err(err)?
+        ),
     }
     Ok(())
 }
@@ -237,7 +303,12 @@ impl Painter for Panels<'_> {
 }
 
 /// A figure of panels side by side, PNG + SVG.
-pub fn line_figure(stem: &Path, title: &str, panels: &[Panel], panel_size: (u32, u32)) -> anyhow::Result<()> {
+pub fn line_figure(
+    stem: &Path,
+    title: &str,
+    panels: &[Panel],
+    panel_size: (u32, u32),
+) -> anyhow::Result<()> {
     let size = (panel_size.0 * panels.len() as u32, panel_size.1 + 40);
     save(stem, size, &Panels(title, panels))
 }
@@ -294,7 +365,11 @@ impl Painter for Heats<'_> {
                 .draw_series(m.image.indexed_iter().map(|((i, j), v)| {
                     let x = x0 + j as f64 * dx;
                     let y = y0 + i as f64 * dy;
-                    let c = if v.is_finite() { ViridisRGB::get_color_normalized(norm(*v), 0.0, 1.0) } else { RGBColor(255, 255, 255) };
+                    let c = if v.is_finite() {
+                        ViridisRGB::get_color_normalized(norm(*v), 0.0, 1.0)
+                    } else {
+                        RGBColor(255, 255, 255)
+                    };
                     Rectangle::new([(x, y), (x + dx, y + dy)], c.filled())
                 }))
                 .map_err(err)?;
@@ -318,7 +393,10 @@ impl Painter for Heats<'_> {
         cb.draw_series((0..steps).map(|k| {
             let a = lo + (hi - lo) * k as f64 / steps as f64;
             let b = lo + (hi - lo) * (k + 1) as f64 / steps as f64;
-            Rectangle::new([(0.0, a), (1.0, b)], ViridisRGB::get_color_normalized(k as f64 / steps as f64, 0.0, 1.0).filled())
+            Rectangle::new(
+                [(0.0, a), (1.0, b)],
+                ViridisRGB::get_color_normalized(k as f64 / steps as f64, 0.0, 1.0).filled(),
+            )
         }))
         .map_err(err)?;
         Ok(())
@@ -326,7 +404,25 @@ impl Painter for Heats<'_> {
 }
 
 /// Heat maps side by side on a shared colour scale `[lo, hi]`, with a colour bar labelled `unit`.
-pub fn heat_figure(stem: &Path, title: &str, maps: &[Heat], lo: f64, hi: f64, unit: &str, panel: u32) -> anyhow::Result<()> {
+pub fn heat_figure(
+    stem: &Path,
+    title: &str,
+    maps: &[Heat],
+    lo: f64,
+    hi: f64,
+    unit: &str,
+    panel: u32,
+) -> anyhow::Result<()> {
     let size = (panel * maps.len() as u32 + 110, panel + 40);
-    save(stem, size, &Heats { title, maps, lo, hi, unit })
+    save(
+        stem,
+        size,
+        &Heats {
+            title,
+            maps,
+            lo,
+            hi,
+            unit,
+        },
+    )
 }

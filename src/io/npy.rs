@@ -29,7 +29,10 @@ pub struct NpyArray {
 
 fn header_value<'a>(header: &'a str, key: &str) -> Result<&'a str, NpyError> {
     let pat = format!("'{key}':");
-    let start = header.find(&pat).ok_or_else(|| NpyError::BadHeader(format!("no '{key}' key")))? + pat.len();
+    let start = header
+        .find(&pat)
+        .ok_or_else(|| NpyError::BadHeader(format!("no '{key}' key")))?
+        + pat.len();
     Ok(header[start..].trim_start())
 }
 
@@ -41,8 +44,15 @@ pub fn parse(bytes: &[u8]) -> Result<NpyArray, NpyError> {
     let major = bytes[6];
     let (hlen, hstart) = match major {
         1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
-        2 | 3 if bytes.len() >= 12 => (u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize, 12),
-        _ => return Err(NpyError::BadHeader(format!("unknown format version {major}"))),
+        2 | 3 if bytes.len() >= 12 => (
+            u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize,
+            12,
+        ),
+        _ => {
+            return Err(NpyError::BadHeader(format!(
+                "unknown format version {major}"
+            )));
+        }
     };
     let header = bytes
         .get(hstart..hstart + hlen)
@@ -66,7 +76,10 @@ pub fn parse(bytes: &[u8]) -> Result<NpyArray, NpyError> {
         .split(',')
         .map(str::trim)
         .filter(|s| !s.is_empty())
-        .map(|s| s.parse::<usize>().map_err(|_| NpyError::BadHeader(format!("bad shape entry '{s}'"))))
+        .map(|s| {
+            s.parse::<usize>()
+                .map_err(|_| NpyError::BadHeader(format!("bad shape entry '{s}'")))
+        })
         .collect::<Result<_, _>>()?;
     if shape.len() != 2 {
         return Err(NpyError::NotTwoD(shape));
@@ -84,10 +97,16 @@ pub fn parse(bytes: &[u8]) -> Result<NpyArray, NpyError> {
     };
     let data = &bytes[hstart + hlen..];
     if data.len() < count * size {
-        return Err(NpyError::Truncated { expected: count * size, found: data.len() });
+        return Err(NpyError::Truncated {
+            expected: count * size,
+            found: data.len(),
+        });
     }
     let values: Vec<f64> = data[..count * size].chunks_exact(size).map(conv).collect();
-    Ok(NpyArray { dtype: descr, data: Array2::from_shape_vec((rows, cols), values).expect("shape checked") })
+    Ok(NpyArray {
+        dtype: descr,
+        data: Array2::from_shape_vec((rows, cols), values).expect("shape checked"),
+    })
 }
 
 /// Serialises a 2-D `f64` array as `.npy` (version 1.0, `<f8`, C order).

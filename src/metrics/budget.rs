@@ -40,7 +40,12 @@ pub fn r0_at(atm: &AtmosphereSpec, wavelength_m: f64) -> f64 {
 /// Fitting + aliasing (open loop without noise).
 pub fn open_loop_budget(atm: &AtmosphereSpec, pitch_m: f64, wfs_m: f64) -> Budget {
     let x = (pitch_m / r0_at(atm, wfs_m)).powf(5.0 / 3.0);
-    Budget { fitting: 0.23 * x, aliasing: 0.073 * x, servo: 0.0, noise: 0.0 }
+    Budget {
+        fitting: 0.23 * x,
+        aliasing: 0.073 * x,
+        servo: 0.0,
+        noise: 0.0,
+    }
 }
 
 /// Servo-lag variance (rad² at `wfs_m`) of the integrator with one-frame delay.
@@ -52,7 +57,10 @@ pub fn servo_lag(atm: &AtmosphereSpec, pitch_m: f64, wfs_m: f64, frame_s: f64, g
     let mut total = 0.0;
     for layer in &atm.layers {
         let th = layer.wind_direction_deg.to_radians();
-        let (vx, vy) = (layer.wind_speed_m_per_s * th.cos(), layer.wind_speed_m_per_s * th.sin());
+        let (vx, vy) = (
+            layer.wind_speed_m_per_s * th.cos(),
+            layer.wind_speed_m_per_s * th.sin(),
+        );
         let r0_l = r0 * layer.fraction.powf(-3.0 / 5.0);
         for i in 0..n {
             let fy = -fc + (i as f64 + 0.5) * df;
@@ -60,8 +68,12 @@ pub fn servo_lag(atm: &AtmosphereSpec, pitch_m: f64, wfs_m: f64, frame_s: f64, g
                 let fx = -fc + (j as f64 + 0.5) * df;
                 let nu = fx * vx + fy * vy;
                 let zinv = Complex64::from_polar(1.0, -2.0 * PI * nu * frame_s);
-                let e = (Complex64::new(1.0, 0.0) - zinv) / (Complex64::new(1.0, 0.0) - (1.0 - gain) * zinv);
-                total += von_karman_psd((fx * fx + fy * fy).sqrt(), r0_l, atm.outer_scale_m) * e.norm_sqr() * df * df;
+                let e = (Complex64::new(1.0, 0.0) - zinv)
+                    / (Complex64::new(1.0, 0.0) - (1.0 - gain) * zinv);
+                total += von_karman_psd((fx * fx + fy * fy).sqrt(), r0_l, atm.outer_scale_m)
+                    * e.norm_sqr()
+                    * df
+                    * df;
             }
         }
     }

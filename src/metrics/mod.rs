@@ -13,7 +13,11 @@ pub fn circular_hann(n: usize) -> Array2<f64> {
     let c = n as f64 / 2.0;
     Array2::from_shape_fn((n, n), |(i, j)| {
         let r = ((i as f64 + 0.5 - c).powi(2) + (j as f64 + 0.5 - c).powi(2)).sqrt();
-        if r <= c { 0.5 + 0.5 * (2.0 * PI * r / n as f64).cos() } else { 0.0 }
+        if r <= c {
+            0.5 + 0.5 * (2.0 * PI * r / n as f64).cos()
+        } else {
+            0.0
+        }
     })
 }
 
@@ -31,7 +35,13 @@ impl PsdEstimator {
     pub fn new(n: usize, dx_m: f64) -> Self {
         let window = circular_hann(n);
         let window_power = window.iter().map(|w| w * w).sum();
-        Self { n, dx_m, window, window_power, fft: Fft2::new(n, &mut FftPlanner::new()) }
+        Self {
+            n,
+            dx_m,
+            window,
+            window_power,
+            fft: Fft2::new(n, &mut FftPlanner::new()),
+        }
     }
 
     /// 2-D PSD in FFT order, `W(f_k) = |DFT(φ·w)|² Δx² / Σw²` (rad² m²), so that
@@ -39,13 +49,23 @@ impl PsdEstimator {
     pub fn psd_2d(&self, phase: &Array2<f64>) -> Vec<f64> {
         let n = self.n;
         let wsum: f64 = self.window.sum();
-        let mean = phase.iter().zip(&self.window).map(|(p, w)| p * w).sum::<f64>() / wsum;
-        let mut buf: Vec<Complex64> =
-            phase.iter().zip(&self.window).map(|(p, w)| Complex64::new((p - mean) * w, 0.0)).collect();
+        let mean = phase
+            .iter()
+            .zip(&self.window)
+            .map(|(p, w)| p * w)
+            .sum::<f64>()
+            / wsum;
+        let mut buf: Vec<Complex64> = phase
+            .iter()
+            .zip(&self.window)
+            .map(|(p, w)| Complex64::new((p - mean) * w, 0.0))
+            .collect();
         let mut s = self.fft.make_scratch();
         self.fft.forward(&mut buf, &mut s);
         let _ = n;
-        buf.iter().map(|z| z.norm_sqr() * self.dx_m * self.dx_m / self.window_power).collect()
+        buf.iter()
+            .map(|z| z.norm_sqr() * self.dx_m * self.dx_m / self.window_power)
+            .collect()
     }
 
     /// Frequency step `Δf = 1/(N Δx)`.
@@ -70,7 +90,10 @@ impl PsdEstimator {
                 }
             }
         }
-        (1..=bins).filter(|&b| cnt[b] > 0).map(|b| (b as f64 * self.df(), sum[b] / cnt[b] as f64)).collect()
+        (1..=bins)
+            .filter(|&b| cnt[b] > 0)
+            .map(|b| (b as f64 * self.df(), sum[b] / cnt[b] as f64))
+            .collect()
     }
 }
 
@@ -84,5 +107,9 @@ pub fn masked_variance(values: &Array2<f64>, mask: &Array2<f64>) -> f64 {
             c += 1.0;
         }
     }
-    if c == 0.0 { 0.0 } else { s2 / c - (s / c).powi(2) }
+    if c == 0.0 {
+        0.0
+    } else {
+        s2 / c - (s / c).powi(2)
+    }
 }

@@ -12,7 +12,12 @@ pub struct Band {
 }
 
 const fn band(name: &'static str, wavelength_um: f64, bandwidth_um: f64, zp: f64) -> Band {
-    Band { name, wavelength_m: wavelength_um * 1e-6, bandwidth_m: bandwidth_um * 1e-6, zero_point_ph_per_s_m2: zp / 368.0 }
+    Band {
+        name,
+        wavelength_m: wavelength_um * 1e-6,
+        bandwidth_m: bandwidth_um * 1e-6,
+        zero_point_ph_per_s_m2: zp / 368.0,
+    }
 }
 
 /// OOMAO's table (λ µm, Δλ µm, zero point ×368).
@@ -40,6 +45,12 @@ pub fn photon_flux(band: &Band, magnitude: f64) -> f64 {
 }
 
 /// Photons collected per frame by an area `area_m2` with `throughput` in `frame_s` seconds.
-pub fn photons_per_frame(band: &Band, magnitude: f64, area_m2: f64, frame_s: f64, throughput: f64) -> f64 {
+pub fn photons_per_frame(
+    band: &Band,
+    magnitude: f64,
+    area_m2: f64,
+    frame_s: f64,
+    throughput: f64,
+) -> f64 {
     photon_flux(band, magnitude) * area_m2 * frame_s * throughput
 }

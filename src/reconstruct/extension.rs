@@ -74,14 +74,22 @@ pub fn hudgin_extension(sx: &mut [f64], sy: &mut [f64], mask: &[bool], n: usize)
 pub fn edge_correction(sx: &mut [f64], sy: &mut [f64], mask: &[bool], n: usize) {
     for row in 0..n {
         if let Some((left, right)) = span((0..n).map(|q| mask[row * n + q])) {
-            let t = -0.5 * (left..=right).filter(|&q| mask[row * n + q]).map(|q| sx[row * n + q]).sum::<f64>();
+            let t = -0.5
+                * (left..=right)
+                    .filter(|&q| mask[row * n + q])
+                    .map(|q| sx[row * n + q])
+                    .sum::<f64>();
             sx[row * n + left - 1] = t;
             sx[row * n + right + 1] = t;
         }
     }
     for col in 0..n {
         if let Some((top, bot)) = span((0..n).map(|m| mask[m * n + col])) {
-            let t = -0.5 * (top..=bot).filter(|&m| mask[m * n + col]).map(|m| sy[m * n + col]).sum::<f64>();
+            let t = -0.5
+                * (top..=bot)
+                    .filter(|&m| mask[m * n + col])
+                    .map(|m| sy[m * n + col])
+                    .sum::<f64>();
             sy[(top - 1) * n + col] = t;
             sy[(bot + 1) * n + col] = t;
         }
@@ -92,8 +100,20 @@ pub fn edge_correction(sx: &mut [f64], sy: &mut [f64], mask: &[bool], n: usize) 
 /// the edge correction in open loop (Poyneer's `manage_tt`).
 pub fn remove_mean_slopes(sx: &mut [f64], sy: &mut [f64], mask: &[bool]) -> (f64, f64) {
     let count = mask.iter().filter(|&&v| v).count().max(1) as f64;
-    let mx = sx.iter().zip(mask).filter(|(_, v)| **v).map(|(s, _)| s).sum::<f64>() / count;
-    let my = sy.iter().zip(mask).filter(|(_, v)| **v).map(|(s, _)| s).sum::<f64>() / count;
+    let mx = sx
+        .iter()
+        .zip(mask)
+        .filter(|(_, v)| **v)
+        .map(|(s, _)| s)
+        .sum::<f64>()
+        / count;
+    let my = sy
+        .iter()
+        .zip(mask)
+        .filter(|(_, v)| **v)
+        .map(|(s, _)| s)
+        .sum::<f64>()
+        / count;
     for ((x, y), v) in sx.iter_mut().zip(sy.iter_mut()).zip(mask) {
         if *v {
             *x -= mx;
@@ -126,7 +146,10 @@ pub struct GerchbergScratch {
 
 impl GerchbergScratch {
     pub fn new(n: usize) -> Self {
-        Self { ex: vec![Complex64::new(0.0, 0.0); n * n], ey: vec![Complex64::new(0.0, 0.0); n * n] }
+        Self {
+            ex: vec![Complex64::new(0.0, 0.0); n * n],
+            ey: vec![Complex64::new(0.0, 0.0); n * n],
+        }
     }
 }
 
@@ -142,8 +165,16 @@ pub struct GerchbergProjector {
 impl GerchbergProjector {
     pub fn new(g: &ForwardModel) -> Self {
         let n2 = g.gx.len() as f64;
-        let inv_power = g.power().into_iter().map(|p| 1.0 / (n2 * p.max(1e-6))).collect();
-        Self { gx: g.gx.clone(), gy: g.gy.clone(), inv_power }
+        let inv_power = g
+            .power()
+            .into_iter()
+            .map(|p| 1.0 / (n2 * p.max(1e-6)))
+            .collect();
+        Self {
+            gx: g.gx.clone(),
+            gy: g.gy.clone(),
+            inv_power,
+        }
     }
 }
 
@@ -152,6 +183,7 @@ impl GerchbergProjector {
 /// `φ̃ = (G̃_x* s̃_x + G̃_y* s̃_y)/|G̃|²`, slopes `G̃ φ̃`, inverse FFT. The complex iterate is kept
 /// between iterations; on exit `sx, sy` hold the measured slopes inside the mask and the real part
 /// of the extrapolation outside. The periodic condition is not applied here.
+#[allow(clippy::too_many_arguments)] // slopes, mask, count, plan and three caller-owned buffers
 pub fn gerchberg_extend(
     sx: &mut [f64],
     sy: &mut [f64],
@@ -179,7 +211,8 @@ pub fn gerchberg_extend(
         fft.forward(&mut g.ex, fs);
         fft.forward(&mut g.ey, fs);
         for k in 0..sx.len() {
-            let phi = (proj.gx[k].conj() * g.ex[k] + proj.gy[k].conj() * g.ey[k]) * proj.inv_power[k];
+            let phi =
+                (proj.gx[k].conj() * g.ex[k] + proj.gy[k].conj() * g.ey[k]) * proj.inv_power[k];
             g.ex[k] = proj.gx[k] * phi;
             g.ey[k] = proj.gy[k] * phi;
         }

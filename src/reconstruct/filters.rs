@@ -55,7 +55,11 @@ impl FilterKind {
 /// `sinc(u) = sin(πu)/(πu)`.
 #[inline]
 pub fn sinc(u: f64) -> f64 {
-    if u.abs() < 1e-12 { 1.0 } else { (PI * u).sin() / (PI * u) }
+    if u.abs() < 1e-12 {
+        1.0
+    } else {
+        (PI * u).sin() / (PI * u)
+    }
 }
 
 #[inline]
@@ -64,7 +68,12 @@ fn cis(theta: f64) -> Complex64 {
 }
 
 /// `(G_x, G_y)` of one filter at one frequency (cycles/m).
-pub fn forward_model_at(kind: FilterKind, grid: &ReconGrid, fx: f64, fy: f64) -> (Complex64, Complex64) {
+pub fn forward_model_at(
+    kind: FilterKind,
+    grid: &ReconGrid,
+    fx: f64,
+    fy: f64,
+) -> (Complex64, Complex64) {
     let d = grid.pitch_m;
     let i = Complex64::i();
     match kind {
@@ -112,14 +121,20 @@ impl ForwardModel {
 
     /// `|G_x|² + |G_y|²` at each bin.
     pub fn power(&self) -> Vec<f64> {
-        self.gx.iter().zip(&self.gy).map(|(a, b)| a.norm_sqr() + b.norm_sqr()).collect()
+        self.gx
+            .iter()
+            .zip(&self.gy)
+            .map(|(a, b)| a.norm_sqr() + b.norm_sqr())
+            .collect()
     }
 }
 
 /// Von Kármán phase PSD `W_φ(f) = 0.022896 r0^{−5/3} (f² + L0^{−2})^{−11/6}` in rad² m²
 /// (`f` in cycles/m; r0 at the wavelength the phase is expressed in).
 pub fn von_karman_psd(f_per_m: f64, r0_m: f64, outer_scale_m: f64) -> f64 {
-    VON_KARMAN_PSD_CONSTANT * r0_m.powf(-5.0 / 3.0) * (f_per_m * f_per_m + outer_scale_m.powi(-2)).powf(-11.0 / 6.0)
+    VON_KARMAN_PSD_CONSTANT
+        * r0_m.powf(-5.0 / 3.0)
+        * (f_per_m * f_per_m + outer_scale_m.powi(-2)).powf(-11.0 / 6.0)
 }
 
 /// `(24 Γ(6/5)/5)^{5/6} Γ(11/6)² / (2 π^{11/3})`.
@@ -150,7 +165,13 @@ pub fn noise_to_signal(mmse: &Mmse, grid: &ReconGrid, f_per_m: f64) -> f64 {
 /// Aliasing terms `(R_Ax, R_Ay) = ((W_Sx − W_Sx0)/W_φ, (W_Sy − W_Sy0)/W_φ)` of the anti-alias filter
 /// (Correia & Teixeira 2014, as in OOMAO): the spectrum folded from `f + (m, n)/d`, with OOMAO's fold
 /// range `m, n ∈ [−⌊(P−1)/2⌋, ⌈(P−1)/2⌉]` and its sign rule (fold towards the centre).
-pub fn aliasing_terms(grid: &ReconGrid, fx: f64, fy: f64, r0_m: f64, outer_scale_m: f64) -> (f64, f64) {
+pub fn aliasing_terms(
+    grid: &ReconGrid,
+    fx: f64,
+    fy: f64,
+    r0_m: f64,
+    outer_scale_m: f64,
+) -> (f64, f64) {
     let d = grid.pitch_m;
     let dav = grid.averaging_length_m();
     let m = grid.pixels_per_lenslet as i64 - 1;
@@ -164,8 +185,16 @@ pub fn aliasing_terms(grid: &ReconGrid, fx: f64, fy: f64, r0_m: f64, outer_scale
     let (mut wsx, mut wsy) = (0.0, 0.0);
     for mi in lo..=hi {
         for ni in lo..=hi {
-            let kx = if fx < 0.0 { fx + mi as f64 / d } else { fx - mi as f64 / d };
-            let ky = if fy < 0.0 { fy + ni as f64 / d } else { fy - ni as f64 / d };
+            let kx = if fx < 0.0 {
+                fx + mi as f64 / d
+            } else {
+                fx - mi as f64 / d
+            };
+            let ky = if fy < 0.0 {
+                fy + ni as f64 / d
+            } else {
+                fy - ni as f64 / d
+            };
             let (a, b) = slope_psd(kx, ky);
             wsx += a;
             wsy += b;
@@ -185,7 +214,13 @@ pub struct ReconFilter {
 }
 
 impl ReconFilter {
-    pub fn new(kind: FilterKind, grid: &ReconGrid, g: &ForwardModel, mmse: Option<&Mmse>, aliasing_gain: f64) -> Self {
+    pub fn new(
+        kind: FilterKind,
+        grid: &ReconGrid,
+        g: &ForwardModel,
+        mmse: Option<&Mmse>,
+        aliasing_gain: f64,
+    ) -> Self {
         let n = grid.n();
         let mut rx = vec![Complex64::new(0.0, 0.0); n * n];
         let mut ry = rx.clone();
@@ -198,7 +233,9 @@ impl ReconFilter {
                 }
                 let fx = grid.freq_per_m(q);
                 let g2 = g.gx[k].norm_sqr() + g.gy[k].norm_sqr();
-                let nsr = mmse.map_or(0.0, |m| noise_to_signal(m, grid, (fx * fx + fy * fy).sqrt()));
+                let nsr = mmse.map_or(0.0, |m| {
+                    noise_to_signal(m, grid, (fx * fx + fy * fy).sqrt())
+                });
                 let (ax, ay) = match (kind, mmse) {
                     (FilterKind::Antialias, Some(m)) if aliasing_gain != 0.0 => {
                         let (ax, ay) = aliasing_terms(grid, fx, fy, m.r0_m, m.outer_scale_m);

@@ -6,19 +6,19 @@
 
 use super::ReconError;
 use super::extension::{
-    Extension, GerchbergProjector, GerchbergScratch, edge_correction, gerchberg_extend, hudgin_extension,
-    periodic_condition,
+    Extension, GerchbergProjector, GerchbergScratch, edge_correction, gerchberg_extend,
+    hudgin_extension, periodic_condition,
 };
 use super::filters::{FilterKind, ForwardModel, Mmse, ReconFilter};
 use super::grid::ReconGrid;
 use super::modes::{ModeRemoval, mode_filter};
 use crate::fft::{Fft2, Fft2Scratch, fft_position, signed_index};
-use rustfft::Fft;
-use std::sync::Arc;
 use ndarray::Array2;
 use num_complex::Complex64;
+use rustfft::Fft;
 use rustfft::FftPlanner;
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 /// Everything that defines one reconstructor besides its geometry.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -91,7 +91,11 @@ pub struct FourierReconstructor {
 
 impl FourierReconstructor {
     /// Builds plans and filters. `valid` is the `nL × nL` valid-lenslet mask.
-    pub fn new(grid: &ReconGrid, valid: &Array2<bool>, config: &FourierConfig) -> Result<Self, ReconError> {
+    pub fn new(
+        grid: &ReconGrid,
+        valid: &Array2<bool>,
+        config: &FourierConfig,
+    ) -> Result<Self, ReconError> {
         let (nl, w, n) = (grid.n_lenslets, grid.window, grid.n());
         if valid.dim() != (nl, nl) {
             return Err(ReconError::Invalid(format!(
@@ -101,10 +105,14 @@ impl FourierReconstructor {
             )));
         }
         if !valid.iter().any(|&v| v) {
-            return Err(ReconError::Invalid("valid-lenslet mask has no valid lenslet".into()));
+            return Err(ReconError::Invalid(
+                "valid-lenslet mask has no valid lenslet".into(),
+            ));
         }
         if config.extension == Extension::Edge && w == 0 {
-            return Err(ReconError::Invalid("edge correction needs an extension window ≥ 1".into()));
+            return Err(ReconError::Invalid(
+                "edge correction needs an extension window ≥ 1".into(),
+            ));
         }
         if let Some(m) = &config.mmse {
             let ok = m.gamma >= 0.0
@@ -127,7 +135,13 @@ impl FourierReconstructor {
         let fft = Fft2::new(n, &mut planner);
         let ifft_hr = planner.plan_fft_inverse(n * grid.pixels_per_lenslet);
         let g = ForwardModel::new(config.filter, grid);
-        let r = ReconFilter::new(config.filter, grid, &g, config.mmse.as_ref(), config.aliasing_gain);
+        let r = ReconFilter::new(
+            config.filter,
+            grid,
+            &g,
+            config.mmse.as_ref(),
+            config.aliasing_gain,
+        );
         let h = mode_filter(&config.modes, grid);
         let norm = 1.0 / (n * n) as f64;
         let i = Complex64::i();
@@ -150,7 +164,9 @@ impl FourierReconstructor {
         let valid_points = (0..n * n).filter(|&k| mask[k]).collect();
         let p = grid.pixels_per_lenslet;
         let npx = nl * p;
-        let valid_pixels = (0..npx * npx).filter(|&k| valid[[(k / npx) / p, (k % npx) / p]]).collect();
+        let valid_pixels = (0..npx * npx)
+            .filter(|&k| valid[[(k / npx) / p, (k % npx) / p]])
+            .collect();
         Ok(Self {
             grid: grid.clone(),
             config: config.clone(),
@@ -219,7 +235,10 @@ impl FourierReconstructor {
     /// If the slices are not `nL²` long.
     pub fn extend(&self, sx: &[f64], sy: &[f64], s: &mut FourierScratch) {
         let (nl, w, n) = (self.grid.n_lenslets, self.grid.window, self.grid.n());
-        assert!(sx.len() == nl * nl && sy.len() == nl * nl, "slopes must be nL×nL");
+        assert!(
+            sx.len() == nl * nl && sy.len() == nl * nl,
+            "slopes must be nL×nL"
+        );
         s.sx.fill(0.0);
         s.sy.fill(0.0);
         for m in 0..nl {
@@ -297,7 +316,11 @@ impl FourierReconstructor {
     /// Fourier-interpolated phase on the `nL·P × nL·P` pupil pixel grid, pixel centres at
     /// `(j + ½)·d/P` from the pupil's corner; piston removed over the pixels of valid lenslets.
     pub fn phase_pupil(&self, s: &mut FourierScratch, out: &mut [f64]) {
-        let (n, w, p) = (self.grid.n(), self.grid.window, self.grid.pixels_per_lenslet);
+        let (n, w, p) = (
+            self.grid.n(),
+            self.grid.window,
+            self.grid.pixels_per_lenslet,
+        );
         let nh = n * p;
         let side = self.pupil_side();
         let off = w * p;
@@ -312,7 +335,8 @@ impl FourierReconstructor {
                 s.hr_rows[r * nh + cc] = s.spectrum[r * n + c] * self.hr_shift[r * n + c];
             }
         }
-        self.ifft_hr.process_with_scratch(&mut s.hr_rows, &mut s.hr_scratch);
+        self.ifft_hr
+            .process_with_scratch(&mut s.hr_rows, &mut s.hr_scratch);
         s.hr_cols.fill(Complex64::new(0.0, 0.0));
         for r in 0..n {
             let rr = fft_position(signed_index(r, n), nh);
@@ -320,13 +344,15 @@ impl FourierReconstructor {
                 s.hr_cols[j * nh + rr] = s.hr_rows[r * nh + off + j];
             }
         }
-        self.ifft_hr.process_with_scratch(&mut s.hr_cols, &mut s.hr_scratch);
+        self.ifft_hr
+            .process_with_scratch(&mut s.hr_cols, &mut s.hr_scratch);
         for j in 0..side {
             for i in 0..side {
                 out[i * side + j] = s.hr_cols[j * nh + off + i].re;
             }
         }
-        let mean = self.valid_pixels.iter().map(|&k| out[k]).sum::<f64>() / self.valid_pixels.len() as f64;
+        let mean =
+            self.valid_pixels.iter().map(|&k| out[k]).sum::<f64>() / self.valid_pixels.len() as f64;
         out.iter_mut().for_each(|v| *v -= mean);
     }
 

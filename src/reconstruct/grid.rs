@@ -34,9 +34,11 @@ impl ReconGrid {
         pixels_per_lenslet: usize,
     ) -> Result<Self, ReconError> {
         if n_lenslets < 2 {
-            return Err(ReconError::Invalid(format!("need at least 2 lenslets, got {n_lenslets}")));
+            return Err(ReconError::Invalid(format!(
+                "need at least 2 lenslets, got {n_lenslets}"
+            )));
         }
-        if (n_lenslets + 2 * window) % 2 != 0 {
+        if !(n_lenslets + 2 * window).is_multiple_of(2) {
             return Err(ReconError::Invalid(format!(
                 "grid N = nL + 2·window = {} + 2·{} = {} is odd; the waffle frequency needs an even N \
                  (use an even number of lenslets)",
@@ -46,14 +48,21 @@ impl ReconGrid {
             )));
         }
         if !(pitch_m.is_finite() && pitch_m > 0.0) {
-            return Err(ReconError::Invalid(format!("lenslet pitch must be > 0 m, got {pitch_m}")));
+            return Err(ReconError::Invalid(format!(
+                "lenslet pitch must be > 0 m, got {pitch_m}"
+            )));
         }
         if pixels_per_lenslet < 2 {
             return Err(ReconError::Invalid(format!(
                 "pixels per lenslet must be ≥ 2 (the difference is taken over d − d/P), got {pixels_per_lenslet}"
             )));
         }
-        Ok(Self { n_lenslets, window, pitch_m, pixels_per_lenslet })
+        Ok(Self {
+            n_lenslets,
+            window,
+            pitch_m,
+            pixels_per_lenslet,
+        })
     }
 
     /// Grid size `N = nL + 2n`.

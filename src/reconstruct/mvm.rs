@@ -83,7 +83,9 @@ impl MvmReconstructor {
     ) -> Result<Self, ReconError> {
         let (nl, w, n) = (grid.n_lenslets, grid.window, grid.n());
         if valid.dim() != (nl, nl) {
-            return Err(ReconError::Invalid("valid mask does not match the grid".into()));
+            return Err(ReconError::Invalid(
+                "valid mask does not match the grid".into(),
+            ));
         }
         let slope_points: Vec<usize> = (0..nl * nl)
             .filter(|&k| valid[[k / nl, k % nl]])
@@ -104,12 +106,20 @@ impl MvmReconstructor {
         };
         let g = interaction_matrix(kind, grid, &slope_points, &phase_points);
         let matrix = pseudo_inverse(&g, rcond)?;
-        Ok(Self { matrix, phase_points, slope_points })
+        Ok(Self {
+            matrix,
+            phase_points,
+            slope_points,
+        })
     }
 
     /// Wraps an arbitrary matrix of the true shape (for timing where the real one is impractical).
     pub fn from_matrix(matrix: Mat<f64>) -> Self {
-        Self { matrix, phase_points: Vec::new(), slope_points: Vec::new() }
+        Self {
+            matrix,
+            phase_points: Vec::new(),
+            slope_points: Vec::new(),
+        }
     }
 
     pub fn n_slopes(&self) -> usize {
@@ -122,13 +132,22 @@ impl MvmReconstructor {
 
     /// `φ = R s` (one dense product, single thread). `slopes` = x then y of the valid lenslets.
     pub fn apply(&self, slopes: &Mat<f64>, phase: &mut Mat<f64>) {
-        faer::linalg::matmul::matmul(phase.as_mut(), Accum::Replace, self.matrix.as_ref(), slopes.as_ref(), 1.0, Par::Seq);
+        faer::linalg::matmul::matmul(
+            phase.as_mut(),
+            Accum::Replace,
+            self.matrix.as_ref(),
+            slopes.as_ref(),
+            1.0,
+            Par::Seq,
+        );
     }
 }
 
 /// Moore–Penrose pseudo-inverse by thin SVD, singular values below `rcond·σ_max` dropped.
 pub fn pseudo_inverse(a: &Mat<f64>, rcond: f64) -> Result<Mat<f64>, ReconError> {
-    let svd = a.thin_svd().map_err(|e| ReconError::Invalid(format!("SVD failed: {e:?}")))?;
+    let svd = a
+        .thin_svd()
+        .map_err(|e| ReconError::Invalid(format!("SVD failed: {e:?}")))?;
     let (u, s, v) = (svd.U(), svd.S().column_vector(), svd.V());
     let smax = (0..s.nrows()).map(|i| s[i]).fold(0.0f64, f64::max);
     let mut vs = v.to_owned();

@@ -15,7 +15,9 @@ pub fn noise_propagation_exact(r: &FourierReconstructor) -> f64 {
     let mut s = r.make_scratch();
     let (mut sx, mut sy) = (vec![0.0; nl * nl], vec![0.0; nl * nl]);
     let mut phase = vec![0.0; r.n_valid()];
-    let valid: Vec<usize> = (0..nl * nl).filter(|&k| r.valid()[[k / nl, k % nl]]).collect();
+    let valid: Vec<usize> = (0..nl * nl)
+        .filter(|&k| r.valid()[[k / nl, k % nl]])
+        .collect();
     let mut total = 0.0;
     for &k in &valid {
         for axis in 0..2 {
@@ -32,7 +34,11 @@ pub fn noise_propagation_exact(r: &FourierReconstructor) -> f64 {
 }
 
 /// Monte-Carlo η from `samples` sets of unit-variance white slope noise.
-pub fn noise_propagation_monte_carlo(r: &FourierReconstructor, samples: usize, rng: &mut impl Rng) -> f64 {
+pub fn noise_propagation_monte_carlo(
+    r: &FourierReconstructor,
+    samples: usize,
+    rng: &mut impl Rng,
+) -> f64 {
     let nl = r.grid().n_lenslets;
     let mut s = r.make_scratch();
     let (mut sx, mut sy) = (vec![0.0; nl * nl], vec![0.0; nl * nl]);

@@ -7,9 +7,13 @@
 
 use crate::control::{FrameObserver, FrameView, RunOutput};
 use ndarray::Array2;
-use rerun::blueprint::{Blueprint, Horizontal, Spatial2DView, TimePanel, TimeSeriesView, Vertical, BarChartView};
+use rerun::blueprint::{
+    BarChartView, Blueprint, Horizontal, Spatial2DView, TimePanel, TimeSeriesView, Vertical,
+};
 use rerun::components::Colormap;
-use rerun::{BarChart, DepthImage, RecordingStream, RecordingStreamBuilder, Scalars, SeriesLines, TimeColumn};
+use rerun::{
+    BarChart, DepthImage, RecordingStream, RecordingStreamBuilder, Scalars, SeriesLines, TimeColumn,
+};
 use std::path::{Path, PathBuf};
 
 /// Application id shared by every recording (blueprints match on it).
@@ -20,26 +24,48 @@ pub fn blueprint() -> Blueprint {
     Blueprint::new(
         Vertical::new([
             Horizontal::new([
-                TimeSeriesView::new("K-band Strehl").with_origin("/strehl").into(),
-                TimeSeriesView::new("Residual rms [nm]").with_origin("/residual_rms_nm").into(),
+                TimeSeriesView::new("K-band Strehl")
+                    .with_origin("/strehl")
+                    .into(),
+                TimeSeriesView::new("Residual rms [nm]")
+                    .with_origin("/residual_rms_nm")
+                    .into(),
             ])
             .into(),
             Horizontal::new([
-                Spatial2DView::new("Turbulence [nm]").with_origin("/phase/turbulence_nm").into(),
-                Spatial2DView::new("Reconstruction [nm]").with_origin("/phase/reconstruction_nm").into(),
-                Spatial2DView::new("Residual [nm]").with_origin("/phase/residual_nm").into(),
+                Spatial2DView::new("Turbulence [nm]")
+                    .with_origin("/phase/turbulence_nm")
+                    .into(),
+                Spatial2DView::new("Reconstruction [nm]")
+                    .with_origin("/phase/reconstruction_nm")
+                    .into(),
+                Spatial2DView::new("Residual [nm]")
+                    .with_origin("/phase/residual_nm")
+                    .into(),
             ])
             .into(),
             Horizontal::new([
-                Spatial2DView::new("x slopes [rad]").with_origin("/slopes/x").into(),
-                Spatial2DView::new("y slopes [rad]").with_origin("/slopes/y").into(),
-                Spatial2DView::new("x slopes extended").with_origin("/slopes/x_extended").into(),
-                Spatial2DView::new("y slopes extended").with_origin("/slopes/y_extended").into(),
+                Spatial2DView::new("x slopes [rad]")
+                    .with_origin("/slopes/x")
+                    .into(),
+                Spatial2DView::new("y slopes [rad]")
+                    .with_origin("/slopes/y")
+                    .into(),
+                Spatial2DView::new("x slopes extended")
+                    .with_origin("/slopes/x_extended")
+                    .into(),
+                Spatial2DView::new("y slopes extended")
+                    .with_origin("/slopes/y_extended")
+                    .into(),
             ])
             .into(),
             Horizontal::new([
-                Spatial2DView::new("Long-exposure PSF (log10)").with_origin("/psf").into(),
-                BarChartView::new("Residual PSD (log10 rad² m²) vs f bin").with_origin("/psd").into(),
+                Spatial2DView::new("Long-exposure PSF (log10)")
+                    .with_origin("/psf")
+                    .into(),
+                BarChartView::new("Residual PSD (log10 rad² m²) vs f bin")
+                    .with_origin("/psd")
+                    .into(),
             ])
             .into(),
         ])
@@ -65,12 +91,22 @@ fn image(a: &Array2<f64>, scale: f64) -> DepthImage {
     let lo = data.iter().copied().fold(f32::INFINITY, f32::min) as f64;
     let hi = data.iter().copied().fold(f32::NEG_INFINITY, f32::max) as f64;
     let arr = Array2::from_shape_vec((h, w), data).expect("shape");
-    DepthImage::try_from(arr).expect("2-D f32 image").with_colormap(Colormap::Viridis).with_depth_range([lo, hi.max(lo + 1e-12)])
+    DepthImage::try_from(arr)
+        .expect("2-D f32 image")
+        .with_colormap(Colormap::Viridis)
+        .with_depth_range([lo, hi.max(lo + 1e-12)])
 }
 
 impl JobRecorder {
     /// Opens `path` (written as `path.tmp` until [`finish`](Self::finish)).
-    pub fn create(path: &Path, recording_id: &str, name: &str, log_every: usize, n_lenslets: usize, grid_n: usize) -> anyhow::Result<Self> {
+    pub fn create(
+        path: &Path,
+        recording_id: &str,
+        name: &str,
+        log_every: usize,
+        n_lenslets: usize,
+        grid_n: usize,
+    ) -> anyhow::Result<Self> {
         if let Some(d) = path.parent() {
             std::fs::create_dir_all(d)?;
         }
@@ -82,9 +118,23 @@ impl JobRecorder {
             .with_blueprint(blueprint())
             .save(&tmp)?;
         rec.set_log_time_enabled(false);
-        rec.log_static("strehl", &SeriesLines::new().with_names(["K-band Strehl (on-axis)"]))?;
-        rec.log_static("residual_rms_nm", &SeriesLines::new().with_names(["residual rms [nm]"]))?;
-        Ok(Self { rec, tmp, path: path.to_path_buf(), log_every: log_every.max(1), n_lenslets, grid_n, error: None })
+        rec.log_static(
+            "strehl",
+            &SeriesLines::new().with_names(["K-band Strehl (on-axis)"]),
+        )?;
+        rec.log_static(
+            "residual_rms_nm",
+            &SeriesLines::new().with_names(["residual rms [nm]"]),
+        )?;
+        Ok(Self {
+            rec,
+            tmp,
+            path: path.to_path_buf(),
+            log_every: log_every.max(1),
+            n_lenslets,
+            grid_n,
+            error: None,
+        })
     }
 
     fn log_frame(&self, v: &FrameView<'_>) -> anyhow::Result<()> {
@@ -110,7 +160,11 @@ impl JobRecorder {
             anyhow::bail!("recording {}: {e}", self.path.display());
         }
         let steps = TimeColumn::new_sequence("step", 0..out.strehl.len() as i64);
-        self.rec.send_columns("strehl", [steps.clone()], Scalars::new(out.strehl.iter().copied()).columns_of_unit_batches()?)?;
+        self.rec.send_columns(
+            "strehl",
+            [steps.clone()],
+            Scalars::new(out.strehl.iter().copied()).columns_of_unit_batches()?,
+        )?;
         self.rec.send_columns(
             "residual_rms_nm",
             [steps],
@@ -123,8 +177,16 @@ impl JobRecorder {
             self.rec.log("psf/log10", &image(&log, 1.0))?;
         }
         if !out.psd_residual.is_empty() {
-            let r: Vec<f64> = out.psd_residual.iter().map(|(_, w)| w.max(1e-30).log10()).collect();
-            let t: Vec<f64> = out.psd_turbulence.iter().map(|(_, w)| w.max(1e-30).log10()).collect();
+            let r: Vec<f64> = out
+                .psd_residual
+                .iter()
+                .map(|(_, w)| w.max(1e-30).log10())
+                .collect();
+            let t: Vec<f64> = out
+                .psd_turbulence
+                .iter()
+                .map(|(_, w)| w.max(1e-30).log10())
+                .collect();
             self.rec.log("psd/residual_log10", &BarChart::new(r))?;
             self.rec.log("psd/turbulence_log10", &BarChart::new(t))?;
         }
@@ -138,13 +200,13 @@ impl JobRecorder {
 
 impl FrameObserver for JobRecorder {
     fn wants(&self, step: usize) -> bool {
-        step % self.log_every == 0
+        step.is_multiple_of(self.log_every)
     }
     fn frame(&mut self, view: &FrameView<'_>) {
-        if self.error.is_none() {
-            if let Err(e) = self.log_frame(view) {
-                self.error = Some(e.to_string());
-            }
+        if self.error.is_none()
+            && let Err(e) = self.log_frame(view)
+        {
+            self.error = Some(e.to_string());
         }
     }
 }

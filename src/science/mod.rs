@@ -52,7 +52,10 @@ impl ScienceCamera {
 
     pub fn make_scratch(&self) -> CameraScratch {
         let n = self.fft.n();
-        CameraScratch { field: vec![Complex64::new(0.0, 0.0); n * n], fft: self.fft.make_scratch() }
+        CameraScratch {
+            field: vec![Complex64::new(0.0, 0.0); n * n],
+            fft: self.fft.make_scratch(),
+        }
     }
 
     /// PSF side in pixels.
@@ -94,7 +97,9 @@ impl ScienceCamera {
         }
         self.fft.forward(&mut s.field, &mut s.fft);
         let h = n / 2;
-        Array2::from_shape_fn((n, n), |(i, j)| s.field[((i + h) % n) * n + (j + h) % n].norm_sqr() / self.dl_on_axis)
+        Array2::from_shape_fn((n, n), |(i, j)| {
+            s.field[((i + h) % n) * n + (j + h) % n].norm_sqr() / self.dl_on_axis
+        })
     }
 
     /// Strehl of an accumulated PSF (mean of `psf()` frames) by the OTF definition: the on-axis
@@ -136,7 +141,10 @@ impl ScienceCamera {
                 cnt[b] += 1;
             }
         }
-        (0..bins).filter(|&b| cnt[b] > 0).map(|b| ((b as f64 + 0.5) / 4.0, sum[b] / cnt[b] as f64)).collect()
+        (0..bins)
+            .filter(|&b| cnt[b] > 0)
+            .map(|b| ((b as f64 + 0.5) / 4.0, sum[b] / cnt[b] as f64))
+            .collect()
     }
 }
 

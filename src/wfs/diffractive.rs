@@ -57,7 +57,12 @@ pub struct ShScratch {
 
 impl DiffractiveSh {
     /// `pupil` is the transmission on the `nL·P` grid; `valid` the lenslets to process.
-    pub fn new(pupil: &Array2<f64>, valid: &Array2<bool>, n_lenslets: usize, settings: ShSettings) -> Self {
+    pub fn new(
+        pupil: &Array2<f64>,
+        valid: &Array2<bool>,
+        n_lenslets: usize,
+        settings: ShSettings,
+    ) -> Self {
         let npx = pupil.nrows();
         let p = npx / n_lenslets;
         let nd = settings.detector_pixels;
@@ -89,7 +94,11 @@ impl DiffractiveSh {
     pub fn make_scratch(&self) -> ShScratch {
         let p = self.pupil_px / self.n_lenslets;
         let nd = self.settings.detector_pixels;
-        ShScratch { field: vec![Complex64::new(0.0, 0.0); p * p], tmp: vec![Complex64::new(0.0, 0.0); nd * p], spot: vec![0.0; nd * nd] }
+        ShScratch {
+            field: vec![Complex64::new(0.0, 0.0); p * p],
+            tmp: vec![Complex64::new(0.0, 0.0); nd * p],
+            spot: vec![0.0; nd * nd],
+        }
     }
 
     pub fn valid(&self) -> &Array2<bool> {
@@ -108,10 +117,15 @@ impl DiffractiveSh {
         let p = (self.pupil_px / self.n_lenslets) as f64;
         let (mut num, mut den) = (0.0, 0.0);
         for a in [-1.0, -0.75, -0.5, -0.25, 0.25, 0.5, 0.75, 1.0] {
-            let tilt = Array2::from_shape_fn((self.pupil_px, self.pupil_px), |(_, j)| a * j as f64 / p);
+            let tilt =
+                Array2::from_shape_fn((self.pupil_px, self.pupil_px), |(_, j)| a * j as f64 / p);
             let (x, _) = self.centroids_noise_free(&tilt, &mut s);
-            let mut resp: Vec<f64> =
-                self.valid.indexed_iter().filter(|(_, v)| **v).map(|((m, q), _)| x[[m, q]] - self.ref_x[[m, q]]).collect();
+            let mut resp: Vec<f64> = self
+                .valid
+                .indexed_iter()
+                .filter(|(_, v)| **v)
+                .map(|((m, q), _)| x[[m, q]] - self.ref_x[[m, q]])
+                .collect();
             resp.sort_by(|u, v| u.total_cmp(v));
             num += a * resp[resp.len() / 2];
             den += a * a;
@@ -119,7 +133,11 @@ impl DiffractiveSh {
         self.rad_per_px = den / num;
     }
 
-    fn centroids_noise_free(&self, phase: &Array2<f64>, s: &mut ShScratch) -> (Array2<f64>, Array2<f64>) {
+    fn centroids_noise_free(
+        &self,
+        phase: &Array2<f64>,
+        s: &mut ShScratch,
+    ) -> (Array2<f64>, Array2<f64>) {
         let mut cx = Array2::zeros((self.n_lenslets, self.n_lenslets));
         let mut cy = cx.clone();
         for ((m, q), &v) in self.valid.indexed_iter() {
@@ -153,8 +171,8 @@ impl DiffractiveSh {
             let w = &self.dft[a * p..a * p + p];
             for k in 0..p {
                 let (mut re, mut im) = (0.0, 0.0);
-                for j in 0..p {
-                    let (x, y) = (w[j], s.field[j * p + k]);
+                for (j, x) in w.iter().enumerate() {
+                    let y = s.field[j * p + k];
                     re += x.re * y.re - x.im * y.im;
                     im += x.re * y.im + x.im * y.re;
                 }
@@ -217,7 +235,10 @@ impl DiffractiveSh {
         let nd = self.settings.detector_pixels;
         let total: f64 = s.spot.iter().sum();
         let (cx, _) = centre_of_gravity(&s.spot, nd, 0.0);
-        let second: f64 = (0..nd * nd).map(|k| s.spot[k] * ((k % nd) as f64 - cx).powi(2)).sum::<f64>() / total;
+        let second: f64 = (0..nd * nd)
+            .map(|k| s.spot[k] * ((k % nd) as f64 - cx).powi(2))
+            .sum::<f64>()
+            / total;
         let geometry: f64 = (0..nd * nd).map(|k| ((k % nd) as f64 - cx).powi(2)).sum();
         let var_px = second / total + self.settings.read_noise_e.powi(2) * geometry / total.powi(2);
         var_px * self.rad_per_px.powi(2)
@@ -231,7 +252,9 @@ pub fn poisson(lambda: f64, rng: &mut impl Rng) -> f64 {
         return 0.0;
     }
     if lambda >= 30.0 {
-        return Poisson::new(lambda).map(|d| d.sample(rng)).unwrap_or(lambda);
+        return Poisson::new(lambda)
+            .map(|d| d.sample(rng))
+            .unwrap_or(lambda);
     }
     let u: f64 = rng.random();
     let mut p = (-lambda).exp();
@@ -250,10 +273,18 @@ pub fn poisson(lambda: f64, rng: &mut impl Rng) -> f64 {
 pub fn centre_of_gravity(spot: &[f64], n: usize, threshold: f64) -> (f64, f64) {
     let (mut s, mut sx, mut sy) = (0.0, 0.0, 0.0);
     for (k, &v) in spot.iter().enumerate() {
-        let v = if threshold > 0.0 && v < threshold { 0.0 } else { v };
+        let v = if threshold > 0.0 && v < threshold {
+            0.0
+        } else {
+            v
+        };
         s += v;
         sx += v * (k % n) as f64;
         sy += v * (k / n) as f64;
     }
-    if s.abs() < 1e-300 { ((n as f64 - 1.0) / 2.0, (n as f64 - 1.0) / 2.0) } else { (sx / s, sy / s) }
+    if s.abs() < 1e-300 {
+        ((n as f64 - 1.0) / 2.0, (n as f64 - 1.0) / 2.0)
+    } else {
+        (sx / s, sy / s)
+    }
 }

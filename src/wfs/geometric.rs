@@ -8,7 +8,11 @@ use ndarray::Array2;
 /// Slopes (radians of phase difference across `d`) of `phase_rad` sampled `p` pixels per lenslet on
 /// an `nL·p` square grid, with pupil transmission `pupil` (> 0 = illuminated). Lenslets with no row
 /// of two illuminated pixels get 0; the caller masks invalid lenslets.
-pub fn geometric_slopes(phase_rad: &Array2<f64>, pupil: &Array2<f64>, n_lenslets: usize) -> (Array2<f64>, Array2<f64>) {
+pub fn geometric_slopes(
+    phase_rad: &Array2<f64>,
+    pupil: &Array2<f64>,
+    n_lenslets: usize,
+) -> (Array2<f64>, Array2<f64>) {
     let p = phase_rad.nrows() / n_lenslets;
     let mut sx = Array2::zeros((n_lenslets, n_lenslets));
     let mut sy = Array2::zeros((n_lenslets, n_lenslets));
@@ -18,11 +22,13 @@ pub fn geometric_slopes(phase_rad: &Array2<f64>, pupil: &Array2<f64>, n_lenslets
             let lit = |i: usize, j: usize| pupil[[r0 + i, c0 + j]] > 0.0;
             let (mut num, mut den) = (0.0, 0.0);
             for i in 0..p {
-                if let (Some(l), Some(r)) = ((0..p).find(|&j| lit(i, j)), (0..p).rev().find(|&j| lit(i, j))) {
-                    if r > l {
-                        num += phase_rad[[r0 + i, c0 + r]] - phase_rad[[r0 + i, c0 + l]];
-                        den += (r - l) as f64;
-                    }
+                if let (Some(l), Some(r)) = (
+                    (0..p).find(|&j| lit(i, j)),
+                    (0..p).rev().find(|&j| lit(i, j)),
+                ) && r > l
+                {
+                    num += phase_rad[[r0 + i, c0 + r]] - phase_rad[[r0 + i, c0 + l]];
+                    den += (r - l) as f64;
                 }
             }
             if den > 0.0 {
@@ -30,11 +36,13 @@ pub fn geometric_slopes(phase_rad: &Array2<f64>, pupil: &Array2<f64>, n_lenslets
             }
             let (mut num, mut den) = (0.0, 0.0);
             for j in 0..p {
-                if let (Some(t), Some(b)) = ((0..p).find(|&i| lit(i, j)), (0..p).rev().find(|&i| lit(i, j))) {
-                    if b > t {
-                        num += phase_rad[[r0 + b, c0 + j]] - phase_rad[[r0 + t, c0 + j]];
-                        den += (b - t) as f64;
-                    }
+                if let (Some(t), Some(b)) = (
+                    (0..p).find(|&i| lit(i, j)),
+                    (0..p).rev().find(|&i| lit(i, j)),
+                ) && b > t
+                {
+                    num += phase_rad[[r0 + b, c0 + j]] - phase_rad[[r0 + t, c0 + j]];
+                    den += (b - t) as f64;
                 }
             }
             if den > 0.0 {

@@ -20,11 +20,27 @@ fn vectors(f: &str) -> PathBuf {
     data_dir().join("reconstructor-20x20").join(f)
 }
 
-fn reconstruct(sx: &Path, sy: &Path, valid: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+fn reconstruct(
+    sx: &Path,
+    sy: &Path,
+    valid: &Path,
+    out: &Path,
+    extra: &[&str],
+) -> std::process::Output {
     bin()
         .arg("reconstruct")
-        .args(["--slopes-x", sx.to_str().unwrap(), "--slopes-y", sy.to_str().unwrap()])
-        .args(["--valid", valid.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args([
+            "--slopes-x",
+            sx.to_str().unwrap(),
+            "--slopes-y",
+            sy.to_str().unwrap(),
+        ])
+        .args([
+            "--valid",
+            valid.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .args(extra)
         .output()
         .unwrap()
@@ -40,15 +56,36 @@ fn reconstruct_reproduces_a_test_vector() {
         &vectors("slopes_y.npy"),
         &vectors("valid.npy"),
         &out,
-        &["--extension", "gerchberg", "--iterations", "6", "--window", "6", "--periodic", "--out-grid", grid.to_str().unwrap()],
+        &[
+            "--extension",
+            "gerchberg",
+            "--iterations",
+            "6",
+            "--window",
+            "6",
+            "--periodic",
+            "--out-grid",
+            grid.to_str().unwrap(),
+        ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let ours = npy::parse(&std::fs::read(&out).unwrap()).unwrap().data;
-    let theirs = npy::parse(&std::fs::read(vectors("phase_gerchberg_w6_periodic_it6.npy")).unwrap()).unwrap().data;
-    let pupil = npy::parse(&std::fs::read(vectors("pupil.npy")).unwrap()).unwrap().data;
+    let theirs =
+        npy::parse(&std::fs::read(vectors("phase_gerchberg_w6_periodic_it6.npy")).unwrap())
+            .unwrap()
+            .data;
+    let pupil = npy::parse(&std::fs::read(vectors("pupil.npy")).unwrap())
+        .unwrap()
+        .data;
     let rms = crate::common::masked_residual_var(&ours, &theirs, &pupil).sqrt();
     assert!(rms < 1e-8, "rms {rms}");
-    assert_eq!(npy::parse(&std::fs::read(&grid).unwrap()).unwrap().data.dim(), (32, 32));
+    assert_eq!(
+        npy::parse(&std::fs::read(&grid).unwrap())
+            .unwrap()
+            .data
+            .dim(),
+        (32, 32)
+    );
 }
 
 #[test]
@@ -84,7 +121,13 @@ fn reconstruct_rejects_bad_input_with_exit_code_2() {
         (&good_x, &good_y, &small_mask, &[], "differs"),
         (&text, &good_y, &valid, &[], "bad magic"),
         (&cplx, &good_y, &valid, &[], "unsupported dtype"),
-        (&good_x, &good_y, &valid, &["--window", "0", "--extension", "edge"], "window"),
+        (
+            &good_x,
+            &good_y,
+            &valid,
+            &["--window", "0", "--extension", "edge"],
+            "window",
+        ),
         (&good_x, &good_y, &valid, &["--gamma", "1"], "--noise-var"),
     ];
     for (sx, sy, v, extra, needle) in cases {
@@ -93,7 +136,15 @@ fn reconstruct_rejects_bad_input_with_exit_code_2() {
         assert_eq!(o.status.code(), Some(2), "{needle}: {err}");
         assert!(err.contains(needle), "error for {needle} says: {err}");
         assert!(!err.contains("panicked"), "{err}");
-        assert_eq!(err.trim().lines().count(), 1, "one-line error expected: {err}");
+        assert_eq!(
+            err.trim().lines().count(),
+            1,
+            "one-line error expected: {err}"
+        );
     }
-    assert_eq!(std::fs::read(&out).unwrap(), b"keep me", "a failed run touched the output");
+    assert_eq!(
+        std::fs::read(&out).unwrap(),
+        b"keep me",
+        "a failed run touched the output"
+    );
 }

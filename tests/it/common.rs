@@ -11,12 +11,20 @@ pub fn data_dir() -> PathBuf {
 pub fn load_npy(rel: &str) -> Array2<f64> {
     let path = data_dir().join(rel);
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    npy::parse(&bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display())).data
+    npy::parse(&bytes)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .data
 }
 
 /// Variance over `mask` of `a − b` after removing its mean over `mask`.
 pub fn masked_residual_var(a: &Array2<f64>, b: &Array2<f64>, mask: &Array2<f64>) -> f64 {
-    let d: Vec<f64> = a.iter().zip(b).zip(mask).filter(|(_, m)| **m > 0.0).map(|((x, y), _)| x - y).collect();
+    let d: Vec<f64> = a
+        .iter()
+        .zip(b)
+        .zip(mask)
+        .filter(|(_, m)| **m > 0.0)
+        .map(|((x, y), _)| x - y)
+        .collect();
     let mean = d.iter().sum::<f64>() / d.len() as f64;
     d.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / d.len() as f64
 }

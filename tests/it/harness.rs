@@ -42,12 +42,20 @@ eta = true
 "#;
 
 fn opts(out: &Path, threads: usize, rerun: bool) -> RunOptions {
-    RunOptions { out_dir: out.to_path_buf(), rerun, progress: false, threads: Some(threads) }
+    RunOptions {
+        out_dir: out.to_path_buf(),
+        rerun,
+        progress: false,
+        threads: Some(threads),
+    }
 }
 
 /// Per-job table without the wall-clock column.
 fn table_without_wall(out: &Path, name: &str) -> polars::prelude::DataFrame {
-    read_parquet(&out.join("tables").join(format!("{name}.parquet"))).unwrap().drop("wall_s").unwrap()
+    read_parquet(&out.join("tables").join(format!("{name}.parquet")))
+        .unwrap()
+        .drop("wall_s")
+        .unwrap()
 }
 
 #[test]
@@ -58,10 +66,19 @@ fn one_and_two_threads_give_identical_tables() {
         let out = tmpdir(&format!("threads{threads}"));
         let records = run_plan(&plan, &opts(&out, threads, false)).unwrap();
         write_experiment_tables(&plan, &records, &out).unwrap();
-        frames.push((table_without_wall(&out, "small"), std::fs::read(out.join("tables/small_summary.csv")).unwrap()));
+        frames.push((
+            table_without_wall(&out, "small"),
+            std::fs::read(out.join("tables/small_summary.csv")).unwrap(),
+        ));
     }
-    assert!(frames[0].0.equals_missing(&frames[1].0), "per-job tables differ between 1 and 2 threads");
-    assert_eq!(frames[0].1, frames[1].1, "summary tables differ between 1 and 2 threads");
+    assert!(
+        frames[0].0.equals_missing(&frames[1].0),
+        "per-job tables differ between 1 and 2 threads"
+    );
+    assert_eq!(
+        frames[0].1, frames[1].1,
+        "summary tables differ between 1 and 2 threads"
+    );
 }
 
 #[test]
@@ -72,12 +89,34 @@ fn parquet_tables_read_back_with_expected_columns() {
     write_experiment_tables(&plan, &records, &out).unwrap();
     let runs = read_parquet(&out.join("tables/small.parquet")).unwrap();
     assert_eq!(runs.height(), 4 * 2, "4 sweep points × 2 seeds");
-    for c in ["experiment", "point", "extension", "iterations", "window", "periodic", "seed", "strehl_k", "strehl_k_peak", "marechal_k", "residual_rms_nm", "eta", "wall_s"] {
+    for c in [
+        "experiment",
+        "point",
+        "extension",
+        "iterations",
+        "window",
+        "periodic",
+        "seed",
+        "strehl_k",
+        "strehl_k_peak",
+        "marechal_k",
+        "residual_rms_nm",
+        "eta",
+        "wall_s",
+    ] {
         assert!(runs.column(c).is_ok(), "runs table lacks {c}");
     }
     let summary = read_parquet(&out.join("tables/small_summary.parquet")).unwrap();
     assert_eq!(summary.height(), 4);
-    for c in ["n_seeds", "strehl_k_mean", "strehl_k_std", "strehl_k_ci_low", "strehl_k_ci_high", "residual_rms_nm_mean", "eta"] {
+    for c in [
+        "n_seeds",
+        "strehl_k_mean",
+        "strehl_k_std",
+        "strehl_k_ci_low",
+        "strehl_k_ci_high",
+        "residual_rms_nm_mean",
+        "eta",
+    ] {
         assert!(summary.column(c).is_ok(), "summary table lacks {c}");
     }
     assert!(out.join("tables/small_provenance.toml").exists());
@@ -121,11 +160,33 @@ fn recordings_verify_and_hold_the_expected_entities() {
         return;
     };
     for f in &files {
-        let o = Command::new(&cli).args(["rrd", "verify"]).arg(f).output().unwrap();
-        assert!(o.status.success(), "rrd verify {}: {}", f.display(), String::from_utf8_lossy(&o.stderr));
-        let o = Command::new(&cli).args(["rrd", "stats"]).arg(f).output().unwrap();
-        let text = String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
-        for e in ["/strehl", "/residual_rms_nm", "/phase/turbulence_nm", "/phase/residual_nm", "/slopes/x", "/slopes/x_extended", "/psf/log10"] {
+        let o = Command::new(&cli)
+            .args(["rrd", "verify"])
+            .arg(f)
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "rrd verify {}: {}",
+            f.display(),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let o = Command::new(&cli)
+            .args(["rrd", "stats"])
+            .arg(f)
+            .output()
+            .unwrap();
+        let text =
+            String::from_utf8_lossy(&o.stdout).to_string() + &String::from_utf8_lossy(&o.stderr);
+        for e in [
+            "/strehl",
+            "/residual_rms_nm",
+            "/phase/turbulence_nm",
+            "/phase/residual_nm",
+            "/slopes/x",
+            "/slopes/x_extended",
+            "/psf/log10",
+        ] {
             assert!(text.contains(e), "{} lacks entity {e}", f.display());
         }
     }
@@ -133,7 +194,12 @@ fn recordings_verify_and_hold_the_expected_entities() {
 
 fn cache_files(out: &Path) -> Vec<(PathBuf, std::time::SystemTime)> {
     let mut v: Vec<_> = std::fs::read_dir(out.join("cache/small"))
-        .map(|rd| rd.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "json")).collect::<Vec<PathBuf>>())
+        .map(|rd| {
+            rd.flatten()
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "json"))
+                .collect::<Vec<PathBuf>>()
+        })
         .unwrap_or_default()
         .into_iter()
         .map(|p: PathBuf| {
@@ -151,7 +217,17 @@ fn a_killed_run_resumes_without_recomputing_and_leaves_nothing_truncated() {
     let file = out.join("small.toml");
     std::fs::write(&file, SMALL.replace("seeds = 3", "seeds = 6")).unwrap();
     let run = || {
-        bin().args(["run", file.to_str().unwrap(), "--jobs", "1", "--out", out.to_str().unwrap()]).spawn().unwrap()
+        bin()
+            .args([
+                "run",
+                file.to_str().unwrap(),
+                "--jobs",
+                "1",
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .spawn()
+            .unwrap()
     };
     let mut child = run();
     // Kill it once a few jobs are cached.
@@ -162,23 +238,48 @@ fn a_killed_run_resumes_without_recomputing_and_leaves_nothing_truncated() {
     child.kill().unwrap();
     child.wait().unwrap();
     let before = cache_files(&out);
-    assert!(before.len() >= 3 && before.len() < 24, "kill came too late or too early: {} jobs cached", before.len());
+    assert!(
+        before.len() >= 3 && before.len() < 24,
+        "kill came too late or too early: {} jobs cached",
+        before.len()
+    );
     // Whatever was left: every named recording is complete, no table exists half-written.
     if let Some(cli) = rerun_cli() {
         for f in rrd_files(&out.join("recordings")) {
-            let o = Command::new(&cli).args(["rrd", "verify"]).arg(&f).output().unwrap();
+            let o = Command::new(&cli)
+                .args(["rrd", "verify"])
+                .arg(&f)
+                .output()
+                .unwrap();
             assert!(o.status.success(), "truncated recording {}", f.display());
         }
     }
     for t in ["small.csv", "small.parquet", "small_summary.csv"] {
-        assert!(!out.join("tables").join(t).exists(), "{t} written before the run finished");
+        assert!(
+            !out.join("tables").join(t).exists(),
+            "{t} written before the run finished"
+        );
     }
-    let o = bin().args(["run", file.to_str().unwrap(), "--jobs", "2", "--out", out.to_str().unwrap()]).output().unwrap();
+    let o = bin()
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--jobs",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let after = cache_files(&out);
     assert_eq!(after.len(), 24, "4 points × 6 seeds cached");
     for (p, t) in &before {
-        let now = after.iter().find(|(q, _)| q == p).expect("cached job kept").1;
+        let now = after
+            .iter()
+            .find(|(q, _)| q == p)
+            .expect("cached job kept")
+            .1;
         assert_eq!(*t, now, "{} was recomputed", p.display());
     }
     assert_eq!(rrd_files(&out.join("recordings")).len(), 24);
@@ -190,39 +291,97 @@ fn run_file(text: &str, name: &str) -> (Option<i32>, String) {
     let dir = tmpdir("bad");
     let file = dir.join(name);
     std::fs::write(&file, text).unwrap();
-    let o = bin().args(["run", file.to_str().unwrap(), "--no-rerun", "--out", dir.to_str().unwrap()]).output().unwrap();
-    (o.status.code(), String::from_utf8_lossy(&o.stderr).to_string())
+    let o = bin()
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--no-rerun",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).to_string(),
+    )
 }
 
 #[test]
 fn bad_experiment_files_exit_2_naming_file_line_and_field() {
     let cases: &[(&str, &str, &[&str])] = &[
-        ("name = \"x\"\n[system\nn_lenslets = 12\n", "malformed.toml", &["malformed.toml", "line 2"]),
-        ("name = \"x\"\n[reconstructor]\nwindw = 3\n", "unknown.toml", &["unknown.toml", "line 3", "windw"]),
-        ("name = \"x\"\n\n[atmosphere]\nr0_m = -0.1\n", "r0.toml", &["r0.toml:4", "atmosphere.r0_m"]),
-        ("name = \"x\"\n[system]\nn_lenslets = 13\n[reconstructor]\nwindow = 3\n", "nope.toml", &["nope.toml", "reconstructor.window"]),
-        ("name = \"x\"\n[system]\nn_lenslets = 13\n[sweep]\n\"reconstructor.window\" = [2, 3]\n", "sweepodd.toml", &["sweepodd.toml:5", "reconstructor.window", "odd"]),
-        ("name = \"x\"\n[reconstructor]\niterations = -1\n", "neg.toml", &["neg.toml", "line 3", "iterations"]),
-        ("name = \"x\"\n[sweep]\n\"reconstructor.itrations\" = [1]\n", "sweepkey.toml", &["sweepkey.toml:3", "itrations"]),
+        (
+            "name = \"x\"\n[system\nn_lenslets = 12\n",
+            "malformed.toml",
+            &["malformed.toml", "line 2"],
+        ),
+        (
+            "name = \"x\"\n[reconstructor]\nwindw = 3\n",
+            "unknown.toml",
+            &["unknown.toml", "line 3", "windw"],
+        ),
+        (
+            "name = \"x\"\n\n[atmosphere]\nr0_m = -0.1\n",
+            "r0.toml",
+            &["r0.toml:4", "atmosphere.r0_m"],
+        ),
+        (
+            "name = \"x\"\n[system]\nn_lenslets = 13\n[reconstructor]\nwindow = 3\n",
+            "nope.toml",
+            &["nope.toml", "reconstructor.window"],
+        ),
+        (
+            "name = \"x\"\n[system]\nn_lenslets = 13\n[sweep]\n\"reconstructor.window\" = [2, 3]\n",
+            "sweepodd.toml",
+            &["sweepodd.toml:5", "reconstructor.window", "odd"],
+        ),
+        (
+            "name = \"x\"\n[reconstructor]\niterations = -1\n",
+            "neg.toml",
+            &["neg.toml", "line 3", "iterations"],
+        ),
+        (
+            "name = \"x\"\n[sweep]\n\"reconstructor.itrations\" = [1]\n",
+            "sweepkey.toml",
+            &["sweepkey.toml:3", "itrations"],
+        ),
     ];
     for (text, name, needles) in cases {
         let (code, err) = run_file(text, name);
         assert_eq!(code, Some(2), "{name}: {err}");
         assert!(!err.contains("panicked"), "{name}: {err}");
         for n in *needles {
-            assert!(err.contains(n), "{name}: error does not mention {n:?}: {err}");
+            assert!(
+                err.contains(n),
+                "{name}: error does not mention {n:?}: {err}"
+            );
         }
     }
-    let o = bin().args(["reproduce", "fig-nope", "--out", tmpdir("badid").to_str().unwrap()]).output().unwrap();
+    let o = bin()
+        .args([
+            "reproduce",
+            "fig-nope",
+            "--out",
+            tmpdir("badid").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("fig-nope") && err.contains("fig-cl-strehl"), "{err}");
+    assert!(
+        err.contains("fig-nope") && err.contains("fig-cl-strehl"),
+        "{err}"
+    );
 }
 
 #[test]
 fn sphere_like_closed_loop_reaches_90_percent_in_k() {
-    let text = std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("experiments/sphere-closed-loop.toml")).unwrap();
-    let plan = Plan::from_toml(&text, "experiments/sphere-closed-loop.toml", false, Some(1)).unwrap();
+    let text = std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("experiments/sphere-closed-loop.toml"),
+    )
+    .unwrap();
+    let plan =
+        Plan::from_toml(&text, "experiments/sphere-closed-loop.toml", false, Some(1)).unwrap();
     let out = tmpdir("sphere");
     let records = run_plan(&plan, &opts(&out, 2, false)).unwrap();
     let sr = records[0].output.long_strehl;

@@ -2,7 +2,10 @@
 //! camera, PSD.
 
 use fourier_ao::atmosphere::layers::screen_size;
-use fourier_ao::atmosphere::{AtmosphereSpec, FrozenFlow, LayerSpec, PhaseScreen, von_karman_structure_function, von_karman_variance};
+use fourier_ao::atmosphere::{
+    AtmosphereSpec, FrozenFlow, LayerSpec, PhaseScreen, von_karman_structure_function,
+    von_karman_variance,
+};
 use fourier_ao::metrics::PsdEstimator;
 use fourier_ao::optics::circular_pupil;
 use fourier_ao::optics::photometry::{band_by_name, photons_per_frame};
@@ -34,28 +37,54 @@ fn structure_function(screens: &[PhaseScreen], lag: usize) -> f64 {
 fn phase_screens_follow_von_karman_statistics() {
     let (r0, l0, dx, n) = (0.15, 30.0, 0.2 / 6.0, 1024);
     let mut rng = ChaCha8Rng::seed_from_u64(10);
-    let with: Vec<PhaseScreen> = (0..6).map(|_| PhaseScreen::von_karman(n, dx, r0, l0, true, &mut rng)).collect();
-    let without: Vec<PhaseScreen> = (0..6).map(|_| PhaseScreen::von_karman(n, dx, r0, l0, false, &mut rng)).collect();
+    let with: Vec<PhaseScreen> = (0..6)
+        .map(|_| PhaseScreen::von_karman(n, dx, r0, l0, true, &mut rng))
+        .collect();
+    let without: Vec<PhaseScreen> = (0..6)
+        .map(|_| PhaseScreen::von_karman(n, dx, r0, l0, false, &mut rng))
+        .collect();
     println!("lag [m]  D_theory  D_sub/theory  D_nosub/theory");
     let mut worst_with = 0.0f64;
     let mut err_large = (0.0, 0.0);
     for lag in [2usize, 3, 6, 15, 30, 60, 120, 240] {
         let rho = lag as f64 * dx;
         let th = von_karman_structure_function(rho, r0, l0);
-        let (a, b) = (structure_function(&with, lag) / th, structure_function(&without, lag) / th);
+        let (a, b) = (
+            structure_function(&with, lag) / th,
+            structure_function(&without, lag) / th,
+        );
         println!("{rho:7.3} {th:9.3} {a:13.3} {b:15.3}");
         worst_with = worst_with.max((a - 1.0).abs());
         if lag == 240 {
             err_large = ((a - 1.0).abs(), (b - 1.0).abs());
         }
     }
-    assert!(worst_with < 0.10, "structure function off by {worst_with:.3} with sub-harmonics");
-    assert!(err_large.0 < err_large.1, "sub-harmonics do not reduce the 8 m error: {err_large:?}");
+    assert!(
+        worst_with < 0.10,
+        "structure function off by {worst_with:.3} with sub-harmonics"
+    );
+    assert!(
+        err_large.0 < err_large.1,
+        "sub-harmonics do not reduce the 8 m error: {err_large:?}"
+    );
     // Point variance over the ensemble (screen means kept) against σ² = 0.0863 (L0/r0)^{5/3}.
-    let var = |s: &[PhaseScreen]| s.iter().map(|sc| sc.phase_rad.iter().map(|v| v * v).sum::<f64>() / (n * n) as f64).sum::<f64>() / s.len() as f64;
+    let var = |s: &[PhaseScreen]| {
+        s.iter()
+            .map(|sc| sc.phase_rad.iter().map(|v| v * v).sum::<f64>() / (n * n) as f64)
+            .sum::<f64>()
+            / s.len() as f64
+    };
     let th = von_karman_variance(r0, l0);
-    println!("variance / theory: with sub-harmonics {:.3}, without {:.3} (theory {th:.1} rad²)", var(&with) / th, var(&without) / th);
-    assert!((var(&with) / th - 1.0).abs() < 0.25, "variance {} vs theory {th}", var(&with));
+    println!(
+        "variance / theory: with sub-harmonics {:.3}, without {:.3} (theory {th:.1} rad²)",
+        var(&with) / th,
+        var(&without) / th
+    );
+    assert!(
+        (var(&with) / th - 1.0).abs() < 0.25,
+        "variance {} vs theory {th}",
+        var(&with)
+    );
     // PSD slope in the inertial range (periodic screens, plain periodogram).
     let est = PsdEstimator::new(n, dx);
     let _ = est;
@@ -66,7 +95,11 @@ fn phase_screens_follow_von_karman_statistics() {
     }
     let df = 1.0 / (n as f64 * dx);
     let radial = radial_mean(&logs, n, df);
-    let pts: Vec<(f64, f64)> = radial.iter().filter(|(f, _)| *f >= 0.5 && *f <= 5.0).map(|(f, w)| (f.ln(), w.ln())).collect();
+    let pts: Vec<(f64, f64)> = radial
+        .iter()
+        .filter(|(f, _)| *f >= 0.5 && *f <= 5.0)
+        .map(|(f, w)| (f.ln(), w.ln()))
+        .collect();
     let slope = fit_slope(&pts);
     println!("PSD slope in 0.5–5 m⁻¹: {slope:.3} (−11/3 = −3.667)");
     assert!((slope + 11.0 / 3.0).abs() < 0.1, "PSD slope {slope}");
@@ -80,7 +113,9 @@ fn periodogram(p: &Array2<f64>, dx: f64) -> Vec<f64> {
     let mut s = fft.make_scratch();
     let mut b: Vec<Complex64> = p.iter().map(|&v| Complex64::new(v, 0.0)).collect();
     fft.forward(&mut b, &mut s);
-    b.iter().map(|z| z.norm_sqr() * dx * dx / (n * n) as f64).collect()
+    b.iter()
+        .map(|z| z.norm_sqr() * dx * dx / (n * n) as f64)
+        .collect()
 }
 
 fn radial_mean(psds: &[Vec<f64>], n: usize, df: f64) -> Vec<(f64, f64)> {
@@ -89,7 +124,10 @@ fn radial_mean(psds: &[Vec<f64>], n: usize, df: f64) -> Vec<(f64, f64)> {
     for psd in psds {
         for p in 0..n {
             for q in 0..n {
-                let (ky, kx) = (fourier_ao::fft::signed_index(p, n) as f64, fourier_ao::fft::signed_index(q, n) as f64);
+                let (ky, kx) = (
+                    fourier_ao::fft::signed_index(p, n) as f64,
+                    fourier_ao::fft::signed_index(q, n) as f64,
+                );
                 let b = (kx * kx + ky * ky).sqrt().round() as usize;
                 if b <= n / 2 {
                     sum[b] += psd[p * n + q];
@@ -98,13 +136,19 @@ fn radial_mean(psds: &[Vec<f64>], n: usize, df: f64) -> Vec<(f64, f64)> {
             }
         }
     }
-    (1..=n / 2).map(|b| (b as f64 * df, sum[b] / cnt[b])).collect()
+    (1..=n / 2)
+        .map(|b| (b as f64 * df, sum[b] / cnt[b]))
+        .collect()
 }
 
 fn fit_slope(pts: &[(f64, f64)]) -> f64 {
     let n = pts.len() as f64;
-    let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
-    pts.iter().map(|(x, y)| (x - mx) * (y - my)).sum::<f64>() / pts.iter().map(|(x, _)| (x - mx).powi(2)).sum::<f64>()
+    let (mx, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / n,
+        pts.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    pts.iter().map(|(x, y)| (x - mx) * (y - my)).sum::<f64>()
+        / pts.iter().map(|(x, _)| (x - mx).powi(2)).sum::<f64>()
 }
 
 #[test]
@@ -113,7 +157,12 @@ fn frozen_flow_translation_equals_a_shifted_screen() {
     let frame_s = 1e-3;
     // 8.333 m/s → 0.25 px per frame along +x: after 4 frames exactly one pixel.
     let spec = AtmosphereSpec {
-        layers: vec![LayerSpec { fraction: 1.0, altitude_m: 0.0, wind_speed_m_per_s: 0.25 * dx / frame_s, wind_direction_deg: 0.0 }],
+        layers: vec![LayerSpec {
+            fraction: 1.0,
+            altitude_m: 0.0,
+            wind_speed_m_per_s: 0.25 * dx / frame_s,
+            wind_direction_deg: 0.0,
+        }],
         subharmonics: false,
         ..AtmosphereSpec::default()
     };
@@ -125,7 +174,10 @@ fn frozen_flow_translation_equals_a_shifted_screen() {
     for k in [4usize, 40, 100] {
         atm.opd_m(k, &mut b);
         let shift = k / 4;
-        let err = (0..npx).flat_map(|i| (shift..npx).map(move |j| (i, j))).map(|(i, j)| (b[[i, j]] - a[[i, j - shift]]).abs()).fold(0.0, f64::max);
+        let err = (0..npx)
+            .flat_map(|i| (shift..npx).map(move |j| (i, j)))
+            .map(|(i, j)| (b[[i, j]] - a[[i, j - shift]]).abs())
+            .fold(0.0, f64::max);
         assert!(err < 1e-18, "after {k} frames: {err:e} m");
     }
     assert_eq!(screen_size(1000), 1024);
@@ -145,8 +197,17 @@ fn sh_case(noise: bool) -> (Array2<f64>, DiffractiveSh) {
     let (nl, p) = (10, 6);
     let pupil = circular_pupil(nl * p, 0.0);
     let valid = valid_from_pupil(&pupil, nl, 0.5);
-    let settings = ShSettings { detector_pixels: 6, photons_per_lenslet: 226.0, read_noise_e: 2.0, noise, threshold_e: 0.0 };
-    (pupil.clone(), DiffractiveSh::new(&pupil, &valid, nl, settings))
+    let settings = ShSettings {
+        detector_pixels: 6,
+        photons_per_lenslet: 226.0,
+        read_noise_e: 2.0,
+        noise,
+        threshold_e: 0.0,
+    };
+    (
+        pupil.clone(),
+        DiffractiveSh::new(&pupil, &valid, nl, settings),
+    )
 }
 
 #[test]
@@ -156,33 +217,63 @@ fn shack_hartmann_flat_tilt_and_noise() {
     let mut rng = ChaCha8Rng::seed_from_u64(12);
     let mut s = sh.make_scratch();
     let (mut sx, mut sy) = (Array2::zeros((10, 10)), Array2::zeros((10, 10)));
-    sh.measure(&Array2::zeros((npx, npx)), &mut rng, &mut s, &mut sx, &mut sy);
-    assert!(sx.iter().chain(sy.iter()).all(|v| v.abs() < 1e-12), "flat wave-front gives non-zero slopes");
-    println!("optical gain: {:.4} rad per pixel (π = {:.4})", sh.rad_per_px, std::f64::consts::PI);
+    sh.measure(
+        &Array2::zeros((npx, npx)),
+        &mut rng,
+        &mut s,
+        &mut sx,
+        &mut sy,
+    );
+    assert!(
+        sx.iter().chain(sy.iter()).all(|v| v.abs() < 1e-12),
+        "flat wave-front gives non-zero slopes"
+    );
+    println!(
+        "optical gain: {:.4} rad per pixel (π = {:.4})",
+        sh.rad_per_px,
+        std::f64::consts::PI
+    );
     for a in [-1.0, -0.5, -0.25, 0.25, 0.5, 1.0] {
         let tilt = Array2::from_shape_fn((npx, npx), |(i, _)| a * i as f64 / 6.0);
         sh.measure(&tilt, &mut rng, &mut s, &mut sx, &mut sy);
         let (m, q) = (5, 5);
-        println!("tilt {a:+.2} rad across d → y slope {:+.4} (x {:+.1e})", sy[[m, q]], sx[[m, q]]);
-        assert!((sy[[m, q]] / a - 1.0).abs() < 0.02, "tilt {a}: slope {}", sy[[m, q]]);
+        println!(
+            "tilt {a:+.2} rad across d → y slope {:+.4} (x {:+.1e})",
+            sy[[m, q]],
+            sx[[m, q]]
+        );
+        assert!(
+            (sy[[m, q]] / a - 1.0).abs() < 0.02,
+            "tilt {a}: slope {}",
+            sy[[m, q]]
+        );
         assert!(sx[[m, q]].abs() < 1e-9);
     }
     // Noise: flat wave-front, photon + read noise, interior lenslet statistics.
     let (_, noisy) = sh_case(true);
     let analytic = noisy.analytic_noise_var_rad2();
     let frames = 2000;
-    let mut acc = vec![0.0; 4];
+    let mut acc = [0.0; 4];
     let lenslets = [(4, 4), (4, 5), (5, 4), (5, 5)];
     let mut s = noisy.make_scratch();
     for _ in 0..frames {
-        noisy.measure(&Array2::zeros((npx, npx)), &mut rng, &mut s, &mut sx, &mut sy);
+        noisy.measure(
+            &Array2::zeros((npx, npx)),
+            &mut rng,
+            &mut s,
+            &mut sx,
+            &mut sy,
+        );
         for (i, &(m, q)) in lenslets.iter().enumerate() {
             acc[i] += 0.5 * (sx[[m, q]].powi(2) + sy[[m, q]].powi(2));
         }
     }
     let measured = acc.iter().sum::<f64>() / (4 * frames) as f64;
     println!("slope noise: measured {measured:.4} rad², analytic {analytic:.4} rad²");
-    assert!((measured / analytic - 1.0).abs() < 0.2, "measured {measured} vs analytic {analytic}");
+    assert!(
+        (measured / analytic - 1.0).abs() < 0.2,
+        "measured {measured} vs analytic {analytic}"
+    );
 }
 
 #[test]
@@ -218,11 +309,22 @@ fn psd_integrates_to_the_phase_variance() {
     let w = fourier_ao::metrics::circular_hann(240);
     let (mut lhs, mut rhs) = (0.0, 0.0);
     for (i0, j0) in [(0usize, 0usize), (300, 0), (0, 300), (300, 300), (600, 600)] {
-        let win = big.phase_rad.slice(ndarray::s![i0..i0 + 240, j0..j0 + 240]).to_owned();
+        let win = big
+            .phase_rad
+            .slice(ndarray::s![i0..i0 + 240, j0..j0 + 240])
+            .to_owned();
         let integral = est.psd_2d(&win).iter().sum::<f64>() * est.df() * est.df();
         let wmean = win.iter().zip(&w).map(|(p, w)| p * w).sum::<f64>() / w.sum();
-        let weighted = win.iter().zip(&w).map(|(p, w)| ((p - wmean) * w).powi(2)).sum::<f64>() / w.iter().map(|v| v * v).sum::<f64>();
-        assert!((integral / weighted - 1.0).abs() < 1e-10, "Parseval: {integral} vs {weighted}");
+        let weighted = win
+            .iter()
+            .zip(&w)
+            .map(|(p, w)| ((p - wmean) * w).powi(2))
+            .sum::<f64>()
+            / w.iter().map(|v| v * v).sum::<f64>();
+        assert!(
+            (integral / weighted - 1.0).abs() < 1e-10,
+            "Parseval: {integral} vs {weighted}"
+        );
         lhs += integral;
         let mean = win.mean().unwrap();
         rhs += win.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / win.len() as f64;

@@ -20,22 +20,44 @@ use rustfft::FftPlanner;
 use std::f64::consts::PI;
 
 fn config(extension: Extension, periodic: bool, filter: FilterKind) -> FourierConfig {
-    FourierConfig { filter, extension, periodic, ..FourierConfig::default() }
+    FourierConfig {
+        filter,
+        extension,
+        periodic,
+        ..FourierConfig::default()
+    }
 }
 
 /// A random band-limited periodic phase on the `n × n` corner grid as a list of Fourier modes
 /// `(kx, ky, amplitude, phase)`, optionally without the Nyquist row/column.
-fn random_modes(n: usize, count: usize, with_nyquist: bool, rng: &mut impl Rng) -> Vec<(i64, i64, f64, f64)> {
+fn random_modes(
+    n: usize,
+    count: usize,
+    with_nyquist: bool,
+    rng: &mut impl Rng,
+) -> Vec<(i64, i64, f64, f64)> {
     let h = n as i64 / 2;
     let lo = if with_nyquist { -h } else { -h + 1 };
     (0..count)
-        .map(|_| (rng.random_range(lo..h), rng.random_range(lo..h), rng.random_range(0.1..1.0), rng.random_range(0.0..2.0 * PI)))
+        .map(|_| {
+            (
+                rng.random_range(lo..h),
+                rng.random_range(lo..h),
+                rng.random_range(0.1..1.0),
+                rng.random_range(0.0..2.0 * PI),
+            )
+        })
         .collect()
 }
 
 /// Evaluates the mode sum at `(x, y)` in units of the pitch, on a period of `n` pitches.
 fn eval_modes(modes: &[(i64, i64, f64, f64)], n: usize, x: f64, y: f64) -> f64 {
-    modes.iter().map(|&(kx, ky, a, t)| a * (2.0 * PI * (kx as f64 * x + ky as f64 * y) / n as f64 + t).cos()).sum()
+    modes
+        .iter()
+        .map(|&(kx, ky, a, t)| {
+            a * (2.0 * PI * (kx as f64 * x + ky as f64 * y) / n as f64 + t).cos()
+        })
+        .sum()
 }
 
 /// Slopes of a grid phase through a forward model: `Re(IDFT(G·DFT(φ)))`.
@@ -46,11 +68,22 @@ fn model_slopes(kind: FilterKind, grid: &ReconGrid, phase: &[f64]) -> (Vec<f64>,
     let mut s = fft.make_scratch();
     let mut f: Vec<Complex64> = phase.iter().map(|&v| Complex64::new(v, 0.0)).collect();
     fft.forward(&mut f, &mut s);
-    let mut bx: Vec<Complex64> = f.iter().zip(&g.gx).map(|(a, b)| a * b / (n * n) as f64).collect();
-    let mut by: Vec<Complex64> = f.iter().zip(&g.gy).map(|(a, b)| a * b / (n * n) as f64).collect();
+    let mut bx: Vec<Complex64> = f
+        .iter()
+        .zip(&g.gx)
+        .map(|(a, b)| a * b / (n * n) as f64)
+        .collect();
+    let mut by: Vec<Complex64> = f
+        .iter()
+        .zip(&g.gy)
+        .map(|(a, b)| a * b / (n * n) as f64)
+        .collect();
     fft.inverse(&mut bx, &mut s);
     fft.inverse(&mut by, &mut s);
-    (bx.iter().map(|z| z.re).collect(), by.iter().map(|z| z.re).collect())
+    (
+        bx.iter().map(|z| z.re).collect(),
+        by.iter().map(|z| z.re).collect(),
+    )
 }
 
 #[test]
@@ -60,12 +93,19 @@ fn hudgin_modified_hudgin_and_fried_match_their_operators() {
     let grid = ReconGrid::new(n, 0, 0.2, 6).unwrap();
     let modes = random_modes(n, 12, false, &mut rng);
     let phi = |x: f64, y: f64| eval_modes(&modes, n, x, y);
-    let phase: Vec<f64> = (0..n * n).map(|k| phi((k % n) as f64, (k / n) as f64)).collect();
+    let phase: Vec<f64> = (0..n * n)
+        .map(|k| phi((k % n) as f64, (k / n) as f64))
+        .collect();
     type Op = fn(&dyn Fn(f64, f64) -> f64, f64, f64) -> (f64, f64);
     let cases: [(FilterKind, Op); 3] = [
-        (FilterKind::Hudgin, |p, x, y| (p(x + 1.0, y) - p(x, y), p(x, y + 1.0) - p(x, y))),
+        (FilterKind::Hudgin, |p, x, y| {
+            (p(x + 1.0, y) - p(x, y), p(x, y + 1.0) - p(x, y))
+        }),
         (FilterKind::ModifiedHudgin, |p, x, y| {
-            (p(x + 1.0, y + 0.5) - p(x, y + 0.5), p(x + 0.5, y + 1.0) - p(x + 0.5, y))
+            (
+                p(x + 1.0, y + 0.5) - p(x, y + 0.5),
+                p(x + 0.5, y + 1.0) - p(x + 0.5, y),
+            )
         }),
         (FilterKind::Fried, |p, x, y| {
             (
@@ -93,17 +133,36 @@ fn rigaut_model_matches_geometric_sh_within_the_sinc_gap() {
     let (nl, p, d) = (16usize, 6usize, 0.2);
     let grid = ReconGrid::new(nl, 0, d, p).unwrap();
     let pupil = Array2::from_elem((nl * p, nl * p), 1.0);
-    let p_avg = |f: f64| if f == 0.0 { 1.0 } else { (PI * f * d).sin() / (p as f64 * (PI * f * d / p as f64).sin()) };
+    let p_avg = |f: f64| {
+        if f == 0.0 {
+            1.0
+        } else {
+            (PI * f * d).sin() / (p as f64 * (PI * f * d / p as f64).sin())
+        }
+    };
     let mut largest_gap = 0.0f64;
     let mut largest_err = 0.0f64;
-    for (kx, ky) in [(1i64, 0i64), (3, 2), (-5, 7), (7, -7), (2, -4), (0, 7), (7, 1)] {
+    for (kx, ky) in [
+        (1i64, 0i64),
+        (3, 2),
+        (-5, 7),
+        (7, -7),
+        (2, -4),
+        (0, 7),
+        (7, 1),
+    ] {
         let (fx, fy) = (kx as f64 / (nl as f64 * d), ky as f64 / (nl as f64 * d));
         let phi = |x: f64, y: f64| (2.0 * PI * (fx * x + fy * y) + 0.3).cos();
         let pix = Array2::from_shape_fn((nl * p, nl * p), |(i, j)| {
-            phi((j as f64 + 0.5) * d / p as f64, (i as f64 + 0.5) * d / p as f64)
+            phi(
+                (j as f64 + 0.5) * d / p as f64,
+                (i as f64 + 0.5) * d / p as f64,
+            )
         });
         let (gx, gy) = geometric_slopes(&pix, &pupil, nl);
-        let corner: Vec<f64> = (0..nl * nl).map(|k| phi((k % nl) as f64 * d, (k / nl) as f64 * d)).collect();
+        let corner: Vec<f64> = (0..nl * nl)
+            .map(|k| phi((k % nl) as f64 * d, (k / nl) as f64 * d))
+            .collect();
         let (mx, my) = model_slopes(FilterKind::Rigaut, &grid, &corner);
         let gap_x = (p_avg(fy) / sinc(d * fy) - 1.0).abs();
         let gap_y = (p_avg(fx) / sinc(d * fx) - 1.0).abs();
@@ -112,12 +171,22 @@ fn rigaut_model_matches_geometric_sh_within_the_sinc_gap() {
         let amp_y = my.iter().map(|v| v.abs()).fold(0.0, f64::max);
         for k in 0..nl * nl {
             let (ex, ey) = (gx[[k / nl, k % nl]] - mx[k], gy[[k / nl, k % nl]] - my[k]);
-            assert!(ex.abs() <= gap_x * amp_x + 1e-10, "x slope ({kx},{ky}): {ex:e} > gap {gap_x:e}");
-            assert!(ey.abs() <= gap_y * amp_y + 1e-10, "y slope ({kx},{ky}): {ey:e} > gap {gap_y:e}");
-            largest_err = largest_err.max(ex.abs() / amp_x.max(1e-300)).max(ey.abs() / amp_y.max(1e-300));
+            assert!(
+                ex.abs() <= gap_x * amp_x + 1e-10,
+                "x slope ({kx},{ky}): {ex:e} > gap {gap_x:e}"
+            );
+            assert!(
+                ey.abs() <= gap_y * amp_y + 1e-10,
+                "y slope ({kx},{ky}): {ey:e} > gap {gap_y:e}"
+            );
+            largest_err = largest_err
+                .max(ex.abs() / amp_x.max(1e-300))
+                .max(ey.abs() / amp_y.max(1e-300));
         }
     }
-    println!("Rigaut vs geometric SH: largest relative error {largest_err:.4e}, sinc/P-average gap {largest_gap:.4e}");
+    println!(
+        "Rigaut vs geometric SH: largest relative error {largest_err:.4e}, sinc/P-average gap {largest_gap:.4e}"
+    );
     assert!(largest_gap < 0.013, "band-edge gap for P = 6 is 1.2 %");
 }
 
@@ -127,21 +196,33 @@ fn least_squares_inverts_its_own_model_on_a_periodic_square() {
     let n = 20;
     let grid = ReconGrid::new(n, 0, 0.2, 6).unwrap();
     let all = Array2::from_elem((n, n), true);
-    for kind in [FilterKind::Hudgin, FilterKind::Fried, FilterKind::ModifiedHudgin, FilterKind::Rigaut] {
+    for kind in [
+        FilterKind::Hudgin,
+        FilterKind::Fried,
+        FilterKind::ModifiedHudgin,
+        FilterKind::Rigaut,
+    ] {
         // Real stencils (Hudgin, Fried) see the Nyquist row/column; the half-pitch shifted models
         // do not map it to real slopes, so their phases stay inside it.
         let nyq = matches!(kind, FilterKind::Hudgin | FilterKind::Fried);
         let modes = random_modes(n, 30, nyq, &mut rng);
-        let mut phase: Vec<f64> = (0..n * n).map(|k| eval_modes(&modes, n, (k % n) as f64, (k / n) as f64)).collect();
+        let mut phase: Vec<f64> = (0..n * n)
+            .map(|k| eval_modes(&modes, n, (k % n) as f64, (k / n) as f64))
+            .collect();
         remove_unseen(&mut phase, n, kind);
         let (sx, sy) = model_slopes(kind, &grid, &phase);
-        let r = FourierReconstructor::new(&grid, &all, &config(Extension::None, false, kind)).unwrap();
+        let r =
+            FourierReconstructor::new(&grid, &all, &config(Extension::None, false, kind)).unwrap();
         let mut s = r.make_scratch();
         r.reconstruct(&sx, &sy, &mut s);
         let mut out = vec![0.0; n * n];
         r.phase_grid(&mut s, &mut out);
         remove_unseen(&mut out, n, kind);
-        let err = out.iter().zip(&phase).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let err = out
+            .iter()
+            .zip(&phase)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         assert!(err < 1e-9, "{kind:?}: largest error {err:e}");
     }
 }
@@ -151,7 +232,13 @@ fn remove_unseen(v: &mut [f64], n: usize, kind: FilterKind) {
     let m = v.iter().sum::<f64>() / v.len() as f64;
     v.iter_mut().for_each(|x| *x -= m);
     if kind == FilterKind::Fried {
-        let w = |k: usize| if (k / n + k % n) % 2 == 0 { 1.0 } else { -1.0 };
+        let w = |k: usize| {
+            if (k / n + k % n).is_multiple_of(2) {
+                1.0
+            } else {
+                -1.0
+            }
+        };
         let a = (0..v.len()).map(|k| v[k] * w(k)).sum::<f64>() / v.len() as f64;
         (0..v.len()).for_each(|k| v[k] -= a * w(k));
     }
@@ -172,18 +259,36 @@ fn extensions_keep_measured_slopes_and_close_rows_and_columns() {
     let n = grid.n();
     let sx: Vec<f64> = (0..nl * nl).map(|_| rng.random_range(-1.0..1.0)).collect();
     let sy: Vec<f64> = (0..nl * nl).map(|_| rng.random_range(-1.0..1.0)).collect();
-    let exts = [Extension::None, Extension::Hudgin, Extension::Edge, Extension::Gerchberg { iterations: 4 }];
+    let exts = [
+        Extension::None,
+        Extension::Hudgin,
+        Extension::Edge,
+        Extension::Gerchberg { iterations: 4 },
+    ];
     for ext in exts {
         for periodic in [false, true] {
-            let r = FourierReconstructor::new(&grid, &valid, &config(ext, periodic, FilterKind::Rigaut)).unwrap();
+            let r = FourierReconstructor::new(
+                &grid,
+                &valid,
+                &config(ext, periodic, FilterKind::Rigaut),
+            )
+            .unwrap();
             let mut s = r.make_scratch();
             r.extend(&sx, &sy, &mut s);
             for m in 0..nl {
                 for q in 0..nl {
                     if valid[[m, q]] {
                         let k = (m + w) * n + q + w;
-                        assert_eq!(s.sx[k], sx[m * nl + q], "{ext:?} changed an in-pupil x slope");
-                        assert_eq!(s.sy[k], sy[m * nl + q], "{ext:?} changed an in-pupil y slope");
+                        assert_eq!(
+                            s.sx[k],
+                            sx[m * nl + q],
+                            "{ext:?} changed an in-pupil x slope"
+                        );
+                        assert_eq!(
+                            s.sy[k],
+                            sy[m * nl + q],
+                            "{ext:?} changed an in-pupil y slope"
+                        );
                     }
                 }
             }
@@ -191,7 +296,10 @@ fn extensions_keep_measured_slopes_and_close_rows_and_columns() {
                 for i in 0..n {
                     let row: f64 = (0..n).map(|q| s.sx[i * n + q]).sum();
                     let col: f64 = (0..n).map(|m| s.sy[m * n + i]).sum();
-                    assert!(row.abs() < 1e-12 && col.abs() < 1e-12, "{ext:?}: row/column sum {row:e} {col:e}");
+                    assert!(
+                        row.abs() < 1e-12 && col.abs() < 1e-12,
+                        "{ext:?}: row/column sum {row:e} {col:e}"
+                    );
                 }
             }
         }
@@ -207,26 +315,49 @@ fn gerchberg_in_pupil_mismatch_falls_with_iterations() {
     let grid = ReconGrid::new(nl, w, 0.2, 6).unwrap();
     let n = grid.n();
     let modes = random_modes(n, 25, false, &mut rng);
-    let phase: Vec<f64> = (0..n * n).map(|k| eval_modes(&modes, n, (k % n) as f64, (k / n) as f64)).collect();
+    let phase: Vec<f64> = (0..n * n)
+        .map(|k| eval_modes(&modes, n, (k % n) as f64, (k / n) as f64))
+        .collect();
     let (fx, fy) = model_slopes(FilterKind::Rigaut, &grid, &phase);
-    let crop = |v: &[f64]| -> Vec<f64> { (0..nl * nl).map(|k| v[(k / nl + w) * n + k % nl + w]).collect() };
+    let crop = |v: &[f64]| -> Vec<f64> {
+        (0..nl * nl)
+            .map(|k| v[(k / nl + w) * n + k % nl + w])
+            .collect()
+    };
     let (sx, sy) = (crop(&fx), crop(&fy));
     let mut last = f64::INFINITY;
     let mut history = Vec::new();
     for it in 0..=8 {
-        let r = FourierReconstructor::new(&grid, &valid, &config(Extension::Gerchberg { iterations: it }, false, FilterKind::Rigaut))
-            .unwrap();
+        let r = FourierReconstructor::new(
+            &grid,
+            &valid,
+            &config(
+                Extension::Gerchberg { iterations: it },
+                false,
+                FilterKind::Rigaut,
+            ),
+        )
+        .unwrap();
         let mut s = r.make_scratch();
         r.extend(&sx, &sy, &mut s);
         // Project the extended slopes on the model's range and measure the in-pupil misfit.
         let ext_phase = least_squares_grid_phase(&grid, &s.sx, &s.sy);
         let (px, py) = model_slopes(FilterKind::Rigaut, &grid, &ext_phase);
-        let mismatch: f64 = (0..n * n).filter(|&k| r.mask()[k]).map(|k| (px[k] - s.sx[k]).powi(2) + (py[k] - s.sy[k]).powi(2)).sum();
+        let mismatch: f64 = (0..n * n)
+            .filter(|&k| r.mask()[k])
+            .map(|k| (px[k] - s.sx[k]).powi(2) + (py[k] - s.sy[k]).powi(2))
+            .sum();
         history.push(mismatch);
-        assert!(mismatch <= last * (1.0 + 1e-9), "mismatch rose at iteration {it}: {history:?}");
+        assert!(
+            mismatch <= last * (1.0 + 1e-9),
+            "mismatch rose at iteration {it}: {history:?}"
+        );
         last = mismatch;
     }
-    assert!(history[8] < 0.2 * history[0], "mismatch barely fell: {history:?}");
+    assert!(
+        history[8] < 0.2 * history[0],
+        "mismatch barely fell: {history:?}"
+    );
 }
 
 /// Least-squares phase on the grid from extended `N × N` slopes (Rigaut, no extension).
@@ -242,7 +373,11 @@ fn least_squares_grid_phase(grid: &ReconGrid, sx: &[f64], sy: &[f64]) -> Vec<f64
     let mut p: Vec<Complex64> = (0..n * n)
         .map(|k| {
             let g2 = g.gx[k].norm_sqr() + g.gy[k].norm_sqr();
-            if g2 < 1e-12 { Complex64::new(0.0, 0.0) } else { (g.gx[k].conj() * a[k] + g.gy[k].conj() * b[k]) / (g2 * (n * n) as f64) }
+            if g2 < 1e-12 {
+                Complex64::new(0.0, 0.0)
+            } else {
+                (g.gx[k].conj() * a[k] + g.gy[k].conj() * b[k]) / (g2 * (n * n) as f64)
+            }
         })
         .collect();
     fft.inverse(&mut p, &mut s);
@@ -261,31 +396,94 @@ fn matches_the_independent_20x20_test_vectors() {
     let (gx, gy) = geometric_slopes(&truth, &pupil, 20);
     let (_, our_valid) = pupil_case(20);
     assert_eq!(our_valid, valid, "valid-lenslet masks differ");
-    let slope_err = (0..400).filter(|&k| valid[[k / 20, k % 20]]).map(|k| {
-        let (m, q) = (k / 20, k % 20);
-        (gx[[m, q]] - sx[[m, q]]).abs().max((gy[[m, q]] - sy[[m, q]]).abs())
-    }).fold(0.0, f64::max);
-    assert!(slope_err < 1e-10, "geometric slopes differ by {slope_err:e}");
+    let slope_err = (0..400)
+        .filter(|&k| valid[[k / 20, k % 20]])
+        .map(|k| {
+            let (m, q) = (k / 20, k % 20);
+            (gx[[m, q]] - sx[[m, q]])
+                .abs()
+                .max((gy[[m, q]] - sy[[m, q]]).abs())
+        })
+        .fold(0.0, f64::max);
+    assert!(
+        slope_err < 1e-10,
+        "geometric slopes differ by {slope_err:e}"
+    );
     let cases: Vec<(&str, Extension, usize, bool, f64)> = vec![
-        ("phase_none_w3_noperiodic_it0", Extension::None, 3, false, 32.760898857767636),
-        ("phase_none_w3_periodic_it0", Extension::None, 3, true, 3.000039122331691),
-        ("phase_hudgin_w3_periodic_it0", Extension::Hudgin, 3, true, 0.9832339298167107),
-        ("phase_hudgin_w6_periodic_it0", Extension::Hudgin, 6, true, 1.0542981593909924),
-        ("phase_edge_w3_periodic_it0", Extension::Edge, 3, true, 2.9237240176324995),
-        ("phase_gerchberg_w3_periodic_it2", Extension::Gerchberg { iterations: 2 }, 3, true, 1.3134496234234103),
-        ("phase_gerchberg_w6_periodic_it6", Extension::Gerchberg { iterations: 6 }, 6, true, 0.6595288402136115),
-        ("phase_gerchberg_w6_noperiodic_it6", Extension::Gerchberg { iterations: 6 }, 6, false, 0.9113058490912416),
+        (
+            "phase_none_w3_noperiodic_it0",
+            Extension::None,
+            3,
+            false,
+            32.760898857767636,
+        ),
+        (
+            "phase_none_w3_periodic_it0",
+            Extension::None,
+            3,
+            true,
+            3.000039122331691,
+        ),
+        (
+            "phase_hudgin_w3_periodic_it0",
+            Extension::Hudgin,
+            3,
+            true,
+            0.9832339298167107,
+        ),
+        (
+            "phase_hudgin_w6_periodic_it0",
+            Extension::Hudgin,
+            6,
+            true,
+            1.0542981593909924,
+        ),
+        (
+            "phase_edge_w3_periodic_it0",
+            Extension::Edge,
+            3,
+            true,
+            2.9237240176324995,
+        ),
+        (
+            "phase_gerchberg_w3_periodic_it2",
+            Extension::Gerchberg { iterations: 2 },
+            3,
+            true,
+            1.3134496234234103,
+        ),
+        (
+            "phase_gerchberg_w6_periodic_it6",
+            Extension::Gerchberg { iterations: 6 },
+            6,
+            true,
+            0.6595288402136115,
+        ),
+        (
+            "phase_gerchberg_w6_noperiodic_it6",
+            Extension::Gerchberg { iterations: 6 },
+            6,
+            false,
+            0.9113058490912416,
+        ),
     ];
     for (file, ext, w, periodic, their_var) in cases {
         let grid = ReconGrid::new(20, w, 0.2, 6).unwrap();
-        let r = FourierReconstructor::new(&grid, &valid, &config(ext, periodic, FilterKind::Rigaut)).unwrap();
+        let r =
+            FourierReconstructor::new(&grid, &valid, &config(ext, periodic, FilterKind::Rigaut))
+                .unwrap();
         let ours = r.reconstruct_pupil(&sx, &sy);
         let theirs = load_npy(&format!("{dir}/{file}.npy"));
         let diff = masked_residual_var(&ours, &theirs, &pupil).sqrt();
         let var = masked_residual_var(&ours, &truth, &pupil);
-        println!("{file}: rms difference to the test vector {diff:.3e} rad, residual {var:.6} rad² (theirs {their_var:.6})");
+        println!(
+            "{file}: rms difference to the test vector {diff:.3e} rad, residual {var:.6} rad² (theirs {their_var:.6})"
+        );
         assert!(diff < 1e-8, "{file}: rms difference {diff:e} rad");
-        assert!((var - their_var).abs() < 1e-8 * their_var.max(1.0), "{file}: residual {var} vs {their_var}");
+        assert!(
+            (var - their_var).abs() < 1e-8 * their_var.max(1.0),
+            "{file}: residual {var} vs {their_var}"
+        );
     }
 }
 
@@ -298,33 +496,74 @@ fn von_karman_residuals_order_the_extensions() {
     let screens: Vec<Array2<f64>> = (0..3)
         .map(|_| {
             let s = PhaseScreen::von_karman(512, d / p as f64, 0.15, 30.0, true, &mut rng);
-            s.phase_rad.slice(ndarray::s![..nl * p, ..nl * p]).to_owned()
+            s.phase_rad
+                .slice(ndarray::s![..nl * p, ..nl * p])
+                .to_owned()
         })
         .collect();
-    let slopes: Vec<_> = screens.iter().map(|s| geometric_slopes(s, &pupil, nl)).collect();
+    let slopes: Vec<_> = screens
+        .iter()
+        .map(|s| geometric_slopes(s, &pupil, nl))
+        .collect();
     let residual = |ext: Extension, w: usize, periodic: bool| -> f64 {
         let grid = ReconGrid::new(nl, w, d, p).unwrap();
-        let r = FourierReconstructor::new(&grid, &valid, &config(ext, periodic, FilterKind::Rigaut)).unwrap();
-        screens.iter().zip(&slopes).map(|(s, (sx, sy))| masked_residual_var(&r.reconstruct_pupil(sx, sy), s, &pupil)).sum::<f64>()
+        let r =
+            FourierReconstructor::new(&grid, &valid, &config(ext, periodic, FilterKind::Rigaut))
+                .unwrap();
+        screens
+            .iter()
+            .zip(&slopes)
+            .map(|(s, (sx, sy))| masked_residual_var(&r.reconstruct_pupil(sx, sy), s, &pupil))
+            .sum::<f64>()
             / screens.len() as f64
     };
-    println!("residual variance [rad² at the screen wavelength], mean of 3 screens, r0 = 0.15 m, L0 = 30 m");
-    println!("{:>10} {:>9} {:>9} {:>9} {:>9}", "case", "w3 per", "w3 noper", "w6 per", "w6 noper");
+    println!(
+        "residual variance [rad² at the screen wavelength], mean of 3 screens, r0 = 0.15 m, L0 = 30 m"
+    );
+    println!(
+        "{:>10} {:>9} {:>9} {:>9} {:>9}",
+        "case", "w3 per", "w3 noper", "w6 per", "w6 noper"
+    );
     for it in 0..=10 {
         let e = Extension::Gerchberg { iterations: it };
-        println!("{:>10} {:>9.4} {:>9.4} {:>9.4} {:>9.4}", format!("gerch {it}"), residual(e, 3, true), residual(e, 3, false), residual(e, 6, true), residual(e, 6, false));
+        println!(
+            "{:>10} {:>9.4} {:>9.4} {:>9.4} {:>9.4}",
+            format!("gerch {it}"),
+            residual(e, 3, true),
+            residual(e, 3, false),
+            residual(e, 6, true),
+            residual(e, 6, false)
+        );
     }
     for (name, e) in [("hudgin", Extension::Hudgin), ("edge", Extension::Edge)] {
-        println!("{:>10} {:>9.4} {:>9.4} {:>9.4} {:>9.4}", name, residual(e, 3, true), residual(e, 3, false), residual(e, 6, true), residual(e, 6, false));
+        println!(
+            "{:>10} {:>9.4} {:>9.4} {:>9.4} {:>9.4}",
+            name,
+            residual(e, 3, true),
+            residual(e, 3, false),
+            residual(e, 6, true),
+            residual(e, 6, false)
+        );
     }
     for w in [3, 6] {
         let g10 = residual(Extension::Gerchberg { iterations: 10 }, w, true);
         let hud = residual(Extension::Hudgin, w, true);
         let zero = residual(Extension::None, w, false);
-        assert!(g10 < hud, "window {w}: Gerchberg 10 it {g10} not below Hudgin {hud}");
-        assert!(hud < 0.2 * zero, "window {w}: Hudgin {hud} not far below zero padding {zero}");
-        let g: Vec<f64> = (0..=3).map(|it| residual(Extension::Gerchberg { iterations: it }, w, true)).collect();
-        assert!(g[1] < g[0] && g[2] < g[1], "window {w}: Gerchberg residual does not fall: {g:?}");
+        assert!(
+            g10 < hud,
+            "window {w}: Gerchberg 10 it {g10} not below Hudgin {hud}"
+        );
+        assert!(
+            hud < 0.2 * zero,
+            "window {w}: Hudgin {hud} not far below zero padding {zero}"
+        );
+        let g: Vec<f64> = (0..=3)
+            .map(|it| residual(Extension::Gerchberg { iterations: it }, w, true))
+            .collect();
+        assert!(
+            g[1] < g[0] && g[2] < g[1],
+            "window {w}: Gerchberg residual does not fall: {g:?}"
+        );
     }
 }
 
@@ -334,12 +573,21 @@ fn noise_propagation_exact_matches_monte_carlo() {
     let (_, valid) = pupil_case(nl);
     let grid = ReconGrid::new(nl, w, 0.2, 6).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(6);
-    for (ext, periodic) in [(Extension::Hudgin, true), (Extension::Gerchberg { iterations: 3 }, true), (Extension::Gerchberg { iterations: 3 }, false)] {
-        let r = FourierReconstructor::new(&grid, &valid, &config(ext, periodic, FilterKind::Rigaut)).unwrap();
+    for (ext, periodic) in [
+        (Extension::Hudgin, true),
+        (Extension::Gerchberg { iterations: 3 }, true),
+        (Extension::Gerchberg { iterations: 3 }, false),
+    ] {
+        let r =
+            FourierReconstructor::new(&grid, &valid, &config(ext, periodic, FilterKind::Rigaut))
+                .unwrap();
         let exact = noise_propagation_exact(&r);
         let mc = noise_propagation_monte_carlo(&r, 400, &mut rng);
         println!("η {ext:?} periodic={periodic}: exact {exact:.4}, Monte Carlo {mc:.4}");
-        assert!((mc / exact - 1.0).abs() < 0.03, "{ext:?}: exact {exact} vs MC {mc}");
+        assert!(
+            (mc / exact - 1.0).abs() < 0.03,
+            "{ext:?}: exact {exact} vs MC {mc}"
+        );
     }
 }
 
@@ -351,10 +599,16 @@ fn mvm_agrees_with_fourier_least_squares_on_a_periodic_square() {
     let all = Array2::from_elem((n, n), true);
     for kind in [FilterKind::Hudgin, FilterKind::Fried] {
         let mvm = MvmReconstructor::new(kind, &grid, &all, PhasePoints::FullGrid, 1e-10).unwrap();
-        let fourier = FourierReconstructor::new(&grid, &all, &config(Extension::None, false, kind)).unwrap();
+        let fourier =
+            FourierReconstructor::new(&grid, &all, &config(Extension::None, false, kind)).unwrap();
         let sx: Vec<f64> = (0..n * n).map(|_| rng.random_range(-1.0..1.0)).collect();
         let sy: Vec<f64> = (0..n * n).map(|_| rng.random_range(-1.0..1.0)).collect();
-        let slopes = faer::Mat::<f64>::from_fn(2 * n * n, 1, |i, _| if i < n * n { sx[i] } else { sy[i - n * n] });
+        let slopes =
+            faer::Mat::<f64>::from_fn(
+                2 * n * n,
+                1,
+                |i, _| if i < n * n { sx[i] } else { sy[i - n * n] },
+            );
         let mut phi = faer::Mat::<f64>::zeros(n * n, 1);
         mvm.apply(&slopes, &mut phi);
         let mut a: Vec<f64> = (0..n * n).map(|i| phi[(i, 0)]).collect();
@@ -364,7 +618,11 @@ fn mvm_agrees_with_fourier_least_squares_on_a_periodic_square() {
         fourier.phase_grid(&mut s, &mut b);
         remove_unseen(&mut a, n, kind);
         remove_unseen(&mut b, n, kind);
-        let err = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        let err = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
         assert!(err < 1e-8, "{kind:?}: MVM and Fourier LS differ by {err:e}");
     }
 }
