@@ -1,12 +1,13 @@
 //! Builds the numerics of one sweep point from its resolved configuration.
 
-use super::spec::{ExtensionName, PointConfig, WfsKind};
+use super::spec::{ExtensionName, PointConfig, ReconKind, WfsKind};
 use crate::atmosphere::FrozenFlow;
 use crate::control::{AoSystem, Wfs};
 use crate::metrics::PsdEstimator;
 use crate::optics::circular_pupil;
 use crate::optics::photometry::{band_by_name, photons_per_frame};
 use crate::reconstruct::grid::valid_from_pupil;
+use crate::reconstruct::mvm::{MvmReconstructor, PhasePoints};
 use crate::reconstruct::{
     Extension, FourierConfig, FourierReconstructor, Mmse, ModeRemoval, ReconGrid,
 };
@@ -126,7 +127,21 @@ pub fn build_reconstructor(c: &PointConfig, noise_var_rad2: f64) -> FourierRecon
         mmse,
         aliasing_gain: r.aliasing_gain,
     };
-    FourierReconstructor::new(&grid, &valid, &config).expect("validated")
+    let r = FourierReconstructor::new(&grid, &valid, &config).expect("validated");
+    match c.reconstructor.kind {
+        ReconKind::Fourier => r,
+        ReconKind::Mvm => {
+            let mvm = MvmReconstructor::new(
+                c.reconstructor.filter,
+                &grid,
+                &valid,
+                PhasePoints::PupilCorners,
+                1e-3,
+            )
+            .expect("validated");
+            r.with_mvm(mvm)
+        }
+    }
 }
 
 /// The frozen-flow atmosphere of a run of `steps` atmosphere frames.

@@ -76,10 +76,21 @@ pub enum ExtensionName {
     Gerchberg,
 }
 
+/// Fourier reconstructor, or the dense least-squares MVM on the same slope model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReconKind {
+    Fourier,
+    Mvm,
+}
+
 /// The reconstructor of a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ReconstructorSpec {
+    /// `"fourier"` (default) or `"mvm"`: a dense pseudo-inverse of the filter's slope model on the
+    /// corners of the valid lenslets (extension and periodic condition do not apply).
+    pub kind: ReconKind,
     pub filter: FilterKind,
     pub extension: ExtensionName,
     /// Gerchberg iterations (ignored by the other extensions).
@@ -97,6 +108,7 @@ pub struct ReconstructorSpec {
 impl Default for ReconstructorSpec {
     fn default() -> Self {
         Self {
+            kind: ReconKind::Fourier,
             filter: FilterKind::Rigaut,
             extension: ExtensionName::Gerchberg,
             iterations: 2,

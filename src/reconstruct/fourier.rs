@@ -12,6 +12,7 @@ use super::extension::{
 use super::filters::{FilterKind, ForwardModel, Mmse, ReconFilter};
 use super::grid::ReconGrid;
 use super::modes::{ModeRemoval, mode_filter};
+use super::mvm::MvmReconstructor;
 use crate::fft::{Fft2, Fft2Scratch, fft_position, signed_index};
 use ndarray::Array2;
 use num_complex::Complex64;
@@ -64,6 +65,8 @@ pub struct FourierScratch {
     /// The `nL·P` needed columns, transposed (`nL·P × nh`).
     hr_cols: Vec<Complex64>,
     hr_scratch: Vec<Complex64>,
+    mvm_in: faer::Mat<f64>,
+    mvm_out: faer::Mat<f64>,
 }
 
 /// A planned Fourier reconstructor for one grid, pupil and configuration.
@@ -87,6 +90,9 @@ pub struct FourierReconstructor {
     valid_points: Vec<usize>,
     /// Pupil-grid indices of the pixels of valid lenslets.
     valid_pixels: Vec<usize>,
+    /// Optional dense MVM core replacing extension + filter; the phase it returns at its grid
+    /// points is Fourier-interpolated to the pupil grid like the Fourier reconstruction.
+    mvm: Option<Arc<MvmReconstructor>>,
 }
 
 impl FourierReconstructor {
@@ -180,7 +186,49 @@ impl FourierReconstructor {
             hr_shift,
             valid_points,
             valid_pixels,
+            mvm: None,
         })
+    }
+
+    /// Replaces the Fourier core by a dense MVM built on the same grid (see [`MvmReconstructor`]).
+    pub fn with_mvm(mut self, mvm: MvmReconstructor) -> Self {
+        self.mvm = Some(Arc::new(mvm));
+        self
+    }
+
+    /// MVM core: slopes of the valid lenslets → phase at the MVM's grid points → spectrum.
+    fn reconstruct_mvm(
+        &self,
+        mvm: &MvmReconstructor,
+        sx: &[f64],
+        sy: &[f64],
+        s: &mut FourierScratch,
+    ) {
+        let (nl, w, n) = (self.grid.n_lenslets, self.grid.window, self.grid.n());
+        s.sx.fill(0.0);
+        s.sy.fill(0.0);
+        let ns = mvm.slope_points.len();
+        if s.mvm_in.nrows() != 2 * ns {
+            s.mvm_in = faer::Mat::zeros(2 * ns, 1);
+            s.mvm_out = faer::Mat::zeros(mvm.n_phase(), 1);
+        }
+        for (i, &k) in mvm.slope_points.iter().enumerate() {
+            let (m, q) = (k / n - w, k % n - w);
+            s.sx[k] = sx[m * nl + q];
+            s.sy[k] = sy[m * nl + q];
+            s.mvm_in[(i, 0)] = s.sx[k];
+            s.mvm_in[(ns + i, 0)] = s.sy[k];
+        }
+        mvm.apply(&s.mvm_in, &mut s.mvm_out);
+        s.work.fill(Complex64::new(0.0, 0.0));
+        for (i, &k) in mvm.phase_points.iter().enumerate() {
+            s.work[k] = Complex64::new(s.mvm_out[(i, 0)], 0.0);
+        }
+        self.fft.forward(&mut s.work, &mut s.fft);
+        let norm = 1.0 / (n * n) as f64;
+        for (o, z) in s.spectrum.iter_mut().zip(&s.work) {
+            *o = z * norm;
+        }
     }
 
     pub fn grid(&self) -> &ReconGrid {
@@ -225,6 +273,8 @@ impl FourierReconstructor {
             hr_rows: vec![z; n * nh],
             hr_cols: vec![z; side * nh],
             hr_scratch: vec![z; self.ifft_hr.get_inplace_scratch_len()],
+            mvm_in: faer::Mat::zeros(0, 1),
+            mvm_out: faer::Mat::zeros(0, 1),
         }
     }
 
@@ -272,6 +322,9 @@ impl FourierReconstructor {
     /// Full reconstruction of one frame: extension, then the phase spectrum in `s.spectrum`
     /// (one packed complex FFT of `s_x + i s_y`).
     pub fn reconstruct(&self, sx: &[f64], sy: &[f64], s: &mut FourierScratch) {
+        if let Some(mvm) = &self.mvm {
+            return self.reconstruct_mvm(mvm, sx, sy, s);
+        }
         self.extend(sx, sy, s);
         self.spectrum_from_extended(s);
     }

@@ -388,3 +388,43 @@ fn sphere_like_closed_loop_reaches_90_percent_in_k() {
     println!("SPHERE-like closed loop, Gerchberg 2 it, window 6: K Strehl {sr:.4}");
     assert!(sr > 0.90, "K Strehl {sr}");
 }
+
+#[test]
+fn a_dense_mvm_can_replace_the_fourier_reconstructor_in_the_loop() {
+    let text = r#"
+name = "mvm-loop"
+seeds = 2
+[system]
+diameter_m = 4.0
+n_lenslets = 20
+[loop]
+mode = "closed"
+warmup_frames = 20
+exposure_frames = 40
+[outputs]
+rerun = false
+[[case]]
+label = "mvm"
+set = { "reconstructor.kind" = "mvm", "reconstructor.window" = 1 }
+[[case]]
+label = "fourier none"
+set = { "reconstructor.extension" = "none", "reconstructor.window" = 0 }
+"#;
+    let plan = Plan::from_toml(text, "mvm-loop.toml", false, None).unwrap();
+    let out = tmpdir("mvm");
+    let records = run_plan(&plan, &opts(&out, 2, false)).unwrap();
+    let s = fourier_ao::tables::summarise(&records);
+    println!(
+        "closed loop 20×20: MVM {:.4}, Fourier without extension {:.4}",
+        s[0].long_strehl.mean, s[1].long_strehl.mean
+    );
+    assert!(
+        s[0].long_strehl.mean > 0.8,
+        "MVM closed loop Strehl {}",
+        s[0].long_strehl.mean
+    );
+    assert!(
+        s[0].long_strehl.mean > s[1].long_strehl.mean,
+        "MVM below the unextended Fourier reconstructor"
+    );
+}
