@@ -140,7 +140,7 @@ impl Default for LoopSpec {
             mode: LoopMode::Closed,
             gain: 0.5,
             delay_frames: 1,
-            warmup_frames: 50,
+            warmup_frames: 30,
             exposure_frames: 200,
             frame_stride: 1,
         }
