@@ -240,7 +240,7 @@ pub fn bench_e2e(config: &crate::experiment::spec::PointConfig, frames: usize) -
     let out = system.run(
         &[&recon],
         &mut atm,
-        &c.loop_.params(),
+        &c.loop_,
         crate::control::Products::default(),
         &mut rng,
         &mut [&mut none],

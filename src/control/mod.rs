@@ -24,8 +24,9 @@ pub enum LoopMode {
     Closed,
 }
 
-/// Loop timing and gain.
+/// Loop timing and gain (also the `[loop]` table of experiment files).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct LoopParams {
     pub mode: LoopMode,
     /// Integrator gain `g` (closed loop).
@@ -38,6 +39,20 @@ pub struct LoopParams {
     pub exposure_frames: usize,
     /// Atmosphere frames advanced per loop frame in open loop (decorrelates frames; 1 in closed loop).
     pub frame_stride: usize,
+}
+
+impl Default for LoopParams {
+    /// Closed loop, gain 0.5, one-frame delay, 30 warm-up and 200 exposure frames (paper: 200).
+    fn default() -> Self {
+        Self {
+            mode: LoopMode::Closed,
+            gain: 0.5,
+            delay_frames: 1,
+            warmup_frames: 30,
+            exposure_frames: 200,
+            frame_stride: 1,
+        }
+    }
 }
 
 /// The wave-front sensor of a run.

@@ -292,7 +292,7 @@ fn run_group(
     let outputs = system.run(
         &recon_refs,
         &mut atm,
-        &c0.loop_.params(),
+        &c0.loop_,
         products,
         &mut rng,
         &mut observers,
@@ -306,7 +306,7 @@ fn run_group(
         let eta_loop = (pt.config.outputs.loop_eta && pt.config.loop_.mode == LoopMode::Closed)
             .then(|| {
                 let mut r = stream_rng(&plan.stream, "loop-noise", seed);
-                system.loop_noise_propagation(recon, &pt.config.loop_.params(), 70, 30, &mut r)
+                system.loop_noise_propagation(recon, &pt.config.loop_, 70, 30, &mut r)
             });
         let psf = output.psf.take();
         if let Some(rec) = recorder {

@@ -3,7 +3,7 @@
 //! the paper leaves open). Unknown fields are errors.
 
 use crate::atmosphere::AtmosphereSpec;
-use crate::control::{LoopMode, LoopParams};
+use crate::control::LoopParams;
 use crate::reconstruct::FilterKind;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -122,43 +122,8 @@ impl Default for ReconstructorSpec {
     }
 }
 
-/// Loop settings as written in files (`[loop]`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct LoopSpec {
-    pub mode: LoopMode,
-    pub gain: f64,
-    pub delay_frames: usize,
-    pub warmup_frames: usize,
-    pub exposure_frames: usize,
-    pub frame_stride: usize,
-}
-
-impl Default for LoopSpec {
-    fn default() -> Self {
-        Self {
-            mode: LoopMode::Closed,
-            gain: 0.5,
-            delay_frames: 1,
-            warmup_frames: 30,
-            exposure_frames: 200,
-            frame_stride: 1,
-        }
-    }
-}
-
-impl LoopSpec {
-    pub fn params(&self) -> LoopParams {
-        LoopParams {
-            mode: self.mode,
-            gain: self.gain,
-            delay_frames: self.delay_frames,
-            warmup_frames: self.warmup_frames,
-            exposure_frames: self.exposure_frames,
-            frame_stride: self.frame_stride,
-        }
-    }
-}
+/// Loop settings as written in files (`[loop]`): the loop engine's own parameters.
+pub type LoopSpec = LoopParams;
 
 /// What each run records beyond its scalars.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
