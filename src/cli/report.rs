@@ -4,7 +4,6 @@
 use fourier_ao::experiment::build::{photons_per_lenslet, pitch_m, wfs_wavelength_m};
 use fourier_ao::figures::{ExperimentResult, contrast_profile, mean_psf};
 use fourier_ao::io::write_atomic;
-use fourier_ao::metrics::budget::{closed_loop_budget, open_loop_budget};
 use fourier_ao::optics::photometry::band_by_name;
 use fourier_ao::tables::{PointSummary, Stat, string_frame, write_frame};
 use std::collections::BTreeMap;
@@ -711,22 +710,7 @@ pub fn readme(
             let sci = band_by_name(&c.system.science_band)
                 .expect("validated")
                 .wavelength_m;
-            let b = if id == "fig-ol-strehl" {
-                open_loop_budget(&c.atmosphere, pitch_m(c), wfs)
-            } else {
-                let eta = pick(r, "gerchberg", 3, Some(false), Some(2))
-                    .and_then(|s| s.eta)
-                    .unwrap_or(1.0);
-                closed_loop_budget(
-                    &c.atmosphere,
-                    pitch_m(c),
-                    wfs,
-                    1.0 / c.system.frame_rate_hz,
-                    c.loop_.gain,
-                    eta,
-                    r.records[0].slope_noise_var_rad2,
-                )
-            };
+            let b = fourier_ao::figures::reference_budget(r, 3, id == "fig-cl-strehl");
             let _ = writeln!(
                 md,
                 "\nAnalytic reference (Maréchal): fitting {:.3}, aliasing {:.3}, servo {:.3}, noise {:.3} rad² at 0.55 µm → K-band Strehl {:.3}.",

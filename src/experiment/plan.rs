@@ -141,7 +141,7 @@ impl Plan {
             system: parsed.system.clone(),
             atmosphere: parsed.atmosphere.clone(),
             reconstructor: parsed.reconstructor.clone(),
-            loop_: parsed.loop_.clone(),
+            loop_: parsed.loop_,
             outputs: parsed.outputs.clone(),
         };
         let base_value =

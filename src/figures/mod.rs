@@ -76,6 +76,36 @@ fn seeds_note(r: &ExperimentResult) -> String {
     format!("mean of {} seeds, 95 % CI", r.plan.seeds.len())
 }
 
+/// The analytic reference of a Strehl figure: fitting + aliasing (open loop), plus servo lag and
+/// noise through the integrator (closed loop) with the η of Gerchberg 2 iterations without the
+/// periodic condition at `window` and the WFS's slope-noise variance.
+pub fn reference_budget(
+    r: &ExperimentResult,
+    window: usize,
+    closed: bool,
+) -> crate::metrics::budget::Budget {
+    let c = &r.records[0].config;
+    let wfs = wfs_wavelength_m(c);
+    if !closed {
+        return open_loop_budget(&c.atmosphere, pitch_m(c), wfs);
+    }
+    let gn = r.select("gerchberg", Some(window), Some(false));
+    let g2 = gn
+        .iter()
+        .find(|s| s.first.config.reconstructor.iterations == 2)
+        .or(gn.first());
+    let eta = g2.and_then(|s| s.eta).unwrap_or(1.0);
+    closed_loop_budget(
+        &c.atmosphere,
+        pitch_m(c),
+        wfs,
+        1.0 / c.system.frame_rate_hz,
+        c.loop_.gain,
+        eta,
+        r.records[0].slope_noise_var_rad2,
+    )
+}
+
 /// Strehl-vs-iteration figure (open or closed loop), one panel per window.
 fn strehl_vs_iteration(
     r: &ExperimentResult,
@@ -141,24 +171,7 @@ fn strehl_vs_iteration(
                 max_it,
             ));
         }
-        let budget = if closed {
-            let g2 = gn
-                .iter()
-                .find(|s| s.first.config.reconstructor.iterations == 2)
-                .or(gn.first());
-            let eta = g2.and_then(|s| s.eta).unwrap_or(1.0);
-            closed_loop_budget(
-                &first.atmosphere,
-                pitch_m(first),
-                wfs,
-                1.0 / first.system.frame_rate_hz,
-                first.loop_.gain,
-                eta,
-                r.records[0].slope_noise_var_rad2,
-            )
-        } else {
-            open_loop_budget(&first.atmosphere, pitch_m(first), wfs)
-        };
+        let budget = reference_budget(r, w, closed);
         let what = if closed {
             "fitting+aliasing+servo+noise"
         } else {
