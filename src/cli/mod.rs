@@ -60,6 +60,14 @@ impl Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Reconstruct a phase from your own Shack–Hartmann slopes (.npy files).
+    ///
+    /// Inputs are 2-D nL×nL arrays in C order indexed [row = y][col = x]. Slopes are f64 (or f32)
+    /// phase differences across one lenslet pitch d, in radians at the WFS wavelength, centred on
+    /// each lenslet; values outside valid lenslets are ignored. The mask may be bool, uint8 or
+    /// float (non-zero = valid). The output is the f64 phase in radians on the pupil pixel grid
+    /// (nL·P × nL·P, pixel centres at (j + ½)·d/P from the pupil corner), piston removed over the
+    /// valid lenslets; --out-grid adds the N×N reconstruction grid (lenslet corners).
+    #[command(verbatim_doc_comment)]
     Reconstruct(reconstruct::ReconstructArgs),
     /// Run one experiment file: tables under OUT/tables, recordings under OUT/recordings.
     Run(run::RunArgs),

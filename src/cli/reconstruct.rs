@@ -27,13 +27,8 @@ pub enum FilterArg {
     Antialias,
 }
 
-/// Inputs are 2-D nL×nL arrays in C order indexed [row = y][col = x]. Slopes are f64 (or f32)
-/// phase differences across one lenslet pitch d, in radians at the WFS wavelength, centred on each
-/// lenslet; values outside valid lenslets are ignored. The mask may be bool, uint8 or float
-/// (non-zero = valid). The output is the f64 phase in radians on the pupil pixel grid
-/// (nL·P × nL·P, pixel centres at (j + ½)·d/P), piston removed over the valid lenslets.
+/// Arguments of `reconstruct` (units and layout: see the subcommand's long help).
 #[derive(Args, Debug)]
-#[command(verbatim_doc_comment)]
 pub struct ReconstructArgs {
     /// x slopes, nL×nL .npy (radians of phase difference across d)
     #[arg(long, value_name = "SX.npy")]
