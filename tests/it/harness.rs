@@ -428,3 +428,23 @@ set = { "reconstructor.extension" = "none", "reconstructor.window" = 0 }
         "MVM below the unextended Fourier reconstructor"
     );
 }
+
+#[test]
+fn concurrent_atomic_writes_of_one_file_never_fail() {
+    use rayon::prelude::*;
+    let dir = tmpdir("atomic");
+    let path = dir.join("same.txt");
+    let results: Vec<std::io::Result<()>> = (0..64)
+        .into_par_iter()
+        .map(|k| fourier_ao::io::write_atomic(&path, format!("{k:08}").as_bytes()))
+        .collect();
+    assert!(results.iter().all(|r| r.is_ok()), "{results:?}");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert_eq!(text.len(), 8, "a write was interleaved: {text:?}");
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left behind");
+}
