@@ -11,13 +11,20 @@ use fourier_ao::tables::{bench_frame, write_frame};
 use std::path::Path;
 
 #[derive(Args, Debug)]
-pub struct BenchArgs {}
+pub struct BenchArgs {
+    /// only the end-to-end closed loop (skip the reconstructor table)
+    #[arg(long)]
+    pub e2e_only: bool,
+    /// end-to-end loop without photon and read noise (to isolate the WFS noise cost)
+    #[arg(long)]
+    pub no_noise: bool,
+}
 
-pub fn run(_: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
+pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
     let item = find("fig-ops").expect("registered");
     let spec = ops_spec(item, quick)?;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
-    let rows = if std::env::var_os("FOURIER_AO_E2E_ONLY").is_some() {
+    let rows = if a.e2e_only {
         Vec::new()
     } else {
         pool.install(|| {
@@ -29,7 +36,9 @@ pub fn run(_: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
             )
         })
     };
-    write_frame(&mut bench_frame(&rows)?, &out.join("tables").join("bench"))?;
+    if !rows.is_empty() {
+        write_frame(&mut bench_frame(&rows)?, &out.join("tables").join("bench"))?;
+    }
     println!(
         "{:>5} {:<18} {:>4} {:>12} {:>10}",
         "nL", "reconstructor", "it", "µs/frame", "MVM/this"
@@ -64,7 +73,7 @@ pub fn run(_: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
         .config
         .clone();
     config.outputs.psf = false;
-    if std::env::var_os("FOURIER_AO_NO_NOISE").is_some() {
+    if a.no_noise {
         config.system.noise = false;
     }
     let frames = if quick { 100 } else { 500 };
