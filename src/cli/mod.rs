@@ -84,7 +84,6 @@ pub enum Command {
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     let opts = cli.run_options();
     let quick = cli.quick;
-    let _ = quick;
     match &cli.command {
         Command::Reconstruct(args) => reconstruct::run(args).map(|_| ExitCode::SUCCESS),
         Command::Run(args) => run::run(args, &opts, quick).map(|_| ExitCode::SUCCESS),

@@ -596,7 +596,6 @@ fn claims(res: &BTreeMap<&str, ExperimentResult>) -> Vec<(&'static str, Claim)> 
 pub fn readme(
     res: &BTreeMap<&str, ExperimentResult>,
     figs: &Path,
-    out: &Path,
     quick: bool,
     wall_s: f64,
 ) -> anyhow::Result<()> {
@@ -724,6 +723,5 @@ pub fn readme(
     }
     md.push_str(include_str!("choices.md"));
     write_atomic(&figs.join("README.md"), md.as_bytes())?;
-    let _ = out;
     Ok(())
 }

@@ -75,6 +75,11 @@ pub fn ops_spec(item: &Item, quick: bool) -> anyhow::Result<OpsSpec> {
 pub fn run_item(item: &Item, opts: &RunOptions, quick: bool) -> anyhow::Result<ExperimentResult> {
     let plan = Plan::from_toml(item.text, item.file, quick, None)
         .map_err(|e| input_error(e.to_string()))?;
+    run_and_tabulate(plan, opts)
+}
+
+/// Runs a plan (cached jobs are loaded), writes its tables and reports the wall time.
+pub fn run_and_tabulate(plan: Plan, opts: &RunOptions) -> anyhow::Result<ExperimentResult> {
     let t0 = Instant::now();
     let records = run_plan(&plan, opts)?;
     let summary = write_experiment_tables(&plan, &records, &opts.out_dir)?;
@@ -154,13 +159,7 @@ pub fn run(a: &ReproduceArgs, opts: &RunOptions, quick: bool) -> anyhow::Result<
     }
     report::paper_numbers(&results, &opts.out_dir)?;
     if a.id == "all" {
-        report::readme(
-            &results,
-            dir,
-            &opts.out_dir,
-            quick,
-            t0.elapsed().as_secs_f64(),
-        )?;
+        report::readme(&results, dir, quick, t0.elapsed().as_secs_f64())?;
     }
     eprintln!("reproduce {}: {:.1} s", a.id, t0.elapsed().as_secs_f64());
     let ok = if a.check {

@@ -2,10 +2,8 @@
 
 use super::input_error;
 use clap::Args;
-use fourier_ao::experiment::{Plan, RunOptions, run_plan};
-use fourier_ao::tables::write_experiment_tables;
+use fourier_ao::experiment::{Plan, RunOptions};
 use std::path::PathBuf;
-use std::time::Instant;
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
@@ -26,15 +24,7 @@ pub fn load_plan(file: &std::path::Path, quick: bool, seeds: Option<u64>) -> any
 
 pub fn run(a: &RunArgs, opts: &RunOptions, quick: bool) -> anyhow::Result<()> {
     let plan = load_plan(&a.file, quick, a.seeds)?;
-    let t0 = Instant::now();
-    let records = run_plan(&plan, opts)?;
-    let summary = write_experiment_tables(&plan, &records, &opts.out_dir)?;
-    eprintln!(
-        "{}: {} jobs in {:.1} s",
-        plan.name,
-        records.len(),
-        t0.elapsed().as_secs_f64()
-    );
+    let summary = super::reproduce::run_and_tabulate(plan, opts)?.summary;
     println!(
         "{:<48} {:>8} {:>8} {:>8} {:>10}",
         "point", "SR_K", "±95%", "Maréchal", "rms [nm]"

@@ -371,7 +371,6 @@ mod rec {
             &id,
             &name,
             c.outputs.log_every,
-            c.system.n_lenslets,
             grid_n,
         )?)))
     }

@@ -8,6 +8,7 @@ use crate::experiment::build::{pitch_m, wfs_wavelength_m};
 use crate::experiment::{JobRecord, Plan};
 use crate::metrics::budget::{closed_loop_budget, open_loop_budget};
 use crate::optics::photometry::band_by_name;
+pub use crate::science::contrast_profile;
 use crate::tables::{PointSummary, Stat};
 use ndarray::Array2;
 use plot::{Curve, Heat, PALETTE, Panel, heat_figure, line_figure};
@@ -448,27 +449,6 @@ pub fn mean_psf(r: &ExperimentResult, point: usize) -> Option<Array2<f64>> {
     acc.map(|a| a / recs.len() as f64)
 }
 
-/// Azimuthal mean of `psf` (peak-normalised to the diffraction limit) in λ/D rings.
-pub fn contrast_profile(psf: &Array2<f64>, pad: usize, max_ld: f64) -> Vec<(f64, f64)> {
-    let n = psf.nrows();
-    let c = (n / 2) as f64;
-    let per = 4.0; // bins per λ/D
-    let bins = (max_ld * per) as usize;
-    let (mut s, mut k) = (vec![0.0; bins], vec![0usize; bins]);
-    for ((i, j), v) in psf.indexed_iter() {
-        let rr = ((i as f64 - c).powi(2) + (j as f64 - c).powi(2)).sqrt() / pad as f64;
-        let b = (rr * per) as usize;
-        if b < bins {
-            s[b] += v;
-            k[b] += 1;
-        }
-    }
-    (0..bins)
-        .filter(|&b| k[b] > 0)
-        .map(|b| ((b as f64 + 0.5) / per, s[b] / k[b] as f64))
-        .collect()
-}
-
 pub fn fig_cl_psf(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
     let pad = r.records[0].config.system.psf_pad;
     let nl = r.records[0].config.system.n_lenslets as f64;
@@ -551,8 +531,6 @@ pub fn fig_extended_slopes(r: &ExperimentResult, dir: &Path) -> anyhow::Result<(
         let n = snap.grid_n;
         let d = pitch_m(&rec.config);
         let img = Array2::from_shape_vec((n, n), snap.extended_x_rad.clone())?;
-        let mask_w = (n - snap.n_lenslets) / 2;
-        let _ = mask_w;
         lim = lim.max(
             snap.measured_x_rad
                 .iter()

@@ -47,7 +47,6 @@ impl PsdEstimator {
     /// 2-D PSD in FFT order, `W(f_k) = |DFT(φ·w)|² Δx² / Σw²` (rad² m²), so that
     /// `Σ_k W Δf² = Σ(φw)²/Σw²` (Parseval). The mean of `φ·w/⟨w⟩` is removed first.
     pub fn psd_2d(&self, phase: &Array2<f64>) -> Vec<f64> {
-        let n = self.n;
         let wsum: f64 = self.window.sum();
         let mean = phase
             .iter()
@@ -62,7 +61,6 @@ impl PsdEstimator {
             .collect();
         let mut s = self.fft.make_scratch();
         self.fft.forward(&mut buf, &mut s);
-        let _ = n;
         buf.iter()
             .map(|z| z.norm_sqr() * self.dx_m * self.dx_m / self.window_power)
             .collect()

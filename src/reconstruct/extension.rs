@@ -96,33 +96,6 @@ pub fn edge_correction(sx: &mut [f64], sy: &mut [f64], mask: &[bool], n: usize) 
     }
 }
 
-/// Removes the mean x and y slope over the valid lenslets (tip/tilt), returning it. Useful before
-/// the edge correction in open loop (Poyneer's `manage_tt`).
-pub fn remove_mean_slopes(sx: &mut [f64], sy: &mut [f64], mask: &[bool]) -> (f64, f64) {
-    let count = mask.iter().filter(|&&v| v).count().max(1) as f64;
-    let mx = sx
-        .iter()
-        .zip(mask)
-        .filter(|(_, v)| **v)
-        .map(|(s, _)| s)
-        .sum::<f64>()
-        / count;
-    let my = sy
-        .iter()
-        .zip(mask)
-        .filter(|(_, v)| **v)
-        .map(|(s, _)| s)
-        .sum::<f64>()
-        / count;
-    for ((x, y), v) in sx.iter_mut().zip(sy.iter_mut()).zip(mask) {
-        if *v {
-            *x -= mx;
-            *y -= my;
-        }
-    }
-    (mx, my)
-}
-
 /// Periodic condition (Eq. 5): `s_x(m, N) = −Σ_{n<N} s_x(m, n)` on the last column and
 /// `s_y(N, n) = −Σ_{m<N} s_y(m, n)` on the last row, so every row of `s_x` and column of `s_y`
 /// sums to zero. With a window ≥ 1 these cells are padding.

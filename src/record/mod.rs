@@ -80,7 +80,6 @@ pub struct JobRecorder {
     tmp: PathBuf,
     path: PathBuf,
     log_every: usize,
-    n_lenslets: usize,
     grid_n: usize,
     pub error: Option<String>,
 }
@@ -104,7 +103,6 @@ impl JobRecorder {
         recording_id: &str,
         name: &str,
         log_every: usize,
-        n_lenslets: usize,
         grid_n: usize,
     ) -> anyhow::Result<Self> {
         if let Some(d) = path.parent() {
@@ -131,7 +129,6 @@ impl JobRecorder {
             tmp,
             path: path.to_path_buf(),
             log_every: log_every.max(1),
-            n_lenslets,
             grid_n,
             error: None,
         })
@@ -150,7 +147,6 @@ impl JobRecorder {
         let ey = Array2::from_shape_vec((n, n), v.extended_y_rad.to_vec())?;
         rec.log("slopes/x_extended", &image(&ex, 1.0))?;
         rec.log("slopes/y_extended", &image(&ey, 1.0))?;
-        let _ = self.n_lenslets;
         Ok(())
     }
 

@@ -16,10 +16,9 @@ pub struct ScienceCamera {
     pub pad: usize,
     pupil: Array2<f64>,
     fft: Fft2,
-    /// Diffraction-limited on-axis value `|Σ A|²` and peak, for Strehl normalisation.
+    /// Diffraction-limited on-axis value `|Σ A|²`, for Strehl normalisation.
     dl_on_axis: f64,
     pupil_energy: f64,
-    dl_psf: Array2<f64>,
 }
 
 /// Buffers for one PSF.
@@ -35,19 +34,14 @@ impl ScienceCamera {
         let fft = Fft2::new(n, &mut FftPlanner::new());
         let sum: f64 = pupil.sum();
         let energy: f64 = pupil.iter().map(|a| a * a).sum();
-        let mut cam = Self {
+        Self {
             wavelength_m,
             pad: pad.max(1),
             pupil: pupil.clone(),
             fft,
             dl_on_axis: sum * sum,
             pupil_energy: energy,
-            dl_psf: Array2::zeros((n, n)),
-        };
-        let mut s = cam.make_scratch();
-        let flat = Array2::zeros(pupil.dim());
-        cam.dl_psf = cam.psf(&flat, &mut s);
-        cam
+        }
     }
 
     pub fn make_scratch(&self) -> CameraScratch {
@@ -118,34 +112,28 @@ impl ScienceCamera {
         let dl_total = self.pupil_energy * (n * n) as f64 / self.dl_on_axis;
         psf.iter().copied().fold(0.0, f64::max) / total * dl_total
     }
+}
 
-    /// Diffraction-limited PSF (peak 1).
-    pub fn diffraction_limited(&self) -> &Array2<f64> {
-        &self.dl_psf
-    }
-
-    /// Azimuthal mean of `psf / peak_DL` in rings of `λ/D` width out to `max_lambda_over_d`;
-    /// returns `(radius λ/D, contrast)`.
-    pub fn contrast_profile(&self, psf: &Array2<f64>, max_lambda_over_d: f64) -> Vec<(f64, f64)> {
-        let n = self.fft.n();
-        let c = (n / 2) as f64;
-        let pad = self.pad as f64;
-        let bins = (max_lambda_over_d * 4.0) as usize;
-        let mut sum = vec![0.0; bins];
-        let mut cnt = vec![0usize; bins];
-        for ((i, j), v) in psf.indexed_iter() {
-            let r = ((i as f64 - c).powi(2) + (j as f64 - c).powi(2)).sqrt() / pad;
-            let b = (r * 4.0) as usize;
-            if b < bins {
-                sum[b] += v;
-                cnt[b] += 1;
-            }
+/// Azimuthal mean of a centred PSF (diffraction-limited peak = 1, sampled `pad` pixels per λ/D)
+/// in rings of ¼ λ/D out to `max_lambda_over_d`: `(radius λ/D, mean intensity)`.
+pub fn contrast_profile(psf: &Array2<f64>, pad: usize, max_lambda_over_d: f64) -> Vec<(f64, f64)> {
+    let n = psf.nrows();
+    let c = (n / 2) as f64;
+    let per = 4.0; // rings per λ/D
+    let bins = (max_lambda_over_d * per) as usize;
+    let (mut sum, mut cnt) = (vec![0.0; bins], vec![0usize; bins]);
+    for ((i, j), v) in psf.indexed_iter() {
+        let r = ((i as f64 - c).powi(2) + (j as f64 - c).powi(2)).sqrt() / pad as f64;
+        let b = (r * per) as usize;
+        if b < bins {
+            sum[b] += v;
+            cnt[b] += 1;
         }
-        (0..bins)
-            .filter(|&b| cnt[b] > 0)
-            .map(|b| ((b as f64 + 0.5) / 4.0, sum[b] / cnt[b] as f64))
-            .collect()
     }
+    (0..bins)
+        .filter(|&b| cnt[b] > 0)
+        .map(|b| ((b as f64 + 0.5) / per, sum[b] / cnt[b] as f64))
+        .collect()
 }
 
 /// Maréchal estimate `exp(−σ²)` for a phase variance `σ²` in rad² at the science wavelength.
