@@ -12,6 +12,7 @@ pub mod figures;
 pub mod io;
 pub mod metrics;
 pub mod optics;
+pub mod phasor;
 pub mod reconstruct;
 #[cfg(feature = "viz")]
 pub mod record;

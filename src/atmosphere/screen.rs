@@ -110,27 +110,48 @@ impl PhaseScreen {
         let (wx, wy) = (keys_weights(fx), keys_weights(fy));
         let (rows, cols) = out.dim();
         tmp.resize((rows + 3) * cols, 0.0);
-        let ph = &self.phase_rad;
-        let cols_idx: Vec<[usize; 4]> = (0..cols)
-            .map(|c| std::array::from_fn(|b| (ix + c as i64 + b as i64 - 1).rem_euclid(n) as usize))
-            .collect();
+        let ph = self.phase_rad.as_slice().expect("standard layout");
+        let nu = n as usize;
+        let first = ix - 1; // leftmost tap of output column 0
+        let contiguous = first >= 0 && first + cols as i64 + 3 <= n;
+        let cols_idx: Vec<usize> = if contiguous {
+            Vec::new()
+        } else {
+            (0..cols + 3)
+                .map(|c| (first + c as i64).rem_euclid(n) as usize)
+                .collect()
+        };
         for r in 0..rows + 3 {
             let yy = (iy + r as i64 - 1).rem_euclid(n) as usize;
-            let row = ph.row(yy);
-            for (c, idx) in cols_idx.iter().enumerate() {
-                tmp[r * cols + c] = wx[0] * row[idx[0]]
-                    + wx[1] * row[idx[1]]
-                    + wx[2] * row[idx[2]]
-                    + wx[3] * row[idx[3]];
+            let row = &ph[yy * nu..yy * nu + nu];
+            let t = &mut tmp[r * cols..r * cols + cols];
+            if contiguous {
+                // No wrap (the usual case: screens are sized so runs never wrap): plain slices.
+                let src = &row[first as usize..first as usize + cols + 3];
+                for (c, o) in t.iter_mut().enumerate() {
+                    *o = wx[0] * src[c]
+                        + wx[1] * src[c + 1]
+                        + wx[2] * src[c + 2]
+                        + wx[3] * src[c + 3];
+                }
+            } else {
+                for (c, o) in t.iter_mut().enumerate() {
+                    let g = |b: usize| row[cols_idx[c + b]];
+                    *o = wx[0] * g(0) + wx[1] * g(1) + wx[2] * g(2) + wx[3] * g(3);
+                }
             }
         }
+        let out = out.as_slice_mut().expect("standard layout");
         for r in 0..rows {
-            for c in 0..cols {
-                let v = wy[0] * tmp[r * cols + c]
-                    + wy[1] * tmp[(r + 1) * cols + c]
-                    + wy[2] * tmp[(r + 2) * cols + c]
-                    + wy[3] * tmp[(r + 3) * cols + c];
-                out[[r, c]] += scale * v;
+            let (t0, t1, t2, t3) = (
+                &tmp[r * cols..(r + 1) * cols],
+                &tmp[(r + 1) * cols..(r + 2) * cols],
+                &tmp[(r + 2) * cols..(r + 3) * cols],
+                &tmp[(r + 3) * cols..(r + 4) * cols],
+            );
+            for (c, o) in out[r * cols..(r + 1) * cols].iter_mut().enumerate() {
+                let v = wy[0] * t0[c] + wy[1] * t1[c] + wy[2] * t2[c] + wy[3] * t3[c];
+                *o += scale * v;
             }
         }
     }

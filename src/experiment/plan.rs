@@ -4,6 +4,7 @@
 use super::spec::{ExperimentFile, ExtensionName, PointConfig, WfsKind};
 use crate::control::LoopMode;
 use crate::optics::photometry::band_by_name;
+use crate::wfs::MAX_SPOT_SIDE;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -258,10 +259,13 @@ pub fn validate(c: &PointConfig) -> Result<(), (String, String)> {
             format!("must be ≥ 2, got {}", s.n_lenslets),
         );
     }
-    if s.pixels_per_lenslet < 2 {
+    if !(2..=MAX_SPOT_SIDE).contains(&s.pixels_per_lenslet) {
         return err(
             "system.pixels_per_lenslet",
-            format!("must be ≥ 2, got {}", s.pixels_per_lenslet),
+            format!(
+                "must be in 2..={MAX_SPOT_SIDE}, got {}",
+                s.pixels_per_lenslet
+            ),
         );
     }
     if !(0.0..1.0).contains(&s.obstruction) {
@@ -296,10 +300,10 @@ pub fn validate(c: &PointConfig) -> Result<(), (String, String)> {
             format!("must be ≥ 0, got {}", s.read_noise_e),
         );
     }
-    if s.detector_pixels < 2 {
+    if !(2..=MAX_SPOT_SIDE).contains(&s.detector_pixels) {
         return err(
             "system.detector_pixels",
-            format!("must be ≥ 2, got {}", s.detector_pixels),
+            format!("must be in 2..={MAX_SPOT_SIDE}, got {}", s.detector_pixels),
         );
     }
     if s.psf_pad < 1 {

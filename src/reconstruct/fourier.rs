@@ -13,7 +13,7 @@ use super::filters::{FilterKind, ForwardModel, Mmse, ReconFilter};
 use super::grid::ReconGrid;
 use super::modes::{ModeRemoval, mode_filter};
 use super::mvm::MvmReconstructor;
-use crate::fft::{Fft2, Fft2Scratch, fft_position, signed_index};
+use crate::fft::{Fft2, Fft2Scratch, fft_position};
 use ndarray::Array2;
 use num_complex::Complex64;
 use rustfft::Fft;
@@ -60,9 +60,9 @@ pub struct FourierScratch {
     work: Vec<Complex64>,
     gerchberg: GerchbergScratch,
     fft: Fft2Scratch,
-    /// `N` rows of the zero-padded spectrum after the row transforms (`N × nh`).
+    /// Rows `0..=N/2` of the zero-padded spectrum after the row transforms (`(N/2 + 1) × nh`).
     hr_rows: Vec<Complex64>,
-    /// The `nL·P` needed columns, transposed (`nL·P × nh`).
+    /// The `nL·P` needed columns, transposed and packed in pairs (`nL·P/2 × nh`).
     hr_cols: Vec<Complex64>,
     hr_scratch: Vec<Complex64>,
     mvm_in: faer::Mat<f64>,
@@ -270,8 +270,8 @@ impl FourierReconstructor {
             work: vec![z; n * n],
             gerchberg: GerchbergScratch::new(n),
             fft: self.fft.make_scratch(),
-            hr_rows: vec![z; n * nh],
-            hr_cols: vec![z; side * nh],
+            hr_rows: vec![z; (n / 2 + 1) * nh],
+            hr_cols: vec![z; side / 2 * nh],
             hr_scratch: vec![z; self.ifft_hr.get_inplace_scratch_len()],
             mvm_in: faer::Mat::zeros(0, 1),
             mvm_out: faer::Mat::zeros(0, 1),
@@ -378,30 +378,50 @@ impl FourierReconstructor {
         let side = self.pupil_side();
         let off = w * p;
         assert_eq!(out.len(), side * side, "pupil phase must be (nL·P)²");
-        // Zero-padded interpolation `Re(IDFT_nh(embed(φ̃·shift)))`, using its sparsity: only the N
-        // spectrum rows are non-zero (N row transforms) and only the nL·P pupil columns are
-        // needed (nL·P column transforms) — instead of 2·nh transforms of the full square.
+        // Zero-padded interpolation `Re(IDFT_nh(E))`, `E = embed(φ̃·shift)`, computed as the
+        // IDFT of the Hermitian part `E_h(k) = ½(E(k) + conj(E(−k)))` (equal to it: Re takes the
+        // Hermitian part; only the Nyquist lines are not Hermitian already). Its sparsity and
+        // symmetry: only rows |u| ≤ N/2 are non-zero and rows −u are conjugates of rows u
+        // (N/2 + 1 row transforms); every pupil column is Hermitian, so two real columns share one
+        // complex transform (nL·P/2 column transforms) — instead of 2·nh transforms of the square.
+        let h = (n / 2) as i64;
+        let x = |u: i64, v: i64| -> Complex64 {
+            if u < -h || u >= h || v < -h || v >= h {
+                return Complex64::new(0.0, 0.0);
+            }
+            let k = fft_position(u, n) * n + fft_position(v, n);
+            s.spectrum[k] * self.hr_shift[k]
+        };
         s.hr_rows.fill(Complex64::new(0.0, 0.0));
-        for r in 0..n {
-            for c in 0..n {
-                let cc = fft_position(signed_index(c, n), nh);
-                s.hr_rows[r * nh + cc] = s.spectrum[r * n + c] * self.hr_shift[r * n + c];
+        for u in 0..=h {
+            let row = &mut s.hr_rows[u as usize * nh..(u as usize + 1) * nh];
+            for v in -h..=h {
+                row[fft_position(v, nh)] = (x(u, v) + x(-u, -v).conj()) * 0.5;
             }
         }
         self.ifft_hr
             .process_with_scratch(&mut s.hr_rows, &mut s.hr_scratch);
+        let t = |u: i64, col: usize| -> Complex64 {
+            let z = s.hr_rows[u.unsigned_abs() as usize * nh + col];
+            if u >= 0 { z } else { z.conj() }
+        };
+        // N = nL + 2n is even, so nL and the pupil side nL·P are even: columns pair up exactly.
+        let pairs = side / 2;
         s.hr_cols.fill(Complex64::new(0.0, 0.0));
-        for r in 0..n {
-            let rr = fft_position(signed_index(r, n), nh);
-            for j in 0..side {
-                s.hr_cols[j * nh + rr] = s.hr_rows[r * nh + off + j];
+        for j in 0..pairs {
+            let (c1, c2) = (off + 2 * j, off + 2 * j + 1);
+            let col = &mut s.hr_cols[j * nh..(j + 1) * nh];
+            for u in -h..=h {
+                col[fft_position(u, nh)] = t(u, c1) + Complex64::i() * t(u, c2);
             }
         }
         self.ifft_hr
             .process_with_scratch(&mut s.hr_cols, &mut s.hr_scratch);
-        for j in 0..side {
+        for j in 0..pairs {
+            let col = &s.hr_cols[j * nh..(j + 1) * nh];
             for i in 0..side {
-                out[i * side + j] = s.hr_cols[j * nh + off + i].re;
+                out[i * side + 2 * j] = col[off + i].re;
+                out[i * side + 2 * j + 1] = col[off + i].im;
             }
         }
         let mean =

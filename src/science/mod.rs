@@ -3,6 +3,7 @@
 //! azimuthal contrast profile.
 
 use crate::fft::Fft2;
+use crate::phasor::phasors;
 use ndarray::Array2;
 use num_complex::Complex64;
 use rustfft::FftPlanner;
@@ -25,6 +26,8 @@ pub struct ScienceCamera {
 #[derive(Clone)]
 pub struct CameraScratch {
     field: Vec<Complex64>,
+    re: Vec<f64>,
+    im: Vec<f64>,
     fft: crate::fft::Fft2Scratch,
 }
 
@@ -48,6 +51,8 @@ impl ScienceCamera {
         let n = self.fft.n();
         CameraScratch {
             field: vec![Complex64::new(0.0, 0.0); n * n],
+            re: vec![0.0; self.pupil.len()],
+            im: vec![0.0; self.pupil.len()],
             fft: self.fft.make_scratch(),
         }
     }
@@ -64,13 +69,18 @@ impl ScienceCamera {
 
     /// Instantaneous Strehl, OTF (on-axis) definition: `|Σ A e^{iφ}|² / |Σ A|²` (sensitive to tilt).
     pub fn strehl_on_axis(&self, opd_m: &Array2<f64>) -> f64 {
+        const CHUNK: usize = 512;
+        let k = 2.0 * PI / self.wavelength_m;
+        let amp = self.pupil.as_slice().expect("standard layout");
+        let opd = opd_m.as_slice().expect("standard layout");
+        let (mut bre, mut bim) = ([0.0; CHUNK], [0.0; CHUNK]);
         let (mut re, mut im) = (0.0, 0.0);
-        for (a, o) in self.pupil.iter().zip(opd_m) {
-            if *a > 0.0 {
-                let (s, c) = self.phase_rad(*o).sin_cos();
-                re += a * c;
-                im += a * s;
-            }
+        for (a, o) in amp.chunks(CHUNK).zip(opd.chunks(CHUNK)) {
+            let (cr, ci) = (&mut bre[..a.len()], &mut bim[..a.len()]);
+            phasors(a, o, k, cr, ci);
+            // Sequential sums (fixed order); pixels outside the pupil add exact zeros.
+            re += cr.iter().sum::<f64>();
+            im += ci.iter().sum::<f64>();
         }
         (re * re + im * im) / self.dl_on_axis
     }
@@ -81,12 +91,13 @@ impl ScienceCamera {
         let n = self.fft.n();
         let np = self.pupil.nrows();
         s.field.fill(Complex64::new(0.0, 0.0));
+        let amp = self.pupil.as_slice().expect("standard layout");
+        let opd = opd_m.as_slice().expect("standard layout");
+        let k = 2.0 * PI / self.wavelength_m;
+        phasors(amp, opd, k, &mut s.re, &mut s.im);
         for i in 0..np {
             for j in 0..np {
-                let a = self.pupil[[i, j]];
-                if a > 0.0 {
-                    s.field[i * n + j] = Complex64::from_polar(a, self.phase_rad(opd_m[[i, j]]));
-                }
+                s.field[i * n + j] = Complex64::new(s.re[i * np + j], s.im[i * np + j]);
             }
         }
         self.fft.forward(&mut s.field, &mut s.fft);

@@ -8,11 +8,15 @@
 //! FFT of the lenslet's `P × P` field, photon conserving before the crop) and
 //! `ν_p = (p − (n_det − 1)/2)/M` cycles per pupil sample (rows = y).
 
+use crate::phasor::phasors;
 use ndarray::Array2;
 use num_complex::Complex64;
 use rand::Rng;
 use rand_distr::{Distribution, Poisson, StandardNormal};
 use std::f64::consts::PI;
+
+/// Largest lenslet field side `P` and detector side `n_det` the SH kernel takes (the paper: 6 and 6).
+pub const MAX_SPOT_SIDE: usize = 32;
 
 /// Detector and centroiding settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,8 +39,12 @@ pub struct DiffractiveSh {
     pub n_lenslets: usize,
     pub pupil_px: usize,
     pub settings: ShSettings,
-    /// `n_det × P` DFT matrix.
-    dft: Vec<Complex64>,
+    /// `n_det × P` DFT matrix `W[a][j] = e^{−2πi ν_a j}`, real and imaginary parts.
+    dft_re: Vec<f64>,
+    dft_im: Vec<f64>,
+    /// Its transpose (`P × n_det`), for the second (column) stage.
+    dft_t_re: Vec<f64>,
+    dft_t_im: Vec<f64>,
     valid: Array2<bool>,
     /// Field amplitude per pupil pixel, `sqrt(photons per pixel)·transmission`.
     amplitude: Array2<f64>,
@@ -50,8 +58,9 @@ pub struct DiffractiveSh {
 /// Per-frame buffers of the SH.
 #[derive(Debug, Clone)]
 pub struct ShScratch {
-    field: Vec<Complex64>,
-    tmp: Vec<Complex64>,
+    /// Complex field `A e^{iφ}` on the whole pupil grid (real, imaginary parts).
+    field_re: Vec<f64>,
+    field_im: Vec<f64>,
     pub spot: Vec<f64>,
 }
 
@@ -66,21 +75,27 @@ impl DiffractiveSh {
         let npx = pupil.nrows();
         let p = npx / n_lenslets;
         let nd = settings.detector_pixels;
+        assert!(
+            (1..=MAX_SPOT_SIDE).contains(&p) && (1..=MAX_SPOT_SIDE).contains(&nd),
+            "SH sizes P = {p}, n_det = {nd} outside 1..={MAX_SPOT_SIDE} (validated by the caller)"
+        );
         let m = 2.0 * p as f64;
-        let mut dft = Vec::with_capacity(nd * p);
-        for a in 0..nd {
+        let w = |a: usize, j: usize| {
             let nu = (a as f64 - (nd as f64 - 1.0) / 2.0) / m;
-            for j in 0..p {
-                dft.push(Complex64::from_polar(1.0, -2.0 * PI * nu * j as f64));
-            }
-        }
+            Complex64::from_polar(1.0, -2.0 * PI * nu * j as f64)
+        };
+        let dft: Vec<Complex64> = (0..nd * p).map(|i| w(i / p, i % p)).collect();
+        let dft_t: Vec<Complex64> = (0..p * nd).map(|i| w(i % nd, i / nd)).collect();
         let per_px = settings.photons_per_lenslet / (p * p) as f64;
         let amplitude = pupil.mapv(|t| (t * per_px).sqrt());
         let mut sh = Self {
             n_lenslets,
             pupil_px: npx,
             settings,
-            dft,
+            dft_re: dft.iter().map(|z| z.re).collect(),
+            dft_im: dft.iter().map(|z| z.im).collect(),
+            dft_t_re: dft_t.iter().map(|z| z.re).collect(),
+            dft_t_im: dft_t.iter().map(|z| z.im).collect(),
             valid: valid.clone(),
             amplitude,
             ref_x: Array2::zeros((n_lenslets, n_lenslets)),
@@ -92,11 +107,11 @@ impl DiffractiveSh {
     }
 
     pub fn make_scratch(&self) -> ShScratch {
-        let p = self.pupil_px / self.n_lenslets;
         let nd = self.settings.detector_pixels;
+        let npx2 = self.pupil_px * self.pupil_px;
         ShScratch {
-            field: vec![Complex64::new(0.0, 0.0); p * p],
-            tmp: vec![Complex64::new(0.0, 0.0); nd * p],
+            field_re: vec![0.0; npx2],
+            field_im: vec![0.0; npx2],
             spot: vec![0.0; nd * nd],
         }
     }
@@ -140,9 +155,10 @@ impl DiffractiveSh {
     ) -> (Array2<f64>, Array2<f64>) {
         let mut cx = Array2::zeros((self.n_lenslets, self.n_lenslets));
         let mut cy = cx.clone();
+        self.fill_field(phase, s);
         for ((m, q), &v) in self.valid.indexed_iter() {
             if v {
-                self.spot(phase, m, q, s);
+                self.spot_from_field(m, q, s);
                 let (x, y) = centre_of_gravity(&s.spot, self.settings.detector_pixels, 0.0);
                 cx[[m, q]] = x;
                 cy[[m, q]] = y;
@@ -151,45 +167,94 @@ impl DiffractiveSh {
         (cx, cy)
     }
 
-    /// Noise-free spot of lenslet `(m, q)` into `s.spot` (photons per pixel).
-    pub fn spot(&self, phase_rad: &Array2<f64>, m: usize, q: usize, s: &mut ShScratch) {
-        let p = self.pupil_px / self.n_lenslets;
-        let nd = self.settings.detector_pixels;
-        let npx = self.pupil_px;
+    /// The field `A e^{iφ}` on the whole pupil grid into `s.field_*` (one vectorised pass).
+    fn fill_field(&self, phase_rad: &Array2<f64>, s: &mut ShScratch) {
         let amp = self.amplitude.as_slice().expect("standard layout");
         let ph = phase_rad.as_slice().expect("standard layout");
+        phasors(amp, ph, 1.0, &mut s.field_re, &mut s.field_im);
+    }
+
+    /// Noise-free spot of lenslet `(m, q)` into `s.spot` (photons per pixel).
+    pub fn spot(&self, phase_rad: &Array2<f64>, m: usize, q: usize, s: &mut ShScratch) {
+        self.fill_field(phase_rad, s);
+        self.spot_from_field(m, q, s);
+    }
+
+    /// Spot of lenslet `(m, q)` from the field already in `s`. The usual geometry (6 samples,
+    /// 6 pixels) gets a copy of the kernel with constant sizes, which the compiler unrolls.
+    fn spot_from_field(&self, m: usize, q: usize, s: &mut ShScratch) {
+        let p = self.pupil_px / self.n_lenslets;
+        let nd = self.settings.detector_pixels;
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { self.spot_avx2(p, nd, m, q, s) };
+            return;
+        }
+        self.spot_sized(p, nd, m, q, s);
+    }
+
+    /// [`Self::spot_sized`] compiled for AVX2; same operations in the same order (no fused
+    /// multiply–add), so bit-identical results.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn spot_avx2(&self, p: usize, nd: usize, m: usize, q: usize, s: &mut ShScratch) {
+        self.spot_sized(p, nd, m, q, s);
+    }
+
+    #[inline(always)]
+    fn spot_sized(&self, p: usize, nd: usize, m: usize, q: usize, s: &mut ShScratch) {
+        if (p, nd) == (6, 6) {
+            self.spot_kernel::<6, 6>(p, nd, m, q, s);
+        } else {
+            self.spot_kernel::<MAX_SPOT_SIDE, MAX_SPOT_SIDE>(p, nd, m, q, s);
+        }
+    }
+
+    /// `S = W E Wᵀ` (separable 2-D DFT of the lenslet's `P × P` field), `spot = |S|²/(4P²)`, with
+    /// `p ≤ MP`, `nd ≤ MD`. The intermediate lives in local arrays (no aliasing: the compiler keeps
+    /// it in registers and vectorises when the sizes are constants).
+    #[inline(always)]
+    fn spot_kernel<const MP: usize, const MD: usize>(
+        &self,
+        p: usize,
+        nd: usize,
+        m: usize,
+        q: usize,
+        s: &mut ShScratch,
+    ) {
+        let npx = self.pupil_px;
+        let origin = m * p * npx + q * p;
+        // T[a][k] = Σ_j W[a][j] E[j][k]  (rows → detector y)
+        let mut tr = [[0.0; MP]; MD];
+        let mut ti = [[0.0; MP]; MD];
         for j in 0..p {
-            let row = (m * p + j) * npx + q * p;
-            for k in 0..p {
-                let a = amp[row + k];
-                let (sn, cs) = ph[row + k].sin_cos();
-                s.field[j * p + k] = Complex64::new(a * cs, a * sn);
-            }
-        }
-        // tmp[a][k] = Σ_j W[a][j] E[j][k]  (rows → detector y)
-        for a in 0..nd {
-            let w = &self.dft[a * p..a * p + p];
-            for k in 0..p {
-                let (mut re, mut im) = (0.0, 0.0);
-                for (j, x) in w.iter().enumerate() {
-                    let y = s.field[j * p + k];
-                    re += x.re * y.re - x.im * y.im;
-                    im += x.re * y.im + x.im * y.re;
+            let row = origin + j * npx;
+            let (er, ei) = (&s.field_re[row..row + p], &s.field_im[row..row + p]);
+            for a in 0..nd {
+                let (wr, wi) = (self.dft_re[a * p + j], self.dft_im[a * p + j]);
+                for k in 0..p {
+                    tr[a][k] += wr * er[k] - wi * ei[k];
+                    ti[a][k] += wr * ei[k] + wi * er[k];
                 }
-                s.tmp[a * p + k] = Complex64::new(re, im);
             }
         }
+        // S[a][b] = Σ_k T[a][k] W[b][k]
         let norm = 1.0 / (4.0 * (p * p) as f64);
         for a in 0..nd {
-            let t = &s.tmp[a * p..a * p + p];
-            for b in 0..nd {
-                let w = &self.dft[b * p..b * p + p];
-                let (mut re, mut im) = (0.0, 0.0);
-                for k in 0..p {
-                    re += t[k].re * w[k].re - t[k].im * w[k].im;
-                    im += t[k].re * w[k].im + t[k].im * w[k].re;
+            let mut sr = [0.0; MD];
+            let mut si = [0.0; MD];
+            for k in 0..p {
+                let (t_r, t_i) = (tr[a][k], ti[a][k]);
+                let wr = &self.dft_t_re[k * nd..k * nd + nd];
+                let wi = &self.dft_t_im[k * nd..k * nd + nd];
+                for b in 0..nd {
+                    sr[b] += t_r * wr[b] - t_i * wi[b];
+                    si[b] += t_r * wi[b] + t_i * wr[b];
                 }
-                s.spot[a * nd + b] = (re * re + im * im) * norm;
+            }
+            for b in 0..nd {
+                s.spot[a * nd + b] = (sr[b] * sr[b] + si[b] * si[b]) * norm;
             }
         }
     }
@@ -205,13 +270,14 @@ impl DiffractiveSh {
         sy: &mut Array2<f64>,
     ) {
         let nd = self.settings.detector_pixels;
+        self.fill_field(phase_rad, s);
         for ((m, q), &v) in self.valid.indexed_iter() {
             if !v {
                 sx[[m, q]] = 0.0;
                 sy[[m, q]] = 0.0;
                 continue;
             }
-            self.spot(phase_rad, m, q, s);
+            self.spot_from_field(m, q, s);
             if self.settings.noise {
                 for px in s.spot.iter_mut() {
                     let photons = poisson(*px, rng);
@@ -259,14 +325,28 @@ pub fn poisson(lambda: f64, rng: &mut impl Rng) -> f64 {
     let u: f64 = rng.random();
     let mut p = (-lambda).exp();
     let mut cdf = p;
-    let mut k = 0.0;
-    while u > cdf && k < 200.0 {
-        k += 1.0;
-        p *= lambda / k;
+    let mut k = 0;
+    while u > cdf && k < POISSON_MAX_K {
+        k += 1;
+        p *= lambda * RECIPROCALS[k];
         cdf += p;
     }
-    k
+    k as f64
 }
+
+/// Cut-off of the inversion search (unreachable in practice for `λ < 30`: `P(k > 200) < 10⁻⁹⁰`).
+const POISSON_MAX_K: usize = 200;
+
+/// `1/k` for the inversion search (a multiply instead of a divide per step).
+const RECIPROCALS: [f64; POISSON_MAX_K + 1] = {
+    let mut r = [0.0; POISSON_MAX_K + 1];
+    let mut k = 1;
+    while k <= POISSON_MAX_K {
+        r[k] = 1.0 / k as f64;
+        k += 1;
+    }
+    r
+};
 
 /// Centre of gravity `(x, y)` in pixels (0 = centre of the first pixel) of an `n × n` spot, after
 /// setting pixels below `threshold` to zero. Returns the geometric centre for an empty spot.

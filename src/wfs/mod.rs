@@ -5,5 +5,5 @@
 pub mod diffractive;
 pub mod geometric;
 
-pub use diffractive::{DiffractiveSh, ShScratch, ShSettings};
+pub use diffractive::{DiffractiveSh, MAX_SPOT_SIDE, ShScratch, ShSettings};
 pub use geometric::geometric_slopes;

@@ -1,0 +1,146 @@
+//! Phasors `a·e^{iφ}` of whole arrays: a branch-free sine/cosine the compiler can vectorise.
+//!
+//! The diffractive SH and the science camera evaluate `e^{iφ}` on every pupil pixel of every frame
+//! (2 × 57 600 per frame for the 240-pixel pupil), which made libm's `sincos` the largest single
+//! cost of a closed-loop frame. [`sin_cos`] reduces `φ` to `r ∈ [−π/4, π/4]` with a three-part
+//! Cody–Waite `π/2` and evaluates the Taylor series of `sin r` to `r¹⁵` and `cos r` to `r¹⁶`
+//! (truncation below 5·10⁻¹⁷); the error against libm is a few ulp for `|φ| ≤ 10⁵` rad (tested).
+//! Larger arguments, never met by a phase in radians here, fall back to libm.
+
+/// `|φ|` above which [`phasors`] uses libm (the reduction is exact for `|k| < 2²⁰` quadrants).
+const FAST_LIMIT: f64 = 1e5;
+
+// π/2 = PIO2_1 + PIO2_2 + PIO2_3 (fdlibm's split; PIO2_1 and PIO2_2 have 33 significant bits).
+const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
+const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
+const PIO2_3: f64 = 2.022_266_248_795_950_631_54e-21;
+/// `1.5·2⁵²`: adding it rounds to the nearest integer and leaves that integer in the low mantissa bits.
+const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
+
+/// `(sin x, cos x)` without branches (see the module comment for the accuracy).
+#[inline(always)]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    let t = x * std::f64::consts::FRAC_2_PI + ROUND_MAGIC;
+    let q = t.to_bits(); // low bits: quadrant k mod 4 (two's complement wraps correctly)
+    let k = t - ROUND_MAGIC;
+    let r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
+    let r2 = r * r;
+    let s = r + r
+        * r2
+        * (-1.0 / 6.0
+            + r2 * (1.0 / 120.0
+                + r2 * (-1.0 / 5040.0
+                    + r2 * (1.0 / 362_880.0
+                        + r2 * (-1.0 / 39_916_800.0
+                            + r2 * (1.0 / 6_227_020_800.0 + r2 * (-1.0 / 1_307_674_368_000.0)))))));
+    let c = 1.0
+        + r2 * (-0.5
+            + r2 * (1.0 / 24.0
+                + r2 * (-1.0 / 720.0
+                    + r2 * (1.0 / 40_320.0
+                        + r2 * (-1.0 / 3_628_800.0
+                            + r2 * (1.0 / 479_001_600.0
+                                + r2 * (-1.0 / 87_178_291_200.0
+                                    + r2 * (1.0 / 20_922_789_888_000.0))))))));
+    // Quadrant k: (sin, cos) = (s, c), (c, −s), (−s, −c), (−c, s).
+    let swap = q & 1 == 1;
+    let (a, b) = if swap { (c, s) } else { (s, c) };
+    let sin = f64::from_bits(a.to_bits() ^ ((q & 2) << 62));
+    let cos = f64::from_bits(b.to_bits() ^ (((q + 1) & 2) << 62));
+    (sin, cos)
+}
+
+/// `re[i] + i·im[i] = amp[i]·e^{i·scale·phase[i]}` for whole slices (equal lengths).
+///
+/// # Panics
+/// If the slices differ in length (a bug, not bad input).
+pub fn phasors(amp: &[f64], phase: &[f64], scale: f64, re: &mut [f64], im: &mut [f64]) {
+    let n = amp.len();
+    assert!(phase.len() == n && re.len() == n && im.len() == n);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        unsafe { phasors_avx2(amp, phase, scale, re, im) };
+        return;
+    }
+    phasors_generic(amp, phase, scale, re, im);
+}
+
+/// [`phasors_generic`] compiled for AVX2 (4 lanes instead of SSE2's 2). Same operations in the
+/// same order (Rust never fuses a multiply and an add), so the results are bit-identical.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn phasors_avx2(amp: &[f64], phase: &[f64], scale: f64, re: &mut [f64], im: &mut [f64]) {
+    phasors_generic(amp, phase, scale, re, im);
+}
+
+#[inline(always)]
+fn phasors_generic(amp: &[f64], phase: &[f64], scale: f64, re: &mut [f64], im: &mut [f64]) {
+    for (((a, p), r), i) in amp.iter().zip(phase).zip(re.iter_mut()).zip(im.iter_mut()) {
+        let (s, c) = sin_cos(scale * p);
+        *r = a * c;
+        *i = a * s;
+    }
+    for k in 0..amp.len() {
+        let x = scale * phase[k];
+        if !(x.abs() <= FAST_LIMIT) {
+            let (s, c) = x.sin_cos();
+            re[k] = amp[k] * c;
+            im[k] = amp[k] * s;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sin_cos_matches_libm() {
+        let mut worst: f64 = 0.0;
+        let mut x = -1.0e5;
+        while x < 1.0e5 {
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            worst = worst.max((s - s0).abs()).max((c - c0).abs());
+            x += 0.987_654_321;
+        }
+        for &x in &[
+            0.0,
+            -0.0,
+            1e-300,
+            std::f64::consts::FRAC_PI_4,
+            3.0 * std::f64::consts::FRAC_PI_4,
+        ] {
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = f64::sin_cos(x);
+            worst = worst.max((s - s0).abs()).max((c - c0).abs());
+        }
+        assert!(worst < 4e-16, "worst |error| {worst:e}");
+    }
+
+    #[test]
+    fn dispatched_and_generic_paths_are_bit_identical() {
+        let n = 1000;
+        let amp: Vec<f64> = (0..n).map(|i| (i % 7) as f64 * 0.3).collect();
+        let phase: Vec<f64> = (0..n).map(|i| (i as f64 * 0.731).sin() * 40.0).collect();
+        let (mut r1, mut i1, mut r2, mut i2) =
+            (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        phasors(&amp, &phase, 1.3, &mut r1, &mut i1);
+        phasors_generic(&amp, &phase, 1.3, &mut r2, &mut i2);
+        assert!(r1.iter().zip(&r2).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(i1.iter().zip(&i2).all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+
+    #[test]
+    fn phasors_fall_back_for_huge_arguments() {
+        let amp = [1.0, 2.0, 0.5];
+        let phase = [0.3, 1e9, -2.0];
+        let (mut re, mut im) = ([0.0; 3], [0.0; 3]);
+        phasors(&amp, &phase, 1.0, &mut re, &mut im);
+        for i in 0..3 {
+            let (s, c) = phase[i].sin_cos();
+            assert!((re[i] - amp[i] * c).abs() < 1e-15 && (im[i] - amp[i] * s).abs() < 1e-15);
+        }
+    }
+}
