@@ -2,7 +2,9 @@
 //! Fourier reconstructor with each extension and the dense MVM, for circular pupils of several
 //! sizes. Harness code (it reads the clock); the numerics it times do not.
 
+use crate::fft::{Real, real};
 use crate::optics::circular_pupil;
+use crate::reconstruct::extension::GerchbergIterate;
 use crate::reconstruct::grid::valid_from_pupil;
 use crate::reconstruct::mvm::{MvmReconstructor, PhasePoints};
 use crate::reconstruct::{Extension, FilterKind, FourierConfig, FourierReconstructor, ReconGrid};
@@ -19,6 +21,10 @@ pub struct BenchRow {
     pub iterations: usize,
     pub precision: String,
     pub us_per_frame: f64,
+    /// Gerchberg iterate (`complex`: the reference code, `real`: packed); empty for the others.
+    pub iterate: String,
+    /// Extension window `n` of the Fourier grid `N = nL + 2n` (0 for the MVM).
+    pub window: usize,
     /// Grid points N² (Fourier) or phase unknowns (MVM).
     pub n_modes: usize,
     pub n_slopes: usize,
@@ -47,33 +53,40 @@ pub fn time_us(frames: usize, mut f: impl FnMut()) -> f64 {
     )
 }
 
-/// Fourier reconstructor time per frame (slopes → phase spectrum → phase at the valid points).
-pub fn bench_fourier(
+/// Fourier reconstructor time per frame (slopes → phase spectrum → phase at the valid points), in
+/// precision `T` (`f64` or `f32`).
+pub fn bench_fourier<T: Real>(
     nl: usize,
     window: usize,
     ext: Extension,
     periodic: bool,
+    iterate: GerchbergIterate,
     frames: usize,
 ) -> BenchRow {
     let p = 6;
     let pupil = circular_pupil(nl * p, 0.0);
     let valid = valid_from_pupil(&pupil, nl, 0.5);
     let grid = ReconGrid::new(nl, window, 8.0 / nl as f64, p).expect("valid grid");
-    let r = FourierReconstructor::new(
+    let r = FourierReconstructor::<T>::new(
         &grid,
         &valid,
         &FourierConfig {
             extension: ext,
             periodic,
+            gerchberg_iterate: iterate,
             ..FourierConfig::default()
         },
     )
     .expect("valid config");
     let mut rng = ChaCha8Rng::seed_from_u64(1);
-    let sx: Vec<f64> = (0..nl * nl).map(|_| rng.random_range(-1.0..1.0)).collect();
-    let sy: Vec<f64> = (0..nl * nl).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let mut draw = || -> Vec<T> {
+        (0..nl * nl)
+            .map(|_| real(rng.random_range(-1.0..1.0)))
+            .collect()
+    };
+    let (sx, sy) = (draw(), draw());
     let mut s = r.make_scratch();
-    let mut out = vec![0.0; r.n_valid()];
+    let mut out = vec![T::zero(); r.n_valid()];
     let us = time_us(frames, || {
         r.reconstruct(&sx, &sy, &mut s);
         r.phase_valid_points(&mut s, &mut out);
@@ -84,12 +97,21 @@ pub fn bench_fourier(
         Extension::Edge => ("fourier-edge", 0),
         Extension::Gerchberg { iterations } => ("fourier-gerchberg", iterations),
     };
+    // With 0 or 1 iterations both iterates are the same computation.
+    let iterate = match (ext, iterate) {
+        (Extension::Gerchberg { iterations }, _) if iterations < 2 => "",
+        (Extension::Gerchberg { .. }, GerchbergIterate::Complex) => "complex",
+        (Extension::Gerchberg { .. }, GerchbergIterate::Real) => "real",
+        _ => "",
+    };
     BenchRow {
         n_lenslets: nl,
         reconstructor: name.into(),
         iterations: it,
-        precision: "f64".into(),
+        precision: std::any::type_name::<T>().into(),
         us_per_frame: us,
+        iterate: iterate.into(),
+        window,
         n_modes: grid.n() * grid.n(),
         n_slopes: 2 * r.n_valid(),
         exact_matrix: true,
@@ -99,11 +121,11 @@ pub fn bench_fourier(
 /// Largest matrix timed whole (entries); larger ones are timed on a row block and scaled.
 const MVM_MAX_ENTRIES: usize = 40_000_000;
 
-/// Dense MVM time per frame: the real least-squares matrix up to `exact_max` lenslets; above it a
+/// Dense MVM time per frame, in f64 and in f32 (the same matrix rounded): the real least-squares matrix up to `exact_max` lenslets; above it a
 /// random matrix of the true shape (phase unknowns × slopes), and where even that exceeds
 /// 320 MB, a block of its rows, the time scaled by the row ratio (a matrix–vector product is
 /// memory-bound and linear in the rows).
-pub fn bench_mvm(nl: usize, exact_max: usize, frames: usize) -> BenchRow {
+pub fn bench_mvm(nl: usize, exact_max: usize, frames: usize) -> Vec<BenchRow> {
     let p = 6;
     let pupil = circular_pupil(nl * p, 0.0);
     let valid = valid_from_pupil(&pupil, nl, 0.5);
@@ -146,36 +168,66 @@ pub fn bench_mvm(nl: usize, exact_max: usize, frames: usize) -> BenchRow {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let slopes = Mat::from_fn(mvm.n_slopes(), 1, |_, _| rng.random_range(-1.0..1.0));
     let mut phase = Mat::zeros(mvm.n_phase(), 1);
-    let us = time_us(frames, || mvm.apply(&slopes, &mut phase)) * scale;
-    BenchRow {
-        n_lenslets: nl,
-        reconstructor: "mvm".into(),
-        iterations: 0,
-        precision: "f64".into(),
-        us_per_frame: us,
-        n_modes: n_phase_true,
-        n_slopes: 2 * n_valid,
-        exact_matrix: exact,
-    }
+    let us64 = time_us(frames, || mvm.apply(&slopes, &mut phase)) * scale;
+    // The same matrix rounded to f32 (half the bytes to stream), faer's f32 kernel.
+    let m32: Mat<f32> = Mat::from_fn(mvm.n_phase(), mvm.n_slopes(), |i, j| {
+        mvm.matrix[(i, j)] as f32
+    });
+    let s32: Mat<f32> = Mat::from_fn(mvm.n_slopes(), 1, |i, _| slopes[(i, 0)] as f32);
+    let mut p32: Mat<f32> = Mat::zeros(mvm.n_phase(), 1);
+    let us32 = time_us(frames, || {
+        faer::linalg::matmul::matmul(
+            p32.as_mut(),
+            faer::Accum::Replace,
+            m32.as_ref(),
+            s32.as_ref(),
+            1.0f32,
+            faer::Par::Seq,
+        )
+    }) * scale;
+    [("f64", us64), ("f32", us32)]
+        .into_iter()
+        .map(|(precision, us)| BenchRow {
+            n_lenslets: nl,
+            reconstructor: "mvm".into(),
+            iterations: 0,
+            precision: precision.into(),
+            us_per_frame: us,
+            iterate: String::new(),
+            window: 0,
+            n_modes: n_phase_true,
+            n_slopes: 2 * n_valid,
+            exact_matrix: exact,
+        })
+        .collect()
 }
 
-/// Smallest window ≥ 3 making `N = nL + 2n` even and 7-smooth (fast FFT sizes); the paper's
-/// N = 46 (= 2·23) would time the FFT library's prime-size path instead of the method.
-pub fn fft_friendly_window(nl: usize) -> usize {
-    let smooth = |mut n: usize| {
-        for p in [2, 3, 5, 7] {
-            while n.is_multiple_of(p) {
-                n /= p;
-            }
+/// The window `n ∈ [3, 10]` (`N = nL + 2n` even) whose `N`-point FFTs are fastest on this machine
+/// in precision `T`: rustfft's speed is far from monotonic in `N` (the paper's `N = 46 = 2·23`
+/// takes 5× longer than `N = 48` here; in f32, `N = 90` takes twice `N = 96`), and a real-time
+/// system picks its grid the same way. Timed on `N` row transforms, the median of 15 runs.
+pub fn fastest_window<T: Real>(nl: usize) -> usize {
+    let mut planner = rustfft::FftPlanner::<T>::new();
+    let mut best = (f64::INFINITY, 3);
+    for w in (3..=10).filter(|w| (nl + 2 * w).is_multiple_of(2)) {
+        let n = nl + 2 * w;
+        let fft = planner.plan_fft_forward(n);
+        let z = num_complex::Complex::new(real::<T>(0.5), real::<T>(0.25));
+        let mut buf = vec![z; n * n];
+        let mut scratch = vec![z; fft.get_inplace_scratch_len()];
+        let us = time_us(15, || {
+            buf.fill(z);
+            fft.process_with_scratch(&mut buf, &mut scratch);
+        });
+        if us < best.0 {
+            best = (us, w);
         }
-        n == 1
-    };
-    (3..64)
-        .find(|w| (nl + 2 * w).is_multiple_of(2) && smooth(nl + 2 * w))
-        .unwrap_or(3)
+    }
+    best.1
 }
 
-/// All rows for the given sizes and Gerchberg iterations (window 3, periodic for Hudgin/edge).
+/// All rows for the given sizes and Gerchberg iterations (both iterates from 2 iterations on), in
+/// f64 and f32, each precision on its [`fastest_window`]; periodic condition for Hudgin/edge.
 pub fn bench_all(
     sizes: &[usize],
     iterations: &[usize],
@@ -184,30 +236,40 @@ pub fn bench_all(
 ) -> Vec<BenchRow> {
     let mut rows = Vec::new();
     for &nl in sizes {
-        let w = fft_friendly_window(nl);
+        let (w64, w32) = (fastest_window::<f64>(nl), fastest_window::<f32>(nl));
         let f = if nl > 100 {
             (frames / 4).max(5)
         } else {
             frames
         };
-        rows.push(bench_fourier(nl, w, Extension::None, true, f));
-        rows.push(bench_fourier(nl, w, Extension::Hudgin, true, f));
-        rows.push(bench_fourier(nl, w, Extension::Edge, true, f));
-        for &it in iterations {
-            rows.push(bench_fourier(
-                nl,
-                w,
-                Extension::Gerchberg { iterations: it },
-                false,
-                f,
-            ));
+        for (ext, periodic) in [
+            (Extension::None, true),
+            (Extension::Hudgin, true),
+            (Extension::Edge, true),
+        ]
+        .into_iter()
+        .chain(
+            iterations
+                .iter()
+                .map(|&it| (Extension::Gerchberg { iterations: it }, false)),
+        ) {
+            let iterates: &[GerchbergIterate] = match ext {
+                Extension::Gerchberg { iterations } if iterations > 1 => {
+                    &[GerchbergIterate::Complex, GerchbergIterate::Real]
+                }
+                _ => &[GerchbergIterate::Complex],
+            };
+            for &gi in iterates {
+                rows.push(bench_fourier::<f64>(nl, w64, ext, periodic, gi, f));
+                rows.push(bench_fourier::<f32>(nl, w32, ext, periodic, gi, f));
+            }
         }
         let mvm_frames = if nl > 100 {
             (frames / 10).max(5)
         } else {
             frames
         };
-        rows.push(bench_mvm(nl, mvm_exact_max, mvm_frames));
+        rows.extend(bench_mvm(nl, mvm_exact_max, mvm_frames));
     }
     rows
 }
@@ -223,8 +285,15 @@ pub struct E2eRow {
     pub science_ms: f64,
 }
 
-/// Runs `frames` closed-loop frames of `config` on this thread and reports the split.
+/// Runs `frames` closed-loop frames of `config` on this thread, three times (the same seeds), and
+/// reports the run with the median frame rate and its split (the machine's timing noise is large).
 pub fn bench_e2e(config: &crate::experiment::spec::PointConfig, frames: usize) -> E2eRow {
+    let mut runs: Vec<E2eRow> = (0..3).map(|_| e2e_once(config, frames)).collect();
+    runs.sort_by(|a, b| a.frames_per_s.total_cmp(&b.frames_per_s));
+    runs.swap_remove(1)
+}
+
+fn e2e_once(config: &crate::experiment::spec::PointConfig, frames: usize) -> E2eRow {
     use crate::experiment::build::{
         build_atmosphere, build_reconstructor, build_system, slope_noise_var,
     };

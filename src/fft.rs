@@ -5,28 +5,47 @@
 //! Arrays are row-major `[row = y][col = x]`; frequency index `k` in FFT order stands for the signed
 //! index `k` for `k < N/2` and `k − N` otherwise, so the Nyquist bin is `−N/2`.
 
-use num_complex::Complex64;
-use rustfft::{Fft, FftPlanner};
+use num_complex::Complex;
+use num_traits::Float;
+use rustfft::{Fft, FftNum, FftPlanner};
 use std::sync::Arc;
+
+/// Floating-point precision of the reconstructor's transforms: `f64` (the simulation) or `f32`
+/// (the real-time path; rustfft's AVX kernels run twice the lanes).
+pub trait Real: FftNum + Float + Default {}
+impl Real for f32 {}
+impl Real for f64 {}
+
+/// `x` of type `f64` in precision `T` (exact for `f64`, rounded for `f32`).
+#[inline]
+pub fn real<T: Real>(x: f64) -> T {
+    T::from_f64(x).expect("every finite f64 converts")
+}
+
+/// A complex `f64` in precision `T`.
+#[inline]
+pub fn complex<T: Real>(z: num_complex::Complex64) -> Complex<T> {
+    Complex::new(real(z.re), real(z.im))
+}
 
 /// A planned square `n × n` transform pair. Cheap to share (`Arc` plans); buffers belong to the caller.
 #[derive(Clone)]
-pub struct Fft2 {
+pub struct Fft2<T: Real = f64> {
     n: usize,
-    forward: Arc<dyn Fft<f64>>,
-    inverse: Arc<dyn Fft<f64>>,
+    forward: Arc<dyn Fft<T>>,
+    inverse: Arc<dyn Fft<T>>,
     scratch_len: usize,
 }
 
 /// Caller-owned work space for [`Fft2`]: one transpose buffer and the FFT scratch.
 #[derive(Clone)]
-pub struct Fft2Scratch {
-    transposed: Vec<Complex64>,
-    fft: Vec<Complex64>,
+pub struct Fft2Scratch<T: Real = f64> {
+    transposed: Vec<Complex<T>>,
+    fft: Vec<Complex<T>>,
 }
 
-impl Fft2 {
-    pub fn new(n: usize, planner: &mut FftPlanner<f64>) -> Self {
+impl<T: Real> Fft2<T> {
+    pub fn new(n: usize, planner: &mut FftPlanner<T>) -> Self {
         let forward = planner.plan_fft_forward(n);
         let inverse = planner.plan_fft_inverse(n);
         let scratch_len = forward
@@ -44,10 +63,11 @@ impl Fft2 {
         self.n
     }
 
-    pub fn make_scratch(&self) -> Fft2Scratch {
+    pub fn make_scratch(&self) -> Fft2Scratch<T> {
+        let z = Complex::new(T::zero(), T::zero());
         Fft2Scratch {
-            transposed: vec![Complex64::new(0.0, 0.0); self.n * self.n],
-            fft: vec![Complex64::new(0.0, 0.0); self.scratch_len],
+            transposed: vec![z; self.n * self.n],
+            fft: vec![z; self.scratch_len],
         }
     }
 
@@ -55,16 +75,38 @@ impl Fft2 {
     ///
     /// # Panics
     /// If `data.len() != n²` (a bug, not bad input).
-    pub fn forward(&self, data: &mut [Complex64], s: &mut Fft2Scratch) {
+    pub fn forward(&self, data: &mut [Complex<T>], s: &mut Fft2Scratch<T>) {
         self.process(self.forward.as_ref(), data, s);
     }
 
     /// In-place unnormalised inverse 2-D DFT (`e^{+2πi…}`, no `1/N²`).
-    pub fn inverse(&self, data: &mut [Complex64], s: &mut Fft2Scratch) {
+    pub fn inverse(&self, data: &mut [Complex<T>], s: &mut Fft2Scratch<T>) {
         self.process(self.inverse.as_ref(), data, s);
     }
 
-    fn process(&self, plan: &dyn Fft<f64>, data: &mut [Complex64], s: &mut Fft2Scratch) {
+    /// Forward 2-D DFT into `out` in *transposed* layout (`out[q·n + p]` = frequency row `p`,
+    /// column `q`), one transpose instead of two; `data` is overwritten.
+    pub fn forward_transposed(
+        &self,
+        data: &mut [Complex<T>],
+        out: &mut [Complex<T>],
+        s: &mut Fft2Scratch<T>,
+    ) {
+        self.process_to(self.forward.as_ref(), data, out, s);
+    }
+
+    /// Inverse 2-D DFT of a spectrum in transposed layout into `out` in normal layout, one
+    /// transpose; `spectrum_t` is overwritten.
+    pub fn inverse_transposed(
+        &self,
+        spectrum_t: &mut [Complex<T>],
+        out: &mut [Complex<T>],
+        s: &mut Fft2Scratch<T>,
+    ) {
+        self.process_to(self.inverse.as_ref(), spectrum_t, out, s);
+    }
+
+    fn process(&self, plan: &dyn Fft<T>, data: &mut [Complex<T>], s: &mut Fft2Scratch<T>) {
         let n = self.n;
         assert_eq!(data.len(), n * n, "Fft2: buffer is not n×n");
         plan.process_with_scratch(data, &mut s.fft);
@@ -72,18 +114,50 @@ impl Fft2 {
         plan.process_with_scratch(&mut s.transposed, &mut s.fft);
         transpose_square(&s.transposed, data, n);
     }
+
+    /// Row transforms of `data`, transpose into `out`, row transforms of `out`: the 2-D transform,
+    /// transposed.
+    fn process_to(
+        &self,
+        plan: &dyn Fft<T>,
+        data: &mut [Complex<T>],
+        out: &mut [Complex<T>],
+        s: &mut Fft2Scratch<T>,
+    ) {
+        let n = self.n;
+        assert!(
+            data.len() == n * n && out.len() == n * n,
+            "Fft2: buffer is not n×n"
+        );
+        plan.process_with_scratch(data, &mut s.fft);
+        transpose_square(data, out, n);
+        plan.process_with_scratch(out, &mut s.fft);
+    }
 }
 
-/// Out-of-place transpose of a square row-major matrix, in cache-friendly blocks.
+/// Out-of-place transpose of a square row-major matrix: eight source rows at a time, so every
+/// destination write is a run of eight contiguous elements (3–5× faster here than a blocked
+/// element-by-element loop, whose scattered single stores dominate).
 pub fn transpose_square<T: Copy>(src: &[T], dst: &mut [T], n: usize) {
-    const B: usize = 16;
-    for i0 in (0..n).step_by(B) {
-        for j0 in (0..n).step_by(B) {
-            for i in i0..(i0 + B).min(n) {
-                for j in j0..(j0 + B).min(n) {
-                    dst[j * n + i] = src[i * n + j];
-                }
+    const R: usize = 8;
+    assert!(
+        src.len() == n * n && dst.len() == n * n,
+        "transpose: not n×n"
+    );
+    let mut i = 0;
+    while i + R <= n {
+        let rows: [&[T]; R] = std::array::from_fn(|a| &src[(i + a) * n..(i + a + 1) * n]);
+        for j in 0..n {
+            let d = &mut dst[j * n + i..j * n + i + R];
+            for a in 0..R {
+                d[a] = rows[a][j];
             }
+        }
+        i += R;
+    }
+    for ii in i..n {
+        for j in 0..n {
+            dst[j * n + ii] = src[ii * n + j];
         }
     }
 }

@@ -18,5 +18,6 @@ pub mod reconstruct;
 pub mod record;
 pub mod reference;
 pub mod science;
+pub mod simd;
 pub mod tables;
 pub mod wfs;

@@ -11,9 +11,9 @@
 const FAST_LIMIT: f64 = 1e5;
 
 // π/2 = PIO2_1 + PIO2_2 + PIO2_3 (fdlibm's split; PIO2_1 and PIO2_2 have 33 significant bits).
-const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
-const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
-const PIO2_3: f64 = 2.022_266_248_795_950_631_54e-21;
+const PIO2_1: f64 = f64::from_bits(0x3ff9_21fb_5440_0000); // 1.570 796 326 734 125 6
+const PIO2_2: f64 = f64::from_bits(0x3dd0_b461_1a60_0000); // 6.077 100 506 303 966e−11
+const PIO2_3: f64 = f64::from_bits(0x3ba3_198a_2e03_7073); // 2.022 266 248 795 950 6e−21
 /// `1.5·2⁵²`: adding it rounds to the nearest integer and leaves that integer in the low mantissa bits.
 const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
 
@@ -57,21 +57,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 pub fn phasors(amp: &[f64], phase: &[f64], scale: f64, re: &mut [f64], im: &mut [f64]) {
     let n = amp.len();
     assert!(phase.len() == n && re.len() == n && im.len() == n);
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2 (checked just above).
-        unsafe { phasors_avx2(amp, phase, scale, re, im) };
-        return;
-    }
-    phasors_generic(amp, phase, scale, re, im);
-}
-
-/// [`phasors_generic`] compiled for AVX2 (4 lanes instead of SSE2's 2). Same operations in the
-/// same order (Rust never fuses a multiply and an add), so the results are bit-identical.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn phasors_avx2(amp: &[f64], phase: &[f64], scale: f64, re: &mut [f64], im: &mut [f64]) {
-    phasors_generic(amp, phase, scale, re, im);
+    crate::simd::avx2(|| phasors_generic(amp, phase, scale, re, im));
 }
 
 #[inline(always)]
@@ -83,7 +69,7 @@ fn phasors_generic(amp: &[f64], phase: &[f64], scale: f64, re: &mut [f64], im: &
     }
     for k in 0..amp.len() {
         let x = scale * phase[k];
-        if !(x.abs() <= FAST_LIMIT) {
+        if x.is_nan() || x.abs() > FAST_LIMIT {
             let (s, c) = x.sin_cos();
             re[k] = amp[k] * c;
             im[k] = amp[k] * s;

@@ -40,13 +40,18 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
         write_frame(&mut bench_frame(&rows)?, &out.join("tables").join("bench"))?;
     }
     println!(
-        "{:>5} {:<18} {:>4} {:>12} {:>10}",
-        "nL", "reconstructor", "it", "µs/frame", "MVM/this"
+        "{:>5} {:<18} {:>4} {:<8} {:>4} {:>5} {:>12} {:>10}",
+        "nL", "reconstructor", "it", "iterate", "N", "prec", "µs/frame", "MVM/this"
     );
     for r in &rows {
+        // Ratio to the MVM of the same size and precision.
         let mvm = rows
             .iter()
-            .find(|m| m.n_lenslets == r.n_lenslets && m.reconstructor == "mvm")
+            .find(|m| {
+                m.n_lenslets == r.n_lenslets
+                    && m.reconstructor == "mvm"
+                    && m.precision == r.precision
+            })
             .map_or(f64::NAN, |m| m.us_per_frame);
         let note = if r.reconstructor == "mvm" && !r.exact_matrix {
             " (matrix of the true shape, random entries)"
@@ -54,10 +59,17 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
             ""
         };
         println!(
-            "{:>5} {:<18} {:>4} {:>12.1} {:>10.1}{note}",
+            "{:>5} {:<18} {:>4} {:<8} {:>4} {:>5} {:>12.1} {:>10.1}{note}",
             r.n_lenslets,
             r.reconstructor,
             r.iterations,
+            r.iterate,
+            if r.window > 0 {
+                (r.n_lenslets + 2 * r.window).to_string()
+            } else {
+                "-".into()
+            },
+            r.precision,
             r.us_per_frame,
             mvm / r.us_per_frame
         );

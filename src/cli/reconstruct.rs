@@ -4,6 +4,7 @@ use super::input_error;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use fourier_ao::io::{npy, write_atomic};
+use fourier_ao::reconstruct::extension::GerchbergIterate;
 use fourier_ao::reconstruct::{
     Extension, FilterKind, FourierConfig, FourierReconstructor, Mmse, ModeRemoval, ReconGrid,
 };
@@ -16,6 +17,12 @@ pub enum ExtensionArg {
     Hudgin,
     Edge,
     Gerchberg,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum IterateArg {
+    Complex,
+    Real,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -45,6 +52,9 @@ pub struct ReconstructArgs {
     /// Gerchberg iterations (with --extension gerchberg)
     #[arg(long, default_value_t = 2)]
     pub iterations: usize,
+    /// Gerchberg iterate: complex (the authors' code) or real (packed, half the FFTs)
+    #[arg(long, value_enum, default_value = "complex")]
+    pub gerchberg_iterate: IterateArg,
     /// extension window n: grid points added on each side (N = nL + 2n must be even)
     #[arg(long, default_value_t = 3)]
     pub window: usize,
@@ -173,6 +183,10 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
             piston: false,
         },
         mmse,
+        gerchberg_iterate: match a.gerchberg_iterate {
+            IterateArg::Complex => GerchbergIterate::Complex,
+            IterateArg::Real => GerchbergIterate::Real,
+        },
         aliasing_gain: 1.0,
     };
     let r = FourierReconstructor::new(&grid, &valid, &config)

@@ -126,6 +126,7 @@ pub fn build_reconstructor(c: &PointConfig, noise_var_rad2: f64) -> FourierRecon
         },
         mmse,
         aliasing_gain: r.aliasing_gain,
+        gerchberg_iterate: r.gerchberg_iterate,
     };
     let r = FourierReconstructor::new(&grid, &valid, &config).expect("validated");
     match c.reconstructor.kind {

@@ -25,8 +25,11 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Bump when the model changes on purpose: invalidates every cached job.
-pub const MODEL_VERSION: &str = "fourier-ao model 2";
+/// Bump when the model changes on purpose: invalidates every cached job. Model 3: vectorised
+/// phasors, SH spot kernel, transposed-layout FFTs and Hermitian-packed pupil interpolation (the
+/// same physics, results equal to rounding and a different Poisson draw where rounding moves a
+/// cumulative sum across the uniform).
+pub const MODEL_VERSION: &str = "fourier-ao model 3";
 
 /// Everything a finished job produced (what the tables and figures read).
 #[derive(Debug, Clone, Serialize, Deserialize)]

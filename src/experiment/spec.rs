@@ -5,6 +5,7 @@
 use crate::atmosphere::AtmosphereSpec;
 use crate::control::LoopParams;
 use crate::reconstruct::FilterKind;
+use crate::reconstruct::extension::GerchbergIterate;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -95,6 +96,9 @@ pub struct ReconstructorSpec {
     pub extension: ExtensionName,
     /// Gerchberg iterations (ignored by the other extensions).
     pub iterations: usize,
+    /// Gerchberg iterate kept between iterations: `"complex"` (the authors' code, default) or
+    /// `"real"` (Algorithm 1 read literally: packed, half the transforms).
+    pub gerchberg_iterate: GerchbergIterate,
     /// Extension window n (grid N = nL + 2n, must be even).
     pub window: usize,
     pub periodic: bool,
@@ -112,6 +116,7 @@ impl Default for ReconstructorSpec {
             filter: FilterKind::Rigaut,
             extension: ExtensionName::Gerchberg,
             iterations: 2,
+            gerchberg_iterate: GerchbergIterate::Complex,
             window: 3,
             periodic: false,
             global_waffle: false,

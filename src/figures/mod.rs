@@ -598,35 +598,70 @@ pub fn fig_ops(rows: &[BenchRow], dir: &Path) -> anyhow::Result<()> {
         .push(("SPHERE-like 40×40 (N = 1600)".into(), 1600.0));
     a.vlines.push(("ELT-like 80×80 (N = 6400)".into(), 6400.0));
     let mut b = Panel {
-        title: "measured, one core, f64 (median)".into(),
+        title: "measured, one core (median)".into(),
         x_label: "lenslets across the pupil".into(),
         y_label: "time per frame [µs]".into(),
         log_x: true,
         log_y: true,
         ..Panel::default()
     };
-    let series = |name: &str, it: usize, c| {
-        let mut cv = Curve::new(
-            if name == "mvm" {
-                "dense MVM (faer)".to_string()
-            } else {
-                format!("{name}, {it} it")
-            },
-            c,
-        );
+    let series = |label: String, name: &str, it: usize, iterate: &str, precision: &str, c| {
+        let mut cv = Curve::new(label, c);
         cv.points = rows
             .iter()
-            .filter(|r| r.reconstructor == name && r.iterations == it)
+            .filter(|r| {
+                r.reconstructor == name
+                    && r.iterations == it
+                    && r.iterate == iterate
+                    && r.precision == precision
+            })
             .map(|r| (r.n_lenslets as f64, r.us_per_frame))
             .collect();
         cv
     };
-    b.curves.push(series("mvm", 0, PALETTE[1]));
-    b.curves.push(series("fourier-hudgin", 0, PALETTE[3]));
+    b.curves.push(series(
+        "dense MVM (faer), f64".into(),
+        "mvm",
+        0,
+        "",
+        "f64",
+        PALETTE[1],
+    ));
+    b.curves.push(series(
+        "dense MVM (faer), f32".into(),
+        "mvm",
+        0,
+        "",
+        "f32",
+        PALETTE[5],
+    ));
+    b.curves.push(series(
+        "Hudgin, f64".into(),
+        "fourier-hudgin",
+        0,
+        "",
+        "f64",
+        PALETTE[3],
+    ));
     for (k, it) in [0usize, 2, 10].iter().enumerate() {
-        b.curves
-            .push(series("fourier-gerchberg", *it, PALETTE[[0, 4, 2][k]]));
+        let iterate = if *it > 1 { "complex" } else { "" };
+        b.curves.push(series(
+            format!("Gerchberg {it} it, f64"),
+            "fourier-gerchberg",
+            *it,
+            iterate,
+            "f64",
+            PALETTE[[0, 4, 2][k]],
+        ));
     }
+    b.curves.push(series(
+        "Gerchberg 2 it, real iterate, f32".into(),
+        "fourier-gerchberg",
+        2,
+        "real",
+        "f32",
+        PALETTE[6],
+    ));
     b.vlines.push(("40×40".into(), 40.0));
     b.vlines.push(("80×80".into(), 80.0));
     line_figure(

@@ -6,16 +6,16 @@
 
 use super::ReconError;
 use super::extension::{
-    Extension, GerchbergProjector, GerchbergScratch, edge_correction, gerchberg_extend,
-    hudgin_extension, periodic_condition,
+    Extension, GerchbergIterate, GerchbergProjector, GerchbergScratch, MaskIndex, MirrorFilter,
+    edge_correction, gerchberg_extend, hudgin_extension, pack, periodic_condition,
 };
 use super::filters::{FilterKind, ForwardModel, Mmse, ReconFilter};
 use super::grid::ReconGrid;
 use super::modes::{ModeRemoval, mode_filter};
 use super::mvm::MvmReconstructor;
-use crate::fft::{Fft2, Fft2Scratch, fft_position};
+use crate::fft::{Fft2, Fft2Scratch, Real, complex, fft_position, real};
 use ndarray::Array2;
-use num_complex::Complex64;
+use num_complex::{Complex, Complex64};
 use rustfft::Fft;
 use rustfft::FftPlanner;
 use std::f64::consts::PI;
@@ -33,6 +33,9 @@ pub struct FourierConfig {
     pub mmse: Option<Mmse>,
     /// Gain `k_A` of the aliasing term (anti-alias filter only).
     pub aliasing_gain: f64,
+    /// Complex (reference code) or real (packed) Gerchberg iterate.
+    #[serde(default)]
+    pub gerchberg_iterate: GerchbergIterate,
 }
 
 impl Default for FourierConfig {
@@ -45,47 +48,55 @@ impl Default for FourierConfig {
             modes: ModeRemoval::default(),
             mmse: None,
             aliasing_gain: 1.0,
+            gerchberg_iterate: GerchbergIterate::Complex,
         }
     }
 }
 
 /// Per-frame buffers. After [`FourierReconstructor::reconstruct`], `sx`/`sy` hold the extended
 /// slopes (`N × N`, radians) and `spectrum` the phase spectrum scaled so that the phase on the grid
-/// is `Re(IDFT(spectrum))`.
+/// is `Re(IDFT(spectrum))`, in the transposed layout of [`Fft2::forward_transposed`]
+/// (`spectrum[q·N + p]` is frequency row `p`, column `q`).
 #[derive(Clone)]
-pub struct FourierScratch {
-    pub sx: Vec<f64>,
-    pub sy: Vec<f64>,
-    pub spectrum: Vec<Complex64>,
-    work: Vec<Complex64>,
-    gerchberg: GerchbergScratch,
-    fft: Fft2Scratch,
+pub struct FourierScratch<T: Real = f64> {
+    pub sx: Vec<T>,
+    pub sy: Vec<T>,
+    pub spectrum: Vec<Complex<T>>,
+    work: Vec<Complex<T>>,
+    grid_out: Vec<Complex<T>>,
+    gerchberg: GerchbergScratch<T>,
+    fft: Fft2Scratch<T>,
     /// Rows `0..=N/2` of the zero-padded spectrum after the row transforms (`(N/2 + 1) × nh`).
-    hr_rows: Vec<Complex64>,
+    hr_rows: Vec<Complex<T>>,
     /// The `nL·P` needed columns, transposed and packed in pairs (`nL·P/2 × nh`).
-    hr_cols: Vec<Complex64>,
-    hr_scratch: Vec<Complex64>,
+    hr_cols: Vec<Complex<T>>,
+    hr_scratch: Vec<Complex<T>>,
     mvm_in: faer::Mat<f64>,
     mvm_out: faer::Mat<f64>,
 }
 
-/// A planned Fourier reconstructor for one grid, pupil and configuration.
+/// A planned Fourier reconstructor for one grid, pupil and configuration, in precision `T`
+/// (`f64`: the simulation; `f32`: the real-time path, filters rounded from their `f64` values).
 #[derive(Clone)]
-pub struct FourierReconstructor {
+pub struct FourierReconstructor<T: Real = f64> {
     grid: ReconGrid,
     config: FourierConfig,
     valid: Array2<bool>,
     mask: Vec<bool>,
-    fft: Fft2,
+    /// Inside/outside lists of `mask`.
+    mask_index: MaskIndex,
+    /// `(slope index in nL × nL, grid index in N × N)` of every valid lenslet.
+    scatter: Vec<(usize, usize)>,
+    fft: Fft2<T>,
     /// Inverse 1-D FFT of the interpolation size `nh = N·P`.
-    ifft_hr: Arc<dyn Fft<f64>>,
-    projector: GerchbergProjector,
+    ifft_hr: Arc<dyn Fft<T>>,
+    projector: GerchbergProjector<T>,
     /// Packed filter: `φ̃(k) = a(k)·Z(k) + b(k)·conj(Z(−k))` with `Z = DFT(s_x + i s_y)`, which equals
-    /// `H(k)(R̃_x s̃_x + R̃_y s̃_y)/N²`.
-    a: Vec<Complex64>,
-    b: Vec<Complex64>,
-    /// Half-pixel shift onto pupil pixel centres, `e^{2πi(f_x+f_y)d/(2P)}`.
-    hr_shift: Vec<Complex64>,
+    /// `H(k)(R̃_x s̃_x + R̃_y s̃_y)/N²` (transposed layout).
+    filter: MirrorFilter<T>,
+    /// Half-pixel shift onto pupil pixel centres, `e^{2πi(f_x+f_y)d/(2P)}` (symmetric in the axes,
+    /// so one array serves both layouts).
+    hr_shift: Vec<Complex<T>>,
     /// Grid indices of the phase points of valid lenslets (their corners), for piston removal.
     valid_points: Vec<usize>,
     /// Pupil-grid indices of the pixels of valid lenslets.
@@ -95,7 +106,7 @@ pub struct FourierReconstructor {
     mvm: Option<Arc<MvmReconstructor>>,
 }
 
-impl FourierReconstructor {
+impl<T: Real> FourierReconstructor<T> {
     /// Builds plans and filters. `valid` is the `nL × nL` valid-lenslet mask.
     pub fn new(
         grid: &ReconGrid,
@@ -152,22 +163,28 @@ impl FourierReconstructor {
         let norm = 1.0 / (n * n) as f64;
         let i = Complex64::i();
         let (mut a, mut b) = (Vec::with_capacity(n * n), Vec::with_capacity(n * n));
-        for k in 0..n * n {
+        for kt in 0..n * n {
+            let k = (kt % n) * n + kt / n; // transposed position kt holds normal position k
             let hk = h.as_ref().map_or(Complex64::new(1.0, 0.0), |h| h[k]);
-            a.push(hk * (r.rx[k] - i * r.ry[k]) * 0.5 * norm);
-            b.push(hk * (r.rx[k] + i * r.ry[k]) * 0.5 * norm);
+            a.push(complex(hk * (r.rx[k] - i * r.ry[k]) * 0.5 * norm));
+            b.push(complex(hk * (r.rx[k] + i * r.ry[k]) * 0.5 * norm));
         }
         let delta = grid.pitch_m / (2.0 * grid.pixels_per_lenslet as f64);
         let mut hr_shift = Vec::with_capacity(n * n);
         for p in 0..n {
             for q in 0..n {
                 let f = grid.freq_per_m(p) + grid.freq_per_m(q);
-                hr_shift.push(Complex64::from_polar(1.0, 2.0 * PI * f * delta));
+                hr_shift.push(complex(Complex64::from_polar(1.0, 2.0 * PI * f * delta)));
             }
         }
         let padded = grid.pad(valid);
         let mask: Vec<bool> = padded.iter().copied().collect();
         let valid_points = (0..n * n).filter(|&k| mask[k]).collect();
+        let mask_index = MaskIndex::new(&mask);
+        let scatter = (0..nl * nl)
+            .filter(|&k| valid[[k / nl, k % nl]])
+            .map(|k| (k, (k / nl + w) * n + k % nl + w))
+            .collect();
         let p = grid.pixels_per_lenslet;
         let npx = nl * p;
         let valid_pixels = (0..npx * npx)
@@ -178,11 +195,12 @@ impl FourierReconstructor {
             config: config.clone(),
             valid: valid.clone(),
             mask,
+            mask_index,
+            scatter,
             fft,
             ifft_hr,
             projector: GerchbergProjector::new(&g),
-            a,
-            b,
+            filter: MirrorFilter::new(&a, &b, n),
             hr_shift,
             valid_points,
             valid_pixels,
@@ -200,13 +218,13 @@ impl FourierReconstructor {
     fn reconstruct_mvm(
         &self,
         mvm: &MvmReconstructor,
-        sx: &[f64],
-        sy: &[f64],
-        s: &mut FourierScratch,
+        sx: &[T],
+        sy: &[T],
+        s: &mut FourierScratch<T>,
     ) {
         let (nl, w, n) = (self.grid.n_lenslets, self.grid.window, self.grid.n());
-        s.sx.fill(0.0);
-        s.sy.fill(0.0);
+        s.sx.fill(T::zero());
+        s.sy.fill(T::zero());
         let ns = mvm.slope_points.len();
         if s.mvm_in.nrows() != 2 * ns {
             s.mvm_in = faer::Mat::zeros(2 * ns, 1);
@@ -216,19 +234,18 @@ impl FourierReconstructor {
             let (m, q) = (k / n - w, k % n - w);
             s.sx[k] = sx[m * nl + q];
             s.sy[k] = sy[m * nl + q];
-            s.mvm_in[(i, 0)] = s.sx[k];
-            s.mvm_in[(ns + i, 0)] = s.sy[k];
+            s.mvm_in[(i, 0)] = s.sx[k].to_f64().expect("finite");
+            s.mvm_in[(ns + i, 0)] = s.sy[k].to_f64().expect("finite");
         }
         mvm.apply(&s.mvm_in, &mut s.mvm_out);
-        s.work.fill(Complex64::new(0.0, 0.0));
+        s.work.fill(Complex::new(T::zero(), T::zero()));
         for (i, &k) in mvm.phase_points.iter().enumerate() {
-            s.work[k] = Complex64::new(s.mvm_out[(i, 0)], 0.0);
+            s.work[k] = Complex::new(real(s.mvm_out[(i, 0)]), T::zero());
         }
-        self.fft.forward(&mut s.work, &mut s.fft);
-        let norm = 1.0 / (n * n) as f64;
-        for (o, z) in s.spectrum.iter_mut().zip(&s.work) {
-            *o = z * norm;
-        }
+        self.fft
+            .forward_transposed(&mut s.work, &mut s.spectrum, &mut s.fft);
+        let norm: T = real(1.0 / (n * n) as f64);
+        s.spectrum.iter_mut().for_each(|z| *z = *z * norm);
     }
 
     pub fn grid(&self) -> &ReconGrid {
@@ -258,16 +275,17 @@ impl FourierReconstructor {
         self.grid.n_lenslets * self.grid.pixels_per_lenslet
     }
 
-    pub fn make_scratch(&self) -> FourierScratch {
+    pub fn make_scratch(&self) -> FourierScratch<T> {
         let n = self.grid.n();
         let nh = n * self.grid.pixels_per_lenslet;
         let side = self.pupil_side();
-        let z = Complex64::new(0.0, 0.0);
+        let z = Complex::new(T::zero(), T::zero());
         FourierScratch {
-            sx: vec![0.0; n * n],
-            sy: vec![0.0; n * n],
+            sx: vec![T::zero(); n * n],
+            sy: vec![T::zero(); n * n],
             spectrum: vec![z; n * n],
             work: vec![z; n * n],
+            grid_out: vec![z; n * n],
             gerchberg: GerchbergScratch::new(n),
             fft: self.fft.make_scratch(),
             hr_rows: vec![z; (n / 2 + 1) * nh],
@@ -283,21 +301,17 @@ impl FourierReconstructor {
     ///
     /// # Panics
     /// If the slices are not `nL²` long.
-    pub fn extend(&self, sx: &[f64], sy: &[f64], s: &mut FourierScratch) {
-        let (nl, w, n) = (self.grid.n_lenslets, self.grid.window, self.grid.n());
+    pub fn extend(&self, sx: &[T], sy: &[T], s: &mut FourierScratch<T>) {
+        let (nl, n) = (self.grid.n_lenslets, self.grid.n());
         assert!(
             sx.len() == nl * nl && sy.len() == nl * nl,
             "slopes must be nL×nL"
         );
-        s.sx.fill(0.0);
-        s.sy.fill(0.0);
-        for m in 0..nl {
-            for q in 0..nl {
-                if self.valid[[m, q]] {
-                    s.sx[(m + w) * n + q + w] = sx[m * nl + q];
-                    s.sy[(m + w) * n + q + w] = sy[m * nl + q];
-                }
-            }
+        s.sx.fill(T::zero());
+        s.sy.fill(T::zero());
+        for &(k, g) in &self.scatter {
+            s.sx[g] = sx[k];
+            s.sy[g] = sy[k];
         }
         match self.config.extension {
             Extension::None => {}
@@ -306,8 +320,9 @@ impl FourierReconstructor {
             Extension::Gerchberg { iterations } => gerchberg_extend(
                 &mut s.sx,
                 &mut s.sy,
-                &self.mask,
+                &self.mask_index,
                 iterations,
+                self.config.gerchberg_iterate,
                 &self.projector,
                 &self.fft,
                 &mut s.gerchberg,
@@ -321,7 +336,7 @@ impl FourierReconstructor {
 
     /// Full reconstruction of one frame: extension, then the phase spectrum in `s.spectrum`
     /// (one packed complex FFT of `s_x + i s_y`).
-    pub fn reconstruct(&self, sx: &[f64], sy: &[f64], s: &mut FourierScratch) {
+    pub fn reconstruct(&self, sx: &[T], sy: &[T], s: &mut FourierScratch<T>) {
         if let Some(mvm) = &self.mvm {
             return self.reconstruct_mvm(mvm, sx, sy, s);
         }
@@ -330,45 +345,41 @@ impl FourierReconstructor {
     }
 
     /// Phase spectrum from the extended slopes already in `s.sx`, `s.sy`.
-    pub fn spectrum_from_extended(&self, s: &mut FourierScratch) {
-        let n = self.grid.n();
-        for k in 0..n * n {
-            s.work[k] = Complex64::new(s.sx[k], s.sy[k]);
-        }
-        self.fft.forward(&mut s.work, &mut s.fft);
-        for p in 0..n {
-            let pm = (n - p) % n;
-            for q in 0..n {
-                let qm = (n - q) % n;
-                let k = p * n + q;
-                s.spectrum[k] = self.a[k] * s.work[k] + self.b[k] * s.work[pm * n + qm].conj();
-            }
-        }
+    pub fn spectrum_from_extended(&self, s: &mut FourierScratch<T>) {
+        crate::simd::avx2(|| pack(&s.sx, &s.sy, &mut s.work));
+        self.fft
+            .forward_transposed(&mut s.work, &mut s.grid_out, &mut s.fft);
+        self.filter.apply(&s.grid_out, &mut s.spectrum);
     }
 
     /// Reconstructed phase on the full `N × N` grid (lenslet corners), radians, not masked and with
     /// the piston of the filter (zero mean over the grid).
-    pub fn phase_grid(&self, s: &mut FourierScratch, out: &mut [f64]) {
-        s.work.copy_from_slice(&s.spectrum);
-        self.fft.inverse(&mut s.work, &mut s.fft);
-        for (o, z) in out.iter_mut().zip(&s.work) {
+    pub fn phase_grid(&self, s: &mut FourierScratch<T>, out: &mut [T]) {
+        self.grid_phase(s);
+        for (o, z) in out.iter_mut().zip(&s.grid_out) {
             *o = z.re;
         }
     }
 
-    /// Phase at the corners of the valid lenslets (in mask order), piston removed over them.
-    pub fn phase_valid_points(&self, s: &mut FourierScratch, out: &mut [f64]) {
+    /// `s.grid_out = IDFT(spectrum)` in normal layout; the spectrum is kept.
+    fn grid_phase(&self, s: &mut FourierScratch<T>) {
         s.work.copy_from_slice(&s.spectrum);
-        self.fft.inverse(&mut s.work, &mut s.fft);
+        self.fft
+            .inverse_transposed(&mut s.work, &mut s.grid_out, &mut s.fft);
+    }
+
+    /// Phase at the corners of the valid lenslets (in mask order), piston removed over them.
+    pub fn phase_valid_points(&self, s: &mut FourierScratch<T>, out: &mut [T]) {
+        self.grid_phase(s);
         for (o, &k) in out.iter_mut().zip(&self.valid_points) {
-            *o = s.work[k].re;
+            *o = s.grid_out[k].re;
         }
         remove_mean(out);
     }
 
     /// Fourier-interpolated phase on the `nL·P × nL·P` pupil pixel grid, pixel centres at
     /// `(j + ½)·d/P` from the pupil's corner; piston removed over the pixels of valid lenslets.
-    pub fn phase_pupil(&self, s: &mut FourierScratch, out: &mut [f64]) {
+    pub fn phase_pupil(&self, s: &mut FourierScratch<T>, out: &mut [T]) {
         let (n, w, p) = (
             self.grid.n(),
             self.grid.window,
@@ -385,34 +396,37 @@ impl FourierReconstructor {
         // (N/2 + 1 row transforms); every pupil column is Hermitian, so two real columns share one
         // complex transform (nL·P/2 column transforms) — instead of 2·nh transforms of the square.
         let h = (n / 2) as i64;
-        let x = |u: i64, v: i64| -> Complex64 {
+        let zero = Complex::new(T::zero(), T::zero());
+        let half: T = real(0.5);
+        let x = |u: i64, v: i64| -> Complex<T> {
             if u < -h || u >= h || v < -h || v >= h {
-                return Complex64::new(0.0, 0.0);
+                return zero;
             }
-            let k = fft_position(u, n) * n + fft_position(v, n);
+            let k = fft_position(v, n) * n + fft_position(u, n); // transposed layout
             s.spectrum[k] * self.hr_shift[k]
         };
-        s.hr_rows.fill(Complex64::new(0.0, 0.0));
+        s.hr_rows.fill(zero);
         for u in 0..=h {
             let row = &mut s.hr_rows[u as usize * nh..(u as usize + 1) * nh];
             for v in -h..=h {
-                row[fft_position(v, nh)] = (x(u, v) + x(-u, -v).conj()) * 0.5;
+                row[fft_position(v, nh)] = (x(u, v) + x(-u, -v).conj()) * half;
             }
         }
         self.ifft_hr
             .process_with_scratch(&mut s.hr_rows, &mut s.hr_scratch);
-        let t = |u: i64, col: usize| -> Complex64 {
+        let t = |u: i64, col: usize| -> Complex<T> {
             let z = s.hr_rows[u.unsigned_abs() as usize * nh + col];
             if u >= 0 { z } else { z.conj() }
         };
         // N = nL + 2n is even, so nL and the pupil side nL·P are even: columns pair up exactly.
         let pairs = side / 2;
-        s.hr_cols.fill(Complex64::new(0.0, 0.0));
+        s.hr_cols.fill(zero);
+        let i = Complex::new(T::zero(), T::one());
         for j in 0..pairs {
             let (c1, c2) = (off + 2 * j, off + 2 * j + 1);
             let col = &mut s.hr_cols[j * nh..(j + 1) * nh];
             for u in -h..=h {
-                col[fft_position(u, nh)] = t(u, c1) + Complex64::i() * t(u, c2);
+                col[fft_position(u, nh)] = t(u, c1) + i * t(u, c2);
             }
         }
         self.ifft_hr
@@ -424,29 +438,32 @@ impl FourierReconstructor {
                 out[i * side + 2 * j + 1] = col[off + i].im;
             }
         }
-        let mean =
-            self.valid_pixels.iter().map(|&k| out[k]).sum::<f64>() / self.valid_pixels.len() as f64;
-        out.iter_mut().for_each(|v| *v -= mean);
+        let sum = self
+            .valid_pixels
+            .iter()
+            .fold(T::zero(), |acc, &k| acc + out[k]);
+        let mean = sum / real(self.valid_pixels.len() as f64);
+        out.iter_mut().for_each(|v| *v = *v - mean);
     }
 
     /// Convenience: reconstruct and return the pupil-grid phase as an array.
-    pub fn reconstruct_pupil(&self, sx: &Array2<f64>, sy: &Array2<f64>) -> Array2<f64> {
+    pub fn reconstruct_pupil(&self, sx: &Array2<T>, sy: &Array2<T>) -> Array2<T> {
         let mut s = self.make_scratch();
         let side = self.pupil_side();
         let sx = sx.as_standard_layout();
         let sy = sy.as_standard_layout();
         self.reconstruct(sx.as_slice().unwrap(), sy.as_slice().unwrap(), &mut s);
-        let mut out = Array2::zeros((side, side));
+        let mut out = Array2::from_elem((side, side), T::zero());
         self.phase_pupil(&mut s, out.as_slice_mut().unwrap());
         out
     }
 }
 
 /// Subtracts the mean of a slice in place.
-pub fn remove_mean(v: &mut [f64]) {
+pub fn remove_mean<T: Real>(v: &mut [T]) {
     if v.is_empty() {
         return;
     }
-    let m = v.iter().sum::<f64>() / v.len() as f64;
-    v.iter_mut().for_each(|x| *x -= m);
+    let m = v.iter().fold(T::zero(), |acc, &x| acc + x) / real(v.len() as f64);
+    v.iter_mut().for_each(|x| *x = *x - m);
 }

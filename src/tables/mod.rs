@@ -412,6 +412,14 @@ pub fn bench_frame(rows: &[crate::bench::BenchRow]) -> PolarsResult<DataFrame> {
             rows.iter().map(|r| r.us_per_frame).collect::<Vec<f64>>(),
         ),
         Column::new(
+            "iterate".into(),
+            rows.iter().map(|r| r.iterate.as_str()).collect::<Vec<_>>(),
+        ),
+        Column::new(
+            "window".into(),
+            rows.iter().map(|r| r.window as u32).collect::<Vec<u32>>(),
+        ),
+        Column::new(
             "n_modes".into(),
             rows.iter().map(|r| r.n_modes as u32).collect::<Vec<u32>>(),
         ),

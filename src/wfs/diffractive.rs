@@ -185,21 +185,7 @@ impl DiffractiveSh {
     fn spot_from_field(&self, m: usize, q: usize, s: &mut ShScratch) {
         let p = self.pupil_px / self.n_lenslets;
         let nd = self.settings.detector_pixels;
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { self.spot_avx2(p, nd, m, q, s) };
-            return;
-        }
-        self.spot_sized(p, nd, m, q, s);
-    }
-
-    /// [`Self::spot_sized`] compiled for AVX2; same operations in the same order (no fused
-    /// multiply–add), so bit-identical results.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn spot_avx2(&self, p: usize, nd: usize, m: usize, q: usize, s: &mut ShScratch) {
-        self.spot_sized(p, nd, m, q, s);
+        crate::simd::avx2(|| self.spot_sized(p, nd, m, q, s));
     }
 
     #[inline(always)]

@@ -5,7 +5,7 @@ use crate::common::{load_npy, masked_residual_var};
 use fourier_ao::atmosphere::PhaseScreen;
 use fourier_ao::fft::{Fft2, signed_index};
 use fourier_ao::optics::circular_pupil;
-use fourier_ao::reconstruct::extension::periodic_condition;
+use fourier_ao::reconstruct::extension::{self, periodic_condition};
 use fourier_ao::reconstruct::filters::{ForwardModel, sinc};
 use fourier_ao::reconstruct::grid::valid_from_pupil;
 use fourier_ao::reconstruct::mvm::{MvmReconstructor, PhasePoints};
@@ -643,4 +643,131 @@ fn periodic_condition_writes_only_the_last_column_and_row() {
         }
     }
     let _ = signed_index(0, n);
+}
+
+/// The packed real Gerchberg iterate equals the complex one at one iteration and stays within a
+/// small fraction of its residual beyond; the f32 reconstructor matches the f64 one to ~1e−6 of
+/// the phase (the accuracy cost of the real-time precision, reported by the bench).
+#[test]
+fn real_iterate_and_f32_track_the_reference_path() {
+    use fourier_ao::reconstruct::extension::GerchbergIterate;
+    let dir = "reconstructor-20x20";
+    let sx = load_npy(&format!("{dir}/slopes_x.npy"));
+    let sy = load_npy(&format!("{dir}/slopes_y.npy"));
+    let valid = load_npy(&format!("{dir}/valid.npy")).mapv(|v| v != 0.0);
+    let pupil = load_npy(&format!("{dir}/pupil.npy"));
+    let truth = load_npy(&format!("{dir}/phase_true.npy"));
+    let cfg = |ext, periodic, iterate| FourierConfig {
+        gerchberg_iterate: iterate,
+        ..config(ext, periodic, FilterKind::Rigaut)
+    };
+    for (w, it, periodic) in [(3, 2, true), (6, 6, true), (6, 6, false)] {
+        let grid = ReconGrid::new(20, w, 0.2, 6).unwrap();
+        let ext = Extension::Gerchberg { iterations: it };
+        let run = |iterate| {
+            FourierReconstructor::new(&grid, &valid, &cfg(ext, periodic, iterate))
+                .unwrap()
+                .reconstruct_pupil(&sx, &sy)
+        };
+        let (c, r) = (run(GerchbergIterate::Complex), run(GerchbergIterate::Real));
+        let (vc, vr) = (
+            masked_residual_var(&c, &truth, &pupil),
+            masked_residual_var(&r, &truth, &pupil),
+        );
+        let diff = masked_residual_var(&c, &r, &pupil).sqrt();
+        println!(
+            "w{w} it{it} periodic {periodic}: residual complex {vc:.6}, real {vr:.6} rad², rms difference {diff:.2e} rad"
+        );
+        assert!((vr - vc).abs() < 2e-3 * vc, "residuals {vr} vs {vc}");
+        assert!(
+            diff < 0.05 * vc.sqrt(),
+            "difference {diff} vs residual rms {}",
+            vc.sqrt()
+        );
+    }
+    // One iteration: the two routines themselves (the reconstructor runs the packed one for both).
+    let grid = ReconGrid::new(20, 3, 0.2, 6).unwrap();
+    let plain = FourierReconstructor::new(
+        &grid,
+        &valid,
+        &cfg(Extension::None, false, GerchbergIterate::Complex),
+    )
+    .unwrap();
+    let mut s = plain.make_scratch();
+    plain.extend(sx.as_slice().unwrap(), sy.as_slice().unwrap(), &mut s);
+    let n = grid.n();
+    let mask = extension::MaskIndex::new(plain.mask());
+    let proj = extension::GerchbergProjector::new(&ForwardModel::new(FilterKind::Rigaut, &grid));
+    let fft = Fft2::new(n, &mut FftPlanner::new());
+    let mut g = extension::GerchbergScratch::new(n);
+    let mut fs = fft.make_scratch();
+    let (mut cx, mut cy) = (s.sx.clone(), s.sy.clone());
+    extension::gerchberg_complex(&mut cx, &mut cy, &mask, 1, &proj, &fft, &mut g, &mut fs);
+    let (mut rx, mut ry) = (s.sx.clone(), s.sy.clone());
+    extension::gerchberg_real(&mut rx, &mut ry, &mask, 1, &proj, &fft, &mut g, &mut fs);
+    let worst = (0..n * n)
+        .map(|k| (cx[k] - rx[k]).abs().max((cy[k] - ry[k]).abs()))
+        .fold(0.0, f64::max);
+    println!("one iteration: complex vs real routine, largest slope difference {worst:.2e} rad");
+    assert!(worst < 1e-12, "one iteration: routines differ by {worst:e}");
+    let moved = (0..n * n)
+        .filter(|&k| plain.mask()[k] && rx[k] != s.sx[k])
+        .count();
+    assert_eq!(moved, 0, "the real iterate changed measured slopes");
+    let sx32 = sx.mapv(|v| v as f32);
+    let sy32 = sy.mapv(|v| v as f32);
+    for (ext, periodic, iterate) in [
+        (Extension::None, true, GerchbergIterate::Complex),
+        (Extension::Hudgin, true, GerchbergIterate::Complex),
+        (Extension::Edge, true, GerchbergIterate::Complex),
+        (
+            Extension::Gerchberg { iterations: 2 },
+            false,
+            GerchbergIterate::Complex,
+        ),
+        (
+            Extension::Gerchberg { iterations: 6 },
+            true,
+            GerchbergIterate::Real,
+        ),
+    ] {
+        let grid = ReconGrid::new(20, 3, 0.2, 6).unwrap();
+        let c = cfg(ext, periodic, iterate);
+        let p64 = FourierReconstructor::<f64>::new(&grid, &valid, &c)
+            .unwrap()
+            .reconstruct_pupil(&sx, &sy);
+        let p32 = FourierReconstructor::<f32>::new(&grid, &valid, &c)
+            .unwrap()
+            .reconstruct_pupil(&sx32, &sy32)
+            .mapv(|v| v as f64);
+        let rel = masked_residual_var(&p32, &p64, &pupil).sqrt()
+            / masked_residual_var(&p64, &(&p64 * 0.0), &pupil).sqrt();
+        println!("f32 vs f64, {ext:?} periodic {periodic} {iterate:?}: relative rms {rel:.2e}");
+        assert!(rel < 1e-5, "{ext:?}: f32 relative error {rel:e}");
+    }
+}
+
+/// The transposed-layout transforms are the plain 2-D DFT, transposed.
+#[test]
+fn transposed_transforms_match_the_plain_ones() {
+    let n = 12;
+    let fft = Fft2::new(n, &mut FftPlanner::new());
+    let mut s = fft.make_scratch();
+    let x: Vec<Complex64> = (0..n * n)
+        .map(|k| Complex64::new((k as f64 * 0.37).sin(), (k as f64 * 0.11).cos()))
+        .collect();
+    let mut plain = x.clone();
+    fft.forward(&mut plain, &mut s);
+    let (mut a, mut t) = (x.clone(), vec![Complex64::new(0.0, 0.0); n * n]);
+    fft.forward_transposed(&mut a, &mut t, &mut s);
+    for p in 0..n {
+        for q in 0..n {
+            assert!((t[q * n + p] - plain[p * n + q]).norm() < 1e-12);
+        }
+    }
+    let mut back = vec![Complex64::new(0.0, 0.0); n * n];
+    fft.inverse_transposed(&mut t, &mut back, &mut s);
+    for k in 0..n * n {
+        assert!((back[k] / (n * n) as f64 - x[k]).norm() < 1e-12);
+    }
 }
