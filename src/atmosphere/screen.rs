@@ -111,48 +111,64 @@ impl PhaseScreen {
         let (rows, cols) = out.dim();
         tmp.resize((rows + 3) * cols, 0.0);
         let ph = self.phase_rad.as_slice().expect("standard layout");
-        let nu = n as usize;
-        let first = ix - 1; // leftmost tap of output column 0
-        let contiguous = first >= 0 && first + cols as i64 + 3 <= n;
-        let cols_idx: Vec<usize> = if contiguous {
-            Vec::new()
+        let out = out.as_slice_mut().expect("standard layout");
+        crate::simd::avx2(|| bicubic_window(ph, n, ix, iy, wx, wy, scale, rows, cols, out, tmp));
+    }
+}
+
+/// The two passes of [`PhaseScreen::add_window`] (in a function so they can be compiled for AVX2).
+#[allow(clippy::too_many_arguments)] // the screen, the window's placement and weights, buffers
+#[inline(always)]
+fn bicubic_window(
+    ph: &[f64],
+    n: i64,
+    ix: i64,
+    iy: i64,
+    wx: [f64; 4],
+    wy: [f64; 4],
+    scale: f64,
+    rows: usize,
+    cols: usize,
+    out: &mut [f64],
+    tmp: &mut [f64],
+) {
+    let nu = n as usize;
+    let first = ix - 1; // leftmost tap of output column 0
+    let contiguous = first >= 0 && first + cols as i64 + 3 <= n;
+    let cols_idx: Vec<usize> = if contiguous {
+        Vec::new()
+    } else {
+        (0..cols + 3)
+            .map(|c| (first + c as i64).rem_euclid(n) as usize)
+            .collect()
+    };
+    for r in 0..rows + 3 {
+        let yy = (iy + r as i64 - 1).rem_euclid(n) as usize;
+        let row = &ph[yy * nu..yy * nu + nu];
+        let t = &mut tmp[r * cols..r * cols + cols];
+        if contiguous {
+            // No wrap (the usual case: screens are sized so runs never wrap): plain slices.
+            let src = &row[first as usize..first as usize + cols + 3];
+            for (c, o) in t.iter_mut().enumerate() {
+                *o = wx[0] * src[c] + wx[1] * src[c + 1] + wx[2] * src[c + 2] + wx[3] * src[c + 3];
+            }
         } else {
-            (0..cols + 3)
-                .map(|c| (first + c as i64).rem_euclid(n) as usize)
-                .collect()
-        };
-        for r in 0..rows + 3 {
-            let yy = (iy + r as i64 - 1).rem_euclid(n) as usize;
-            let row = &ph[yy * nu..yy * nu + nu];
-            let t = &mut tmp[r * cols..r * cols + cols];
-            if contiguous {
-                // No wrap (the usual case: screens are sized so runs never wrap): plain slices.
-                let src = &row[first as usize..first as usize + cols + 3];
-                for (c, o) in t.iter_mut().enumerate() {
-                    *o = wx[0] * src[c]
-                        + wx[1] * src[c + 1]
-                        + wx[2] * src[c + 2]
-                        + wx[3] * src[c + 3];
-                }
-            } else {
-                for (c, o) in t.iter_mut().enumerate() {
-                    let g = |b: usize| row[cols_idx[c + b]];
-                    *o = wx[0] * g(0) + wx[1] * g(1) + wx[2] * g(2) + wx[3] * g(3);
-                }
+            for (c, o) in t.iter_mut().enumerate() {
+                let g = |b: usize| row[cols_idx[c + b]];
+                *o = wx[0] * g(0) + wx[1] * g(1) + wx[2] * g(2) + wx[3] * g(3);
             }
         }
-        let out = out.as_slice_mut().expect("standard layout");
-        for r in 0..rows {
-            let (t0, t1, t2, t3) = (
-                &tmp[r * cols..(r + 1) * cols],
-                &tmp[(r + 1) * cols..(r + 2) * cols],
-                &tmp[(r + 2) * cols..(r + 3) * cols],
-                &tmp[(r + 3) * cols..(r + 4) * cols],
-            );
-            for (c, o) in out[r * cols..(r + 1) * cols].iter_mut().enumerate() {
-                let v = wy[0] * t0[c] + wy[1] * t1[c] + wy[2] * t2[c] + wy[3] * t3[c];
-                *o += scale * v;
-            }
+    }
+    for r in 0..rows {
+        let (t0, t1, t2, t3) = (
+            &tmp[r * cols..(r + 1) * cols],
+            &tmp[(r + 1) * cols..(r + 2) * cols],
+            &tmp[(r + 2) * cols..(r + 3) * cols],
+            &tmp[(r + 3) * cols..(r + 4) * cols],
+        );
+        for (c, o) in out[r * cols..(r + 1) * cols].iter_mut().enumerate() {
+            let v = wy[0] * t0[c] + wy[1] * t1[c] + wy[2] * t2[c] + wy[3] * t3[c];
+            *o += scale * v;
         }
     }
 }

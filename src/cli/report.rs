@@ -1,6 +1,7 @@
 //! Table 1, `paper_numbers.csv` and `paper_figures/README.md`: the paper's numbers and claims
 //! beside ours, each with a verdict computed from the fresh results.
 
+use fourier_ao::bench::BenchRow;
 use fourier_ao::experiment::build::{photons_per_lenslet, pitch_m, wfs_wavelength_m};
 use fourier_ao::figures::{ExperimentResult, contrast_profile, mean_psf};
 use fourier_ao::io::write_atomic;
@@ -595,6 +596,7 @@ fn claims(res: &BTreeMap<&str, ExperimentResult>) -> Vec<(&'static str, Claim)> 
 /// `paper_figures/README.md`: each figure, the paper's claims, ours, verdicts, modelling choices.
 pub fn readme(
     res: &BTreeMap<&str, ExperimentResult>,
+    bench: &[BenchRow],
     figs: &Path,
     quick: bool,
     wall_s: f64,
@@ -701,6 +703,9 @@ pub fn readme(
                 let _ = writeln!(md, "| {c} | {o} | {v} |");
             }
         }
+        if id == "fig-ops" && !bench.is_empty() {
+            md.push_str(&speed_table(bench));
+        }
         if let Some(r) = res.get(id)
             && (id == "fig-ol-strehl" || id == "fig-cl-strehl")
         {
@@ -724,4 +729,65 @@ pub fn readme(
     md.push_str(include_str!("choices.md"));
     write_atomic(&figs.join("README.md"), md.as_bytes())?;
     Ok(())
+}
+
+/// The measured speed against the performance issue's targets (one core, medians; `bench.csv`).
+fn speed_table(rows: &[BenchRow]) -> String {
+    let find = |nl: usize, name: &str, it: usize, iterate: &str, prec: &str| {
+        rows.iter()
+            .find(|r| {
+                r.n_lenslets == nl
+                    && r.reconstructor == name
+                    && r.iterations == it
+                    && r.iterate == iterate
+                    && r.precision == prec
+            })
+            .map(|r| r.us_per_frame)
+    };
+    let mut md = String::from(
+        "Measured on this machine, one core, medians over repeated frames (`results/tables/bench.csv`; \
+         the window of each precision is the fastest FFT size for N = nL + 2n, n ∈ [3, 10]). \
+         \"complex\" is the reference Gerchberg iterate (4 FFTs per iteration), \"real\" the packed \
+         one of Algorithm 1 (2 FFTs; residual within 0.1 % of the complex one, test).\n\n\
+         | quantity | target | measured |\n|---|---|---|\n",
+    );
+    let fmt = |v: Option<f64>| v.map_or("–".into(), |v| format!("{v:.1} µs"));
+    for (iterate, prec) in [
+        ("complex", "f64"),
+        ("real", "f64"),
+        ("complex", "f32"),
+        ("real", "f32"),
+    ] {
+        let _ = writeln!(
+            md,
+            "| 40×40 Gerchberg 2 it, {iterate} iterate, {prec} | ≤ 20 µs | {} |",
+            fmt(find(40, "fourier-gerchberg", 2, iterate, prec))
+        );
+    }
+    let mut sizes: Vec<usize> = rows.iter().map(|r| r.n_lenslets).collect();
+    sizes.dedup();
+    for nl in sizes {
+        for prec in ["f64", "f32"] {
+            let mvm = find(nl, "mvm", 0, "", prec);
+            let best = ["complex", "real"]
+                .iter()
+                .filter_map(|i| find(nl, "fourier-gerchberg", 2, i, prec))
+                .fold(f64::INFINITY, f64::min);
+            if let Some(m) = mvm
+                && best.is_finite()
+            {
+                let target = match nl {
+                    40 => "≥ 50×",
+                    n if n >= 80 => "≥ 300×",
+                    _ => "–",
+                };
+                let _ = writeln!(
+                    md,
+                    "| {nl}×{nl}: MVM ({m:.0} µs) / Gerchberg 2 it (best iterate, {best:.1} µs), {prec} | {target} | {:.0}× |",
+                    m / best
+                );
+            }
+        }
+    }
+    md
 }

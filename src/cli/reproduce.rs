@@ -110,6 +110,7 @@ pub fn run(a: &ReproduceArgs, opts: &RunOptions, quick: bool) -> anyhow::Result<
     };
     let t0 = Instant::now();
     let mut results: BTreeMap<&str, ExperimentResult> = BTreeMap::new();
+    let mut bench_rows = Vec::new();
     let dir = &a.figures;
     for item in items {
         match item.id {
@@ -139,6 +140,7 @@ pub fn run(a: &ReproduceArgs, opts: &RunOptions, quick: bool) -> anyhow::Result<
                     rows.len(),
                     t.elapsed().as_secs_f64()
                 );
+                bench_rows = rows;
             }
             id => {
                 let r = run_item(item, opts, quick)?;
@@ -159,7 +161,13 @@ pub fn run(a: &ReproduceArgs, opts: &RunOptions, quick: bool) -> anyhow::Result<
     }
     report::paper_numbers(&results, &opts.out_dir)?;
     if a.id == "all" {
-        report::readme(&results, dir, quick, t0.elapsed().as_secs_f64())?;
+        report::readme(
+            &results,
+            &bench_rows,
+            dir,
+            quick,
+            t0.elapsed().as_secs_f64(),
+        )?;
     }
     eprintln!("reproduce {}: {:.1} s", a.id, t0.elapsed().as_secs_f64());
     let ok = if a.check {

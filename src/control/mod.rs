@@ -156,13 +156,46 @@ pub struct Snapshot {
     pub extended_x_rad: Vec<f64>,
 }
 
+/// The integrator's delayed updates: `gain·reconstruction` reaches the correction `delay` frames
+/// later (at least one); the buffers are recycled, so a frame allocates nothing.
+struct DelayLine {
+    queue: VecDeque<Array2<f64>>,
+    spare: Vec<Array2<f64>>,
+    delay: usize,
+}
+
+impl DelayLine {
+    fn new(delay_frames: usize) -> Self {
+        Self {
+            queue: VecDeque::new(),
+            spare: Vec::new(),
+            delay: delay_frames.max(1),
+        }
+    }
+
+    /// Queues `gain·recon` and adds the update that is due into `corr`.
+    fn push(&mut self, recon: &Array2<f64>, gain: f64, corr: &mut Array2<f64>) {
+        let mut buf = self
+            .spare
+            .pop()
+            .unwrap_or_else(|| Array2::zeros(recon.dim()));
+        buf.zip_mut_with(recon, |b, r| *b = r * gain);
+        self.queue.push_back(buf);
+        if self.queue.len() >= self.delay {
+            let upd = self.queue.pop_front().expect("non-empty");
+            *corr += &upd;
+            self.spare.push(upd);
+        }
+    }
+}
+
 /// Buffers of one reconstructor within a run.
 struct Lane {
     corr: Array2<f64>,
     resid: Array2<f64>,
     recon: Array2<f64>,
     fs: FourierScratch,
-    pending: VecDeque<Array2<f64>>,
+    pending: DelayLine,
     psf_sum: Option<Array2<f64>>,
     psd_r: Vec<f64>,
     strehl_sum: f64,
@@ -242,7 +275,7 @@ impl AoSystem {
                 resid: z(),
                 recon: z(),
                 fs: r.make_scratch(),
-                pending: VecDeque::new(),
+                pending: DelayLine::new(params.delay_frames),
                 psf_sum: None,
                 psd_r: Vec::new(),
                 strehl_sum: 0.0,
@@ -307,11 +340,7 @@ impl AoSystem {
                     LoopMode::Closed => {
                         // The camera sees the residual the WFS measured; the update reaches the
                         // correction `delay_frames` frames later.
-                        lane.pending.push_back(lane.recon.mapv(|v| v * params.gain));
-                        if lane.pending.len() >= params.delay_frames.max(1) {
-                            let upd = lane.pending.pop_front().expect("non-empty");
-                            lane.corr += &upd;
-                        }
+                        lane.pending.push(&lane.recon, params.gain, &mut lane.corr);
                     }
                 }
                 let t3 = Instant::now();
@@ -331,11 +360,11 @@ impl AoSystem {
                     lane.strehl_sum += strehl;
                     lane.var_sum += var;
                     if products.psf {
-                        let psf = self.camera.psf(&lane.resid, &mut cam_s);
-                        match &mut lane.psf_sum {
-                            Some(acc) => *acc += &psf,
-                            None => lane.psf_sum = Some(psf),
-                        }
+                        let side = self.camera.psf_side();
+                        let acc = lane
+                            .psf_sum
+                            .get_or_insert_with(|| Array2::zeros((side, side)));
+                        self.camera.add_psf(&lane.resid, &mut cam_s, acc);
                     }
                     if products.psd {
                         let rp = self.psd.psd_2d(&lane.resid.mapv(|v| v * k_wfs));
@@ -421,7 +450,7 @@ impl AoSystem {
         let mut fs = recon.make_scratch();
         let mut corr = Array2::<f64>::zeros((npx, npx));
         let mut phase = Array2::<f64>::zeros((npx, npx));
-        let mut pending: VecDeque<Array2<f64>> = VecDeque::new();
+        let mut pending = DelayLine::new(params.delay_frames);
         let mut acc = 0.0;
         for step in 0..warmup + frames {
             let resid = corr.mapv(|v| -v);
@@ -435,10 +464,7 @@ impl AoSystem {
                 &mut fs,
             );
             recon.phase_pupil(&mut fs, phase.as_slice_mut().expect("std"));
-            pending.push_back(phase.mapv(|v| v * params.gain));
-            if pending.len() >= params.delay_frames.max(1) {
-                corr += &pending.pop_front().expect("non-empty");
-            }
+            pending.push(&phase, params.gain, &mut corr);
             if step >= warmup {
                 acc += masked_variance(&corr, &valid_px);
             }

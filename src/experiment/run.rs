@@ -28,8 +28,9 @@ use std::time::Instant;
 /// Bump when the model changes on purpose: invalidates every cached job. Model 3: vectorised
 /// phasors, SH spot kernel, transposed-layout FFTs and Hermitian-packed pupil interpolation (the
 /// same physics, results equal to rounding and a different Poisson draw where rounding moves a
-/// cumulative sum across the uniform).
-pub const MODEL_VERSION: &str = "fourier-ao model 3";
+/// cumulative sum across the uniform). Model 4: the Poisson search's `e^{−λ}` from a vectorised
+/// exponential (within 2 ulp of libm); results equal to model 2 to 10⁻¹⁵.
+pub const MODEL_VERSION: &str = "fourier-ao model 4";
 
 /// Everything a finished job produced (what the tables and figures read).
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -603,6 +603,7 @@ pub fn fig_ops(rows: &[BenchRow], dir: &Path) -> anyhow::Result<()> {
         y_label: "time per frame [µs]".into(),
         log_x: true,
         log_y: true,
+        legend_upper_left: true,
         ..Panel::default()
     };
     let series = |label: String, name: &str, it: usize, iterate: &str, precision: &str, c| {

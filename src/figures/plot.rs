@@ -73,6 +73,8 @@ pub struct Panel {
     pub log_y: bool,
     pub x_range: Option<(f64, f64)>,
     pub y_range: Option<(f64, f64)>,
+    /// Legend in the upper-left corner instead of the lower-right one.
+    pub legend_upper_left: bool,
 }
 
 fn err<E: std::fmt::Debug>(e: E) -> anyhow::Error {
@@ -232,7 +234,11 @@ where
                 .label_font(("sans-serif", 14))
                 .background_style(WHITE.mix(0.85))
                 .border_style(RGBColor(180, 180, 180))
-                .position(SeriesLabelPosition::LowerRight)
+                .position(if p.legend_upper_left {
+                    SeriesLabelPosition::UpperLeft
+                } else {
+                    SeriesLabelPosition::LowerRight
+                })
                 .draw()
                 .map_err(err)?;
         }};

@@ -431,11 +431,17 @@ impl<T: Real> FourierReconstructor<T> {
         }
         self.ifft_hr
             .process_with_scratch(&mut s.hr_cols, &mut s.hr_scratch);
-        for j in 0..pairs {
-            let col = &s.hr_cols[j * nh..(j + 1) * nh];
-            for i in 0..side {
-                out[i * side + 2 * j] = col[off + i].re;
-                out[i * side + 2 * j + 1] = col[off + i].im;
+        // Eight output rows at a time: the writes fill eight cache lines in step instead of
+        // touching one line per element.
+        for i0 in (0..side).step_by(8) {
+            let i1 = (i0 + 8).min(side);
+            for j in 0..pairs {
+                let col = &s.hr_cols[j * nh + off + i0..j * nh + off + i1];
+                for (a, z) in col.iter().enumerate() {
+                    let o = (i0 + a) * side + 2 * j;
+                    out[o] = z.re;
+                    out[o + 1] = z.im;
+                }
             }
         }
         let sum = self

@@ -85,9 +85,18 @@ impl ScienceCamera {
         (re * re + im * im) / self.dl_on_axis
     }
 
-    /// PSF (centred, `fftshift`ed) normalised so the diffraction-limited PSF sums to 1 over the
-    /// full field... in units of the diffraction-limited peak: `PSF(0) = Strehl` on axis.
+    /// PSF (centred, `fftshift`ed) in units of the diffraction-limited peak: `PSF(0)` is the
+    /// on-axis Strehl.
     pub fn psf(&self, opd_m: &Array2<f64>, s: &mut CameraScratch) -> Array2<f64> {
+        let n = self.fft.n();
+        let mut out = Array2::zeros((n, n));
+        self.add_psf(opd_m, s, &mut out);
+        out
+    }
+
+    /// Adds [`Self::psf`] of `opd_m` into `acc` (`psf_side²`), without allocating: the
+    /// long-exposure accumulation.
+    pub fn add_psf(&self, opd_m: &Array2<f64>, s: &mut CameraScratch, acc: &mut Array2<f64>) {
         let n = self.fft.n();
         let np = self.pupil.nrows();
         s.field.fill(Complex64::new(0.0, 0.0));
@@ -102,9 +111,9 @@ impl ScienceCamera {
         }
         self.fft.forward(&mut s.field, &mut s.fft);
         let h = n / 2;
-        Array2::from_shape_fn((n, n), |(i, j)| {
-            s.field[((i + h) % n) * n + (j + h) % n].norm_sqr() / self.dl_on_axis
-        })
+        for ((i, j), a) in acc.indexed_iter_mut() {
+            *a += s.field[((i + h) % n) * n + (j + h) % n].norm_sqr() / self.dl_on_axis;
+        }
     }
 
     /// Strehl of an accumulated PSF (mean of `psf()` frames) by the OTF definition: the on-axis

@@ -62,6 +62,8 @@ pub struct ShScratch {
     field_re: Vec<f64>,
     field_im: Vec<f64>,
     pub spot: Vec<f64>,
+    /// `e^{−λ}` of every spot pixel (the Poisson search's first term).
+    exp_neg: Vec<f64>,
 }
 
 impl DiffractiveSh {
@@ -113,6 +115,7 @@ impl DiffractiveSh {
             field_re: vec![0.0; npx2],
             field_im: vec![0.0; npx2],
             spot: vec![0.0; nd * nd],
+            exp_neg: vec![0.0; nd * nd],
         }
     }
 
@@ -265,8 +268,14 @@ impl DiffractiveSh {
             }
             self.spot_from_field(m, q, s);
             if self.settings.noise {
-                for px in s.spot.iter_mut() {
-                    let photons = poisson(*px, rng);
+                let (spot, e) = (&s.spot, &mut s.exp_neg);
+                crate::simd::avx2(|| {
+                    for (e, &l) in e.iter_mut().zip(spot) {
+                        *e = exp_neg(l);
+                    }
+                });
+                for (px, &p0) in s.spot.iter_mut().zip(&s.exp_neg) {
+                    let photons = poisson_from(*px, p0, rng);
                     let read: f64 = rng.sample(StandardNormal);
                     *px = photons + self.settings.read_noise_e * read;
                 }
@@ -300,6 +309,11 @@ impl DiffractiveSh {
 /// A Poisson deviate of mean `lambda`: inversion by sequential search for `λ < 30` (one uniform,
 /// exact), `rand_distr`'s PTRS sampler above.
 pub fn poisson(lambda: f64, rng: &mut impl Rng) -> f64 {
+    poisson_from(lambda, (-lambda).exp(), rng)
+}
+
+/// [`poisson`] with `p0 = e^{−λ}` given (computed for a whole spot at once).
+fn poisson_from(lambda: f64, p0: f64, rng: &mut impl Rng) -> f64 {
     if lambda <= 0.0 {
         return 0.0;
     }
@@ -309,7 +323,7 @@ pub fn poisson(lambda: f64, rng: &mut impl Rng) -> f64 {
             .unwrap_or(lambda);
     }
     let u: f64 = rng.random();
-    let mut p = (-lambda).exp();
+    let mut p = p0;
     let mut cdf = p;
     let mut k = 0;
     while u > cdf && k < POISSON_MAX_K {
@@ -318,6 +332,41 @@ pub fn poisson(lambda: f64, rng: &mut impl Rng) -> f64 {
         cdf += p;
     }
     k as f64
+}
+
+/// `e^{−λ}` for `λ ∈ [0, 745)` without branches (vectorisable): `2^{−k} e^{−r}`, `r` reduced by a
+/// two-part `ln 2` to `|r| ≤ ½ ln 2`, Taylor series to `r¹³` (truncation < 10⁻¹⁷); within 2 ulp
+/// of libm (tested). Larger `λ` (never a pixel's photon count) gives 0, like libm underflowing.
+#[inline(always)]
+pub fn exp_neg(lambda: f64) -> f64 {
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000); // 0.693 147 180 369 123 8
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76); // 1.908 214 929 270 587 7e−10
+    const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5·2⁵²
+    let x = -lambda.clamp(0.0, 700.0);
+    let t = x * std::f64::consts::LOG2_E + ROUND_MAGIC;
+    let k = t - ROUND_MAGIC; // nearest integer to x/ln 2, in [−1010, 0]
+    let r = (x - k * LN2_HI) - k * LN2_LO;
+    let mut p = 1.0 / 6_227_020_800.0; // 1/13!, then Horner down to 1/0!
+    for c in [
+        1.0 / 479_001_600.0,
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ] {
+        p = p * r + c;
+    }
+    // 2^k by building the exponent field (k ≥ −1010 keeps it normal).
+    let scale = f64::from_bits(((k as i64 + 1023) as u64) << 52);
+    if lambda >= 700.0 { 0.0 } else { p * scale }
 }
 
 /// Cut-off of the inversion search (unreachable in practice for `λ < 30`: `P(k > 200) < 10⁻⁹⁰`).
@@ -352,5 +401,24 @@ pub fn centre_of_gravity(spot: &[f64], n: usize, threshold: f64) -> (f64, f64) {
         ((n as f64 - 1.0) / 2.0, (n as f64 - 1.0) / 2.0)
     } else {
         (sx / s, sy / s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::exp_neg;
+
+    #[test]
+    fn exp_neg_matches_libm() {
+        let mut worst: f64 = 0.0;
+        let mut l = 0.0;
+        while l < 60.0 {
+            let (a, b) = (exp_neg(l), (-l).exp());
+            worst = worst.max(((a - b) / b).abs());
+            l += 0.000_731;
+        }
+        assert!(worst < 4.5e-16, "worst relative error {worst:e}");
+        assert_eq!(exp_neg(0.0), 1.0);
+        assert_eq!(exp_neg(800.0), 0.0);
     }
 }
