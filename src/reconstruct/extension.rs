@@ -284,15 +284,26 @@ impl<T: Real> MirrorFilter<T> {
     }
 }
 
-#[allow(clippy::too_many_arguments)] // slopes, mask, count, variant, plan and three buffers
+/// What the Gerchberg routine needs besides the slopes and its buffers: the mask of measured
+/// slopes, the projector and the transform plan, all built once per reconstructor.
+pub struct GerchbergPlan<'a, T: Real = f64> {
+    pub mask: &'a MaskIndex,
+    pub projector: &'a GerchbergProjector<T>,
+    pub fft: &'a Fft2<T>,
+}
+
+/// The modified Gerchberg extension (Algorithm 1; OOMAO `GerchbergMethod`). Each iteration:
+/// re-insert the measured slopes inside the mask, FFT, least-squares phase
+/// `φ̃ = (G̃_x* s̃_x + G̃_y* s̃_y)/|G̃|²`, slopes `G̃ φ̃`, inverse FFT. `iterate` says whether the
+/// complex result is kept between iterations (the reference code) or only its real part (packed,
+/// half the transforms). On exit `sx, sy` hold the measured slopes inside the mask and the real
+/// part of the extrapolation outside. The periodic condition is not applied here.
 pub fn gerchberg_extend<T: Real>(
     sx: &mut [T],
     sy: &mut [T],
-    mask: &MaskIndex,
     iterations: usize,
     iterate: GerchbergIterate,
-    proj: &GerchbergProjector<T>,
-    fft: &Fft2<T>,
+    plan: &GerchbergPlan<T>,
     g: &mut GerchbergScratch<T>,
     fs: &mut Fft2Scratch<T>,
 ) {
@@ -303,44 +314,41 @@ pub fn gerchberg_extend<T: Real>(
     // the end), so the packed path serves both.
     match iterate {
         GerchbergIterate::Complex if iterations > 1 => {
-            gerchberg_complex(sx, sy, mask, iterations, proj, fft, g, fs)
+            gerchberg_complex(sx, sy, iterations, plan, g, fs)
         }
-        _ => gerchberg_real(sx, sy, mask, iterations, proj, fft, g, fs),
+        _ => gerchberg_real(sx, sy, iterations, plan, g, fs),
     }
 }
 
 /// The complex-iterate routine at any iteration count (what [`gerchberg_extend`] runs for
-/// `Complex` from two iterations on).
-#[allow(clippy::too_many_arguments)]
+/// `Complex` from two iterations on): two forward and two inverse FFTs per iteration.
 pub fn gerchberg_complex<T: Real>(
     sx: &mut [T],
     sy: &mut [T],
-    mask: &MaskIndex,
     iterations: usize,
-    proj: &GerchbergProjector<T>,
-    fft: &Fft2<T>,
+    plan: &GerchbergPlan<T>,
     g: &mut GerchbergScratch<T>,
     fs: &mut Fft2Scratch<T>,
 ) {
-    let zero = T::zero();
+    let (fft, zero) = (plan.fft, T::zero());
     for k in 0..sx.len() {
         g.ex[k] = Complex::new(sx[k], zero);
         g.ey[k] = Complex::new(sy[k], zero);
     }
     for it in 0..iterations {
         if it > 0 {
-            for &k in &mask.inside {
+            for &k in &plan.mask.inside {
                 g.ex[k] = Complex::new(sx[k], zero);
                 g.ey[k] = Complex::new(sy[k], zero);
             }
         }
         fft.forward_transposed(&mut g.ex, &mut g.tx, fs);
         fft.forward_transposed(&mut g.ey, &mut g.ty, fs);
-        crate::simd::avx2(|| proj.project(&mut g.tx, &mut g.ty));
+        crate::simd::avx2(|| plan.projector.project(&mut g.tx, &mut g.ty));
         fft.inverse_transposed(&mut g.tx, &mut g.ex, fs);
         fft.inverse_transposed(&mut g.ty, &mut g.ey, fs);
     }
-    for &k in &mask.outside {
+    for &k in &plan.mask.outside {
         sx[k] = g.ex[k].re;
         sy[k] = g.ey[k].re;
     }
@@ -348,29 +356,26 @@ pub fn gerchberg_complex<T: Real>(
 
 /// The real-iterate (packed) routine: per iteration one forward and one inverse FFT of
 /// `s_x + i s_y` and one mirror filter.
-#[allow(clippy::too_many_arguments)]
 pub fn gerchberg_real<T: Real>(
     sx: &mut [T],
     sy: &mut [T],
-    mask: &MaskIndex,
     iterations: usize,
-    proj: &GerchbergProjector<T>,
-    fft: &Fft2<T>,
+    plan: &GerchbergPlan<T>,
     g: &mut GerchbergScratch<T>,
     fs: &mut Fft2Scratch<T>,
 ) {
     crate::simd::avx2(|| pack(sx, sy, &mut g.ex));
     for it in 0..iterations {
         if it > 0 {
-            for &k in &mask.inside {
+            for &k in &plan.mask.inside {
                 g.ex[k] = Complex::new(sx[k], sy[k]);
             }
         }
-        fft.forward_transposed(&mut g.ex, &mut g.tx, fs);
-        proj.packed.apply(&g.tx, &mut g.ty);
-        fft.inverse_transposed(&mut g.ty, &mut g.ex, fs);
+        plan.fft.forward_transposed(&mut g.ex, &mut g.tx, fs);
+        plan.projector.packed.apply(&g.tx, &mut g.ty);
+        plan.fft.inverse_transposed(&mut g.ty, &mut g.ex, fs);
     }
-    for &k in &mask.outside {
+    for &k in &plan.mask.outside {
         sx[k] = g.ex[k].re;
         sy[k] = g.ex[k].im;
     }

@@ -6,8 +6,8 @@
 
 use super::ReconError;
 use super::extension::{
-    Extension, GerchbergIterate, GerchbergProjector, GerchbergScratch, MaskIndex, MirrorFilter,
-    edge_correction, gerchberg_extend, hudgin_extension, pack, periodic_condition,
+    Extension, GerchbergIterate, GerchbergPlan, GerchbergProjector, GerchbergScratch, MaskIndex,
+    MirrorFilter, edge_correction, gerchberg_extend, hudgin_extension, pack, periodic_condition,
 };
 use super::filters::{FilterKind, ForwardModel, Mmse, ReconFilter};
 use super::grid::ReconGrid;
@@ -320,11 +320,13 @@ impl<T: Real> FourierReconstructor<T> {
             Extension::Gerchberg { iterations } => gerchberg_extend(
                 &mut s.sx,
                 &mut s.sy,
-                &self.mask_index,
                 iterations,
                 self.config.gerchberg_iterate,
-                &self.projector,
-                &self.fft,
+                &GerchbergPlan {
+                    mask: &self.mask_index,
+                    projector: &self.projector,
+                    fft: &self.fft,
+                },
                 &mut s.gerchberg,
                 &mut s.fft,
             ),

@@ -384,14 +384,30 @@ fn least_squares_grid_phase(grid: &ReconGrid, sx: &[f64], sy: &[f64]) -> Vec<f64
     p.iter().map(|z| z.re).collect()
 }
 
+/// The 20×20 test case: slopes x, y, valid mask, pupil, true phase.
+type TestVectorInputs = (
+    Array2<f64>,
+    Array2<f64>,
+    Array2<bool>,
+    Array2<f64>,
+    Array2<f64>,
+);
+
+fn test_vector_inputs() -> TestVectorInputs {
+    let dir = "reconstructor-20x20";
+    (
+        load_npy(&format!("{dir}/slopes_x.npy")),
+        load_npy(&format!("{dir}/slopes_y.npy")),
+        load_npy(&format!("{dir}/valid.npy")).mapv(|v| v != 0.0),
+        load_npy(&format!("{dir}/pupil.npy")),
+        load_npy(&format!("{dir}/phase_true.npy")),
+    )
+}
+
 #[test]
 fn matches_the_independent_20x20_test_vectors() {
     let dir = "reconstructor-20x20";
-    let sx = load_npy(&format!("{dir}/slopes_x.npy"));
-    let sy = load_npy(&format!("{dir}/slopes_y.npy"));
-    let valid = load_npy(&format!("{dir}/valid.npy")).mapv(|v| v != 0.0);
-    let pupil = load_npy(&format!("{dir}/pupil.npy"));
-    let truth = load_npy(&format!("{dir}/phase_true.npy"));
+    let (sx, sy, valid, pupil, truth) = test_vector_inputs();
     // Our geometric SH and valid mask reproduce theirs.
     let (gx, gy) = geometric_slopes(&truth, &pupil, 20);
     let (_, our_valid) = pupil_case(20);
@@ -651,12 +667,7 @@ fn periodic_condition_writes_only_the_last_column_and_row() {
 #[test]
 fn real_iterate_and_f32_track_the_reference_path() {
     use fourier_ao::reconstruct::extension::GerchbergIterate;
-    let dir = "reconstructor-20x20";
-    let sx = load_npy(&format!("{dir}/slopes_x.npy"));
-    let sy = load_npy(&format!("{dir}/slopes_y.npy"));
-    let valid = load_npy(&format!("{dir}/valid.npy")).mapv(|v| v != 0.0);
-    let pupil = load_npy(&format!("{dir}/pupil.npy"));
-    let truth = load_npy(&format!("{dir}/phase_true.npy"));
+    let (sx, sy, valid, pupil, truth) = test_vector_inputs();
     let cfg = |ext, periodic, iterate| FourierConfig {
         gerchberg_iterate: iterate,
         ..config(ext, periodic, FilterKind::Rigaut)
@@ -701,10 +712,15 @@ fn real_iterate_and_f32_track_the_reference_path() {
     let fft = Fft2::new(n, &mut FftPlanner::new());
     let mut g = extension::GerchbergScratch::new(n);
     let mut fs = fft.make_scratch();
+    let plan = extension::GerchbergPlan {
+        mask: &mask,
+        projector: &proj,
+        fft: &fft,
+    };
     let (mut cx, mut cy) = (s.sx.clone(), s.sy.clone());
-    extension::gerchberg_complex(&mut cx, &mut cy, &mask, 1, &proj, &fft, &mut g, &mut fs);
+    extension::gerchberg_complex(&mut cx, &mut cy, 1, &plan, &mut g, &mut fs);
     let (mut rx, mut ry) = (s.sx.clone(), s.sy.clone());
-    extension::gerchberg_real(&mut rx, &mut ry, &mask, 1, &proj, &fft, &mut g, &mut fs);
+    extension::gerchberg_real(&mut rx, &mut ry, 1, &plan, &mut g, &mut fs);
     let worst = (0..n * n)
         .map(|k| (cx[k] - rx[k]).abs().max((cy[k] - ry[k]).abs()))
         .fold(0.0, f64::max);
