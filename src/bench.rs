@@ -53,16 +53,25 @@ pub fn time_us(frames: usize, mut f: impl FnMut()) -> f64 {
     )
 }
 
-/// Fourier reconstructor time per frame (slopes → phase spectrum → phase at the valid points), in
-/// precision `T` (`f64` or `f32`).
-pub fn bench_fourier<T: Real>(
+/// One row to time: its description, the frame to run, the frames per timing and the factor from
+/// the timed work to the row's (a row block of a large MVM).
+pub struct Timer {
+    pub row: BenchRow,
+    pub frame: Box<dyn FnMut()>,
+    pub frames: usize,
+    pub scale: f64,
+}
+
+/// The Fourier reconstructor's frame (slopes → phase spectrum → phase at the valid points) in
+/// precision `T` (`f64` or `f32`) as a [`Timer`].
+pub fn prepare_fourier<T: Real>(
     nl: usize,
     window: usize,
     ext: Extension,
     periodic: bool,
     iterate: GerchbergIterate,
     frames: usize,
-) -> BenchRow {
+) -> Timer {
     let p = 6;
     let pupil = circular_pupil(nl * p, 0.0);
     let valid = valid_from_pupil(&pupil, nl, 0.5);
@@ -87,7 +96,8 @@ pub fn bench_fourier<T: Real>(
     let (sx, sy) = (draw(), draw());
     let mut s = r.make_scratch();
     let mut out = vec![T::zero(); r.n_valid()];
-    let us = time_us(frames, || {
+    let (n_modes, n_slopes) = (grid.n() * grid.n(), 2 * r.n_valid());
+    let frame = Box::new(move || {
         r.reconstruct(&sx, &sy, &mut s);
         r.phase_valid_points(&mut s, &mut out);
     });
@@ -104,28 +114,48 @@ pub fn bench_fourier<T: Real>(
         (Extension::Gerchberg { .. }, GerchbergIterate::Real) => "real",
         _ => "",
     };
-    BenchRow {
-        n_lenslets: nl,
-        reconstructor: name.into(),
-        iterations: it,
-        precision: std::any::type_name::<T>().into(),
-        us_per_frame: us,
-        iterate: iterate.into(),
-        window,
-        n_modes: grid.n() * grid.n(),
-        n_slopes: 2 * r.n_valid(),
-        exact_matrix: true,
+    Timer {
+        row: BenchRow {
+            n_lenslets: nl,
+            reconstructor: name.into(),
+            iterations: it,
+            precision: std::any::type_name::<T>().into(),
+            us_per_frame: f64::NAN,
+            iterate: iterate.into(),
+            window,
+            n_modes,
+            n_slopes,
+            exact_matrix: true,
+        },
+        frame,
+        frames,
+        scale: 1.0,
     }
+}
+
+/// Times every timer in `passes` passes over the whole list (so a slow spell of a shared machine
+/// hits one pass, not one row's every sample) and keeps each row's fastest pass median.
+pub fn run_timers(mut timers: Vec<Timer>, passes: usize) -> Vec<BenchRow> {
+    for t in timers.iter_mut() {
+        t.row.us_per_frame = f64::INFINITY;
+    }
+    for _ in 0..passes.max(1) {
+        for t in timers.iter_mut() {
+            let us = time_us(t.frames, &mut t.frame) * t.scale;
+            t.row.us_per_frame = t.row.us_per_frame.min(us);
+        }
+    }
+    timers.into_iter().map(|t| t.row).collect()
 }
 
 /// Largest matrix timed whole (entries); larger ones are timed on a row block and scaled.
 const MVM_MAX_ENTRIES: usize = 40_000_000;
 
-/// Dense MVM time per frame, in f64 and in f32 (the same matrix rounded): the real least-squares matrix up to `exact_max` lenslets; above it a
-/// random matrix of the true shape (phase unknowns × slopes), and where even that exceeds
-/// 320 MB, a block of its rows, the time scaled by the row ratio (a matrix–vector product is
-/// memory-bound and linear in the rows).
-pub fn bench_mvm(nl: usize, exact_max: usize, frames: usize) -> Vec<BenchRow> {
+/// Dense MVM frames as [`Timer`]s, in f64 and in f32 (the same matrix rounded): the real
+/// least-squares matrix up to `exact_max` lenslets; above it a random matrix of the true shape
+/// (phase unknowns × slopes), and where even that exceeds 320 MB, a block of its rows, the time
+/// scaled by the row ratio (a matrix–vector product is memory-bound and linear in the rows).
+pub fn prepare_mvm(nl: usize, exact_max: usize, frames: usize) -> Vec<Timer> {
     let p = 6;
     let pupil = circular_pupil(nl * p, 0.0);
     let valid = valid_from_pupil(&pupil, nl, 0.5);
@@ -167,15 +197,15 @@ pub fn bench_mvm(nl: usize, exact_max: usize, frames: usize) -> Vec<BenchRow> {
     };
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let slopes = Mat::from_fn(mvm.n_slopes(), 1, |_, _| rng.random_range(-1.0..1.0));
-    let mut phase = Mat::zeros(mvm.n_phase(), 1);
-    let us64 = time_us(frames, || mvm.apply(&slopes, &mut phase)) * scale;
     // The same matrix rounded to f32 (half the bytes to stream), faer's f32 kernel.
     let m32: Mat<f32> = Mat::from_fn(mvm.n_phase(), mvm.n_slopes(), |i, j| {
         mvm.matrix[(i, j)] as f32
     });
     let s32: Mat<f32> = Mat::from_fn(mvm.n_slopes(), 1, |i, _| slopes[(i, 0)] as f32);
     let mut p32: Mat<f32> = Mat::zeros(mvm.n_phase(), 1);
-    let us32 = time_us(frames, || {
+    let mut phase = Mat::zeros(mvm.n_phase(), 1);
+    let f64_frame: Box<dyn FnMut()> = Box::new(move || mvm.apply(&slopes, &mut phase));
+    let f32_frame: Box<dyn FnMut()> = Box::new(move || {
         faer::linalg::matmul::matmul(
             p32.as_mut(),
             faer::Accum::Replace,
@@ -184,20 +214,25 @@ pub fn bench_mvm(nl: usize, exact_max: usize, frames: usize) -> Vec<BenchRow> {
             1.0f32,
             faer::Par::Seq,
         )
-    }) * scale;
-    [("f64", us64), ("f32", us32)]
+    });
+    [("f64", f64_frame), ("f32", f32_frame)]
         .into_iter()
-        .map(|(precision, us)| BenchRow {
-            n_lenslets: nl,
-            reconstructor: "mvm".into(),
-            iterations: 0,
-            precision: precision.into(),
-            us_per_frame: us,
-            iterate: String::new(),
-            window: 0,
-            n_modes: n_phase_true,
-            n_slopes: 2 * n_valid,
-            exact_matrix: exact,
+        .map(|(precision, frame)| Timer {
+            row: BenchRow {
+                n_lenslets: nl,
+                reconstructor: "mvm".into(),
+                iterations: 0,
+                precision: precision.into(),
+                us_per_frame: f64::NAN,
+                iterate: String::new(),
+                window: 0,
+                n_modes: n_phase_true,
+                n_slopes: 2 * n_valid,
+                exact_matrix: exact,
+            },
+            frame,
+            frames,
+            scale,
         })
         .collect()
 }
@@ -228,13 +263,14 @@ pub fn fastest_window<T: Real>(nl: usize) -> usize {
 
 /// All rows for the given sizes and Gerchberg iterations (both iterates from 2 iterations on), in
 /// f64 and f32, each precision on its [`fastest_window`]; periodic condition for Hudgin/edge.
+/// Everything is built first, then timed in [`BENCH_PASSES`] passes over the whole table.
 pub fn bench_all(
     sizes: &[usize],
     iterations: &[usize],
     frames: usize,
     mvm_exact_max: usize,
 ) -> Vec<BenchRow> {
-    let mut rows = Vec::new();
+    let mut timers = Vec::new();
     for &nl in sizes {
         let (w64, w32) = (fastest_window::<f64>(nl), fastest_window::<f32>(nl));
         let f = if nl > 100 {
@@ -260,8 +296,8 @@ pub fn bench_all(
                 _ => &[GerchbergIterate::Complex],
             };
             for &gi in iterates {
-                rows.push(bench_fourier::<f64>(nl, w64, ext, periodic, gi, f));
-                rows.push(bench_fourier::<f32>(nl, w32, ext, periodic, gi, f));
+                timers.push(prepare_fourier::<f64>(nl, w64, ext, periodic, gi, f));
+                timers.push(prepare_fourier::<f32>(nl, w32, ext, periodic, gi, f));
             }
         }
         let mvm_frames = if nl > 100 {
@@ -269,10 +305,14 @@ pub fn bench_all(
         } else {
             frames
         };
-        rows.extend(bench_mvm(nl, mvm_exact_max, mvm_frames));
+        timers.extend(prepare_mvm(nl, mvm_exact_max, mvm_frames));
     }
-    rows
+    run_timers(timers, BENCH_PASSES)
 }
+
+/// Passes over the whole table (and runs of the end-to-end loop); each row reports its fastest pass
+/// median: on a shared machine interference only ever adds time.
+pub const BENCH_PASSES: usize = 3;
 
 /// End-to-end closed-loop frame rate of a configuration and its time split per stage.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -285,12 +325,14 @@ pub struct E2eRow {
     pub science_ms: f64,
 }
 
-/// Runs `frames` closed-loop frames of `config` on this thread, three times (the same seeds), and
-/// reports the run with the median frame rate and its split (the machine's timing noise is large).
+/// Runs `frames` closed-loop frames of `config` on this thread [`BENCH_PASSES`] times (the same
+/// seeds) and reports the fastest run with its split: on a shared machine interference only ever
+/// adds time, so the fastest run is the best estimate of the code's speed.
 pub fn bench_e2e(config: &crate::experiment::spec::PointConfig, frames: usize) -> E2eRow {
-    let mut runs: Vec<E2eRow> = (0..3).map(|_| e2e_once(config, frames)).collect();
-    runs.sort_by(|a, b| a.frames_per_s.total_cmp(&b.frames_per_s));
-    runs.swap_remove(1)
+    (0..BENCH_PASSES)
+        .map(|_| e2e_once(config, frames))
+        .max_by(|a, b| a.frames_per_s.total_cmp(&b.frames_per_s))
+        .expect("at least one pass")
 }
 
 fn e2e_once(config: &crate::experiment::spec::PointConfig, frames: usize) -> E2eRow {

@@ -3,6 +3,7 @@
 use super::input_error;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
+use fourier_ao::fft::{Real, real};
 use fourier_ao::io::{npy, write_atomic};
 use fourier_ao::reconstruct::extension::GerchbergIterate;
 use fourier_ao::reconstruct::{
@@ -17,6 +18,12 @@ pub enum ExtensionArg {
     Hudgin,
     Edge,
     Gerchberg,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum PrecisionArg {
+    F64,
+    F32,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -55,6 +62,9 @@ pub struct ReconstructArgs {
     /// Gerchberg iterate: complex (the authors' code) or real (packed, half the FFTs)
     #[arg(long, value_enum, default_value = "complex")]
     pub gerchberg_iterate: IterateArg,
+    /// arithmetic precision of the reconstruction (f32: the real-time path; output is f64 .npy)
+    #[arg(long, value_enum, default_value = "f64")]
+    pub precision: PrecisionArg,
     /// extension window n: grid points added on each side (N = nL + 2n must be even)
     #[arg(long, default_value_t = 3)]
     pub window: usize,
@@ -189,36 +199,58 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
         },
         aliasing_gain: 1.0,
     };
-    let r = FourierReconstructor::new(&grid, &valid, &config)
-        .map_err(|e| input_error(e.to_string()))?;
-    let mut s = r.make_scratch();
-    let (sx, sy) = (
-        sx.as_standard_layout().to_owned(),
-        sy.as_standard_layout().to_owned(),
-    );
-    r.reconstruct(
-        sx.as_slice().expect("standard layout"),
-        sy.as_slice().expect("standard layout"),
-        &mut s,
-    );
-    let side = r.pupil_side();
-    let mut phase = Array2::zeros((side, side));
-    r.phase_pupil(&mut s, phase.as_slice_mut().expect("standard layout"));
-    write_atomic(&a.out, &npy::to_bytes(&phase))
+    let out = match a.precision {
+        PrecisionArg::F64 => solve::<f64>(&grid, &valid, &config, &sx, &sy)?,
+        PrecisionArg::F32 => solve::<f32>(&grid, &valid, &config, &sx, &sy)?,
+    };
+    write_atomic(&a.out, &npy::to_bytes(&out.pupil))
         .with_context(|| format!("writing {}", a.out.display()))?;
     if let Some(path) = &a.out_grid {
-        let n = grid.n();
-        let mut g = Array2::zeros((n, n));
-        r.phase_grid(&mut s, g.as_slice_mut().expect("standard layout"));
-        write_atomic(path, &npy::to_bytes(&g))
+        write_atomic(path, &npy::to_bytes(&out.grid))
             .with_context(|| format!("writing {}", path.display()))?;
     }
+    let side = out.pupil.nrows();
     eprintln!(
         "reconstructed {nl}×{nl} slopes ({} valid) on a {}×{} grid → {} ({side}×{side} px)",
-        r.n_valid(),
+        out.n_valid,
         grid.n(),
         grid.n(),
         a.out.display()
     );
     Ok(())
+}
+
+/// Phases of one reconstruction, in f64 whatever the precision it ran in.
+struct Solved {
+    pupil: Array2<f64>,
+    grid: Array2<f64>,
+    n_valid: usize,
+}
+
+/// Builds the reconstructor in precision `T` and reconstructs one frame.
+fn solve<T: Real>(
+    grid: &ReconGrid,
+    valid: &Array2<bool>,
+    config: &FourierConfig,
+    sx: &Array2<f64>,
+    sy: &Array2<f64>,
+) -> anyhow::Result<Solved> {
+    let r = FourierReconstructor::<T>::new(grid, valid, config)
+        .map_err(|e| input_error(e.to_string()))?;
+    let mut s = r.make_scratch();
+    let to_t = |a: &Array2<f64>| -> Vec<T> { a.iter().map(|&v| real(v)).collect() };
+    r.reconstruct(&to_t(sx), &to_t(sy), &mut s);
+    let to_f64 =
+        |v: &[T]| -> Vec<f64> { v.iter().map(|x| x.to_f64().unwrap_or(f64::NAN)).collect() };
+    let side = r.pupil_side();
+    let mut phase = vec![T::zero(); side * side];
+    r.phase_pupil(&mut s, &mut phase);
+    let n = grid.n();
+    let mut g = vec![T::zero(); n * n];
+    r.phase_grid(&mut s, &mut g);
+    Ok(Solved {
+        pupil: Array2::from_shape_vec((side, side), to_f64(&phase)).expect("side²"),
+        grid: Array2::from_shape_vec((n, n), to_f64(&g)).expect("N²"),
+        n_valid: r.n_valid(),
+    })
 }

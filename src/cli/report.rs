@@ -745,8 +745,9 @@ fn speed_table(rows: &[BenchRow]) -> String {
             .map(|r| r.us_per_frame)
     };
     let mut md = String::from(
-        "Measured on this machine, one core, medians over repeated frames (`results/tables/bench.csv`; \
-         the window of each precision is the fastest FFT size for N = nL + 2n, n ∈ [3, 10]). \
+        "Measured on this machine, one core: medians over repeated frames, the fastest of 3 passes \
+         over the whole table (`results/tables/bench.csv`; the window of each precision is the \
+         fastest FFT size for N = nL + 2n, n ∈ [3, 10]). \
          \"complex\" is the reference Gerchberg iterate (4 FFTs per iteration), \"real\" the packed \
          one of Algorithm 1 (2 FFTs; residual within 0.1 % of the complex one, test).\n\n\
          | quantity | target | measured |\n|---|---|---|\n",

@@ -265,7 +265,7 @@ impl<T: Real> MirrorFilter<T> {
                 let r = p * n..(p + 1) * n;
                 let (ar, ai) = (&self.a_re[r.clone()], &self.a_im[r.clone()]);
                 let (br, bi) = (&self.b_re[r.clone()], &self.b_im[r]);
-                // Column 0 is its own mirror column; columns 1.. pair with n − q (reversed).
+                // Column 0 is its own mirror column; columns 1.. pair with n − q.
                 let one = |k: usize, z: Complex<T>, w: Complex<T>| {
                     // (a·z) + (b·conj w), the operations of num-complex's `a * z + b * w.conj()`.
                     let (wr, wi) = (w.re, -w.im);
@@ -275,9 +275,13 @@ impl<T: Real> MirrorFilter<T> {
                 };
                 assert!(z.len() == n && m.len() == n && d.len() == n && ar.len() == n);
                 assert!(ai.len() == n && br.len() == n && bi.len() == n);
-                d[0] = one(0, z[0], m[0]);
-                for q in 1..n {
-                    d[q] = one(q, z[q], m[n - q]);
+                // The mirror row, reversed, into d first: then both inputs are contiguous.
+                d[0] = m[0];
+                for (o, v) in d[1..].iter_mut().zip(m[1..].iter().rev()) {
+                    *o = *v;
+                }
+                for q in 0..n {
+                    d[q] = one(q, z[q], d[q]);
                 }
             }
         });

@@ -88,6 +88,43 @@ fn reconstruct_reproduces_a_test_vector() {
     );
 }
 
+/// `--precision f32` (the real-time path) and `--gerchberg-iterate real` stay close to the test
+/// vector: f32 to 10⁻⁶ of the phase rms, the real iterate within 5 % of the residual rms.
+#[test]
+fn reconstruct_runs_in_f32_and_with_the_real_iterate() {
+    let dir = tmpdir("f32");
+    let load = |p: &Path| npy::parse(&std::fs::read(p).unwrap()).unwrap().data;
+    let theirs = load(&vectors("phase_gerchberg_w6_periodic_it6.npy"));
+    let truth = load(&vectors("phase_true.npy"));
+    let pupil = load(&vectors("pupil.npy"));
+    let base = ["--iterations", "6", "--window", "6", "--periodic"];
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let args: Vec<&str> = base.iter().chain(extra).copied().collect();
+        let o = reconstruct(
+            &vectors("slopes_x.npy"),
+            &vectors("slopes_y.npy"),
+            &vectors("valid.npy"),
+            &out,
+            &args,
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        load(&out)
+    };
+    let var = |a: &ndarray::Array2<f64>, b: &ndarray::Array2<f64>| {
+        crate::common::masked_residual_var(a, b, &pupil)
+    };
+    let f32_phase = run("f32.npy", &["--precision", "f32"]);
+    let rel = var(&f32_phase, &theirs).sqrt() / var(&theirs, &(&theirs * 0.0)).sqrt();
+    assert!(rel < 1e-6, "f32 relative rms {rel:e}");
+    let real = run("real.npy", &["--gerchberg-iterate", "real"]);
+    let (vr, vc) = (var(&real, &truth), var(&theirs, &truth));
+    assert!(
+        (vr - vc).abs() < 0.05 * vc,
+        "real iterate residual {vr} vs {vc}"
+    );
+}
+
 #[test]
 fn reconstruct_rejects_bad_input_with_exit_code_2() {
     let dir = tmpdir("bad");
