@@ -33,7 +33,7 @@ pub const ITEMS: &[Item] = &[
     ),
     item!(
         "fig-ops",
-        "operations vs N (Eq. 6) and measured time per frame"
+        "operations vs N (Eq. 8) and measured time per frame"
     ),
     item!("fig-ol-strehl", "open-loop K Strehl vs Gerchberg iteration"),
     item!("fig-ol-psd", "open-loop turbulent and residual PSDs"),

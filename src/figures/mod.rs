@@ -564,7 +564,7 @@ pub fn fig_extended_slopes(r: &ExperimentResult, dir: &Path) -> anyhow::Result<(
     )
 }
 
-/// Eq. 6: operations of the Fourier reconstruction with `n_iter` Gerchberg iterations.
+/// Eq. 8: operations of the Fourier reconstruction with `n_iter` Gerchberg iterations.
 pub fn fourier_ops(n: f64, n_iter: f64) -> f64 {
     n_iter * (2.0 * n * n.log2() + 3.0 * n) + 2.0 * n * n.log2() + n
 }
@@ -574,7 +574,7 @@ pub fn fig_ops(rows: &[BenchRow], dir: &Path) -> anyhow::Result<()> {
         .map(|k| 10f64.powf(2.0 + 4.0 * k as f64 / 40.0))
         .collect();
     let mut a = Panel {
-        title: "Eq. 6 vs MVM".into(),
+        title: "Eq. 8 vs MVM".into(),
         x_label: "number of modes N".into(),
         y_label: "operations per frame".into(),
         log_x: true,
