@@ -106,17 +106,12 @@ impl<T: Real> Fft2<T> {
         self.process_to(self.inverse.as_ref(), spectrum_t, out, s);
     }
 
+    /// The 2-D transform in place: [`Self::rows_transpose_rows`] into the scratch, transposed back.
     fn process(&self, plan: &dyn Fft<T>, data: &mut [Complex<T>], s: &mut Fft2Scratch<T>) {
-        let n = self.n;
-        assert_eq!(data.len(), n * n, "Fft2: buffer is not n×n");
-        plan.process_with_scratch(data, &mut s.fft);
-        transpose_square(data, &mut s.transposed, n);
-        plan.process_with_scratch(&mut s.transposed, &mut s.fft);
-        transpose_square(&s.transposed, data, n);
+        Self::rows_transpose_rows(self.n, plan, data, &mut s.transposed, &mut s.fft);
+        transpose_square(&s.transposed, data, self.n);
     }
 
-    /// Row transforms of `data`, transpose into `out`, row transforms of `out`: the 2-D transform,
-    /// transposed.
     fn process_to(
         &self,
         plan: &dyn Fft<T>,
@@ -124,15 +119,33 @@ impl<T: Real> Fft2<T> {
         out: &mut [Complex<T>],
         s: &mut Fft2Scratch<T>,
     ) {
-        let n = self.n;
+        Self::rows_transpose_rows(self.n, plan, data, out, &mut s.fft);
+    }
+
+    /// Row transforms of `data`, transpose into `out`, row transforms of `out`: the 2-D transform,
+    /// transposed (`data` is overwritten).
+    fn rows_transpose_rows(
+        n: usize,
+        plan: &dyn Fft<T>,
+        data: &mut [Complex<T>],
+        out: &mut [Complex<T>],
+        fft_scratch: &mut [Complex<T>],
+    ) {
         assert!(
             data.len() == n * n && out.len() == n * n,
             "Fft2: buffer is not n×n"
         );
-        plan.process_with_scratch(data, &mut s.fft);
+        plan.process_with_scratch(data, fft_scratch);
         transpose_square(data, out, n);
-        plan.process_with_scratch(out, &mut s.fft);
+        plan.process_with_scratch(out, fft_scratch);
     }
+}
+
+/// Index in normal (row-major) layout of position `kt` of the transposed layout of an `n × n`
+/// array, and the other way round (the map is its own inverse).
+#[inline]
+pub fn transposed_index(kt: usize, n: usize) -> usize {
+    (kt % n) * n + kt / n
 }
 
 /// Out-of-place transpose of a square row-major matrix: eight source rows at a time, so every

@@ -7,12 +7,12 @@ pub mod atmosphere;
 pub mod bench;
 pub mod control;
 pub mod experiment;
+pub mod fastmath;
 pub mod fft;
 pub mod figures;
 pub mod io;
 pub mod metrics;
 pub mod optics;
-pub mod phasor;
 pub mod reconstruct;
 #[cfg(feature = "viz")]
 pub mod record;

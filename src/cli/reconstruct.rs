@@ -200,13 +200,13 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
         aliasing_gain: 1.0,
     };
     let out = match a.precision {
-        PrecisionArg::F64 => solve::<f64>(&grid, &valid, &config, &sx, &sy)?,
-        PrecisionArg::F32 => solve::<f32>(&grid, &valid, &config, &sx, &sy)?,
+        PrecisionArg::F64 => solve::<f64>(&grid, &valid, &config, &sx, &sy, a.out_grid.is_some())?,
+        PrecisionArg::F32 => solve::<f32>(&grid, &valid, &config, &sx, &sy, a.out_grid.is_some())?,
     };
     write_atomic(&a.out, &npy::to_bytes(&out.pupil))
         .with_context(|| format!("writing {}", a.out.display()))?;
-    if let Some(path) = &a.out_grid {
-        write_atomic(path, &npy::to_bytes(&out.grid))
+    if let (Some(path), Some(g)) = (&a.out_grid, &out.grid) {
+        write_atomic(path, &npy::to_bytes(g))
             .with_context(|| format!("writing {}", path.display()))?;
     }
     let side = out.pupil.nrows();
@@ -223,17 +223,20 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
 /// Phases of one reconstruction, in f64 whatever the precision it ran in.
 struct Solved {
     pupil: Array2<f64>,
-    grid: Array2<f64>,
+    /// The `N × N` grid phase, when asked for.
+    grid: Option<Array2<f64>>,
     n_valid: usize,
 }
 
-/// Builds the reconstructor in precision `T` and reconstructs one frame.
+/// Builds the reconstructor in precision `T` and reconstructs one frame (and the grid phase if
+/// `with_grid`).
 fn solve<T: Real>(
     grid: &ReconGrid,
     valid: &Array2<bool>,
     config: &FourierConfig,
     sx: &Array2<f64>,
     sy: &Array2<f64>,
+    with_grid: bool,
 ) -> anyhow::Result<Solved> {
     let r = FourierReconstructor::<T>::new(grid, valid, config)
         .map_err(|e| input_error(e.to_string()))?;
@@ -245,12 +248,15 @@ fn solve<T: Real>(
     let side = r.pupil_side();
     let mut phase = vec![T::zero(); side * side];
     r.phase_pupil(&mut s, &mut phase);
-    let n = grid.n();
-    let mut g = vec![T::zero(); n * n];
-    r.phase_grid(&mut s, &mut g);
+    let grid_phase = with_grid.then(|| {
+        let n = grid.n();
+        let mut g = vec![T::zero(); n * n];
+        r.phase_grid(&mut s, &mut g);
+        Array2::from_shape_vec((n, n), to_f64(&g)).expect("N²")
+    });
     Ok(Solved {
         pupil: Array2::from_shape_vec((side, side), to_f64(&phase)).expect("side²"),
-        grid: Array2::from_shape_vec((n, n), to_f64(&g)).expect("N²"),
+        grid: grid_phase,
         n_valid: r.n_valid(),
     })
 }

@@ -5,7 +5,7 @@
 //! the mask are never changed.
 
 use super::filters::ForwardModel;
-use crate::fft::{Fft2, Fft2Scratch, Real, real};
+use crate::fft::{Fft2, Fft2Scratch, Real, real, transposed_index};
 use num_complex::Complex;
 
 /// How the slopes are extended before the final reconstruction.
@@ -192,10 +192,11 @@ impl<T: Real> GerchbergProjector<T> {
         let power = g.power();
         let i = Complex64::i();
         let mirror = |k: usize| ((n - k / n) % n) * n + (n - k % n) % n;
-        // Transposed position kt holds normal position t(kt).
-        let t = |kt: usize| (kt % n) * n + kt / n;
+        // Transposed position kt holds normal position transposed_index(kt).
         let make = |f: &dyn Fn(usize) -> Complex64| -> Vec<Complex<T>> {
-            (0..n2).map(|kt| crate::fft::complex(f(t(kt)))).collect()
+            (0..n2)
+                .map(|kt| crate::fft::complex(f(transposed_index(kt, n))))
+                .collect()
         };
         let w = |k: usize| 1.0 / (n2 as f64 * power[k].max(1e-6));
         let cx = |k: usize| g.gx[k].conj() * w(k);

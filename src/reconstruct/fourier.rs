@@ -13,7 +13,7 @@ use super::filters::{FilterKind, ForwardModel, Mmse, ReconFilter};
 use super::grid::ReconGrid;
 use super::modes::{ModeRemoval, mode_filter};
 use super::mvm::MvmReconstructor;
-use crate::fft::{Fft2, Fft2Scratch, Real, complex, fft_position, real};
+use crate::fft::{Fft2, Fft2Scratch, Real, complex, fft_position, real, transposed_index};
 use ndarray::Array2;
 use num_complex::{Complex, Complex64};
 use rustfft::Fft;
@@ -83,7 +83,8 @@ pub struct FourierReconstructor<T: Real = f64> {
     config: FourierConfig,
     valid: Array2<bool>,
     mask: Vec<bool>,
-    /// Inside/outside lists of `mask`.
+    /// Inside/outside lists of `mask`; `inside` are the grid indices of the phase points of valid
+    /// lenslets (their corners), in mask order.
     mask_index: MaskIndex,
     /// `(slope index in nL × nL, grid index in N × N)` of every valid lenslet.
     scatter: Vec<(usize, usize)>,
@@ -97,8 +98,6 @@ pub struct FourierReconstructor<T: Real = f64> {
     /// Half-pixel shift onto pupil pixel centres, `e^{2πi(f_x+f_y)d/(2P)}` (symmetric in the axes,
     /// so one array serves both layouts).
     hr_shift: Vec<Complex<T>>,
-    /// Grid indices of the phase points of valid lenslets (their corners), for piston removal.
-    valid_points: Vec<usize>,
     /// Pupil-grid indices of the pixels of valid lenslets.
     valid_pixels: Vec<usize>,
     /// Optional dense MVM core replacing extension + filter; the phase it returns at its grid
@@ -164,7 +163,7 @@ impl<T: Real> FourierReconstructor<T> {
         let i = Complex64::i();
         let (mut a, mut b) = (Vec::with_capacity(n * n), Vec::with_capacity(n * n));
         for kt in 0..n * n {
-            let k = (kt % n) * n + kt / n; // transposed position kt holds normal position k
+            let k = transposed_index(kt, n);
             let hk = h.as_ref().map_or(Complex64::new(1.0, 0.0), |h| h[k]);
             a.push(complex(hk * (r.rx[k] - i * r.ry[k]) * 0.5 * norm));
             b.push(complex(hk * (r.rx[k] + i * r.ry[k]) * 0.5 * norm));
@@ -179,7 +178,6 @@ impl<T: Real> FourierReconstructor<T> {
         }
         let padded = grid.pad(valid);
         let mask: Vec<bool> = padded.iter().copied().collect();
-        let valid_points = (0..n * n).filter(|&k| mask[k]).collect();
         let mask_index = MaskIndex::new(&mask);
         let scatter = (0..nl * nl)
             .filter(|&k| valid[[k / nl, k % nl]])
@@ -202,7 +200,6 @@ impl<T: Real> FourierReconstructor<T> {
             projector: GerchbergProjector::new(&g),
             filter: MirrorFilter::new(&a, &b, n),
             hr_shift,
-            valid_points,
             valid_pixels,
             mvm: None,
         })
@@ -267,7 +264,7 @@ impl<T: Real> FourierReconstructor<T> {
 
     /// Number of valid lenslets.
     pub fn n_valid(&self) -> usize {
-        self.valid_points.len()
+        self.mask_index.inside.len()
     }
 
     /// Side of the pupil pixel grid, `nL·P`.
@@ -373,7 +370,7 @@ impl<T: Real> FourierReconstructor<T> {
     /// Phase at the corners of the valid lenslets (in mask order), piston removed over them.
     pub fn phase_valid_points(&self, s: &mut FourierScratch<T>, out: &mut [T]) {
         self.grid_phase(s);
-        for (o, &k) in out.iter_mut().zip(&self.valid_points) {
+        for (o, &k) in out.iter_mut().zip(&self.mask_index.inside) {
             *o = s.grid_out[k].re;
         }
         remove_mean(out);

@@ -2,8 +2,8 @@
 //! ratio by the OTF (on-axis) definition and from the PSF peak, Maréchal cross-check and the
 //! azimuthal contrast profile.
 
+use crate::fastmath::phasors;
 use crate::fft::Fft2;
-use crate::phasor::phasors;
 use ndarray::Array2;
 use num_complex::Complex64;
 use rustfft::FftPlanner;

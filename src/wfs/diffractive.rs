@@ -8,7 +8,7 @@
 //! FFT of the lenslet's `P × P` field, photon conserving before the crop) and
 //! `ν_p = (p − (n_det − 1)/2)/M` cycles per pupil sample (rows = y).
 
-use crate::phasor::phasors;
+use crate::fastmath::{exp_neg, phasors};
 use ndarray::Array2;
 use num_complex::Complex64;
 use rand::Rng;
@@ -334,41 +334,6 @@ fn poisson_from(lambda: f64, p0: f64, rng: &mut impl Rng) -> f64 {
     k as f64
 }
 
-/// `e^{−λ}` for `λ ∈ [0, 745)` without branches (vectorisable): `2^{−k} e^{−r}`, `r` reduced by a
-/// two-part `ln 2` to `|r| ≤ ½ ln 2`, Taylor series to `r¹³` (truncation < 10⁻¹⁷); within 2 ulp
-/// of libm (tested). Larger `λ` (never a pixel's photon count) gives 0, like libm underflowing.
-#[inline(always)]
-pub fn exp_neg(lambda: f64) -> f64 {
-    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000); // 0.693 147 180 369 123 8
-    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76); // 1.908 214 929 270 587 7e−10
-    const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5·2⁵²
-    let x = -lambda.clamp(0.0, 700.0);
-    let t = x * std::f64::consts::LOG2_E + ROUND_MAGIC;
-    let k = t - ROUND_MAGIC; // nearest integer to x/ln 2, in [−1010, 0]
-    let r = (x - k * LN2_HI) - k * LN2_LO;
-    let mut p = 1.0 / 6_227_020_800.0; // 1/13!, then Horner down to 1/0!
-    for c in [
-        1.0 / 479_001_600.0,
-        1.0 / 39_916_800.0,
-        1.0 / 3_628_800.0,
-        1.0 / 362_880.0,
-        1.0 / 40_320.0,
-        1.0 / 5_040.0,
-        1.0 / 720.0,
-        1.0 / 120.0,
-        1.0 / 24.0,
-        1.0 / 6.0,
-        0.5,
-        1.0,
-        1.0,
-    ] {
-        p = p * r + c;
-    }
-    // 2^k by building the exponent field (k ≥ −1010 keeps it normal).
-    let scale = f64::from_bits(((k as i64 + 1023) as u64) << 52);
-    if lambda >= 700.0 { 0.0 } else { p * scale }
-}
-
 /// Cut-off of the inversion search (unreachable in practice for `λ < 30`: `P(k > 200) < 10⁻⁹⁰`).
 const POISSON_MAX_K: usize = 200;
 
@@ -401,24 +366,5 @@ pub fn centre_of_gravity(spot: &[f64], n: usize, threshold: f64) -> (f64, f64) {
         ((n as f64 - 1.0) / 2.0, (n as f64 - 1.0) / 2.0)
     } else {
         (sx / s, sy / s)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::exp_neg;
-
-    #[test]
-    fn exp_neg_matches_libm() {
-        let mut worst: f64 = 0.0;
-        let mut l = 0.0;
-        while l < 60.0 {
-            let (a, b) = (exp_neg(l), (-l).exp());
-            worst = worst.max(((a - b) / b).abs());
-            l += 0.000_731;
-        }
-        assert!(worst < 4.5e-16, "worst relative error {worst:e}");
-        assert_eq!(exp_neg(0.0), 1.0);
-        assert_eq!(exp_neg(800.0), 0.0);
     }
 }
