@@ -59,7 +59,7 @@ fn table_without_wall(out: &Path, name: &str) -> polars::prelude::DataFrame {
 }
 
 #[test]
-fn one_and_two_threads_give_identical_tables() {
+fn one_and_two_threads_and_the_cache_give_identical_tables() {
     let plan = Plan::from_toml(SMALL, "small.toml", false, None).unwrap();
     let mut frames = Vec::new();
     for threads in [1, 2] {
@@ -78,6 +78,23 @@ fn one_and_two_threads_give_identical_tables() {
     assert_eq!(
         frames[0].1, frames[1].1,
         "summary tables differ between 1 and 2 threads"
+    );
+    // The same plan again: every job now comes from the cache, and the tables must not move by
+    // even one ulp (cached records reload bit-identical).
+    let out = std::env::temp_dir().join(format!(
+        "fourier-ao-harness-threads2-{}",
+        std::process::id()
+    ));
+    let records = run_plan(&plan, &opts(&out, 2, false)).unwrap();
+    write_experiment_tables(&plan, &records, &out).unwrap();
+    assert!(
+        table_without_wall(&out, "small").equals_missing(&frames[1].0),
+        "per-job tables from the cache differ from the fresh run"
+    );
+    assert_eq!(
+        std::fs::read(out.join("tables/small_summary.csv")).unwrap(),
+        frames[1].1,
+        "summary tables from the cache differ from the fresh run"
     );
 }
 
