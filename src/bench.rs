@@ -2,34 +2,103 @@
 //! Fourier reconstructor with each extension and the dense MVM, for circular pupils of several
 //! sizes. Harness code (it reads the clock); the numerics it times do not.
 
+use crate::experiment::build::{
+    build_atmosphere, build_lane, build_science, build_sensor, pupil_and_lenslets,
+};
+use crate::experiment::plan::{ConfigError, Point};
+use crate::experiment::resolve::resolve;
+use crate::experiment::spec::{PointConfig, TelescopeSpec, WfsSpec};
 use crate::fft::{Real, real};
-use crate::optics::circular_pupil;
-use crate::reconstruct::extension::GerchbergIterate;
-use crate::reconstruct::grid::valid_from_pupil;
 use crate::reconstruct::mvm::{MvmReconstructor, PhasePoints};
-use crate::reconstruct::{Extension, FilterKind, FourierConfig, FourierReconstructor, ReconGrid};
+use crate::reconstruct::{
+    Extension, FilterKind, FourierConfig, FourierReconstructor, GerchbergIterate, ReconGrid,
+};
+use crate::results::{BenchRow, E2eRow};
 use faer::Mat;
+use ndarray::Array2;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
 use std::time::Instant;
 
-/// One row of `bench.csv`.
-#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
-pub struct BenchRow {
-    pub n_lenslets: usize,
-    pub reconstructor: String,
-    pub iterations: usize,
-    pub precision: String,
-    pub us_per_frame: f64,
-    /// Gerchberg iterate (`complex`: the reference code, `real`: packed); empty for the others.
-    pub iterate: String,
-    /// Extension window `n` of the Fourier grid `N = nL + 2n` (0 for the MVM).
-    pub window: usize,
-    /// Grid points N² (Fourier) or phase unknowns (MVM).
-    pub n_modes: usize,
-    pub n_slopes: usize,
-    /// `true` where the MVM matrix is the real least-squares one, `false` where it only has its shape.
-    pub exact_matrix: bool,
+/// `experiments/fig-ops.toml`: the sizes and iterations to time, on the telescope and sensor of
+/// its `[telescope]` and `[wfs]` tables (Table 1 defaults).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpsSpec {
+    pub name: String,
+    pub description: String,
+    pub n_lenslets: Vec<usize>,
+    pub iterations: Vec<usize>,
+    pub frames: usize,
+    /// Largest system for which the real least-squares MVM is built (above: a matrix of the true
+    /// shape).
+    pub mvm_exact_max_lenslets: usize,
+    #[serde(default)]
+    pub telescope: TelescopeSpec,
+    #[serde(default)]
+    pub wfs: WfsSpec,
+    #[serde(default)]
+    pub quick: Option<OpsQuick>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpsQuick {
+    pub n_lenslets: Option<Vec<usize>>,
+    pub frames: Option<usize>,
+}
+
+impl OpsSpec {
+    /// Parses and checks a benchmark file (`quick` applies its `[quick]` reductions).
+    pub fn from_toml(text: &str, file: &str, quick: bool) -> Result<Self, ConfigError> {
+        let mut s: OpsSpec = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            file: file.into(),
+            message: e.to_string().trim_end().replace('\n', " | "),
+        })?;
+        if quick && let Some(q) = &s.quick {
+            if let Some(n) = &q.n_lenslets {
+                s.n_lenslets = n.clone();
+            }
+            if let Some(f) = q.frames {
+                s.frames = f;
+            }
+        }
+        if s.frames == 0 {
+            return Err(ConfigError::Other(format!("{file}: frames must be ≥ 1")));
+        }
+        for &nl in &s.n_lenslets {
+            s.point(nl, 3).map_err(|e| match e {
+                ConfigError::Other(m) => ConfigError::Other(format!("{file}: {m}")),
+                other => other,
+            })?;
+        }
+        Ok(s)
+    }
+
+    /// The resolved point of one size and window, built like an experiment's.
+    pub fn point(&self, n_lenslets: usize, window: usize) -> Result<Point, ConfigError> {
+        let mut config = PointConfig {
+            telescope: self.telescope.clone(),
+            wfs: self.wfs.clone(),
+            ..PointConfig::default()
+        };
+        config.wfs.n_lenslets = n_lenslets;
+        config.reconstructor.window = window;
+        let resolved = resolve(&config).map_err(|e| {
+            ConfigError::Other(format!(
+                "n_lenslets = {n_lenslets}: field `{}`: {}",
+                e.field, e.message
+            ))
+        })?;
+        Ok(Point {
+            index: 0,
+            case: format!("{n_lenslets}x{n_lenslets}"),
+            overrides: Vec::new(),
+            config,
+            resolved,
+        })
+    }
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -62,31 +131,34 @@ pub struct Timer {
     pub scale: f64,
 }
 
+/// The valid-lenslet mask of a benchmark point.
+fn valid_of(point: &Point) -> anyhow::Result<Array2<bool>> {
+    Ok(pupil_and_lenslets(point)?.1.valid)
+}
+
 /// The Fourier reconstructor's frame (slopes → phase spectrum → phase at the valid points) in
 /// precision `T` (`f64` or `f32`) as a [`Timer`].
 pub fn prepare_fourier<T: Real>(
-    nl: usize,
-    window: usize,
+    point: &Point,
     ext: Extension,
     periodic: bool,
-    iterate: GerchbergIterate,
     frames: usize,
-) -> Timer {
-    let p = 6;
-    let pupil = circular_pupil(nl * p, 0.0);
-    let valid = valid_from_pupil(&pupil, nl, 0.5);
-    let grid = ReconGrid::new(nl, window, 8.0 / nl as f64, p).expect("valid grid");
+) -> anyhow::Result<Timer> {
+    let nl = point.config.wfs.n_lenslets;
+    let window = point.resolved.grid.window;
+    let valid = valid_of(point)?;
+    let model = point.config.wfs.kind.forward_model(&point.config.wfs);
     let r = FourierReconstructor::<T>::new(
-        &grid,
+        &point.resolved.grid,
         &valid,
+        model.as_ref(),
         &FourierConfig {
             extension: ext,
             periodic,
-            gerchberg_iterate: iterate,
+            pupil_samples_per_lenslet: point.config.wfs.pixels_per_lenslet,
             ..FourierConfig::default()
         },
-    )
-    .expect("valid config");
+    )?;
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut draw = || -> Vec<T> {
         (0..nl * nl)
@@ -96,29 +168,30 @@ pub fn prepare_fourier<T: Real>(
     let (sx, sy) = (draw(), draw());
     let mut s = r.make_scratch();
     let mut out = vec![T::zero(); r.n_valid()];
-    let (n_modes, n_slopes) = (grid.n() * grid.n(), 2 * r.n_valid());
+    let n = point.resolved.grid.n();
+    let (n_modes, n_slopes) = (n * n, 2 * r.n_valid());
     let frame = Box::new(move || {
         r.reconstruct(&sx, &sy, &mut s);
         r.phase_valid_points(&mut s, &mut out);
     });
-    let (name, it) = match ext {
-        Extension::None => ("fourier-none", 0),
-        Extension::Hudgin => ("fourier-hudgin", 0),
-        Extension::Edge => ("fourier-edge", 0),
-        Extension::Gerchberg { iterations } => ("fourier-gerchberg", iterations),
-    };
     // With 0 or 1 iterations both iterates are the same computation.
-    let iterate = match (ext, iterate) {
-        (Extension::Gerchberg { iterations }, _) if iterations < 2 => "",
-        (Extension::Gerchberg { .. }, GerchbergIterate::Complex) => "complex",
-        (Extension::Gerchberg { .. }, GerchbergIterate::Real) => "real",
+    let iterate = match ext {
+        Extension::Gerchberg { iterations, .. } if iterations < 2 => "",
+        Extension::Gerchberg {
+            iterate: GerchbergIterate::Complex,
+            ..
+        } => "complex",
+        Extension::Gerchberg {
+            iterate: GerchbergIterate::Real,
+            ..
+        } => "real",
         _ => "",
     };
-    Timer {
+    Ok(Timer {
         row: BenchRow {
             n_lenslets: nl,
-            reconstructor: name.into(),
-            iterations: it,
+            reconstructor: format!("fourier-{}", ext.name()),
+            iterations: ext.iterations(),
             precision: std::any::type_name::<T>().into(),
             us_per_frame: f64::NAN,
             iterate: iterate.into(),
@@ -130,7 +203,7 @@ pub fn prepare_fourier<T: Real>(
         frame,
         frames,
         scale: 1.0,
-    }
+    })
 }
 
 /// Times every timer in `passes` passes over the whole list (so a slow spell of a shared machine
@@ -155,10 +228,9 @@ const MVM_MAX_ENTRIES: usize = 40_000_000;
 /// least-squares matrix up to `exact_max` lenslets; above it a random matrix of the true shape
 /// (phase unknowns × slopes), and where even that exceeds 320 MB, a block of its rows, the time
 /// scaled by the row ratio (a matrix–vector product is memory-bound and linear in the rows).
-pub fn prepare_mvm(nl: usize, exact_max: usize, frames: usize) -> Vec<Timer> {
-    let p = 6;
-    let pupil = circular_pupil(nl * p, 0.0);
-    let valid = valid_from_pupil(&pupil, nl, 0.5);
+pub fn prepare_mvm(point: &Point, exact_max: usize, frames: usize) -> anyhow::Result<Vec<Timer>> {
+    let nl = point.config.wfs.n_lenslets;
+    let valid = valid_of(point)?;
     let n_valid = valid.iter().filter(|&&v| v).count();
     let exact = nl <= exact_max;
     // Phase unknowns of the true problem: corners touched by valid lenslets.
@@ -174,16 +246,16 @@ pub fn prepare_mvm(nl: usize, exact_max: usize, frames: usize) -> Vec<Timer> {
         touched.len()
     };
     let (mvm, scale) = if exact {
-        let grid = ReconGrid::new(nl, 1, 8.0 / nl as f64, p).expect("valid grid");
+        let grid = ReconGrid::new(nl, 1, point.resolved.pitch_m)?;
+        let fried = FilterKind::Fried.model(point.config.wfs.kind.forward_model(&point.config.wfs));
         (
             MvmReconstructor::new(
-                FilterKind::Fried,
+                fried.as_ref(),
                 &grid,
                 &valid,
                 PhasePoints::PupilCorners,
                 1e-6,
-            )
-            .expect("pseudo-inverse"),
+            )?,
             1.0,
         )
     } else {
@@ -215,7 +287,7 @@ pub fn prepare_mvm(nl: usize, exact_max: usize, frames: usize) -> Vec<Timer> {
             faer::Par::Seq,
         )
     });
-    [("f64", f64_frame), ("f32", f32_frame)]
+    Ok([("f64", f64_frame), ("f32", f32_frame)]
         .into_iter()
         .map(|(precision, frame)| Timer {
             row: BenchRow {
@@ -234,7 +306,7 @@ pub fn prepare_mvm(nl: usize, exact_max: usize, frames: usize) -> Vec<Timer> {
             frames,
             scale,
         })
-        .collect()
+        .collect())
 }
 
 /// The window `n ∈ [3, 10]` (`N = nL + 2n` even) whose `N`-point FFTs are fastest on this machine
@@ -261,110 +333,105 @@ pub fn fastest_window<T: Real>(nl: usize) -> usize {
     best.1
 }
 
-/// All rows for the given sizes and Gerchberg iterations (both iterates from 2 iterations on), in
-/// f64 and f32, each precision on its [`fastest_window`]; periodic condition for Hudgin/edge.
-/// Everything is built first, then timed in [`BENCH_PASSES`] passes over the whole table.
-pub fn bench_all(
-    sizes: &[usize],
-    iterations: &[usize],
-    frames: usize,
-    mvm_exact_max: usize,
-) -> Vec<BenchRow> {
+/// All rows of a benchmark spec: its sizes and Gerchberg iterations (both iterates from 2
+/// iterations on), in f64 and f32, each precision on its [`fastest_window`]; periodic condition
+/// for Hudgin/edge. Everything is built first, then timed in [`BENCH_PASSES`] passes over the
+/// whole table.
+pub fn bench_all(spec: &OpsSpec) -> anyhow::Result<Vec<BenchRow>> {
+    let frames = spec.frames;
     let mut timers = Vec::new();
-    for &nl in sizes {
+    for &nl in &spec.n_lenslets {
         let (w64, w32) = (fastest_window::<f64>(nl), fastest_window::<f32>(nl));
+        let (p64, p32) = (spec.point(nl, w64)?, spec.point(nl, w32)?);
         let f = if nl > 100 {
             (frames / 4).max(5)
         } else {
             frames
         };
-        for (ext, periodic) in [
+        let gerchberg = |iterations, iterate| Extension::Gerchberg {
+            iterations,
+            iterate,
+        };
+        let mut cases = vec![
             (Extension::None, true),
             (Extension::Hudgin, true),
             (Extension::Edge, true),
-        ]
-        .into_iter()
-        .chain(
-            iterations
-                .iter()
-                .map(|&it| (Extension::Gerchberg { iterations: it }, false)),
-        ) {
-            let iterates: &[GerchbergIterate] = match ext {
-                Extension::Gerchberg { iterations } if iterations > 1 => {
-                    &[GerchbergIterate::Complex, GerchbergIterate::Real]
-                }
-                _ => &[GerchbergIterate::Complex],
-            };
-            for &gi in iterates {
-                timers.push(prepare_fourier::<f64>(nl, w64, ext, periodic, gi, f));
-                timers.push(prepare_fourier::<f32>(nl, w32, ext, periodic, gi, f));
+        ];
+        for &it in &spec.iterations {
+            cases.push((gerchberg(it, GerchbergIterate::Complex), false));
+            if it > 1 {
+                cases.push((gerchberg(it, GerchbergIterate::Real), false));
             }
+        }
+        for (ext, periodic) in cases {
+            timers.push(prepare_fourier::<f64>(&p64, ext, periodic, f)?);
+            timers.push(prepare_fourier::<f32>(&p32, ext, periodic, f)?);
         }
         let mvm_frames = if nl > 100 {
             (frames / 10).max(5)
         } else {
             frames
         };
-        timers.extend(prepare_mvm(nl, mvm_exact_max, mvm_frames));
+        timers.extend(prepare_mvm(&p64, spec.mvm_exact_max_lenslets, mvm_frames)?);
     }
-    run_timers(timers, BENCH_PASSES)
+    Ok(run_timers(timers, BENCH_PASSES))
 }
 
 /// Passes over the whole table (and runs of the end-to-end loop); each row reports its fastest pass
 /// median: on a shared machine interference only ever adds time.
 pub const BENCH_PASSES: usize = 3;
 
-/// End-to-end closed-loop frame rate of a configuration and its time split per stage.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct E2eRow {
-    pub frames: usize,
-    pub frames_per_s: f64,
-    pub atmosphere_ms: f64,
-    pub wfs_ms: f64,
-    pub reconstruction_ms: f64,
-    pub science_ms: f64,
-}
-
-/// Runs `frames` closed-loop frames of `config` on this thread [`BENCH_PASSES`] times (the same
+/// Runs `frames` closed-loop frames of `point` on this thread [`BENCH_PASSES`] times (the same
 /// seeds) and reports the fastest run with its split: on a shared machine interference only ever
 /// adds time, so the fastest run is the best estimate of the code's speed.
-pub fn bench_e2e(config: &crate::experiment::spec::PointConfig, frames: usize) -> E2eRow {
-    (0..BENCH_PASSES)
-        .map(|_| e2e_once(config, frames))
-        .max_by(|a, b| a.frames_per_s.total_cmp(&b.frames_per_s))
-        .expect("at least one pass")
+pub fn bench_e2e(point: &Point, label: &str, frames: usize) -> anyhow::Result<E2eRow> {
+    let mut best: Option<E2eRow> = None;
+    for _ in 0..BENCH_PASSES {
+        let row = e2e_once(point, label, frames)?;
+        if best
+            .as_ref()
+            .is_none_or(|b| row.frames_per_s > b.frames_per_s)
+        {
+            best = Some(row);
+        }
+    }
+    Ok(best.expect("at least one pass"))
 }
 
-fn e2e_once(config: &crate::experiment::spec::PointConfig, frames: usize) -> E2eRow {
-    use crate::experiment::build::{
-        build_atmosphere, build_reconstructor, build_system, slope_noise_var,
-    };
-    let mut c = config.clone();
-    c.loop_.warmup_frames = 0;
-    c.loop_.exposure_frames = frames;
-    let system = build_system(&c);
-    let recon = build_reconstructor(&c, slope_noise_var(&c, &system));
-    let mut atm = build_atmosphere(&c, frames + 1, &mut ChaCha8Rng::seed_from_u64(4));
+fn e2e_once(point: &Point, label: &str, frames: usize) -> anyhow::Result<E2eRow> {
+    let mut config = point.config.clone();
+    config.loop_.warmup_frames = 0;
+    config.loop_.exposure_frames = frames;
+    let p = point
+        .reconfigured(config)
+        .map_err(|e| anyhow::anyhow!("{}: {}", e.field, e.message))?;
+    let (pupil, lenslets) = pupil_and_lenslets(&p)?;
+    let mut sensor = build_sensor(&p, &pupil, &lenslets)?;
+    let science = build_science(&p, &pupil);
+    let lane = build_lane(&p, sensor.as_ref())?;
+    let mut atm = build_atmosphere(&p, frames + 1, &mut ChaCha8Rng::seed_from_u64(4));
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let t = Instant::now();
-    let mut none = crate::control::NoObserver;
-    let out = system.run(
-        &[&recon],
+    let out = crate::control::run(
         &mut atm,
-        &c.loop_,
+        sensor.as_mut(),
+        &science,
+        vec![lane],
+        &p.config.loop_,
         crate::control::Products::default(),
         &mut rng,
-        &mut [&mut none],
+        &mut [&mut crate::control::NoObserver],
     );
     let wall = t.elapsed().as_secs_f64();
     let tm = out[0].times;
     let ms = |s: f64| s / frames as f64 * 1e3;
-    E2eRow {
+    Ok(E2eRow {
+        config: label.into(),
         frames,
         frames_per_s: frames as f64 / wall,
         atmosphere_ms: ms(tm.atmosphere_s),
         wfs_ms: ms(tm.wfs_s),
         reconstruction_ms: ms(tm.reconstruction_s),
         science_ms: ms(tm.science_s),
-    }
+    })
 }

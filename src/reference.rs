@@ -2,7 +2,7 @@
 //! a tolerance derived from the seed spread, `max(3 × standard error of the mean, floor)`.
 //! Written by `fourier-ao reference update`, read by `reproduce --check` and the tests.
 
-use crate::tables::PointSummary;
+use crate::results::PointSummary;
 
 /// Absolute tolerance floor on a Strehl ratio.
 pub const STREHL_FLOOR: f64 = 0.002;

@@ -3,6 +3,7 @@
 //! longest run never wraps around (no re-used turbulence). On-axis guide star: layers add.
 
 use super::screen::PhaseScreen;
+use crate::param::ParamError;
 use ndarray::Array2;
 use rand::Rng;
 use std::f64::consts::PI;
@@ -52,6 +53,56 @@ impl Default for AtmosphereSpec {
             ],
             subharmonics: true,
         }
+    }
+}
+
+impl AtmosphereSpec {
+    /// Checks the statistics and every layer. Comparisons are written `!(x > 0)` so NaN fails.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let err = |field, message| Err(ParamError { field, message });
+        if !(self.r0_m > 0.0 && self.r0_m.is_finite()) {
+            return err("r0_m", format!("must be > 0, got {}", self.r0_m));
+        }
+        if !(self.outer_scale_m > 0.0) {
+            return err(
+                "outer_scale_m",
+                format!("must be > 0, got {}", self.outer_scale_m),
+            );
+        }
+        if !(self.r0_wavelength_m > 0.0 && self.r0_wavelength_m.is_finite()) {
+            return err(
+                "r0_wavelength_m",
+                format!("must be > 0, got {}", self.r0_wavelength_m),
+            );
+        }
+        if self.layers.is_empty() {
+            return err("layers", "need at least one layer".into());
+        }
+        for l in &self.layers {
+            let finite = [
+                l.fraction,
+                l.altitude_m,
+                l.wind_speed_m_per_s,
+                l.wind_direction_deg,
+            ]
+            .iter()
+            .all(|v| v.is_finite());
+            if !(l.fraction > 0.0) || !(l.wind_speed_m_per_s >= 0.0) || !finite {
+                return err(
+                    "layers",
+                    format!(
+                        "fractions must be > 0, wind speeds ≥ 0 and every value finite, got {l:?}"
+                    ),
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Fried parameter at `wavelength_m` (`r0 ∝ λ^{6/5}`).
+    pub fn r0_at(&self, wavelength_m: f64) -> f64 {
+        super::psd::r0_at_wavelength(self.r0_m, self.r0_wavelength_m, wavelength_m)
     }
 }
 

@@ -1,13 +1,12 @@
 //! `fourier-ao bench`: reconstructor timings (`tables/bench.csv`) and the end-to-end closed-loop
 //! frame rate with its split (`tables/bench_e2e.csv`), single thread.
 
-use super::reproduce::ops_spec;
+use super::input_error;
 use clap::Args;
-use fourier_ao::bench::{bench_all, bench_e2e};
-use fourier_ao::experiment::Plan;
-use fourier_ao::experiment::registry::find;
-use fourier_ao::io::write_atomic;
-use fourier_ao::tables::{bench_frame, write_frame};
+use fourier_ao::bench::{OpsSpec, bench_all, bench_e2e};
+use fourier_ao::figures::find;
+use fourier_ao::pipeline::figure_plan;
+use fourier_ao::tables::{frame_of, write_frame};
 use std::path::Path;
 
 #[derive(Args, Debug)]
@@ -21,23 +20,17 @@ pub struct BenchArgs {
 }
 
 pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
-    let item = find("fig-ops").expect("registered");
-    let spec = ops_spec(item, quick)?;
+    let ops = find("fig-ops").expect("registered");
+    let spec =
+        OpsSpec::from_toml(ops.text, ops.file, quick).map_err(|e| input_error(e.to_string()))?;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let rows = if a.e2e_only {
         Vec::new()
     } else {
-        pool.install(|| {
-            bench_all(
-                &spec.n_lenslets,
-                &spec.iterations,
-                spec.frames,
-                spec.mvm_exact_max_lenslets,
-            )
-        })
+        pool.install(|| bench_all(&spec))?
     };
     if !rows.is_empty() {
-        write_frame(&mut bench_frame(&rows)?, &out.join("tables").join("bench"))?;
+        write_frame(&mut frame_of(&rows)?, &out.join("tables").join("bench"))?;
     }
     println!(
         "{:>5} {:<18} {:>4} {:<8} {:>4} {:>5} {:>12} {:>10}",
@@ -74,27 +67,28 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
             mvm / r.us_per_frame
         );
     }
-    let sphere = find("fig-cl-psf").expect("registered");
-    let plan = Plan::from_toml(sphere.text, sphere.file, false, Some(1))
-        .map_err(|e| super::input_error(e.to_string()))?;
-    let mut config = plan
+    // The SPHERE-like closed loop of fig-cl-psf's Gerchberg case, built like the experiment's.
+    let plan = figure_plan(find("fig-cl-psf").expect("registered"), false)?;
+    let base = plan
         .points
         .iter()
         .find(|p| p.case.starts_with("gerchberg"))
-        .expect("case")
-        .config
-        .clone();
+        .expect("case");
+    let mut config = base.config.clone();
     config.outputs.psf = false;
     if a.no_noise {
-        config.system.noise = false;
+        config.wfs.noise = false;
     }
+    let point = base
+        .reconfigured(config)
+        .map_err(|e| input_error(format!("{}: {}", e.field, e.message)))?;
     let frames = if quick { 100 } else { 500 };
-    let e = pool.install(|| bench_e2e(&config, frames));
-    let csv = format!(
-        "config,frames,frames_per_s,atmosphere_ms,wfs_ms,reconstruction_ms,science_ms\nsphere-like closed loop gerchberg 2 (diffractive SH; 3 layers),{},{:.1},{:.3},{:.3},{:.3},{:.3}\n",
-        e.frames, e.frames_per_s, e.atmosphere_ms, e.wfs_ms, e.reconstruction_ms, e.science_ms
-    );
-    write_atomic(&out.join("tables").join("bench_e2e.csv"), csv.as_bytes())?;
+    let label = "sphere-like closed loop gerchberg 2 (diffractive SH; 3 layers)";
+    let e = pool.install(|| bench_e2e(&point, label, frames))?;
+    write_frame(
+        &mut frame_of(std::slice::from_ref(&e))?,
+        &out.join("tables").join("bench_e2e"),
+    )?;
     println!(
         "\nend-to-end SPHERE-like closed loop: {:.0} frames/s (atmosphere {:.2} ms, WFS {:.2} ms, reconstruction {:.2} ms, science {:.2} ms per frame)",
         e.frames_per_s, e.atmosphere_ms, e.wfs_ms, e.reconstruction_ms, e.science_ms

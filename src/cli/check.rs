@@ -1,15 +1,13 @@
 //! `reproduce … --check` and `reference update`: regression of the paper's numbers against the
 //! committed references in `results/reference/` (see `fourier_ao::reference`).
 
-use super::reproduce::run_item;
 use clap::Args;
-use fourier_ao::experiment::registry::ITEMS;
-use fourier_ao::experiment::{Plan, RunOptions, run_plan};
-use fourier_ao::figures::ExperimentResult;
+use fourier_ao::experiment::{Plan, run_plan};
+use fourier_ao::figures::{Figure, Outcome, REGISTRY, Source};
 use fourier_ao::io::write_atomic;
+use fourier_ao::pipeline::{Context, run_figure};
 use fourier_ao::reference::{Comparison, compare, from_csv, rows_of, to_csv};
-use fourier_ao::tables::{PointSummary, git_commit, summarise};
-use std::collections::BTreeMap;
+use fourier_ao::results::{PointSummary, summarise};
 use std::path::{Path, PathBuf};
 
 /// Reference file of a full or quick run.
@@ -48,7 +46,7 @@ pub fn print_comparisons(cmp: &[Comparison]) -> bool {
     ok
 }
 
-pub fn check(results: &BTreeMap<&str, ExperimentResult>, quick: bool) -> anyhow::Result<bool> {
+pub fn check(outcomes: &[(&Figure, &Outcome)], quick: bool) -> anyhow::Result<bool> {
     let path = reference_path(quick);
     let text = std::fs::read_to_string(&path).map_err(|e| {
         super::input_error(format!(
@@ -59,8 +57,9 @@ pub fn check(results: &BTreeMap<&str, ExperimentResult>, quick: bool) -> anyhow:
     })?;
     let refs =
         from_csv(&text).map_err(|e| super::input_error(format!("{}: {e}", path.display())))?;
-    let fresh: Vec<PointSummary> = results
-        .values()
+    let fresh: Vec<PointSummary> = outcomes
+        .iter()
+        .filter_map(|(_, o)| o.experiment())
         .flat_map(|r| r.summary.iter().cloned())
         .collect();
     let cmp = compare(&refs, &fresh);
@@ -84,7 +83,8 @@ pub struct ReferenceArgs {
     pub fast: bool,
 }
 
-pub fn reference(a: &ReferenceArgs, opts: &RunOptions, quick: bool) -> anyhow::Result<()> {
+pub fn reference(a: &ReferenceArgs, ctx: &Context) -> anyhow::Result<()> {
+    let (opts, quick) = (&ctx.opts, ctx.quick);
     if a.action != "update" {
         return Err(super::input_error(format!(
             "unknown reference action '{}'; use `reference update`",
@@ -106,21 +106,22 @@ pub fn reference(a: &ReferenceArgs, opts: &RunOptions, quick: bool) -> anyhow::R
     let mut prov = format!(
         "# Provenance of reference{}.csv\ngit_commit = {:?}\nmodel_version = {:?}\n\n",
         if quick { "-quick" } else { "" },
-        git_commit(),
+        ctx.provenance.git_commit,
         fourier_ao::experiment::run::MODEL_VERSION
     );
-    for item in ITEMS
-        .iter()
-        .filter(|i| !matches!(i.id, "table1" | "fig-ops"))
-    {
-        let r = run_item(item, opts, quick)?;
+    // Every figure with simulated points has references; the others (parameters, timings) none.
+    for fig in REGISTRY.iter().filter(|f| f.source == Source::Experiment) {
+        let outcome = run_figure(fig, ctx)?;
+        let Some(r) = outcome.experiment() else {
+            continue;
+        };
         rows.extend(rows_of(&r.summary));
         prov.push_str(&format!(
             "[{}]\nfile = {:?}\nseeds = {:?}\nfile_hash = \"{:016x}\"\n\n",
-            item.id,
-            item.file,
+            fig.id,
+            fig.file,
             r.plan.seeds,
-            fourier_ao::experiment::run::fnv1a(&[item.text.as_bytes()])
+            fourier_ao::random::fnv1a(&[fig.text.as_bytes()])
         ));
     }
     let path = reference_path(quick);

@@ -1,26 +1,18 @@
-//! Subcommands. Library errors caused by what the user gave are wrapped in [`InputError`] so that
-//! `main` exits with code 2.
+//! Subcommands. Library errors caused by what the user gave are [`InputError`]s, so that `main`
+//! exits with code 2.
 
 mod bench;
 mod check;
 mod reconstruct;
-mod report;
 mod reproduce;
 mod run;
 
 use clap::{Parser, Subcommand};
+use fourier_ao::pipeline::Context;
+pub use fourier_ao::pipeline::{InputError, input_error};
+use fourier_ao::tables::Provenance;
 use std::path::PathBuf;
 use std::process::ExitCode;
-
-/// Bad input (a file, field or value the user gave): exit code 2.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct InputError(pub String);
-
-/// Shorthand: an `anyhow` error that exits with code 2.
-pub fn input_error(msg: impl Into<String>) -> anyhow::Error {
-    anyhow::Error::new(InputError(msg.into()))
-}
 
 #[derive(Parser, Debug)]
 #[command(
@@ -31,13 +23,13 @@ pub fn input_error(msg: impl Into<String>) -> anyhow::Error {
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
-    /// output folder for tables, recordings and the run cache
+    /// output folder for tables, recordings and the run cache (`--quick` writes under OUT/quick)
     #[arg(long, global = true, default_value = "results")]
     pub out: PathBuf,
     /// worker threads (default: all cores)
     #[arg(long, global = true)]
     pub jobs: Option<usize>,
-    /// few seeds and frames, for a fast look
+    /// few seeds and frames, for a fast look (written beside the full-scale results, never over them)
     #[arg(long, global = true)]
     pub quick: bool,
     /// do not write Rerun recordings
@@ -45,14 +37,40 @@ pub struct Cli {
     pub no_rerun: bool,
 }
 
+/// Git commit of the working tree, if any (the edge of the harness runs programs, not the tables).
+fn git_commit() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "--short=12", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
 impl Cli {
-    pub fn run_options(&self) -> fourier_ao::experiment::RunOptions {
+    /// Output folder of this invocation: quick runs go to `OUT/quick`.
+    pub fn out_dir(&self) -> PathBuf {
+        if self.quick {
+            self.out.join("quick")
+        } else {
+            self.out.clone()
+        }
+    }
+
+    pub fn context(&self) -> Context {
         use std::io::IsTerminal;
-        fourier_ao::experiment::RunOptions {
-            out_dir: self.out.clone(),
-            rerun: !self.no_rerun,
-            progress: std::io::stderr().is_terminal(),
-            threads: self.jobs,
+        Context {
+            opts: fourier_ao::experiment::RunOptions {
+                out_dir: self.out_dir(),
+                rerun: !self.no_rerun,
+                progress: std::io::stderr().is_terminal(),
+                threads: self.jobs,
+            },
+            quick: self.quick,
+            provenance: Provenance {
+                git_commit: git_commit(),
+            },
         }
     }
 }
@@ -71,7 +89,7 @@ pub enum Command {
     Reconstruct(reconstruct::ReconstructArgs),
     /// Run one experiment file: tables under OUT/tables, recordings under OUT/recordings.
     Run(run::RunArgs),
-    /// List the experiments and figure ids.
+    /// List the figure and table ids and their experiment files.
     List,
     /// Reproduce every figure and table of the paper (`all`) or one of them.
     Reproduce(reproduce::ReproduceArgs),
@@ -82,21 +100,22 @@ pub enum Command {
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
-    let opts = cli.run_options();
-    let quick = cli.quick;
+    let ctx = cli.context();
     match &cli.command {
         Command::Reconstruct(args) => reconstruct::run(args).map(|_| ExitCode::SUCCESS),
-        Command::Run(args) => run::run(args, &opts, quick).map(|_| ExitCode::SUCCESS),
+        Command::Run(args) => run::run(args, &ctx).map(|_| ExitCode::SUCCESS),
         Command::List => {
             println!("{:<22} {:<36} what", "id", "experiment file");
-            for i in fourier_ao::experiment::registry::ITEMS {
-                println!("{:<22} {:<36} {}", i.id, i.file, i.what);
+            for f in fourier_ao::figures::REGISTRY {
+                println!("{:<22} {:<36} {}", f.id, f.file, f.what);
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Bench(args) => bench::run(args, &cli.out, quick).map(|_| ExitCode::SUCCESS),
-        Command::Reference(args) => check::reference(args, &opts, quick).map(|_| ExitCode::SUCCESS),
-        Command::Reproduce(args) => reproduce::run(args, &opts, quick).map(|ok| {
+        Command::Bench(args) => {
+            bench::run(args, &cli.out_dir(), cli.quick).map(|_| ExitCode::SUCCESS)
+        }
+        Command::Reference(args) => check::reference(args, &ctx).map(|_| ExitCode::SUCCESS),
+        Command::Reproduce(args) => reproduce::run(args, &ctx).map(|ok| {
             if ok {
                 ExitCode::SUCCESS
             } else {

@@ -5,40 +5,18 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 use fourier_ao::fft::{Real, real};
 use fourier_ao::io::{npy, write_atomic};
-use fourier_ao::reconstruct::extension::GerchbergIterate;
 use fourier_ao::reconstruct::{
-    Extension, FilterKind, FourierConfig, FourierReconstructor, Mmse, ModeRemoval, ReconGrid,
+    Extension, FilterKind, FourierConfig, FourierReconstructor, GerchbergIterate, Mmse,
+    ModeRemoval, ReconGrid, ShackHartmannModel,
 };
 use ndarray::Array2;
 use std::path::{Path, PathBuf};
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum ExtensionArg {
-    None,
-    Hudgin,
-    Edge,
-    Gerchberg,
-}
+use std::sync::Arc;
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum PrecisionArg {
     F64,
     F32,
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum IterateArg {
-    Complex,
-    Real,
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum FilterArg {
-    Rigaut,
-    Hudgin,
-    ModifiedHudgin,
-    Fried,
-    Antialias,
 }
 
 /// Arguments of `reconstruct` (units and layout: see the subcommand's long help).
@@ -55,13 +33,13 @@ pub struct ReconstructArgs {
     pub valid: PathBuf,
     /// slope extension outside the pupil
     #[arg(long, value_enum, default_value = "gerchberg")]
-    pub extension: ExtensionArg,
+    pub extension: Extension,
     /// Gerchberg iterations (with --extension gerchberg)
     #[arg(long, default_value_t = 2)]
     pub iterations: usize,
     /// Gerchberg iterate: complex (the authors' code) or real (packed, half the FFTs)
     #[arg(long, value_enum, default_value = "complex")]
-    pub gerchberg_iterate: IterateArg,
+    pub gerchberg_iterate: GerchbergIterate,
     /// arithmetic precision of the reconstruction (f32: the real-time path; output is f64 .npy)
     #[arg(long, value_enum, default_value = "f64")]
     pub precision: PrecisionArg,
@@ -73,7 +51,7 @@ pub struct ReconstructArgs {
     pub periodic: bool,
     /// slope model of the reconstruction filter
     #[arg(long, value_enum, default_value = "rigaut")]
-    pub filter: FilterArg,
+    pub filter: FilterKind,
     /// WFS pixels (and output samples) per lenslet, P
     #[arg(long, default_value_t = 6)]
     pub pixels_per_lenslet: usize,
@@ -154,10 +132,15 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
         }
     }
     let valid = mask.mapv(|v| v != 0.0);
-    let grid = ReconGrid::new(nl, a.window, a.pitch_m, a.pixels_per_lenslet)
-        .map_err(|e| input_error(e.to_string()))?;
+    let grid = ReconGrid::new(nl, a.window, a.pitch_m).map_err(|e| input_error(e.to_string()))?;
+    if a.pixels_per_lenslet < 2 {
+        return Err(input_error(format!(
+            "--pixels-per-lenslet must be ≥ 2 (the SH difference is taken over d − d/P), got {}",
+            a.pixels_per_lenslet
+        )));
+    }
     let mmse = match (a.gamma, a.noise_var, a.r0_m) {
-        (None, _, _) if !matches!(a.filter, FilterArg::Antialias) => None,
+        (None, _, _) if !a.filter.antialias() => None,
         (gamma, Some(noise_var_rad2), Some(r0_m)) => Some(Mmse {
             gamma: gamma.unwrap_or(0.0),
             noise_var_rad2,
@@ -170,22 +153,15 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
             ));
         }
     };
+    let extension = match a.extension {
+        Extension::Gerchberg { .. } => Extension::Gerchberg {
+            iterations: a.iterations,
+            iterate: a.gerchberg_iterate,
+        },
+        other => other,
+    };
     let config = FourierConfig {
-        filter: match a.filter {
-            FilterArg::Rigaut => FilterKind::Rigaut,
-            FilterArg::Hudgin => FilterKind::Hudgin,
-            FilterArg::ModifiedHudgin => FilterKind::ModifiedHudgin,
-            FilterArg::Fried => FilterKind::Fried,
-            FilterArg::Antialias => FilterKind::Antialias,
-        },
-        extension: match a.extension {
-            ExtensionArg::None => Extension::None,
-            ExtensionArg::Hudgin => Extension::Hudgin,
-            ExtensionArg::Edge => Extension::Edge,
-            ExtensionArg::Gerchberg => Extension::Gerchberg {
-                iterations: a.iterations,
-            },
-        },
+        extension,
         periodic: a.periodic,
         modes: ModeRemoval {
             global_waffle: a.waffle_filter,
@@ -193,15 +169,31 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
             piston: false,
         },
         mmse,
-        gerchberg_iterate: match a.gerchberg_iterate {
-            IterateArg::Complex => GerchbergIterate::Complex,
-            IterateArg::Real => GerchbergIterate::Real,
-        },
-        aliasing_gain: 1.0,
+        antialias: a.filter.antialias().then_some(1.0),
+        pupil_samples_per_lenslet: a.pixels_per_lenslet,
     };
+    let model = a.filter.model(Arc::new(ShackHartmannModel {
+        samples_per_lenslet: a.pixels_per_lenslet,
+    }));
     let out = match a.precision {
-        PrecisionArg::F64 => solve::<f64>(&grid, &valid, &config, &sx, &sy, a.out_grid.is_some())?,
-        PrecisionArg::F32 => solve::<f32>(&grid, &valid, &config, &sx, &sy, a.out_grid.is_some())?,
+        PrecisionArg::F64 => solve::<f64>(
+            &grid,
+            &valid,
+            &*model,
+            &config,
+            &sx,
+            &sy,
+            a.out_grid.is_some(),
+        )?,
+        PrecisionArg::F32 => solve::<f32>(
+            &grid,
+            &valid,
+            &*model,
+            &config,
+            &sx,
+            &sy,
+            a.out_grid.is_some(),
+        )?,
     };
     write_atomic(&a.out, &npy::to_bytes(&out.pupil))
         .with_context(|| format!("writing {}", a.out.display()))?;
@@ -233,12 +225,13 @@ struct Solved {
 fn solve<T: Real>(
     grid: &ReconGrid,
     valid: &Array2<bool>,
+    model: &dyn fourier_ao::reconstruct::ForwardModel,
     config: &FourierConfig,
     sx: &Array2<f64>,
     sy: &Array2<f64>,
     with_grid: bool,
 ) -> anyhow::Result<Solved> {
-    let r = FourierReconstructor::<T>::new(grid, valid, config)
+    let r = FourierReconstructor::<T>::new(grid, valid, model, config)
         .map_err(|e| input_error(e.to_string()))?;
     let mut s = r.make_scratch();
     let to_t = |a: &Array2<f64>| -> Vec<T> { a.iter().map(|&v| real(v)).collect() };

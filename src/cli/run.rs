@@ -2,7 +2,8 @@
 
 use super::input_error;
 use clap::Args;
-use fourier_ao::experiment::{Plan, RunOptions};
+use fourier_ao::experiment::Plan;
+use fourier_ao::pipeline::{Context, run_and_tabulate};
 use std::path::PathBuf;
 
 #[derive(Args, Debug)]
@@ -22,9 +23,9 @@ pub fn load_plan(file: &std::path::Path, quick: bool, seeds: Option<u64>) -> any
         .map_err(|e| input_error(e.to_string()))
 }
 
-pub fn run(a: &RunArgs, opts: &RunOptions, quick: bool) -> anyhow::Result<()> {
-    let plan = load_plan(&a.file, quick, a.seeds)?;
-    let summary = super::reproduce::run_and_tabulate(plan, opts)?.summary;
+pub fn run(a: &RunArgs, ctx: &Context) -> anyhow::Result<()> {
+    let plan = load_plan(&a.file, ctx.quick, a.seeds)?;
+    let summary = run_and_tabulate(plan, ctx)?.summary;
     println!(
         "{:<48} {:>8} {:>8} {:>8} {:>10}",
         "point", "SR_K", "±95%", "Maréchal", "rms [nm]"

@@ -1,18 +1,27 @@
-//! The AO loop without a deformable mirror (paper §4): open loop (each frame the full turbulence
-//! is measured and reconstructed, residual = turbulence − reconstruction) and closed loop (pure
-//! integrator `c_{k+1} = c_k + g·R(s_{k+1−delay})`, one-frame delay by default: the slopes of the
-//! residual at frame k correct from frame k+1 on). OPD is carried in metres; the WFS sees radians
-//! at its wavelength, the science camera at its own.
+//! The AO loop (paper §4), composed of parts behind interfaces and run in the order of the optical
+//! path: atmosphere ([`Turbulence`]) → corrector ([`Corrector`]) → sensor ([`WaveFrontSensor`]) →
+//! reconstructor ([`Reconstructor`]) → controller ([`Controller`]) → corrector, and the science
+//! path ([`SciencePath`]) on the residual.
+//!
+//! Closed loop: pure integrator `c_{k+1} = c_k + g·u(s_{k+1−delay})` with a one-frame delay by
+//! default (the slopes of the residual at frame k correct from frame k+1 on); the camera sees the
+//! residual the sensor measured. Open loop: the sensor sees the turbulence and the camera the
+//! turbulence minus this frame's reconstruction. OPD travels in metres; the sensor converts to
+//! radians at its wavelength, the camera at its own.
 
-use crate::atmosphere::FrozenFlow;
+pub mod controller;
+
+pub use controller::{Controller, DelayLine};
+
+use crate::atmosphere::{NoTurbulence, Turbulence};
+use crate::correct::{Corrector, Estimate, IdealCorrector, opd_per_rad_m};
 use crate::metrics::{PsdEstimator, masked_variance};
-use crate::reconstruct::{FourierReconstructor, FourierScratch};
-use crate::science::ScienceCamera;
-use crate::wfs::{DiffractiveSh, ShScratch, geometric_slopes};
+use crate::param::{ParamError, require};
+use crate::random::SimRng;
+use crate::reconstruct::Reconstructor;
+use crate::science::{CameraScratch, ScienceCamera};
+use crate::wfs::{GeometricSh, LensletGeometry, Slopes, WaveFrontSensor};
 use ndarray::Array2;
-use rand::Rng;
-use rand_distr::StandardNormal;
-use std::collections::VecDeque;
 use std::f64::consts::PI;
 use std::time::Instant;
 
@@ -39,10 +48,13 @@ pub struct LoopParams {
     pub exposure_frames: usize,
     /// Atmosphere frames advanced per loop frame in open loop (decorrelates frames; 1 in closed loop).
     pub frame_stride: usize,
+    /// Loop rate (paper Table 1: 1 kHz): the WFS exposure and the atmosphere's time step.
+    pub frame_rate_hz: f64,
 }
 
 impl Default for LoopParams {
-    /// Closed loop, gain 0.5, one-frame delay, 30 warm-up and 200 exposure frames (paper: 200).
+    /// Closed loop, gain 0.5, one-frame delay, 30 warm-up and 200 exposure frames (paper: 200),
+    /// 1 kHz.
     fn default() -> Self {
         Self {
             mode: LoopMode::Closed,
@@ -51,27 +63,50 @@ impl Default for LoopParams {
             warmup_frames: 30,
             exposure_frames: 200,
             frame_stride: 1,
+            frame_rate_hz: 1000.0,
         }
     }
 }
 
-/// The wave-front sensor of a run.
-pub enum Wfs {
-    Diffractive(Box<DiffractiveSh>),
-    /// Noise-free geometric SH (the d − d_px difference), optionally with white slope noise.
-    Geometric {
-        noise_rad: f64,
-    },
-}
+impl LoopParams {
+    /// The loop's own ranges. Comparisons are written `!(x > 0)` so NaN fails them.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if self.mode == LoopMode::Closed {
+            require(self.gain > 0.0 && self.gain < 2.0, "gain", || {
+                format!("must be in (0, 2), got {}", self.gain)
+            })?;
+        }
+        require(self.delay_frames >= 1, "delay_frames", || {
+            "must be ≥ 1".into()
+        })?;
+        require(self.exposure_frames >= 1, "exposure_frames", || {
+            "must be ≥ 1".into()
+        })?;
+        require(
+            self.frame_rate_hz > 0.0 && self.frame_rate_hz.is_finite(),
+            "frame_rate_hz",
+            || format!("must be > 0, got {}", self.frame_rate_hz),
+        )
+    }
 
-/// Everything fixed for a run besides the reconstructor: pupil, WFS and camera.
-pub struct AoSystem {
-    pub pupil: Array2<f64>,
-    pub n_lenslets: usize,
-    pub wfs_wavelength_m: f64,
-    pub wfs: Wfs,
-    pub camera: ScienceCamera,
-    pub psd: PsdEstimator,
+    /// Atmosphere frames advanced per loop frame (`frame_stride` in open loop, 1 in closed loop).
+    pub fn stride(&self) -> usize {
+        if self.mode == LoopMode::Open {
+            self.frame_stride.max(1)
+        } else {
+            1
+        }
+    }
+
+    /// Atmosphere frames a run advances through.
+    pub fn atmosphere_steps(&self) -> usize {
+        (self.warmup_frames + self.exposure_frames) * self.stride() + 1
+    }
+
+    pub fn frame_s(&self) -> f64 {
+        1.0 / self.frame_rate_hz
+    }
 }
 
 /// What a frame exposes to an observer (recorder); borrowed, nothing is copied unless asked.
@@ -156,319 +191,344 @@ pub struct Snapshot {
     pub extended_x_rad: Vec<f64>,
 }
 
-/// The integrator's delayed updates: `gain·reconstruction` reaches the correction `delay` frames
-/// later (at least one); the buffers are recycled, so a frame allocates nothing.
-struct DelayLine {
-    queue: VecDeque<Array2<f64>>,
-    spare: Vec<Array2<f64>>,
-    delay: usize,
+/// The science path shared by the lanes of a run: the camera (none when only the residual
+/// variance is wanted), the PSD estimator and the mask the residual variance is taken over.
+pub struct SciencePath {
+    pub camera: Option<ScienceCamera>,
+    pub psd: PsdEstimator,
+    /// Where the residual variance (and rms) is evaluated (> 0): the pupil.
+    pub mask: Array2<f64>,
+    /// WFS wavelength (the PSDs and the residual variance are reported in radians there).
+    pub wfs_wavelength_m: f64,
 }
 
-impl DelayLine {
-    fn new(delay_frames: usize) -> Self {
-        Self {
-            queue: VecDeque::new(),
-            spare: Vec::new(),
-            delay: delay_frames.max(1),
-        }
-    }
-
-    /// Queues `gain·recon` and adds the update that is due into `corr`.
-    fn push(&mut self, recon: &Array2<f64>, gain: f64, corr: &mut Array2<f64>) {
-        let mut buf = self
-            .spare
-            .pop()
-            .unwrap_or_else(|| Array2::zeros(recon.dim()));
-        buf.zip_mut_with(recon, |b, r| *b = r * gain);
-        self.queue.push_back(buf);
-        if self.queue.len() >= self.delay {
-            let upd = self.queue.pop_front().expect("non-empty");
-            *corr += &upd;
-            self.spare.push(upd);
-        }
-    }
-}
-
-/// Buffers of one reconstructor within a run.
-struct Lane {
-    corr: Array2<f64>,
-    resid: Array2<f64>,
-    recon: Array2<f64>,
-    fs: FourierScratch,
-    pending: DelayLine,
+/// One corrected path through the loop: its reconstructor, controller, corrector, and what the
+/// science path accumulates from its residual.
+pub struct Lane {
+    pub reconstructor: Box<dyn Reconstructor>,
+    pub corrector: Box<dyn Corrector>,
+    pub controller: Controller,
+    commands: Vec<f64>,
+    residual_m: Array2<f64>,
+    estimate_m: Array2<f64>,
     psf_sum: Option<Array2<f64>>,
-    psd_r: Vec<f64>,
+    psd_sum: Vec<f64>,
     strehl_sum: f64,
     var_sum: f64,
     out: RunOutput,
 }
 
-/// Buffers shared by all reconstructors of a run.
-struct Shared {
-    turb: Array2<f64>,
-    phase_wfs: Array2<f64>,
-    sx: Array2<f64>,
-    sy: Array2<f64>,
-    sh: Option<ShScratch>,
-}
-
-impl AoSystem {
-    /// Slopes of an OPD (metres) into `b.sx`, `b.sy`.
-    fn sense(&self, opd_m: &Array2<f64>, b: &mut Shared, rng: &mut impl Rng) {
-        let k = 2.0 * PI / self.wfs_wavelength_m;
-        b.phase_wfs.zip_mut_with(opd_m, |p, o| *p = o * k);
-        match &self.wfs {
-            Wfs::Diffractive(sh) => sh.measure(
-                &b.phase_wfs,
-                rng,
-                b.sh.as_mut().expect("scratch"),
-                &mut b.sx,
-                &mut b.sy,
-            ),
-            Wfs::Geometric { noise_rad } => {
-                let (sx, sy) = geometric_slopes(&b.phase_wfs, &self.pupil, self.n_lenslets);
-                b.sx.assign(&sx);
-                b.sy.assign(&sy);
-                if *noise_rad > 0.0 {
-                    for v in b.sx.iter_mut().chain(b.sy.iter_mut()) {
-                        *v += noise_rad * rng.sample::<f64, _>(StandardNormal);
-                    }
-                }
-            }
+impl Lane {
+    /// A lane on an `n_px × n_px` pupil grid, commands at rest.
+    pub fn new(
+        reconstructor: Box<dyn Reconstructor>,
+        corrector: Box<dyn Corrector>,
+        controller: Controller,
+        n_px: usize,
+    ) -> Self {
+        Self {
+            commands: vec![0.0; corrector.n_commands()],
+            reconstructor,
+            corrector,
+            controller,
+            residual_m: Array2::zeros((n_px, n_px)),
+            estimate_m: Array2::zeros((n_px, n_px)),
+            psf_sum: None,
+            psd_sum: Vec::new(),
+            strehl_sum: 0.0,
+            var_sum: 0.0,
+            out: RunOutput::default(),
         }
     }
+}
 
-    /// Runs the loop over `atm` for each reconstructor. In open loop all reconstructors see the
-    /// same frames and slopes (the measurement does not depend on them); closed loop takes exactly
-    /// one. `rng` drives the WFS noise; `observers[i]` watches reconstructor `i`.
-    pub fn run(
-        &self,
-        recons: &[&FourierReconstructor],
-        atm: &mut FrozenFlow,
-        params: &LoopParams,
-        products: Products,
-        rng: &mut impl Rng,
-        observers: &mut [&mut dyn FrameObserver],
-    ) -> Vec<RunOutput> {
-        assert!(
-            params.mode == LoopMode::Open || recons.len() == 1,
-            "closed loop runs one reconstructor"
-        );
-        assert_eq!(recons.len(), observers.len());
-        let npx = self.pupil.nrows();
-        let nl = self.n_lenslets;
-        let z = || Array2::<f64>::zeros((npx, npx));
-        let mut sh = Shared {
-            turb: z(),
-            phase_wfs: z(),
-            sx: Array2::zeros((nl, nl)),
-            sy: Array2::zeros((nl, nl)),
-            sh: match &self.wfs {
-                Wfs::Diffractive(s) => Some(s.make_scratch()),
-                Wfs::Geometric { .. } => None,
-            },
-        };
-        let mut lanes: Vec<Lane> = recons
-            .iter()
-            .map(|r| Lane {
-                corr: z(),
-                resid: z(),
-                recon: z(),
-                fs: r.make_scratch(),
-                pending: DelayLine::new(params.delay_frames),
-                psf_sum: None,
-                psd_r: Vec::new(),
-                strehl_sum: 0.0,
-                var_sum: 0.0,
-                out: RunOutput::default(),
-            })
-            .collect();
-        let total = params.warmup_frames + params.exposure_frames;
-        let mut cam_s = self.camera.make_scratch();
-        let k_wfs = 2.0 * PI / self.wfs_wavelength_m;
-        let k_sci = 2.0 * PI / self.camera.wavelength_m;
-        let to_m = 1.0 / k_wfs;
-        let mut psd_t: Vec<f64> = Vec::new();
-        let mut shared_times = StageTimes::default();
-        let stride = if params.mode == LoopMode::Open {
-            params.frame_stride.max(1)
-        } else {
-            1
-        };
-        for step in 0..total {
-            let t0 = Instant::now();
-            atm.opd_m(step * stride, &mut sh.turb);
-            let t1 = Instant::now();
-            shared_times.atmosphere_s += (t1 - t0).as_secs_f64();
-            let exposing = step >= params.warmup_frames;
-            if params.mode == LoopMode::Open {
-                let turb = std::mem::take(&mut sh.turb);
-                self.sense(&turb, &mut sh, rng);
-                sh.turb = turb;
-                shared_times.wfs_s += t1.elapsed().as_secs_f64();
-            }
-            if exposing && products.psd {
-                let t = self.psd.psd_2d(&sh.turb.mapv(|v| v * k_wfs));
-                if psd_t.is_empty() {
-                    psd_t = t;
-                } else {
-                    psd_t.iter_mut().zip(&t).for_each(|(a, v)| *a += v);
-                }
-            }
-            for ((lane, r), obs) in lanes.iter_mut().zip(recons).zip(observers.iter_mut()) {
-                let t1 = Instant::now();
-                if params.mode == LoopMode::Closed {
-                    lane.resid.assign(&sh.turb);
-                    lane.resid -= &lane.corr;
-                    let resid = std::mem::take(&mut lane.resid);
-                    self.sense(&resid, &mut sh, rng);
-                    lane.resid = resid;
-                }
-                let t2 = Instant::now();
-                r.reconstruct(
-                    sh.sx.as_slice().expect("std"),
-                    sh.sy.as_slice().expect("std"),
-                    &mut lane.fs,
-                );
-                r.phase_pupil(&mut lane.fs, lane.recon.as_slice_mut().expect("std"));
-                lane.recon.mapv_inplace(|v| v * to_m);
-                match params.mode {
-                    LoopMode::Open => {
-                        lane.resid.assign(&sh.turb);
-                        lane.resid -= &lane.recon;
-                    }
-                    LoopMode::Closed => {
-                        // The camera sees the residual the WFS measured; the update reaches the
-                        // correction `delay_frames` frames later.
-                        lane.pending.push(&lane.recon, params.gain, &mut lane.corr);
-                    }
-                }
-                let t3 = Instant::now();
-                let strehl = self.camera.strehl_on_axis(&lane.resid);
-                let var = masked_variance(&lane.resid, &self.pupil);
-                lane.out.strehl.push(strehl);
-                lane.out.residual_rms_nm.push(var.sqrt() * 1e9);
-                if exposing && products.snapshot && lane.out.snapshot.is_none() {
-                    lane.out.snapshot = Some(Snapshot {
-                        n_lenslets: nl,
-                        grid_n: r.grid().n(),
-                        measured_x_rad: sh.sx.iter().copied().collect(),
-                        extended_x_rad: lane.fs.sx.clone(),
-                    });
-                }
-                if exposing {
-                    lane.strehl_sum += strehl;
-                    lane.var_sum += var;
-                    if products.psf {
-                        let side = self.camera.psf_side();
-                        let acc = lane
-                            .psf_sum
-                            .get_or_insert_with(|| Array2::zeros((side, side)));
-                        self.camera.add_psf(&lane.resid, &mut cam_s, acc);
-                    }
-                    if products.psd {
-                        let rp = self.psd.psd_2d(&lane.resid.mapv(|v| v * k_wfs));
-                        if lane.psd_r.is_empty() {
-                            lane.psd_r = rp;
-                        } else {
-                            lane.psd_r.iter_mut().zip(&rp).for_each(|(a, v)| *a += v);
-                        }
-                    }
-                }
-                let t4 = Instant::now();
-                if obs.wants(step) {
-                    obs.frame(&FrameView {
-                        step,
-                        turbulence_m: &sh.turb,
-                        residual_m: &lane.resid,
-                        reconstruction_m: &lane.recon,
-                        slopes_x_rad: &sh.sx,
-                        slopes_y_rad: &sh.sy,
-                        extended_x_rad: &lane.fs.sx,
-                        extended_y_rad: &lane.fs.sy,
-                        strehl,
-                    });
-                }
-                lane.out.times.wfs_s += (t2 - t1).as_secs_f64();
-                lane.out.times.reconstruction_s += (t3 - t2).as_secs_f64();
-                lane.out.times.science_s += (t4 - t3).as_secs_f64();
-            }
+/// Buffers and switches of one frame, shared by the lanes.
+struct Frame {
+    step: usize,
+    closed: bool,
+    exposing: bool,
+    products: Products,
+    turbulence_m: Array2<f64>,
+    slopes: Slopes,
+    opd_per_rad_m: f64,
+    camera_scratch: Option<CameraScratch>,
+}
+
+/// Seconds since `t`, and `t` moved to now.
+fn lap(t: &mut Instant) -> f64 {
+    let now = Instant::now();
+    let s = (now - *t).as_secs_f64();
+    *t = now;
+    s
+}
+
+/// One frame of one lane, in the order of the optical path (the frame step of every loop).
+fn frame_step(
+    lane: &mut Lane,
+    f: &mut Frame,
+    sensor: &mut dyn WaveFrontSensor,
+    science: &SciencePath,
+    rng: &mut SimRng,
+    observer: &mut dyn FrameObserver,
+) {
+    let mut t = Instant::now();
+    if f.closed {
+        lane.corrector
+            .residual(&lane.commands, &f.turbulence_m, &mut lane.residual_m);
+        sensor.measure(&lane.residual_m, rng, &mut f.slopes);
+    }
+    let wfs_s = lap(&mut t);
+    let (sx, sy) = f.slopes.as_slices();
+    lane.reconstructor.reconstruct(sx, sy);
+    let mut estimate = Estimate::new(
+        &mut *lane.reconstructor,
+        &mut lane.estimate_m,
+        f.opd_per_rad_m,
+    );
+    let increment = lane.corrector.increment(&mut estimate);
+    lane.controller.update(increment, &mut lane.commands);
+    let estimated = estimate.computed();
+    if !f.closed {
+        lane.corrector
+            .residual(&lane.commands, &f.turbulence_m, &mut lane.residual_m);
+    }
+    let reconstruction_s = lap(&mut t);
+    let strehl = observe(lane, f, science);
+    if observer.wants(f.step) {
+        show(lane, f, estimated, strehl, observer);
+    }
+    let times = &mut lane.out.times;
+    times.wfs_s += wfs_s;
+    times.reconstruction_s += reconstruction_s;
+    times.science_s += lap(&mut t);
+}
+
+/// Hands the frame to an observer (computing the pupil estimate if the corrector did not).
+fn show(
+    lane: &mut Lane,
+    f: &Frame,
+    estimated: bool,
+    strehl: f64,
+    observer: &mut dyn FrameObserver,
+) {
+    if !estimated {
+        Estimate::new(
+            &mut *lane.reconstructor,
+            &mut lane.estimate_m,
+            f.opd_per_rad_m,
+        )
+        .pupil_opd_m();
+    }
+    let (ex, ey) = lane.reconstructor.extended_slopes();
+    observer.frame(&FrameView {
+        step: f.step,
+        turbulence_m: &f.turbulence_m,
+        residual_m: &lane.residual_m,
+        reconstruction_m: &lane.estimate_m,
+        slopes_x_rad: &f.slopes.x,
+        slopes_y_rad: &f.slopes.y,
+        extended_x_rad: ex,
+        extended_y_rad: ey,
+        strehl,
+    });
+}
+
+/// The science path on one lane's residual: instantaneous Strehl and rms every frame, and over
+/// the exposure the sums of the long-exposure products. Returns the Strehl (NaN without camera).
+fn observe(lane: &mut Lane, f: &mut Frame, science: &SciencePath) -> f64 {
+    let resid = &lane.residual_m;
+    let strehl = science
+        .camera
+        .as_ref()
+        .map_or(f64::NAN, |c| c.strehl_on_axis(resid));
+    let var = masked_variance(resid, &science.mask);
+    if science.camera.is_some() {
+        lane.out.strehl.push(strehl);
+    }
+    lane.out.residual_rms_nm.push(var.sqrt() * 1e9);
+    if f.exposing && f.products.snapshot && lane.out.snapshot.is_none() {
+        lane.out.snapshot = Some(Snapshot {
+            n_lenslets: f.slopes.x.nrows(),
+            grid_n: lane.reconstructor.grid().n(),
+            measured_x_rad: f.slopes.x.iter().copied().collect(),
+            extended_x_rad: lane.reconstructor.extended_slopes().0.to_vec(),
+        });
+    }
+    if f.exposing {
+        if science.camera.is_some() {
+            lane.strehl_sum += strehl;
         }
-        let n = params.exposure_frames.max(1) as f64;
-        if !psd_t.is_empty() {
-            psd_t.iter_mut().for_each(|v| *v /= n);
+        lane.var_sum += var;
+        if let (true, Some(camera), Some(cs)) =
+            (f.products.psf, &science.camera, &mut f.camera_scratch)
+        {
+            let side = camera.psf_side();
+            let acc = lane
+                .psf_sum
+                .get_or_insert_with(|| Array2::zeros((side, side)));
+            camera.add_psf(resid, cs, acc);
         }
-        let share = 1.0 / lanes.len() as f64;
-        lanes
-            .into_iter()
-            .map(|mut lane| {
-                let mut out = std::mem::take(&mut lane.out);
-                out.long_strehl = lane.strehl_sum / n;
-                out.residual_var_wfs_rad2 = lane.var_sum / n * k_wfs * k_wfs;
+        if f.products.psd {
+            let k = 2.0 * PI / science.wfs_wavelength_m;
+            accumulate(
+                &mut lane.psd_sum,
+                science.psd.psd_2d(&resid.mapv(|v| v * k)),
+            );
+        }
+    }
+    strehl
+}
+
+/// `sum += v` element-wise (the first `v` initialises an empty `sum`).
+fn accumulate(sum: &mut Vec<f64>, v: Vec<f64>) {
+    if sum.is_empty() {
+        *sum = v;
+    } else {
+        sum.iter_mut().zip(&v).for_each(|(a, b)| *a += b);
+    }
+}
+
+/// Runs the loop over `turbulence` for each lane. In open loop every lane sees the same frames and
+/// slopes (the measurement does not depend on the lane); closed loop takes exactly one lane.
+/// `rng` drives the sensor noise; `observers[i]` watches lane `i`.
+#[allow(clippy::too_many_arguments)] // the parts of the optical path, the schedule and the sinks
+pub fn run(
+    turbulence: &mut dyn Turbulence,
+    sensor: &mut dyn WaveFrontSensor,
+    science: &SciencePath,
+    mut lanes: Vec<Lane>,
+    params: &LoopParams,
+    products: Products,
+    rng: &mut SimRng,
+    observers: &mut [&mut dyn FrameObserver],
+) -> Vec<RunOutput> {
+    let closed = params.mode == LoopMode::Closed;
+    assert!(!closed || lanes.len() == 1, "closed loop runs one lane");
+    assert_eq!(lanes.len(), observers.len());
+    let npx = science.mask.nrows();
+    let mut f = Frame {
+        step: 0,
+        closed,
+        exposing: false,
+        products,
+        turbulence_m: Array2::zeros((npx, npx)),
+        slopes: Slopes::zeros(sensor.geometry().n_lenslets),
+        opd_per_rad_m: opd_per_rad_m(science.wfs_wavelength_m),
+        camera_scratch: science.camera.as_ref().map(|c| c.make_scratch()),
+    };
+    let k_wfs = 2.0 * PI / science.wfs_wavelength_m;
+    let mut psd_turbulence: Vec<f64> = Vec::new();
+    let mut shared = StageTimes::default();
+    for step in 0..params.warmup_frames + params.exposure_frames {
+        let mut t = Instant::now();
+        turbulence.opd_m(step * params.stride(), &mut f.turbulence_m);
+        shared.atmosphere_s += lap(&mut t);
+        f.step = step;
+        f.exposing = step >= params.warmup_frames;
+        if !closed {
+            sensor.measure(&f.turbulence_m, rng, &mut f.slopes);
+            shared.wfs_s += lap(&mut t);
+        }
+        if f.exposing && products.psd {
+            accumulate(
+                &mut psd_turbulence,
+                science.psd.psd_2d(&f.turbulence_m.mapv(|v| v * k_wfs)),
+            );
+        }
+        for (lane, obs) in lanes.iter_mut().zip(observers.iter_mut()) {
+            frame_step(lane, &mut f, sensor, science, rng, &mut **obs);
+        }
+    }
+    finish(lanes, science, params, &psd_turbulence, shared)
+}
+
+/// Long-exposure products of each lane; shared stage times split evenly between the lanes.
+fn finish(
+    lanes: Vec<Lane>,
+    science: &SciencePath,
+    params: &LoopParams,
+    psd_turbulence: &[f64],
+    shared: StageTimes,
+) -> Vec<RunOutput> {
+    let n = params.exposure_frames.max(1) as f64;
+    let k_wfs = 2.0 * PI / science.wfs_wavelength_m;
+    let share = 1.0 / lanes.len() as f64;
+    let psd_t: Vec<f64> = psd_turbulence.iter().map(|v| v / n).collect();
+    lanes
+        .into_iter()
+        .map(|mut lane| {
+            let mut out = std::mem::take(&mut lane.out);
+            out.long_strehl = lane.strehl_sum / n;
+            out.residual_var_wfs_rad2 = lane.var_sum / n * k_wfs * k_wfs;
+            if let Some(camera) = &science.camera {
+                let k_sci = 2.0 * PI / camera.wavelength_m;
                 out.marechal = (-(lane.var_sum / n) * k_sci * k_sci).exp();
                 if let Some(mut psf) = lane.psf_sum.take() {
                     psf.mapv_inplace(|v| v / n);
-                    out.long_strehl_peak = Some(self.camera.strehl_peak(&psf));
+                    out.long_strehl_peak = Some(camera.strehl_peak(&psf));
                     out.psf = Some(psf);
                 }
-                if !lane.psd_r.is_empty() {
-                    lane.psd_r.iter_mut().for_each(|v| *v /= n);
-                    out.psd_residual = self.psd.radial(&lane.psd_r);
-                    out.psd_turbulence = self.psd.radial(&psd_t);
-                }
-                // Shared stages are split evenly between the reconstructors that used them.
-                out.times.atmosphere_s += shared_times.atmosphere_s * share;
-                out.times.wfs_s += shared_times.wfs_s * share;
-                out
-            })
-            .collect()
-    }
+            }
+            if !lane.psd_sum.is_empty() {
+                lane.psd_sum.iter_mut().for_each(|v| *v /= n);
+                out.psd_residual = science.psd.radial(&lane.psd_sum);
+                out.psd_turbulence = science.psd.radial(&psd_t);
+            }
+            out.times.atmosphere_s += shared.atmosphere_s * share;
+            out.times.wfs_s += shared.wfs_s * share;
+            out
+        })
+        .collect()
+}
 
-    /// Closed-loop noise propagation measured through the loop: zero turbulence, the geometric SH
-    /// of the correction plus unit-variance white slope noise, the same reconstructor, gain and
-    /// delay. Returns the steady-state variance of the correction over the valid-lenslet pixels
-    /// (piston removed, rad² at the WFS wavelength) per unit slope-noise variance. For a pure
-    /// integrator with an ideal projector this is `η·g/(2 − g)`; unstable modes make it grow.
-    pub fn loop_noise_propagation(
-        &self,
-        recon: &FourierReconstructor,
-        params: &LoopParams,
-        frames: usize,
-        warmup: usize,
-        rng: &mut impl Rng,
-    ) -> f64 {
-        let npx = self.pupil.nrows();
-        let nl = self.n_lenslets;
-        let p = npx / nl;
-        let valid_px = Array2::from_shape_fn((npx, npx), |(i, j)| {
-            if recon.valid()[[i / p, j / p]] {
-                1.0
-            } else {
-                0.0
-            }
-        });
-        let mut fs = recon.make_scratch();
-        let mut corr = Array2::<f64>::zeros((npx, npx));
-        let mut phase = Array2::<f64>::zeros((npx, npx));
-        let mut pending = DelayLine::new(params.delay_frames);
-        let mut acc = 0.0;
-        for step in 0..warmup + frames {
-            let resid = corr.mapv(|v| -v);
-            let (mut sx, mut sy) = geometric_slopes(&resid, &self.pupil, nl);
-            for v in sx.iter_mut().chain(sy.iter_mut()) {
-                *v += rng.sample::<f64, _>(StandardNormal);
-            }
-            recon.reconstruct(
-                sx.as_slice().expect("std"),
-                sy.as_slice().expect("std"),
-                &mut fs,
-            );
-            recon.phase_pupil(&mut fs, phase.as_slice_mut().expect("std"));
-            pending.push(&phase, params.gain, &mut corr);
-            if step >= warmup {
-                acc += masked_variance(&corr, &valid_px);
-            }
-        }
-        acc / frames as f64
-    }
+/// Closed-loop noise propagation measured through the loop: zero turbulence, the geometric SH of
+/// the correction plus unit-variance white slope noise, the same reconstructor (fresh buffers),
+/// gain and delay, and the ideal corrector. Returns the steady-state variance of the correction
+/// over the valid-lenslet pixels (piston removed, rad² at the WFS wavelength) after each of
+/// `frames` updates following `warmup` ones, per unit slope-noise variance. For a pure integrator
+/// with an ideal projector this is `η·g/(2 − g)`; unstable modes make it grow.
+#[allow(clippy::too_many_arguments)] // the loop's parts and its schedule
+pub fn loop_noise_propagation(
+    reconstructor: &dyn Reconstructor,
+    pupil: &Array2<f64>,
+    geometry: &LensletGeometry,
+    wfs_wavelength_m: f64,
+    params: &LoopParams,
+    frames: usize,
+    warmup: usize,
+    rng: &mut SimRng,
+) -> f64 {
+    let npx = pupil.nrows();
+    let mut sensor = GeometricSh::new(pupil, geometry, wfs_wavelength_m, 1.0);
+    let science = SciencePath {
+        camera: None,
+        psd: PsdEstimator::new(npx, 1.0),
+        mask: geometry.valid_pixels(),
+        wfs_wavelength_m,
+    };
+    let lane = Lane::new(
+        reconstructor.fresh(),
+        Box::new(IdealCorrector::new(npx)),
+        Controller::for_loop(params),
+        npx,
+    );
+    // The residual the camera sees at frame k is minus the correction after k updates, so the
+    // variance after updates warmup+1 … warmup+frames is that of frames warmup+1 … warmup+frames.
+    let schedule = LoopParams {
+        mode: LoopMode::Closed,
+        warmup_frames: warmup + 1,
+        exposure_frames: frames,
+        ..*params
+    };
+    let out = run(
+        &mut NoTurbulence,
+        &mut sensor,
+        &science,
+        vec![lane],
+        &schedule,
+        Products::default(),
+        rng,
+        &mut [&mut NoObserver],
+    );
+    out[0].residual_var_wfs_rad2
 }

@@ -1,171 +1,137 @@
-//! Builds the numerics of one sweep point from its resolved configuration.
+//! Builds the parts of one sweep point's optical path from its validated configuration: pupil and
+//! lenslets, sensor, reconstructor, corrector, atmosphere and science path. One match arm per
+//! sensor, reconstructor and corrector kind.
 
-use super::spec::{ExtensionName, PointConfig, ReconKind, WfsKind};
+use super::plan::Point;
+use super::spec::{CorrectorSpec, ReconKind, SensorKind};
 use crate::atmosphere::FrozenFlow;
-use crate::control::{AoSystem, Wfs};
+use crate::control::{Controller, Lane, SciencePath};
+use crate::correct::{Corrector, IdealCorrector};
 use crate::metrics::PsdEstimator;
-use crate::optics::circular_pupil;
-use crate::optics::photometry::{band_by_name, photons_per_frame};
-use crate::reconstruct::grid::valid_from_pupil;
-use crate::reconstruct::mvm::{MvmReconstructor, PhasePoints};
-use crate::reconstruct::{
-    Extension, FourierConfig, FourierReconstructor, Mmse, ModeRemoval, ReconGrid,
-};
+use crate::random::SimRng;
+use crate::reconstruct::mvm::{MvmReconstructor, MvmStage, PhasePoints};
+use crate::reconstruct::{FourierReconstructor, FourierStage, Mmse, Reconstructor};
 use crate::science::ScienceCamera;
-use crate::wfs::{DiffractiveSh, ShSettings};
+use crate::wfs::{DiffractiveSh, GeometricSh, LensletGeometry, ShackHartmann, WaveFrontSensor};
 use ndarray::Array2;
-use rand::Rng;
+use std::sync::Arc;
 
-/// Pupil transmission on the `nL·P` grid and the valid lenslets.
-pub fn pupil_and_valid(c: &PointConfig) -> (Array2<f64>, Array2<bool>) {
-    let s = &c.system;
-    let pupil = circular_pupil(s.n_lenslets * s.pixels_per_lenslet, s.obstruction);
-    let valid = valid_from_pupil(&pupil, s.n_lenslets, s.min_illumination);
-    (pupil, valid)
+/// Pupil transmission on the `nL·P` grid and the lenslets over it.
+pub fn pupil_and_lenslets(p: &Point) -> anyhow::Result<(Array2<f64>, LensletGeometry)> {
+    let c = &p.config;
+    let pupil = c.telescope.pupil.transmission(p.resolved.pupil_px);
+    let lenslets = LensletGeometry::new(&pupil, c.wfs.n_lenslets, c.wfs.min_illumination)?;
+    Ok((pupil, lenslets))
 }
 
-pub fn pitch_m(c: &PointConfig) -> f64 {
-    c.system.diameter_m / c.system.n_lenslets as f64
+/// The wave-front sensor of a point.
+pub fn build_sensor(
+    p: &Point,
+    pupil: &Array2<f64>,
+    lenslets: &LensletGeometry,
+) -> anyhow::Result<Box<dyn WaveFrontSensor>> {
+    let lambda = p.resolved.wfs_wavelength_m();
+    Ok(match p.config.wfs.kind {
+        SensorKind::Diffractive => Box::new(ShackHartmann::new(
+            DiffractiveSh::new(pupil, lenslets, p.resolved.sh)?,
+            lambda,
+        )),
+        SensorKind::Geometric => Box::new(GeometricSh::new(pupil, lenslets, lambda, 0.0)),
+    })
 }
 
-pub fn wfs_wavelength_m(c: &PointConfig) -> f64 {
-    band_by_name(&c.system.wfs_band)
-        .expect("validated")
-        .wavelength_m
-}
-
-/// Photons per fully illuminated lenslet per frame.
-pub fn photons_per_lenslet(c: &PointConfig) -> f64 {
-    let s = &c.system;
-    let band = band_by_name(&s.wfs_band).expect("validated");
-    photons_per_frame(
-        &band,
-        s.magnitude,
-        pitch_m(c).powi(2),
-        1.0 / s.frame_rate_hz,
-        s.throughput,
-    )
-}
-
-/// The AO system (pupil, WFS, camera) of a point.
-pub fn build_system(c: &PointConfig) -> AoSystem {
-    let s = &c.system;
-    let (pupil, valid) = pupil_and_valid(c);
-    let wfs = match s.wfs {
-        WfsKind::Diffractive => Wfs::Diffractive(Box::new(DiffractiveSh::new(
-            &pupil,
-            &valid,
-            s.n_lenslets,
-            ShSettings {
-                detector_pixels: s.detector_pixels,
-                photons_per_lenslet: photons_per_lenslet(c),
-                read_noise_e: s.read_noise_e,
-                noise: s.noise,
-                threshold_e: s.threshold_e,
-            },
-        ))),
-        WfsKind::Geometric => Wfs::Geometric { noise_rad: 0.0 },
-    };
-    let sci = band_by_name(&s.science_band)
-        .expect("validated")
-        .wavelength_m;
-    let dx = pitch_m(c) / s.pixels_per_lenslet as f64;
-    AoSystem {
-        camera: ScienceCamera::new(&pupil, sci, s.psf_pad),
-        psd: PsdEstimator::new(pupil.nrows(), dx),
-        pupil,
-        n_lenslets: s.n_lenslets,
-        wfs_wavelength_m: wfs_wavelength_m(c),
-        wfs,
+/// The science path (K-band camera, PSD estimator, the pupil as the residual's mask).
+pub fn build_science(p: &Point, pupil: &Array2<f64>) -> SciencePath {
+    let r = &p.resolved;
+    SciencePath {
+        camera: Some(ScienceCamera::new(
+            pupil,
+            r.science_wavelength_m(),
+            p.config.science.psf_pad,
+        )),
+        psd: PsdEstimator::new(pupil.nrows(), r.pixel_m),
+        mask: pupil.clone(),
+        wfs_wavelength_m: r.wfs_wavelength_m(),
     }
 }
 
-/// Slope-noise variance of the point's WFS (rad²), for the MMSE term.
-pub fn slope_noise_var(c: &PointConfig, system: &AoSystem) -> f64 {
-    match &system.wfs {
-        Wfs::Diffractive(sh) if c.system.noise => sh.analytic_noise_var_rad2(),
-        _ => 0.0,
+/// The Fourier reconstructor of a point for a sensor of forward model `sensor_model` and slope
+/// noise `noise_var_rad2` (the MMSE term).
+pub fn build_fourier(
+    p: &Point,
+    sensor: &dyn WaveFrontSensor,
+) -> anyhow::Result<FourierReconstructor> {
+    let r = &p.resolved;
+    let mut config = r.fourier.clone();
+    if let Some(m) = &mut config.mmse {
+        *m = Mmse {
+            noise_var_rad2: sensor.slope_noise_var_rad2(),
+            ..*m
+        };
     }
+    let model = p.config.reconstructor.filter.model(sensor.forward_model());
+    Ok(FourierReconstructor::new(
+        &r.grid,
+        &sensor.geometry().valid,
+        model.as_ref(),
+        &config,
+    )?)
 }
 
-/// The Fourier reconstructor of a point.
-pub fn build_reconstructor(c: &PointConfig, noise_var_rad2: f64) -> FourierReconstructor {
-    let r = &c.reconstructor;
-    let grid = ReconGrid::new(
-        c.system.n_lenslets,
-        r.window,
-        pitch_m(c),
-        c.system.pixels_per_lenslet,
-    )
-    .expect("validated");
-    let (_, valid) = pupil_and_valid(c);
-    // r0 scales as λ^{6/5}: the filter works in radians at the WFS wavelength.
-    let r0_wfs = c.atmosphere.r0_m * (wfs_wavelength_m(c) / c.atmosphere.r0_wavelength_m).powf(1.2);
-    let mmse =
-        (r.gamma > 0.0 || r.filter == crate::reconstruct::FilterKind::Antialias).then_some(Mmse {
-            gamma: r.gamma,
-            noise_var_rad2,
-            r0_m: r0_wfs,
-            outer_scale_m: c.atmosphere.outer_scale_m,
-        });
-    let config = FourierConfig {
-        filter: r.filter,
-        extension: match r.extension {
-            ExtensionName::None => Extension::None,
-            ExtensionName::Hudgin => Extension::Hudgin,
-            ExtensionName::Edge => Extension::Edge,
-            ExtensionName::Gerchberg => Extension::Gerchberg {
-                iterations: r.iterations,
-            },
-        },
-        periodic: r.periodic,
-        modes: ModeRemoval {
-            global_waffle: r.global_waffle,
-            local_waffle: r.local_waffle,
-            piston: false,
-        },
-        mmse,
-        aliasing_gain: r.aliasing_gain,
-        gerchberg_iterate: r.gerchberg_iterate,
-    };
-    let r = FourierReconstructor::new(&grid, &valid, &config).expect("validated");
-    match c.reconstructor.kind {
-        ReconKind::Fourier => r,
+/// The loop's reconstructor of a point: the Fourier reconstructor, or the dense MVM on the same
+/// slope model (a pseudo-inverse on the corners of the valid lenslets).
+pub fn build_reconstructor(
+    p: &Point,
+    sensor: &dyn WaveFrontSensor,
+) -> anyhow::Result<Box<dyn Reconstructor>> {
+    let r = &p.resolved;
+    let valid = &sensor.geometry().valid;
+    Ok(match p.config.reconstructor.kind {
+        ReconKind::Fourier => Box::new(FourierStage::new(Arc::new(build_fourier(p, sensor)?))),
         ReconKind::Mvm => {
+            let model = p.config.reconstructor.filter.model(sensor.forward_model());
             let mvm = MvmReconstructor::new(
-                c.reconstructor.filter,
-                &grid,
-                &valid,
+                model.as_ref(),
+                &r.grid,
+                valid,
                 PhasePoints::PupilCorners,
                 1e-3,
-            )
-            .expect("validated");
-            r.with_mvm(mvm)
+            )?;
+            Box::new(MvmStage::new(
+                Arc::new(mvm),
+                &r.grid,
+                valid,
+                r.fourier.pupil_samples_per_lenslet,
+            ))
         }
+    })
+}
+
+/// The corrector of a point.
+pub fn build_corrector(p: &Point) -> Box<dyn Corrector> {
+    match p.config.corrector {
+        CorrectorSpec::Ideal => Box::new(IdealCorrector::new(p.resolved.pupil_px)),
     }
+}
+
+/// One lane of a point's loop.
+pub fn build_lane(p: &Point, sensor: &dyn WaveFrontSensor) -> anyhow::Result<Lane> {
+    Ok(Lane::new(
+        build_reconstructor(p, sensor)?,
+        build_corrector(p),
+        Controller::for_loop(&p.config.loop_),
+        p.resolved.pupil_px,
+    ))
 }
 
 /// The frozen-flow atmosphere of a run of `steps` atmosphere frames.
-pub fn build_atmosphere(c: &PointConfig, steps: usize, rng: &mut impl Rng) -> FrozenFlow {
-    let s = &c.system;
-    let dx = pitch_m(c) / s.pixels_per_lenslet as f64;
+pub fn build_atmosphere(p: &Point, steps: usize, rng: &mut SimRng) -> FrozenFlow {
     FrozenFlow::new(
-        &c.atmosphere,
-        s.n_lenslets * s.pixels_per_lenslet,
-        dx,
-        1.0 / s.frame_rate_hz,
+        &p.config.atmosphere,
+        p.resolved.pupil_px,
+        p.resolved.pixel_m,
+        p.config.loop_.frame_s(),
         steps,
         rng,
     )
-}
-
-/// Atmosphere frames a run advances through.
-pub fn atmosphere_steps(c: &PointConfig) -> usize {
-    let l = &c.loop_;
-    let stride = if l.mode == crate::control::LoopMode::Open {
-        l.frame_stride.max(1)
-    } else {
-        1
-    };
-    (l.warmup_frames + l.exposure_frames) * stride + 1
 }

@@ -2,8 +2,9 @@
 //! This is the only module of the library that uses rayon.
 
 pub mod build;
+pub mod describe;
 pub mod plan;
-pub mod registry;
+pub mod resolve;
 pub mod run;
 pub mod spec;
 

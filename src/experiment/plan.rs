@@ -1,11 +1,10 @@
-//! Experiment file → validated [`Plan`]: sweep points (cases × cartesian sweeps) × seeds. The
-//! only place that validates; if a `Plan` exists, every point builds.
+//! Experiment file → validated [`Plan`]: sweep points (cases × cartesian sweeps) × seeds. Every
+//! point is resolved here by the numerics' own validators ([`resolve`]); if a `Plan` exists,
+//! every point builds.
 
-use super::spec::{ExperimentFile, ExtensionName, PointConfig, WfsKind};
-use crate::control::LoopMode;
-use crate::optics::photometry::band_by_name;
-use crate::wfs::MAX_SPOT_SIDE;
-use serde::{Deserialize, Serialize};
+use super::resolve::{FieldError, Resolved, resolve};
+use super::spec::{ExperimentFile, PointConfig};
+use serde::Serialize;
 use std::collections::BTreeMap;
 
 /// Bad experiment input: names the file, the line where known, and the field.
@@ -25,13 +24,16 @@ pub enum ConfigError {
 }
 
 /// One sweep point.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Point {
     pub index: usize,
     pub case: String,
     /// `key=value` overrides that define the point (case `set` and sweep values).
     pub overrides: Vec<(String, String)>,
     pub config: PointConfig,
+    /// Validated and derived numbers of `config`.
+    #[serde(skip)]
+    pub resolved: Resolved,
 }
 
 impl Point {
@@ -43,6 +45,15 @@ impl Point {
             parts.push(format!("{short}={v}"));
         }
         parts.join(" ")
+    }
+
+    /// The same point with another configuration, resolved again.
+    pub fn reconfigured(&self, config: PointConfig) -> Result<Point, FieldError> {
+        Ok(Point {
+            resolved: resolve(&config)?,
+            config,
+            ..self.clone()
+        })
     }
 
     /// File-name-safe label.
@@ -83,7 +94,9 @@ fn line_of(text: &str, key: &str) -> usize {
         .map_or(0, |i| i + 1)
 }
 
-/// Sets `path` (dotted) in a TOML table, creating tables on the way.
+/// Sets `path` (dotted) in a TOML table, creating tables on the way. A method given by name
+/// (`extension = "gerchberg"`) becomes the table `{ method = "gerchberg" }` when a key below it is
+/// set (`extension.iterations = 3`).
 fn set_path(root: &mut toml::Table, path: &str, value: toml::Value) -> Result<(), String> {
     let mut parts: Vec<&str> = path.split('.').collect();
     let last = parts.pop().ok_or("empty key")?;
@@ -92,6 +105,11 @@ fn set_path(root: &mut toml::Table, path: &str, value: toml::Value) -> Result<()
         let entry = t
             .entry(p.to_string())
             .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        if let toml::Value::String(name) = entry {
+            let mut table = toml::Table::new();
+            table.insert("method".into(), toml::Value::String(std::mem::take(name)));
+            *entry = toml::Value::Table(table);
+        }
         t = entry
             .as_table_mut()
             .ok_or_else(|| format!("`{p}` is not a table"))?;
@@ -100,11 +118,34 @@ fn set_path(root: &mut toml::Table, path: &str, value: toml::Value) -> Result<()
     Ok(())
 }
 
+/// The message for a file written before `[system]` was split (a clear migration hint instead of
+/// "unknown field").
+fn legacy_system_hint(text: &str, file: &str) -> Option<ConfigError> {
+    let table: toml::Table = toml::from_str(text).ok()?;
+    table.contains_key("system").then(|| ConfigError::Field {
+        file: file.into(),
+        line: line_of(text, "[system]"),
+        field: "system".into(),
+        message: "the [system] table was split into [telescope] (diameter_m, pupil), [wfs] \
+                  (n_lenslets, pixels_per_lenslet, min_illumination, band, detector_pixels, \
+                  read_noise_e, noise, threshold_e, throughput, kind), [source] (magnitude) and \
+                  [science] (band, psf_pad); frame_rate_hz moved to [loop] (see README)"
+            .into(),
+    })
+}
+
 fn show(v: &toml::Value) -> String {
     match v {
         toml::Value::String(s) => s.clone(),
         other => other.to_string(),
     }
+}
+
+/// Where an override stands in a point's label: by section, then by the parameter's own name
+/// (`reconstructor.extension.iterations` stands with the reconstructor's `iterations`).
+fn label_order(key: &str) -> (&str, &str) {
+    let section = key.split('.').next().unwrap_or(key);
+    (section, key.rsplit('.').next().unwrap_or(key))
 }
 
 /// Cartesian product of a sweep table, in key order then value order.
@@ -134,17 +175,14 @@ impl Plan {
         quick: bool,
         seeds: Option<u64>,
     ) -> Result<Self, ConfigError> {
+        if let Some(e) = legacy_system_hint(text, file) {
+            return Err(e);
+        }
         let parsed: ExperimentFile = toml::from_str(text).map_err(|e| ConfigError::Parse {
             file: file.into(),
             message: e.to_string().trim_end().replace('\n', " | "),
         })?;
-        let base = PointConfig {
-            system: parsed.system.clone(),
-            atmosphere: parsed.atmosphere.clone(),
-            reconstructor: parsed.reconstructor.clone(),
-            loop_: parsed.loop_,
-            outputs: parsed.outputs.clone(),
-        };
+        let base = parsed.base();
         let base_value =
             toml::Table::try_from(&base).map_err(|e| ConfigError::Other(e.to_string()))?;
         let cases: Vec<Case> = if parsed.cases.is_empty() {
@@ -169,14 +207,19 @@ impl Plan {
             for combo in cartesian(&sweep) {
                 let mut table = base_value.clone();
                 let mut overrides = Vec::new();
-                for (k, v) in set.iter().chain(combo.iter()) {
-                    set_path(&mut table, k, v.clone()).map_err(|m| ConfigError::Field {
-                        file: file.into(),
-                        line: line_of(text, k),
-                        field: k.clone(),
-                        message: m,
-                    })?;
-                    overrides.push((k.clone(), show(v)));
+                for group in [&set, &combo] {
+                    for (k, v) in group.iter() {
+                        set_path(&mut table, k, v.clone()).map_err(|m| ConfigError::Field {
+                            file: file.into(),
+                            line: line_of(text, k),
+                            field: k.clone(),
+                            message: m,
+                        })?;
+                    }
+                    let mut named: Vec<(String, String)> =
+                        group.iter().map(|(k, v)| (k.clone(), show(v))).collect();
+                    named.sort_by(|a, b| label_order(&a.0).cmp(&label_order(&b.0)));
+                    overrides.extend(named);
                 }
                 let config: PointConfig =
                     toml::Value::Table(table)
@@ -199,16 +242,16 @@ impl Plan {
                         config.loop_.exposure_frames = x;
                     }
                 }
-                validate(&config).map_err(|(field, message)| {
+                let resolved = resolve(&config).map_err(|e| {
                     let from_sweep = overrides
                         .iter()
-                        .find(|(k, _)| *k == field)
+                        .find(|(k, _)| *k == e.field)
                         .map(|(k, _)| k.clone());
                     ConfigError::Field {
                         file: file.into(),
-                        line: line_of(text, from_sweep.as_deref().unwrap_or(&field)),
-                        field,
-                        message,
+                        line: line_of(text, from_sweep.as_deref().unwrap_or(&e.field)),
+                        field: e.field,
+                        message: e.message,
                     }
                 })?;
                 points.push(Point {
@@ -216,6 +259,7 @@ impl Plan {
                     case: label.clone(),
                     overrides,
                     config,
+                    resolved,
                 });
             }
         }
@@ -241,142 +285,137 @@ impl Plan {
     }
 }
 
-/// Physical and numerical validity of one point: `(field, message)` on failure. Comparisons are
-/// written `!(x > 0)` on purpose so that NaN fails them.
-#[allow(clippy::neg_cmp_op_on_partial_ord)]
-pub fn validate(c: &PointConfig) -> Result<(), (String, String)> {
-    let err = |f: &str, m: String| Err((f.to_string(), m));
-    let s = &c.system;
-    if !(s.diameter_m > 0.0 && s.diameter_m.is_finite()) {
-        return err(
-            "system.diameter_m",
-            format!("must be > 0, got {}", s.diameter_m),
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn int(v: i64) -> toml::Value {
+        toml::Value::Integer(v)
+    }
+
+    #[test]
+    fn cartesian_expands_in_key_then_value_order() {
+        let mut sweep = BTreeMap::new();
+        sweep.insert("b".to_string(), vec![int(1), int(2)]);
+        sweep.insert("a".to_string(), vec![int(10), int(20), int(30)]);
+        let combos = cartesian(&sweep);
+        assert_eq!(combos.len(), 6);
+        let flat: Vec<(i64, i64)> = combos
+            .iter()
+            .map(|c| {
+                assert_eq!((c[0].0.as_str(), c[1].0.as_str()), ("a", "b"));
+                (c[0].1.as_integer().unwrap(), c[1].1.as_integer().unwrap())
+            })
+            .collect();
+        assert_eq!(
+            flat,
+            vec![(10, 1), (10, 2), (20, 1), (20, 2), (30, 1), (30, 2)]
+        );
+        assert_eq!(cartesian(&BTreeMap::new()), vec![Vec::new()]);
+    }
+
+    #[test]
+    fn set_path_creates_tables_and_refines_a_named_method() {
+        let mut t = toml::Table::new();
+        set_path(&mut t, "a.b.c", int(1)).unwrap();
+        assert_eq!(t["a"]["b"]["c"].as_integer(), Some(1));
+        set_path(
+            &mut t,
+            "x.extension",
+            toml::Value::String("gerchberg".into()),
+        )
+        .unwrap();
+        set_path(&mut t, "x.extension.iterations", int(5)).unwrap();
+        assert_eq!(t["x"]["extension"]["method"].as_str(), Some("gerchberg"));
+        assert_eq!(t["x"]["extension"]["iterations"].as_integer(), Some(5));
+        set_path(&mut t, "a.b.c", int(2)).unwrap();
+        assert!(
+            set_path(&mut t, "a.b.c.d", int(3)).is_err(),
+            "an integer is not a table"
         );
     }
-    if s.n_lenslets < 2 {
-        return err(
-            "system.n_lenslets",
-            format!("must be ≥ 2, got {}", s.n_lenslets),
+
+    #[test]
+    fn overrides_make_labels_and_override_the_base() {
+        let text = r#"
+name = "t"
+[wfs]
+n_lenslets = 10
+[[case]]
+label = "g"
+set = { "reconstructor.extension" = "gerchberg", "reconstructor.periodic" = true }
+sweep = { "reconstructor.extension.iterations" = [0, 3], "reconstructor.window" = [1, 3] }
+[[case]]
+label = "h"
+set = { "reconstructor.extension" = "hudgin" }
+"#;
+        let plan = Plan::from_toml(text, "t.toml", false, Some(2)).unwrap();
+        assert_eq!(plan.points.len(), 5);
+        assert_eq!(plan.seeds, vec![0, 1]);
+        assert_eq!(
+            plan.points[1].label(),
+            "g extension=gerchberg periodic=true iterations=0 window=3"
+        );
+        let c = &plan.points[2].config;
+        assert_eq!(c.reconstructor.extension.iterations(), 3);
+        assert_eq!(c.reconstructor.window, 1);
+        assert!(c.reconstructor.periodic);
+        assert_eq!(c.wfs.n_lenslets, 10, "base value kept");
+        assert_eq!(
+            plan.points[4].config.reconstructor.extension.name(),
+            "hudgin"
+        );
+        assert_eq!(plan.points[4].resolved.grid.n(), 16);
+    }
+
+    #[test]
+    fn iterations_exist_only_for_gerchberg() {
+        let text =
+            "name = \"t\"\n[reconstructor]\nextension = { method = \"hudgin\", iterations = 2 }\n";
+        let e = Plan::from_toml(text, "t.toml", false, None)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("iterations") && e.contains("t.toml"), "{e}");
+    }
+
+    #[test]
+    fn a_legacy_system_table_gets_a_migration_hint() {
+        let e = Plan::from_toml(
+            "name = \"t\"\n[system]\nn_lenslets = 12\n",
+            "old.toml",
+            false,
+            None,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("old.toml:2") && e.contains("[wfs]"), "{e}");
+    }
+
+    #[test]
+    fn labels_order_parameters_by_section_then_name() {
+        let text = r#"
+name = "t"
+[[case]]
+label = "g"
+set = { "reconstructor.extension" = "gerchberg", "reconstructor.extension.iterations" = 2, "reconstructor.global_waffle" = false, "loop.gain" = 0.3 }
+"#;
+        let plan = Plan::from_toml(text, "t.toml", false, Some(1)).unwrap();
+        assert_eq!(
+            plan.points[0].label(),
+            "g gain=0.3 extension=gerchberg global_waffle=false iterations=2"
+        );
+        assert_eq!(
+            plan.points[0].config.reconstructor.extension.iterations(),
+            2
         );
     }
-    if !(2..=MAX_SPOT_SIDE).contains(&s.pixels_per_lenslet) {
-        return err(
-            "system.pixels_per_lenslet",
-            format!(
-                "must be in 2..={MAX_SPOT_SIDE}, got {}",
-                s.pixels_per_lenslet
-            ),
-        );
+
+    #[test]
+    fn line_of_finds_dotted_and_bare_keys() {
+        let text =
+            "name = \"x\"\n[atmosphere]\nr0_m = 1\n[sweep]\n\"reconstructor.window\" = [1]\n";
+        assert_eq!(line_of(text, "atmosphere.r0_m"), 3);
+        assert_eq!(line_of(text, "reconstructor.window"), 5);
+        assert_eq!(line_of(text, "nowhere"), 0);
     }
-    if !(0.0..1.0).contains(&s.obstruction) {
-        return err(
-            "system.obstruction",
-            format!("must be in [0, 1), got {}", s.obstruction),
-        );
-    }
-    if !(s.frame_rate_hz > 0.0) {
-        return err(
-            "system.frame_rate_hz",
-            format!("must be > 0, got {}", s.frame_rate_hz),
-        );
-    }
-    for (f, b) in [
-        ("system.wfs_band", &s.wfs_band),
-        ("system.science_band", &s.science_band),
-    ] {
-        if band_by_name(b).is_none() {
-            return err(f, format!("unknown band '{b}' (U B V0 V R I J H K Ks)"));
-        }
-    }
-    if !(s.throughput > 0.0 && s.throughput <= 1.0) {
-        return err(
-            "system.throughput",
-            format!("must be in (0, 1], got {}", s.throughput),
-        );
-    }
-    if !(s.read_noise_e >= 0.0) {
-        return err(
-            "system.read_noise_e",
-            format!("must be ≥ 0, got {}", s.read_noise_e),
-        );
-    }
-    if !(2..=MAX_SPOT_SIDE).contains(&s.detector_pixels) {
-        return err(
-            "system.detector_pixels",
-            format!("must be in 2..={MAX_SPOT_SIDE}, got {}", s.detector_pixels),
-        );
-    }
-    if s.psf_pad < 1 {
-        return err("system.psf_pad", "must be ≥ 1".into());
-    }
-    let a = &c.atmosphere;
-    if !(a.r0_m > 0.0 && a.r0_m.is_finite()) {
-        return err("atmosphere.r0_m", format!("must be > 0, got {}", a.r0_m));
-    }
-    if !(a.outer_scale_m > 0.0) {
-        return err(
-            "atmosphere.outer_scale_m",
-            format!("must be > 0, got {}", a.outer_scale_m),
-        );
-    }
-    if !(a.r0_wavelength_m > 0.0) {
-        return err(
-            "atmosphere.r0_wavelength_m",
-            format!("must be > 0, got {}", a.r0_wavelength_m),
-        );
-    }
-    if a.layers.is_empty() {
-        return err("atmosphere.layers", "need at least one layer".into());
-    }
-    for l in &a.layers {
-        if !(l.fraction > 0.0) || !(l.wind_speed_m_per_s >= 0.0) {
-            return err(
-                "atmosphere.layers",
-                format!("fractions must be > 0 and wind speeds ≥ 0, got {l:?}"),
-            );
-        }
-    }
-    let r = &c.reconstructor;
-    let n = s.n_lenslets + 2 * r.window;
-    if !n.is_multiple_of(2) {
-        return err(
-            "reconstructor.window",
-            format!(
-                "grid N = n_lenslets + 2·window = {} + 2·{} = {n} is odd; it must be even",
-                s.n_lenslets, r.window
-            ),
-        );
-    }
-    if r.extension == ExtensionName::Edge && r.window == 0 {
-        return err(
-            "reconstructor.window",
-            "edge correction needs window ≥ 1".into(),
-        );
-    }
-    if !(r.gamma >= 0.0 && r.gamma.is_finite()) {
-        return err(
-            "reconstructor.gamma",
-            format!("must be ≥ 0, got {}", r.gamma),
-        );
-    }
-    if s.wfs == WfsKind::Geometric && r.gamma > 0.0 && !s.noise {
-        return err(
-            "reconstructor.gamma",
-            "MMSE needs WFS noise (system.noise = true)".into(),
-        );
-    }
-    let l = &c.loop_;
-    if l.mode == LoopMode::Closed && !(l.gain > 0.0 && l.gain < 2.0) {
-        return err("loop.gain", format!("must be in (0, 2), got {}", l.gain));
-    }
-    if l.delay_frames < 1 {
-        return err("loop.delay_frames", "must be ≥ 1".into());
-    }
-    if l.exposure_frames < 1 {
-        return err("loop.exposure_frames", "must be ≥ 1".into());
-    }
-    if c.outputs.log_every < 1 {
-        return err("outputs.log_every", "must be ≥ 1".into());
-    }
-    Ok(())
 }

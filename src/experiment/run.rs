@@ -8,18 +8,20 @@
 //! one simulation (the measurement does not depend on the reconstructor).
 
 use super::build::{
-    atmosphere_steps, build_atmosphere, build_reconstructor, build_system, slope_noise_var,
+    build_atmosphere, build_fourier, build_lane, build_science, build_sensor, pupil_and_lenslets,
 };
 use super::plan::Plan;
 use super::spec::PointConfig;
-use crate::control::{FrameObserver, LoopMode, NoObserver, Products, RunOutput};
+use crate::control::{
+    FrameObserver, LoopMode, NoObserver, Products, RunOutput, loop_noise_propagation,
+};
 use crate::io::{npy, write_atomic};
+use crate::metrics::budget::{Budget, closed_loop_budget, open_loop_budget};
+pub use crate::random::{fnv1a, stream_rng};
 use crate::reconstruct::noise::noise_propagation_exact;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use ndarray::Array2;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -52,6 +54,10 @@ pub struct JobRecord {
     pub wall_s: f64,
     #[serde(skip)]
     pub psf: Option<Array2<f64>>,
+    /// The analytic error budget of the point (fitting + aliasing in open loop; plus servo lag and
+    /// noise through the integrator with the point's η in closed loop), derived after the run.
+    #[serde(skip)]
+    pub budget: Option<Budget>,
 }
 
 /// How to run.
@@ -61,29 +67,6 @@ pub struct RunOptions {
     pub rerun: bool,
     pub progress: bool,
     pub threads: Option<usize>,
-}
-
-/// 64-bit FNV-1a over byte strings (separated), stable across platforms and versions.
-pub fn fnv1a(parts: &[&[u8]]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for p in parts {
-        for &b in *p {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-        h ^= 0xff;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
-/// The random stream for `purpose` of `seed` in experiment stream `stream`.
-pub fn stream_rng(stream: &str, purpose: &str, seed: u64) -> ChaCha8Rng {
-    ChaCha8Rng::seed_from_u64(fnv1a(&[
-        stream.as_bytes(),
-        purpose.as_bytes(),
-        &seed.to_le_bytes(),
-    ]))
 }
 
 /// Configuration text that determines a job's numbers (recording options excluded).
@@ -150,7 +133,15 @@ fn point_etas(plan: &Plan, out: &Path) -> anyhow::Result<Vec<Option<f64>>> {
             let key = fnv1a(&[
                 MODEL_VERSION.as_bytes(),
                 b"eta",
-                serde_json::to_string(&(&c.system, &c.reconstructor))?.as_bytes(),
+                serde_json::to_string(&(
+                    &c.telescope,
+                    &c.wfs,
+                    &c.source,
+                    &c.loop_.frame_rate_hz,
+                    &c.atmosphere.r0_m,
+                    &c.reconstructor,
+                ))?
+                .as_bytes(),
             ]);
             let path = out
                 .join("cache")
@@ -162,9 +153,9 @@ fn point_etas(plan: &Plan, out: &Path) -> anyhow::Result<Vec<Option<f64>>> {
             {
                 return Ok(Some(v));
             }
-            let system = build_system(c);
-            let r = build_reconstructor(c, slope_noise_var(c, &system));
-            let eta = noise_propagation_exact(&r);
+            let (pupil, lenslets) = pupil_and_lenslets(p)?;
+            let sensor = build_sensor(p, &pupil, &lenslets)?;
+            let eta = noise_propagation_exact(&build_fourier(p, sensor.as_ref())?);
             write_atomic(&path, format!("{eta:e}").as_bytes())?;
             Ok(Some(eta))
         })
@@ -180,8 +171,15 @@ fn groups(plan: &Plan) -> Vec<Vec<(usize, u64)>> {
             if c.loop_.mode == LoopMode::Open {
                 let key = format!(
                     "{seed}|{}",
-                    serde_json::to_string(&(&c.system, &c.atmosphere, &c.loop_))
-                        .expect("serialisable")
+                    serde_json::to_string(&(
+                        &c.telescope,
+                        &c.wfs,
+                        &c.source,
+                        &c.science,
+                        &c.atmosphere,
+                        &c.loop_
+                    ))
+                    .expect("serialisable")
                 );
                 if let Some(g) = groups.iter_mut().find(|(k, _)| *k == key) {
                     g.1.push((p.index, seed));
@@ -235,7 +233,35 @@ fn run_in_pool(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Vec<JobRecord>>
         records.extend(r?);
     }
     records.sort_by_key(|r| (r.point, r.seed));
+    attach_budgets(plan, &mut records);
     Ok(records)
+}
+
+/// The analytic budget of each point, from its configuration, η and the sensor's slope noise.
+fn attach_budgets(plan: &Plan, records: &mut [JobRecord]) {
+    let mut cache: Vec<Option<Option<Budget>>> = vec![None; plan.points.len()];
+    for rec in records.iter_mut() {
+        let b = *cache[rec.point].get_or_insert_with(|| {
+            let p = &plan.points[rec.point];
+            let (c, r) = (&p.config, &p.resolved);
+            let wfs = r.wfs_wavelength_m();
+            match c.loop_.mode {
+                LoopMode::Open => Some(open_loop_budget(&c.atmosphere, r.pitch_m, wfs)),
+                LoopMode::Closed => rec.eta.map(|eta| {
+                    closed_loop_budget(
+                        &c.atmosphere,
+                        r.pitch_m,
+                        wfs,
+                        c.loop_.frame_s(),
+                        c.loop_.gain,
+                        eta,
+                        rec.slope_noise_var_rad2,
+                    )
+                }),
+            }
+        });
+        rec.budget = b;
+    }
 }
 
 fn run_group(
@@ -262,16 +288,24 @@ fn run_group(
     }
     let t0 = Instant::now();
     let seed = todo[0].1;
-    let c0 = &plan.points[todo[0].0].config;
-    let system = build_system(c0);
-    let noise_var = slope_noise_var(c0, &system);
-    let recons: Vec<_> = todo
-        .iter()
-        .map(|(p, _, _)| build_reconstructor(&plan.points[*p].config, noise_var))
-        .collect();
+    let p0 = &plan.points[todo[0].0];
+    let c0 = &p0.config;
+    let (pupil, lenslets) = pupil_and_lenslets(p0)?;
+    let mut sensor = build_sensor(p0, &pupil, &lenslets)?;
+    let noise_var = sensor.slope_noise_var_rad2();
+    let science = build_science(p0, &pupil);
+    let mut lanes = Vec::with_capacity(todo.len());
+    let mut loop_eta_recons = Vec::with_capacity(todo.len());
+    for (p, _, _) in &todo {
+        let pt = &plan.points[*p];
+        let lane = build_lane(pt, sensor.as_ref())?;
+        let wants = pt.config.outputs.loop_eta && pt.config.loop_.mode == LoopMode::Closed;
+        loop_eta_recons.push(wants.then(|| lane.reconstructor.fresh()));
+        lanes.push(lane);
+    }
     let mut atm = build_atmosphere(
-        c0,
-        atmosphere_steps(c0),
+        p0,
+        c0.loop_.atmosphere_steps(),
         &mut stream_rng(&plan.stream, "atmosphere", seed),
     );
     let mut rng = stream_rng(&plan.stream, "wfs-noise", seed);
@@ -292,10 +326,11 @@ fn run_group(
         psd: c0.outputs.psd,
         snapshot: c0.outputs.snapshot,
     };
-    let recon_refs: Vec<_> = recons.iter().collect();
-    let outputs = system.run(
-        &recon_refs,
+    let outputs = crate::control::run(
         &mut atm,
+        sensor.as_mut(),
+        &science,
+        lanes,
         &c0.loop_,
         products,
         &mut rng,
@@ -303,15 +338,26 @@ fn run_group(
     );
     drop(observers);
     let share = t0.elapsed().as_secs_f64() / todo.len() as f64;
-    for ((((point, seed, path), mut output), recon), recorder) in
-        todo.into_iter().zip(outputs).zip(&recons).zip(recorders)
+    for ((((point, seed, path), mut output), recon), recorder) in todo
+        .into_iter()
+        .zip(outputs)
+        .zip(loop_eta_recons)
+        .zip(recorders)
     {
         let pt = &plan.points[point];
-        let eta_loop = (pt.config.outputs.loop_eta && pt.config.loop_.mode == LoopMode::Closed)
-            .then(|| {
-                let mut r = stream_rng(&plan.stream, "loop-noise", seed);
-                system.loop_noise_propagation(recon, &pt.config.loop_, 70, 30, &mut r)
-            });
+        let eta_loop = recon.map(|recon| {
+            let mut r = stream_rng(&plan.stream, "loop-noise", seed);
+            loop_noise_propagation(
+                recon.as_ref(),
+                &pupil,
+                &lenslets,
+                pt.resolved.wfs_wavelength_m(),
+                &pt.config.loop_,
+                70,
+                30,
+                &mut r,
+            )
+        });
         let psf = output.psf.take();
         if let Some(rec) = recorder {
             rec.finish(&output, psf.as_ref())?;
@@ -330,6 +376,7 @@ fn run_group(
             slope_noise_var_rad2: noise_var,
             wall_s: share,
             psf,
+            budget: None,
         };
         store(&path, &rec).with_context(|| format!("writing cache {}", path.display()))?;
         done.push(rec);
@@ -369,7 +416,7 @@ mod rec {
             plan.name,
             plan.points[point].label()
         );
-        let grid_n = c.system.n_lenslets + 2 * c.reconstructor.window;
+        let grid_n = plan.points[point].resolved.grid.n();
         Ok(Some(Recorder(JobRecorder::create(
             &path,
             &id,

@@ -1,80 +1,152 @@
-//! Experiment files (`experiments/*.toml`): plain serde data, one struct per physical object,
-//! every field defaulting to the paper's Table 1 (see `paper_figures/README.md` for the choices
-//! the paper leaves open). Unknown fields are errors.
+//! Experiment files (`experiments/*.toml`): plain serde data, one table per part of the optical
+//! path, every field defaulting to the paper's Table 1 (see `paper_figures/README.md` for the
+//! choices the paper leaves open). Unknown fields are errors.
+//!
+//! ```toml
+//! [telescope]      # diameter_m, pupil = { shape = "circle", obstruction = 0.0 }
+//! [wfs]            # kind, n_lenslets, pixels_per_lenslet, min_illumination, band, detector_pixels,
+//!                  # read_noise_e, noise, threshold_e, throughput
+//! [source]         # magnitude (in the WFS band)
+//! [science]        # band, psf_pad
+//! [atmosphere]     # r0_m, r0_wavelength_m, outer_scale_m, layers, subharmonics
+//! [reconstructor]  # kind, filter, extension, window, periodic, waffle filters, gamma
+//! [corrector]      # kind ("ideal": the paper's no-DM loop)
+//! [loop]           # mode, gain, delay_frames, warmup_frames, exposure_frames, frame_stride, frame_rate_hz
+//! [outputs]        # rerun, log_every, psf, psd, eta, loop_eta, snapshot
+//! ```
 
 use crate::atmosphere::AtmosphereSpec;
 use crate::control::LoopParams;
-use crate::reconstruct::FilterKind;
-use crate::reconstruct::extension::GerchbergIterate;
+use crate::optics::PupilShape;
+use crate::reconstruct::extension::DEFAULT_GERCHBERG_ITERATIONS;
+use crate::reconstruct::{
+    Extension, FilterKind, ForwardModel, GerchbergIterate, ShackHartmannModel,
+};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
-/// Telescope, WFS and science camera (paper Table 1).
+/// The telescope: diameter and pupil shape.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct SystemSpec {
+pub struct TelescopeSpec {
+    /// Pupil diameter, metres (paper: 8 m).
     pub diameter_m: f64,
-    pub n_lenslets: usize,
-    pub pixels_per_lenslet: usize,
-    /// Central obstruction, fraction of the diameter.
-    pub obstruction: f64,
-    /// Minimum illuminated fraction of a valid lenslet.
-    pub min_illumination: f64,
-    pub frame_rate_hz: f64,
-    pub wfs_band: String,
-    pub science_band: String,
-    pub magnitude: f64,
-    pub throughput: f64,
-    pub read_noise_e: f64,
-    pub detector_pixels: usize,
-    /// `"diffractive"` (photon + read noise) or `"geometric"` (noise-free d − d_px model).
-    pub wfs: WfsKind,
-    /// Photon and read noise on the diffractive WFS.
-    pub noise: bool,
-    /// CoG threshold in electrons (0 = none).
-    pub threshold_e: f64,
-    /// Science PSF zero padding (≥ 2).
-    pub psf_pad: usize,
+    pub pupil: PupilShape,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum WfsKind {
-    Diffractive,
-    Geometric,
-}
-
-impl Default for SystemSpec {
+impl Default for TelescopeSpec {
     fn default() -> Self {
         Self {
             diameter_m: 8.0,
+            pupil: PupilShape::default(),
+        }
+    }
+}
+
+/// The wave-front sensors an experiment can use: one variant and one build arm per sensor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SensorKind {
+    /// Diffractive Shack–Hartmann with photon and read noise (paper Table 1).
+    Diffractive,
+    /// Noise-free geometric Shack–Hartmann (the `d − d_px` difference).
+    Geometric,
+}
+
+impl SensorKind {
+    /// The forward model of the sensor's slopes (what the "rigaut" filter assumes), without
+    /// building the sensor.
+    pub fn forward_model(self, w: &WfsSpec) -> Arc<dyn ForwardModel> {
+        match self {
+            SensorKind::Diffractive | SensorKind::Geometric => Arc::new(ShackHartmannModel {
+                samples_per_lenslet: w.pixels_per_lenslet,
+            }),
+        }
+    }
+}
+
+/// The wave-front sensor (paper Table 1: 40 lenslets, 6 pixels per lenslet, V band, 2 e⁻).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WfsSpec {
+    pub kind: SensorKind,
+    pub n_lenslets: usize,
+    /// Pupil samples per lenslet `P` (the pupil grid is `nL·P` pixels across).
+    pub pixels_per_lenslet: usize,
+    /// Minimum illuminated fraction of a valid lenslet.
+    pub min_illumination: f64,
+    /// Photometric band of the WFS (its centre wavelength is the WFS wavelength).
+    pub band: String,
+    /// Detector pixels across one lenslet (pixel λ/2d).
+    pub detector_pixels: usize,
+    pub read_noise_e: f64,
+    /// Photon and read noise on the diffractive WFS.
+    pub noise: bool,
+    /// Centre-of-gravity threshold in electrons (0 = none).
+    pub threshold_e: f64,
+    /// Throughput × quantum efficiency to the WFS detector.
+    pub throughput: f64,
+}
+
+impl Default for WfsSpec {
+    fn default() -> Self {
+        Self {
+            kind: SensorKind::Diffractive,
             n_lenslets: 40,
             pixels_per_lenslet: 6,
-            obstruction: 0.0,
             min_illumination: 0.5,
-            frame_rate_hz: 1000.0,
-            wfs_band: "V".into(),
-            science_band: "K".into(),
-            magnitude: 8.0,
-            throughput: 1.0,
-            read_noise_e: 2.0,
+            band: "V".into(),
             detector_pixels: 6,
-            wfs: WfsKind::Diffractive,
+            read_noise_e: 2.0,
             noise: true,
             threshold_e: 0.0,
+            throughput: 1.0,
+        }
+    }
+}
+
+/// The guide star.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SourceSpec {
+    /// Magnitude in the WFS band (paper: 8).
+    pub magnitude: f64,
+}
+
+impl Default for SourceSpec {
+    fn default() -> Self {
+        Self { magnitude: 8.0 }
+    }
+}
+
+/// The science camera.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScienceSpec {
+    /// Photometric band of the camera (paper: K).
+    pub band: String,
+    /// PSF zero padding (≥ 1; 2 is Nyquist sampling).
+    pub psf_pad: usize,
+}
+
+impl Default for ScienceSpec {
+    fn default() -> Self {
+        Self {
+            band: "K".into(),
             psf_pad: 2,
         }
     }
 }
 
-/// Slope extension named in files.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ExtensionName {
-    None,
-    Hudgin,
-    Edge,
-    Gerchberg,
+/// The corrector: one variant (and one build arm in `experiment::build`) per kind.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum CorrectorSpec {
+    /// The paper's loop without a deformable mirror: the accumulated reconstruction itself is
+    /// subtracted on the pupil grid.
+    #[default]
+    Ideal,
 }
 
 /// Fourier reconstructor, or the dense least-squares MVM on the same slope model.
@@ -93,12 +165,10 @@ pub struct ReconstructorSpec {
     /// corners of the valid lenslets (extension and periodic condition do not apply).
     pub kind: ReconKind,
     pub filter: FilterKind,
-    pub extension: ExtensionName,
-    /// Gerchberg iterations (ignored by the other extensions).
-    pub iterations: usize,
-    /// Gerchberg iterate kept between iterations: `"complex"` (the authors' code, default) or
-    /// `"real"` (Algorithm 1 read literally: packed, half the transforms).
-    pub gerchberg_iterate: GerchbergIterate,
+    /// `"none"`, `"hudgin"`, `"edge"`, `"gerchberg"` or
+    /// `{ method = "gerchberg", iterations = 2, iterate = "complex" }` (the iterate kept between
+    /// iterations: `"complex"` as the authors' code, `"real"` packed, half the transforms).
+    pub extension: Extension,
     /// Extension window n (grid N = nL + 2n, must be even).
     pub window: usize,
     pub periodic: bool,
@@ -106,6 +176,7 @@ pub struct ReconstructorSpec {
     pub local_waffle: bool,
     /// MMSE weight γ of Eq. 3 with the WFS's analytic noise variance (0 = least squares).
     pub gamma: f64,
+    /// Gain of the anti-alias filter's aliasing term.
     pub aliasing_gain: f64,
 }
 
@@ -114,9 +185,10 @@ impl Default for ReconstructorSpec {
         Self {
             kind: ReconKind::Fourier,
             filter: FilterKind::Rigaut,
-            extension: ExtensionName::Gerchberg,
-            iterations: 2,
-            gerchberg_iterate: GerchbergIterate::Complex,
+            extension: Extension::Gerchberg {
+                iterations: DEFAULT_GERCHBERG_ITERATIONS,
+                iterate: GerchbergIterate::Complex,
+            },
             window: 3,
             periodic: false,
             global_waffle: false,
@@ -184,15 +256,23 @@ impl Default for QuickSpec {
 }
 
 /// One resolved configuration (a sweep point): everything a run depends on except its seed.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PointConfig {
     #[serde(default)]
-    pub system: SystemSpec,
+    pub telescope: TelescopeSpec,
+    #[serde(default)]
+    pub wfs: WfsSpec,
+    #[serde(default)]
+    pub source: SourceSpec,
+    #[serde(default)]
+    pub science: ScienceSpec,
     #[serde(default)]
     pub atmosphere: AtmosphereSpec,
     #[serde(default)]
     pub reconstructor: ReconstructorSpec,
+    #[serde(default)]
+    pub corrector: CorrectorSpec,
     #[serde(default, rename = "loop")]
     pub loop_: LoopSpec,
     #[serde(default)]
@@ -225,11 +305,19 @@ pub struct ExperimentFile {
     #[serde(default)]
     pub stream: Option<String>,
     #[serde(default)]
-    pub system: SystemSpec,
+    pub telescope: TelescopeSpec,
+    #[serde(default)]
+    pub wfs: WfsSpec,
+    #[serde(default)]
+    pub source: SourceSpec,
+    #[serde(default)]
+    pub science: ScienceSpec,
     #[serde(default)]
     pub atmosphere: AtmosphereSpec,
     #[serde(default)]
     pub reconstructor: ReconstructorSpec,
+    #[serde(default)]
+    pub corrector: CorrectorSpec,
     #[serde(default, rename = "loop")]
     pub loop_: LoopSpec,
     #[serde(default)]
@@ -240,6 +328,23 @@ pub struct ExperimentFile {
     pub cases: Vec<CaseSpec>,
     #[serde(default)]
     pub quick: QuickSpec,
+}
+
+impl ExperimentFile {
+    /// The file's base configuration (every sweep point starts from it).
+    pub fn base(&self) -> PointConfig {
+        PointConfig {
+            telescope: self.telescope.clone(),
+            wfs: self.wfs.clone(),
+            source: self.source.clone(),
+            science: self.science.clone(),
+            atmosphere: self.atmosphere.clone(),
+            reconstructor: self.reconstructor.clone(),
+            corrector: self.corrector.clone(),
+            loop_: self.loop_,
+            outputs: self.outputs.clone(),
+        }
+    }
 }
 
 fn default_seeds() -> u64 {

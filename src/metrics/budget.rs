@@ -9,12 +9,12 @@
 //! - noise: `η σ²_s g/(2 − g)` (closed loop), `η σ²_s` (open loop).
 
 use crate::atmosphere::AtmosphereSpec;
-use crate::reconstruct::filters::von_karman_psd;
+use crate::atmosphere::psd::von_karman_psd;
 use num_complex::Complex64;
 use std::f64::consts::PI;
 
 /// Error terms in rad² at the WFS wavelength.
-#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Budget {
     pub fitting: f64,
     pub aliasing: f64,
@@ -32,14 +32,9 @@ impl Budget {
     }
 }
 
-/// r0 at another wavelength (`r0 ∝ λ^{6/5}`).
-pub fn r0_at(atm: &AtmosphereSpec, wavelength_m: f64) -> f64 {
-    atm.r0_m * (wavelength_m / atm.r0_wavelength_m).powf(1.2)
-}
-
 /// Fitting + aliasing (open loop without noise).
 pub fn open_loop_budget(atm: &AtmosphereSpec, pitch_m: f64, wfs_m: f64) -> Budget {
-    let x = (pitch_m / r0_at(atm, wfs_m)).powf(5.0 / 3.0);
+    let x = (pitch_m / atm.r0_at(wfs_m)).powf(5.0 / 3.0);
     Budget {
         fitting: 0.23 * x,
         aliasing: 0.073 * x,
@@ -50,7 +45,7 @@ pub fn open_loop_budget(atm: &AtmosphereSpec, pitch_m: f64, wfs_m: f64) -> Budge
 
 /// Servo-lag variance (rad² at `wfs_m`) of the integrator with one-frame delay.
 pub fn servo_lag(atm: &AtmosphereSpec, pitch_m: f64, wfs_m: f64, frame_s: f64, gain: f64) -> f64 {
-    let r0 = r0_at(atm, wfs_m);
+    let r0 = atm.r0_at(wfs_m);
     let fc = 1.0 / (2.0 * pitch_m);
     let n = 256;
     let df = 2.0 * fc / n as f64;

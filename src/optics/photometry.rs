@@ -1,6 +1,8 @@
 //! Photometric bands and photon counts (OOMAO `photometry`: zero points per band, divided by 368
 //! so that `n = zp/368 · 10^{−0.4 m}` photons s⁻¹ m⁻²).
 
+use crate::param::{ParamError, require};
+
 /// A photometric band: centre wavelength, width and zero point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Band {
@@ -37,6 +39,37 @@ pub const BANDS: [Band; 10] = [
 /// Looks a band up by name (`"V"`, `"K"`, …).
 pub fn band_by_name(name: &str) -> Option<Band> {
     BANDS.iter().copied().find(|b| b.name == name)
+}
+
+/// [`band_by_name`] with an error naming `field` and the known bands.
+pub fn band_named(name: &str, field: &'static str) -> Result<Band, ParamError> {
+    band_by_name(name).ok_or_else(|| ParamError {
+        field,
+        message: format!(
+            "unknown band '{name}' ({})",
+            BANDS.iter().map(|b| b.name).collect::<Vec<_>>().join(" ")
+        ),
+    })
+}
+
+/// Photons collected per frame by an area, as [`photons_per_frame`], after checking the source
+/// and the throughput (`magnitude` finite, throughput in (0, 1]).
+pub fn checked_photons_per_frame(
+    band: &Band,
+    magnitude: f64,
+    area_m2: f64,
+    frame_s: f64,
+    throughput: f64,
+) -> Result<f64, ParamError> {
+    require(magnitude.is_finite(), "magnitude", || {
+        format!("must be finite, got {magnitude}")
+    })?;
+    require(throughput > 0.0 && throughput <= 1.0, "throughput", || {
+        format!("must be in (0, 1], got {throughput}")
+    })?;
+    Ok(photons_per_frame(
+        band, magnitude, area_m2, frame_s, throughput,
+    ))
 }
 
 /// Photons s⁻¹ m⁻² of a star of `magnitude` in `band`.

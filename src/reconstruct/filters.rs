@@ -1,30 +1,29 @@
-//! Fourier-domain forward models `G̃` of the Shack–Hartmann (paper Eq. 4) and the reconstruction
-//! filters `R̃ = G̃*/(|G̃|² + γ W_η/W_φ)` (paper Eq. 3), one function per filter.
-//!
-//! All filters map phase on the lenslet-corner grid to slopes at lenslet centres, in radians of
-//! phase difference across one pitch `d`. References: Poyneer, Gavel & Brase 2002 (Hudgin, Fried);
-//! Rigaut, Véran & Lai 1998 and Correia & Teixeira 2014 (continuous-aperture SH and its
-//! anti-aliasing Wiener filter); Bond et al. 2017 §2 (difference over `d − d_px`).
+//! Reconstruction filters `R̃ = G̃*/(|G̃|² + γ W_η/W_φ)` (paper Eq. 3) from a sampled forward model,
+//! optionally with the aliasing term of the anti-alias filter (Correia & Teixeira 2014).
 
 use super::grid::ReconGrid;
+use super::model::{ForwardModel, FriedModel, HudginModel, ModifiedHudginModel, SampledModel};
+use crate::atmosphere::psd::von_karman_psd;
 use num_complex::Complex64;
-use std::f64::consts::PI;
+use std::sync::Arc;
 
-/// The slope models of the paper and its references.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+/// The filters the paper and its references name: which forward model the reconstructor assumes
+/// and whether the aliasing term is added. The one vocabulary of experiment files and the CLI.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
 #[serde(rename_all = "kebab-case")]
 pub enum FilterKind {
-    /// The paper's "Rigaut filter" (OOMAO `'exact'`): derivative over `d_av = d − d/P`,
-    /// transverse average over `d`:
-    /// `G_x = 2πi d f_x · sinc(d_av f_x) · sinc(d f_y) · e^{iπd(f_x+f_y)}`.
+    /// The sensor's own model; for the Shack–Hartmann the paper's "Rigaut filter" (OOMAO
+    /// `'exact'`): derivative over `d − d/P`, transverse average over `d`.
     Rigaut,
-    /// Plain Hudgin (Freischlad 1986): `G_x = e^{2πi d f_x} − 1`, slope on the lenslet's lower edge.
+    /// Plain Hudgin (Freischlad 1986), slope on the lenslet's lower edge.
     Hudgin,
-    /// Poyneer's modified Hudgin (OOMAO `'Hudgin'`): `G_x = (e^{2πi d f_x} − 1)·e^{iπ d f_y}`.
+    /// Poyneer's modified Hudgin (OOMAO `'Hudgin'`).
     ModifiedHudgin,
-    /// Fried geometry: `G_x = (e^{2πi d f_x} − 1)·½(1 + e^{2πi d f_y})`; blind to waffle.
+    /// Fried geometry; blind to waffle.
     Fried,
-    /// Rigaut `G` with the aliasing term of Correia & Teixeira 2014 in the denominator.
+    /// The sensor's own model with the aliasing term of Correia & Teixeira 2014 in the denominator.
     Antialias,
 }
 
@@ -47,98 +46,21 @@ impl FilterKind {
         }
     }
 
-    pub fn parse(s: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|k| k.name() == s)
-    }
-}
-
-/// `sinc(u) = sin(πu)/(πu)`.
-#[inline]
-pub fn sinc(u: f64) -> f64 {
-    if u.abs() < 1e-12 {
-        1.0
-    } else {
-        (PI * u).sin() / (PI * u)
-    }
-}
-
-#[inline]
-fn cis(theta: f64) -> Complex64 {
-    Complex64::from_polar(1.0, theta)
-}
-
-/// `(G_x, G_y)` of one filter at one frequency (cycles/m).
-pub fn forward_model_at(
-    kind: FilterKind,
-    grid: &ReconGrid,
-    fx: f64,
-    fy: f64,
-) -> (Complex64, Complex64) {
-    let d = grid.pitch_m;
-    let i = Complex64::i();
-    match kind {
-        FilterKind::Rigaut | FilterKind::Antialias => {
-            let dav = grid.averaging_length_m();
-            let shift = cis(PI * d * (fx + fy));
-            let gx = 2.0 * PI * i * d * fx * sinc(dav * fx) * sinc(d * fy) * shift;
-            let gy = 2.0 * PI * i * d * fy * sinc(d * fx) * sinc(dav * fy) * shift;
-            (gx, gy)
+    /// The forward model this filter assumes, given the sensor's own.
+    pub fn model(self, sensor: Arc<dyn ForwardModel>) -> Arc<dyn ForwardModel> {
+        match self {
+            FilterKind::Rigaut | FilterKind::Antialias => sensor,
+            FilterKind::Hudgin => Arc::new(HudginModel),
+            FilterKind::ModifiedHudgin => Arc::new(ModifiedHudginModel),
+            FilterKind::Fried => Arc::new(FriedModel),
         }
-        FilterKind::Hudgin => (cis(2.0 * PI * d * fx) - 1.0, cis(2.0 * PI * d * fy) - 1.0),
-        FilterKind::ModifiedHudgin => (
-            (cis(2.0 * PI * d * fx) - 1.0) * cis(PI * d * fy),
-            (cis(2.0 * PI * d * fy) - 1.0) * cis(PI * d * fx),
-        ),
-        FilterKind::Fried => (
-            (cis(2.0 * PI * d * fx) - 1.0) * 0.5 * (cis(2.0 * PI * d * fy) + 1.0),
-            (cis(2.0 * PI * d * fy) - 1.0) * 0.5 * (cis(2.0 * PI * d * fx) + 1.0),
-        ),
-    }
-}
-
-/// Forward model sampled on the `N × N` grid in FFT order.
-#[derive(Debug, Clone)]
-pub struct ForwardModel {
-    pub gx: Vec<Complex64>,
-    pub gy: Vec<Complex64>,
-}
-
-impl ForwardModel {
-    pub fn new(kind: FilterKind, grid: &ReconGrid) -> Self {
-        let n = grid.n();
-        let mut gx = Vec::with_capacity(n * n);
-        let mut gy = Vec::with_capacity(n * n);
-        for p in 0..n {
-            let fy = grid.freq_per_m(p);
-            for q in 0..n {
-                let (x, y) = forward_model_at(kind, grid, grid.freq_per_m(q), fy);
-                gx.push(x);
-                gy.push(y);
-            }
-        }
-        Self { gx, gy }
     }
 
-    /// `|G_x|² + |G_y|²` at each bin.
-    pub fn power(&self) -> Vec<f64> {
-        self.gx
-            .iter()
-            .zip(&self.gy)
-            .map(|(a, b)| a.norm_sqr() + b.norm_sqr())
-            .collect()
+    /// Whether the filter adds the aliasing term.
+    pub fn antialias(self) -> bool {
+        self == FilterKind::Antialias
     }
 }
-
-/// Von Kármán phase PSD `W_φ(f) = 0.022896 r0^{−5/3} (f² + L0^{−2})^{−11/6}` in rad² m²
-/// (`f` in cycles/m; r0 at the wavelength the phase is expressed in).
-pub fn von_karman_psd(f_per_m: f64, r0_m: f64, outer_scale_m: f64) -> f64 {
-    VON_KARMAN_PSD_CONSTANT
-        * r0_m.powf(-5.0 / 3.0)
-        * (f_per_m * f_per_m + outer_scale_m.powi(-2)).powf(-11.0 / 6.0)
-}
-
-/// `(24 Γ(6/5)/5)^{5/6} Γ(11/6)² / (2 π^{11/3})`.
-pub const VON_KARMAN_PSD_CONSTANT: f64 = 0.022_895_587_108_555_7;
 
 /// Statistics for the MMSE (Wiener) term of Eq. 3 and for the anti-aliasing filter.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -153,6 +75,18 @@ pub struct Mmse {
     pub outer_scale_m: f64,
 }
 
+impl Mmse {
+    /// `γ ≥ 0`, `σ² ≥ 0`, `r0 > 0`, `L0 > 0`, all finite.
+    pub fn is_valid(&self) -> bool {
+        self.gamma >= 0.0
+            && self.gamma.is_finite()
+            && self.noise_var_rad2 >= 0.0
+            && self.noise_var_rad2.is_finite()
+            && self.r0_m > 0.0
+            && self.outer_scale_m > 0.0
+    }
+}
+
 /// Noise-to-signal ratio `γ·W_η/W_φ` in the physically consistent normalisation
 /// `W_η/W_φ = σ² d² / W_φ(f)`: with the `1/N²` DFT, white slope noise has `E|n̂|² = σ²/N²` and the
 /// phase `E|φ̂|² = W_φ/(N d)²`. OOMAO instead uses `σ²/N²` against the continuous `W_φ`, so
@@ -160,49 +94,6 @@ pub struct Mmse {
 pub fn noise_to_signal(mmse: &Mmse, grid: &ReconGrid, f_per_m: f64) -> f64 {
     mmse.gamma * mmse.noise_var_rad2 * grid.pitch_m.powi(2)
         / von_karman_psd(f_per_m, mmse.r0_m, mmse.outer_scale_m)
-}
-
-/// Aliasing terms `(R_Ax, R_Ay) = ((W_Sx − W_Sx0)/W_φ, (W_Sy − W_Sy0)/W_φ)` of the anti-alias filter
-/// (Correia & Teixeira 2014, as in OOMAO): the spectrum folded from `f + (m, n)/d`, with OOMAO's fold
-/// range `m, n ∈ [−⌊(P−1)/2⌋, ⌈(P−1)/2⌉]` and its sign rule (fold towards the centre).
-pub fn aliasing_terms(
-    grid: &ReconGrid,
-    fx: f64,
-    fy: f64,
-    r0_m: f64,
-    outer_scale_m: f64,
-) -> (f64, f64) {
-    let d = grid.pitch_m;
-    let dav = grid.averaging_length_m();
-    let m = grid.pixels_per_lenslet as i64 - 1;
-    let (lo, hi) = (-(m / 2), (m + 1) / 2);
-    let slope_psd = |kx: f64, ky: f64| {
-        let w = von_karman_psd((kx * kx + ky * ky).sqrt(), r0_m, outer_scale_m);
-        let sx = w * (2.0 * PI * d * kx).powi(2) * (sinc(dav * kx) * sinc(d * ky)).powi(2);
-        let sy = w * (2.0 * PI * d * ky).powi(2) * (sinc(d * kx) * sinc(dav * ky)).powi(2);
-        (sx, sy)
-    };
-    let (mut wsx, mut wsy) = (0.0, 0.0);
-    for mi in lo..=hi {
-        for ni in lo..=hi {
-            let kx = if fx < 0.0 {
-                fx + mi as f64 / d
-            } else {
-                fx - mi as f64 / d
-            };
-            let ky = if fy < 0.0 {
-                fy + ni as f64 / d
-            } else {
-                fy - ni as f64 / d
-            };
-            let (a, b) = slope_psd(kx, ky);
-            wsx += a;
-            wsy += b;
-        }
-    }
-    let (a0, b0) = slope_psd(fx, fy);
-    let wphi = von_karman_psd((fx * fx + fy * fy).sqrt(), r0_m, outer_scale_m);
-    ((wsx - a0) / wphi, (wsy - b0) / wphi)
 }
 
 /// Reconstruction filters `R̃_x, R̃_y` (Eq. 3) in FFT order, zero at `f = 0` and where the
@@ -214,12 +105,14 @@ pub struct ReconFilter {
 }
 
 impl ReconFilter {
+    /// `antialias` is the gain `k_A` of the aliasing term (`None`: no term); it needs `mmse` for
+    /// r0 and L0 and a model that defines the term (checked by the caller).
     pub fn new(
-        kind: FilterKind,
         grid: &ReconGrid,
-        g: &ForwardModel,
+        model: &dyn ForwardModel,
+        g: &SampledModel,
         mmse: Option<&Mmse>,
-        aliasing_gain: f64,
+        antialias: Option<f64>,
     ) -> Self {
         let n = grid.n();
         let mut rx = vec![Complex64::new(0.0, 0.0); n * n];
@@ -236,10 +129,12 @@ impl ReconFilter {
                 let nsr = mmse.map_or(0.0, |m| {
                     noise_to_signal(m, grid, (fx * fx + fy * fy).sqrt())
                 });
-                let (ax, ay) = match (kind, mmse) {
-                    (FilterKind::Antialias, Some(m)) if aliasing_gain != 0.0 => {
-                        let (ax, ay) = aliasing_terms(grid, fx, fy, m.r0_m, m.outer_scale_m);
-                        (aliasing_gain * ax, aliasing_gain * ay)
+                let (ax, ay) = match (antialias, mmse) {
+                    (Some(gain), Some(m)) if gain != 0.0 => {
+                        let (ax, ay) = model
+                            .aliasing_terms(grid.pitch_m, fx, fy, m.r0_m, m.outer_scale_m)
+                            .unwrap_or((0.0, 0.0));
+                        (gain * ax, gain * ay)
                     }
                     _ => (0.0, 0.0),
                 };

@@ -5,51 +5,82 @@
 //! caller-owned [`FourierScratch`] and allocates nothing.
 
 use super::ReconError;
-use super::extension::{
-    Extension, GerchbergIterate, GerchbergPlan, GerchbergProjector, GerchbergScratch, MaskIndex,
-    MirrorFilter, edge_correction, gerchberg_extend, hudgin_extension, pack, periodic_condition,
+use super::extension::{Extension, edge_correction, hudgin_extension, periodic_condition};
+use super::filters::{Mmse, ReconFilter};
+use super::gerchberg::{
+    GerchbergPlan, GerchbergProjector, GerchbergScratch, MaskIndex, gerchberg_extend,
 };
-use super::filters::{FilterKind, ForwardModel, Mmse, ReconFilter};
 use super::grid::ReconGrid;
+use super::interpolate::{InterpolationScratch, PupilInterpolator};
+use super::model::{ForwardModel, SampledModel};
 use super::modes::{ModeRemoval, mode_filter};
-use super::mvm::MvmReconstructor;
-use crate::fft::{Fft2, Fft2Scratch, Real, complex, fft_position, real, transposed_index};
+use super::spectral::{MirrorFilter, pack};
+use crate::fft::{Fft2, Fft2Scratch, Real, complex, real, transposed_index};
 use ndarray::Array2;
 use num_complex::{Complex, Complex64};
-use rustfft::Fft;
 use rustfft::FftPlanner;
-use std::f64::consts::PI;
-use std::sync::Arc;
 
-/// Everything that defines one reconstructor besides its geometry.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+/// Everything that defines one reconstructor besides its geometry and forward model.
+#[derive(Debug, Clone, PartialEq)]
 pub struct FourierConfig {
-    pub filter: FilterKind,
     pub extension: Extension,
     /// Apply the periodic condition (Eq. 5) after the extension.
     pub periodic: bool,
     pub modes: ModeRemoval,
     /// Wiener term of Eq. 3; `None` is least squares (`γ = 0`).
     pub mmse: Option<Mmse>,
-    /// Gain `k_A` of the aliasing term (anti-alias filter only).
-    pub aliasing_gain: f64,
-    /// Complex (reference code) or real (packed) Gerchberg iterate.
-    #[serde(default)]
-    pub gerchberg_iterate: GerchbergIterate,
+    /// Gain `k_A` of the anti-alias filter's aliasing term (`None`: no term; needs `mmse`).
+    pub antialias: Option<f64>,
+    /// Pupil samples per lenslet `P` of the phase on the pupil grid (OOMAO `interpolationFactor`).
+    pub pupil_samples_per_lenslet: usize,
 }
 
 impl Default for FourierConfig {
-    /// The paper's choice: Rigaut filter, Gerchberg extension, least squares.
+    /// The paper's choice: Gerchberg extension, least squares, 6 pupil samples per lenslet.
     fn default() -> Self {
         Self {
-            filter: FilterKind::Rigaut,
-            extension: Extension::Gerchberg { iterations: 2 },
+            extension: Extension::Gerchberg {
+                iterations: 2,
+                iterate: super::gerchberg::GerchbergIterate::Complex,
+            },
             periodic: true,
             modes: ModeRemoval::default(),
             mmse: None,
-            aliasing_gain: 1.0,
-            gerchberg_iterate: GerchbergIterate::Complex,
+            antialias: None,
+            pupil_samples_per_lenslet: 6,
         }
+    }
+}
+
+impl FourierConfig {
+    /// Checks the configuration against a grid and model: the constructor's own validation.
+    pub fn validate(&self, grid: &ReconGrid, model: &dyn ForwardModel) -> Result<(), ReconError> {
+        if self.extension == Extension::Edge && grid.window == 0 {
+            return Err(ReconError::EdgeNeedsWindow);
+        }
+        if let Some(m) = &self.mmse
+            && !m.is_valid()
+        {
+            return Err(ReconError::BadMmse(*m));
+        }
+        if let Some(gain) = self.antialias {
+            let Some(m) = &self.mmse else {
+                return Err(ReconError::AntialiasNeedsStatistics);
+            };
+            if !gain.is_finite() {
+                return Err(ReconError::BadAliasingGain(gain));
+            }
+            if model
+                .aliasing_terms(grid.pitch_m, 1.0, 1.0, m.r0_m, m.outer_scale_m)
+                .is_none()
+            {
+                return Err(ReconError::AntialiasUnsupported);
+            }
+        }
+        if self.pupil_samples_per_lenslet < 1 {
+            return Err(ReconError::BadPupilSampling(self.pupil_samples_per_lenslet));
+        }
+        Ok(())
     }
 }
 
@@ -66,17 +97,12 @@ pub struct FourierScratch<T: Real = f64> {
     grid_out: Vec<Complex<T>>,
     gerchberg: GerchbergScratch<T>,
     fft: Fft2Scratch<T>,
-    /// Rows `0..=N/2` of the zero-padded spectrum after the row transforms (`(N/2 + 1) × nh`).
-    hr_rows: Vec<Complex<T>>,
-    /// The `nL·P` needed columns, transposed and packed in pairs (`nL·P/2 × nh`).
-    hr_cols: Vec<Complex<T>>,
-    hr_scratch: Vec<Complex<T>>,
-    mvm_in: faer::Mat<f64>,
-    mvm_out: faer::Mat<f64>,
+    interpolation: InterpolationScratch<T>,
 }
 
-/// A planned Fourier reconstructor for one grid, pupil and configuration, in precision `T`
-/// (`f64`: the simulation; `f32`: the real-time path, filters rounded from their `f64` values).
+/// A planned Fourier reconstructor for one grid, pupil, forward model and configuration, in
+/// precision `T` (`f64`: the simulation; `f32`: the real-time path, filters rounded from their
+/// `f64` values).
 #[derive(Clone)]
 pub struct FourierReconstructor<T: Real = f64> {
     grid: ReconGrid,
@@ -89,75 +115,44 @@ pub struct FourierReconstructor<T: Real = f64> {
     /// `(slope index in nL × nL, grid index in N × N)` of every valid lenslet.
     scatter: Vec<(usize, usize)>,
     fft: Fft2<T>,
-    /// Inverse 1-D FFT of the interpolation size `nh = N·P`.
-    ifft_hr: Arc<dyn Fft<T>>,
     projector: GerchbergProjector<T>,
     /// Packed filter: `φ̃(k) = a(k)·Z(k) + b(k)·conj(Z(−k))` with `Z = DFT(s_x + i s_y)`, which equals
     /// `H(k)(R̃_x s̃_x + R̃_y s̃_y)/N²` (transposed layout).
     filter: MirrorFilter<T>,
-    /// Half-pixel shift onto pupil pixel centres, `e^{2πi(f_x+f_y)d/(2P)}` (symmetric in the axes,
-    /// so one array serves both layouts).
-    hr_shift: Vec<Complex<T>>,
-    /// Pupil-grid indices of the pixels of valid lenslets.
-    valid_pixels: Vec<usize>,
-    /// Optional dense MVM core replacing extension + filter; the phase it returns at its grid
-    /// points is Fourier-interpolated to the pupil grid like the Fourier reconstruction.
-    mvm: Option<Arc<MvmReconstructor>>,
+    interpolator: PupilInterpolator<T>,
+}
+
+/// Checks a valid-lenslet mask against a grid.
+pub fn check_mask(grid: &ReconGrid, valid: &Array2<bool>) -> Result<(), ReconError> {
+    let nl = grid.n_lenslets;
+    if valid.dim() != (nl, nl) {
+        return Err(ReconError::MaskShape {
+            rows: valid.nrows(),
+            cols: valid.ncols(),
+            n_lenslets: nl,
+        });
+    }
+    if !valid.iter().any(|&v| v) {
+        return Err(ReconError::EmptyMask);
+    }
+    Ok(())
 }
 
 impl<T: Real> FourierReconstructor<T> {
-    /// Builds plans and filters. `valid` is the `nL × nL` valid-lenslet mask.
+    /// Builds plans and filters. `valid` is the `nL × nL` valid-lenslet mask; `model` the forward
+    /// model the filters and the Gerchberg projector are built from.
     pub fn new(
         grid: &ReconGrid,
         valid: &Array2<bool>,
+        model: &dyn ForwardModel,
         config: &FourierConfig,
     ) -> Result<Self, ReconError> {
+        check_mask(grid, valid)?;
+        config.validate(grid, model)?;
         let (nl, w, n) = (grid.n_lenslets, grid.window, grid.n());
-        if valid.dim() != (nl, nl) {
-            return Err(ReconError::Invalid(format!(
-                "valid-lenslet mask is {}×{}, expected {nl}×{nl}",
-                valid.nrows(),
-                valid.ncols()
-            )));
-        }
-        if !valid.iter().any(|&v| v) {
-            return Err(ReconError::Invalid(
-                "valid-lenslet mask has no valid lenslet".into(),
-            ));
-        }
-        if config.extension == Extension::Edge && w == 0 {
-            return Err(ReconError::Invalid(
-                "edge correction needs an extension window ≥ 1".into(),
-            ));
-        }
-        if let Some(m) = &config.mmse {
-            let ok = m.gamma >= 0.0
-                && m.gamma.is_finite()
-                && m.noise_var_rad2 >= 0.0
-                && m.noise_var_rad2.is_finite()
-                && m.r0_m > 0.0
-                && m.outer_scale_m > 0.0;
-            if !ok {
-                return Err(ReconError::Invalid(format!(
-                    "MMSE needs γ ≥ 0, noise variance ≥ 0, r0 > 0 and L0 > 0, got {m:?}"
-                )));
-            }
-        } else if config.filter == FilterKind::Antialias {
-            return Err(ReconError::Invalid(
-                "the anti-alias filter needs r0 and L0 (give the MMSE statistics)".into(),
-            ));
-        }
-        let mut planner = FftPlanner::new();
-        let fft = Fft2::new(n, &mut planner);
-        let ifft_hr = planner.plan_fft_inverse(n * grid.pixels_per_lenslet);
-        let g = ForwardModel::new(config.filter, grid);
-        let r = ReconFilter::new(
-            config.filter,
-            grid,
-            &g,
-            config.mmse.as_ref(),
-            config.aliasing_gain,
-        );
+        let fft = Fft2::new(n, &mut FftPlanner::new());
+        let g = SampledModel::new(model, grid);
+        let r = ReconFilter::new(grid, model, &g, config.mmse.as_ref(), config.antialias);
         let h = mode_filter(&config.modes, grid);
         let norm = 1.0 / (n * n) as f64;
         let i = Complex64::i();
@@ -168,25 +163,12 @@ impl<T: Real> FourierReconstructor<T> {
             a.push(complex(hk * (r.rx[k] - i * r.ry[k]) * 0.5 * norm));
             b.push(complex(hk * (r.rx[k] + i * r.ry[k]) * 0.5 * norm));
         }
-        let delta = grid.pitch_m / (2.0 * grid.pixels_per_lenslet as f64);
-        let mut hr_shift = Vec::with_capacity(n * n);
-        for p in 0..n {
-            for q in 0..n {
-                let f = grid.freq_per_m(p) + grid.freq_per_m(q);
-                hr_shift.push(complex(Complex64::from_polar(1.0, 2.0 * PI * f * delta)));
-            }
-        }
         let padded = grid.pad(valid);
         let mask: Vec<bool> = padded.iter().copied().collect();
         let mask_index = MaskIndex::new(&mask);
         let scatter = (0..nl * nl)
             .filter(|&k| valid[[k / nl, k % nl]])
             .map(|k| (k, (k / nl + w) * n + k % nl + w))
-            .collect();
-        let p = grid.pixels_per_lenslet;
-        let npx = nl * p;
-        let valid_pixels = (0..npx * npx)
-            .filter(|&k| valid[[(k / npx) / p, (k % npx) / p]])
             .collect();
         Ok(Self {
             grid: grid.clone(),
@@ -196,53 +178,10 @@ impl<T: Real> FourierReconstructor<T> {
             mask_index,
             scatter,
             fft,
-            ifft_hr,
             projector: GerchbergProjector::new(&g),
             filter: MirrorFilter::new(&a, &b, n),
-            hr_shift,
-            valid_pixels,
-            mvm: None,
+            interpolator: PupilInterpolator::new(grid, valid, config.pupil_samples_per_lenslet),
         })
-    }
-
-    /// Replaces the Fourier core by a dense MVM built on the same grid (see [`MvmReconstructor`]).
-    pub fn with_mvm(mut self, mvm: MvmReconstructor) -> Self {
-        self.mvm = Some(Arc::new(mvm));
-        self
-    }
-
-    /// MVM core: slopes of the valid lenslets → phase at the MVM's grid points → spectrum.
-    fn reconstruct_mvm(
-        &self,
-        mvm: &MvmReconstructor,
-        sx: &[T],
-        sy: &[T],
-        s: &mut FourierScratch<T>,
-    ) {
-        let (nl, w, n) = (self.grid.n_lenslets, self.grid.window, self.grid.n());
-        s.sx.fill(T::zero());
-        s.sy.fill(T::zero());
-        let ns = mvm.slope_points.len();
-        if s.mvm_in.nrows() != 2 * ns {
-            s.mvm_in = faer::Mat::zeros(2 * ns, 1);
-            s.mvm_out = faer::Mat::zeros(mvm.n_phase(), 1);
-        }
-        for (i, &k) in mvm.slope_points.iter().enumerate() {
-            let (m, q) = (k / n - w, k % n - w);
-            s.sx[k] = sx[m * nl + q];
-            s.sy[k] = sy[m * nl + q];
-            s.mvm_in[(i, 0)] = s.sx[k].to_f64().expect("finite");
-            s.mvm_in[(ns + i, 0)] = s.sy[k].to_f64().expect("finite");
-        }
-        mvm.apply(&s.mvm_in, &mut s.mvm_out);
-        s.work.fill(Complex::new(T::zero(), T::zero()));
-        for (i, &k) in mvm.phase_points.iter().enumerate() {
-            s.work[k] = Complex::new(real(s.mvm_out[(i, 0)]), T::zero());
-        }
-        self.fft
-            .forward_transposed(&mut s.work, &mut s.spectrum, &mut s.fft);
-        let norm: T = real(1.0 / (n * n) as f64);
-        s.spectrum.iter_mut().for_each(|z| *z = *z * norm);
     }
 
     pub fn grid(&self) -> &ReconGrid {
@@ -269,13 +208,16 @@ impl<T: Real> FourierReconstructor<T> {
 
     /// Side of the pupil pixel grid, `nL·P`.
     pub fn pupil_side(&self) -> usize {
-        self.grid.n_lenslets * self.grid.pixels_per_lenslet
+        self.interpolator.side()
+    }
+
+    /// The interpolation onto the pupil grid (shared with the MVM).
+    pub fn interpolator(&self) -> &PupilInterpolator<T> {
+        &self.interpolator
     }
 
     pub fn make_scratch(&self) -> FourierScratch<T> {
         let n = self.grid.n();
-        let nh = n * self.grid.pixels_per_lenslet;
-        let side = self.pupil_side();
         let z = Complex::new(T::zero(), T::zero());
         FourierScratch {
             sx: vec![T::zero(); n * n],
@@ -285,11 +227,7 @@ impl<T: Real> FourierReconstructor<T> {
             grid_out: vec![z; n * n],
             gerchberg: GerchbergScratch::new(n),
             fft: self.fft.make_scratch(),
-            hr_rows: vec![z; (n / 2 + 1) * nh],
-            hr_cols: vec![z; side / 2 * nh],
-            hr_scratch: vec![z; self.ifft_hr.get_inplace_scratch_len()],
-            mvm_in: faer::Mat::zeros(0, 1),
-            mvm_out: faer::Mat::zeros(0, 1),
+            interpolation: self.interpolator.make_scratch(),
         }
     }
 
@@ -314,11 +252,14 @@ impl<T: Real> FourierReconstructor<T> {
             Extension::None => {}
             Extension::Hudgin => hudgin_extension(&mut s.sx, &mut s.sy, &self.mask, n),
             Extension::Edge => edge_correction(&mut s.sx, &mut s.sy, &self.mask, n),
-            Extension::Gerchberg { iterations } => gerchberg_extend(
+            Extension::Gerchberg {
+                iterations,
+                iterate,
+            } => gerchberg_extend(
                 &mut s.sx,
                 &mut s.sy,
                 iterations,
-                self.config.gerchberg_iterate,
+                iterate,
                 &GerchbergPlan {
                     mask: &self.mask_index,
                     projector: &self.projector,
@@ -336,9 +277,6 @@ impl<T: Real> FourierReconstructor<T> {
     /// Full reconstruction of one frame: extension, then the phase spectrum in `s.spectrum`
     /// (one packed complex FFT of `s_x + i s_y`).
     pub fn reconstruct(&self, sx: &[T], sy: &[T], s: &mut FourierScratch<T>) {
-        if let Some(mvm) = &self.mvm {
-            return self.reconstruct_mvm(mvm, sx, sy, s);
-        }
         self.extend(sx, sy, s);
         self.spectrum_from_extended(s);
     }
@@ -379,76 +317,8 @@ impl<T: Real> FourierReconstructor<T> {
     /// Fourier-interpolated phase on the `nL·P × nL·P` pupil pixel grid, pixel centres at
     /// `(j + ½)·d/P` from the pupil's corner; piston removed over the pixels of valid lenslets.
     pub fn phase_pupil(&self, s: &mut FourierScratch<T>, out: &mut [T]) {
-        let (n, w, p) = (
-            self.grid.n(),
-            self.grid.window,
-            self.grid.pixels_per_lenslet,
-        );
-        let nh = n * p;
-        let side = self.pupil_side();
-        let off = w * p;
-        assert_eq!(out.len(), side * side, "pupil phase must be (nL·P)²");
-        // Zero-padded interpolation `Re(IDFT_nh(E))`, `E = embed(φ̃·shift)`, computed as the
-        // IDFT of the Hermitian part `E_h(k) = ½(E(k) + conj(E(−k)))` (equal to it: Re takes the
-        // Hermitian part; only the Nyquist lines are not Hermitian already). Its sparsity and
-        // symmetry: only rows |u| ≤ N/2 are non-zero and rows −u are conjugates of rows u
-        // (N/2 + 1 row transforms); every pupil column is Hermitian, so two real columns share one
-        // complex transform (nL·P/2 column transforms) — instead of 2·nh transforms of the square.
-        let h = (n / 2) as i64;
-        let zero = Complex::new(T::zero(), T::zero());
-        let half: T = real(0.5);
-        let x = |u: i64, v: i64| -> Complex<T> {
-            if u < -h || u >= h || v < -h || v >= h {
-                return zero;
-            }
-            let k = fft_position(v, n) * n + fft_position(u, n); // transposed layout
-            s.spectrum[k] * self.hr_shift[k]
-        };
-        s.hr_rows.fill(zero);
-        for u in 0..=h {
-            let row = &mut s.hr_rows[u as usize * nh..(u as usize + 1) * nh];
-            for v in -h..=h {
-                row[fft_position(v, nh)] = (x(u, v) + x(-u, -v).conj()) * half;
-            }
-        }
-        self.ifft_hr
-            .process_with_scratch(&mut s.hr_rows, &mut s.hr_scratch);
-        let t = |u: i64, col: usize| -> Complex<T> {
-            let z = s.hr_rows[u.unsigned_abs() as usize * nh + col];
-            if u >= 0 { z } else { z.conj() }
-        };
-        // N = nL + 2n is even, so nL and the pupil side nL·P are even: columns pair up exactly.
-        let pairs = side / 2;
-        s.hr_cols.fill(zero);
-        let i = Complex::new(T::zero(), T::one());
-        for j in 0..pairs {
-            let (c1, c2) = (off + 2 * j, off + 2 * j + 1);
-            let col = &mut s.hr_cols[j * nh..(j + 1) * nh];
-            for u in -h..=h {
-                col[fft_position(u, nh)] = t(u, c1) + i * t(u, c2);
-            }
-        }
-        self.ifft_hr
-            .process_with_scratch(&mut s.hr_cols, &mut s.hr_scratch);
-        // Eight output rows at a time: the writes fill eight cache lines in step instead of
-        // touching one line per element.
-        for i0 in (0..side).step_by(8) {
-            let i1 = (i0 + 8).min(side);
-            for j in 0..pairs {
-                let col = &s.hr_cols[j * nh + off + i0..j * nh + off + i1];
-                for (a, z) in col.iter().enumerate() {
-                    let o = (i0 + a) * side + 2 * j;
-                    out[o] = z.re;
-                    out[o + 1] = z.im;
-                }
-            }
-        }
-        let sum = self
-            .valid_pixels
-            .iter()
-            .fold(T::zero(), |acc, &k| acc + out[k]);
-        let mean = sum / real(self.valid_pixels.len() as f64);
-        out.iter_mut().for_each(|v| *v = *v - mean);
+        self.interpolator
+            .interpolate(&s.spectrum, &mut s.interpolation, out);
     }
 
     /// Convenience: reconstruct and return the pupil-grid phase as an array.

@@ -7,14 +7,16 @@
 //! pseudo-inverse (thin SVD, relative tolerance `rcond`), computed once; each frame is one
 //! dense product with faer.
 
-use super::ReconError;
-use super::filters::{FilterKind, ForwardModel};
 use super::grid::ReconGrid;
-use crate::fft::Fft2;
+use super::interpolate::{InterpolationScratch, PupilInterpolator};
+use super::model::{ForwardModel, SampledModel};
+use super::{ReconError, Reconstructor};
+use crate::fft::{Fft2, Fft2Scratch};
 use faer::{Accum, Mat, Par};
 use ndarray::Array2;
 use num_complex::Complex64;
 use rustfft::FftPlanner;
+use std::sync::Arc;
 
 /// Which phase points the MVM solves for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -35,15 +37,15 @@ pub struct MvmReconstructor {
     pub slope_points: Vec<usize>,
 }
 
-/// Interaction matrix `G` (`2N_s × N_φ`) of a filter's slope model restricted to the given points.
+/// Interaction matrix `G` (`2N_s × N_φ`) of a forward model restricted to the given points.
 pub fn interaction_matrix(
-    kind: FilterKind,
+    model: &dyn ForwardModel,
     grid: &ReconGrid,
     slope_points: &[usize],
     phase_points: &[usize],
 ) -> Mat<f64> {
     let n = grid.n();
-    let g = ForwardModel::new(kind, grid);
+    let g = SampledModel::new(model, grid);
     let fft = Fft2::new(n, &mut FftPlanner::new());
     let mut fs = fft.make_scratch();
     let ns = slope_points.len();
@@ -75,18 +77,14 @@ pub fn interaction_matrix(
 impl MvmReconstructor {
     /// Least-squares MVM for the `nL × nL` valid mask padded on `grid`.
     pub fn new(
-        kind: FilterKind,
+        model: &dyn ForwardModel,
         grid: &ReconGrid,
         valid: &Array2<bool>,
         points: PhasePoints,
         rcond: f64,
     ) -> Result<Self, ReconError> {
         let (nl, w, n) = (grid.n_lenslets, grid.window, grid.n());
-        if valid.dim() != (nl, nl) {
-            return Err(ReconError::Invalid(
-                "valid mask does not match the grid".into(),
-            ));
-        }
+        super::fourier::check_mask(grid, valid)?;
         let slope_points: Vec<usize> = (0..nl * nl)
             .filter(|&k| valid[[k / nl, k % nl]])
             .map(|k| (k / nl + w) * n + k % nl + w)
@@ -104,7 +102,7 @@ impl MvmReconstructor {
                 (0..n * n).filter(|&k| touched[k]).collect()
             }
         };
-        let g = interaction_matrix(kind, grid, &slope_points, &phase_points);
+        let g = interaction_matrix(model, grid, &slope_points, &phase_points);
         let matrix = pseudo_inverse(&g, rcond)?;
         Ok(Self {
             matrix,
@@ -147,7 +145,7 @@ impl MvmReconstructor {
 pub fn pseudo_inverse(a: &Mat<f64>, rcond: f64) -> Result<Mat<f64>, ReconError> {
     let svd = a
         .thin_svd()
-        .map_err(|e| ReconError::Invalid(format!("SVD failed: {e:?}")))?;
+        .map_err(|e| ReconError::Svd(format!("{e:?}")))?;
     let (u, s, v) = (svd.U(), svd.S().column_vector(), svd.V());
     let smax = (0..s.nrows()).map(|i| s[i]).fold(0.0f64, f64::max);
     let mut vs = v.to_owned();
@@ -158,4 +156,108 @@ pub fn pseudo_inverse(a: &Mat<f64>, rcond: f64) -> Result<Mat<f64>, ReconError> 
         }
     }
     Ok(&vs * u.transpose())
+}
+
+/// The dense MVM as the loop's [`Reconstructor`]: slopes of the valid lenslets → phase at the
+/// MVM's grid points → spectrum (one FFT) → the same pupil-grid interpolation as the Fourier
+/// reconstructor.
+pub struct MvmStage {
+    mvm: Arc<MvmReconstructor>,
+    grid: ReconGrid,
+    valid: Array2<bool>,
+    fft: Fft2,
+    interpolator: PupilInterpolator,
+    sx: Vec<f64>,
+    sy: Vec<f64>,
+    work: Vec<Complex64>,
+    spectrum: Vec<Complex64>,
+    fft_scratch: Fft2Scratch,
+    interpolation: InterpolationScratch,
+    input: Mat<f64>,
+    output: Mat<f64>,
+}
+
+impl MvmStage {
+    /// `samples_per_lenslet` of the pupil-grid output (≥ 1).
+    pub fn new(
+        mvm: Arc<MvmReconstructor>,
+        grid: &ReconGrid,
+        valid: &Array2<bool>,
+        samples_per_lenslet: usize,
+    ) -> Self {
+        let n = grid.n();
+        let fft = Fft2::new(n, &mut FftPlanner::new());
+        let interpolator = PupilInterpolator::new(grid, valid, samples_per_lenslet);
+        let z = Complex64::new(0.0, 0.0);
+        Self {
+            input: Mat::zeros(2 * mvm.slope_points.len(), 1),
+            output: Mat::zeros(mvm.n_phase(), 1),
+            mvm,
+            grid: grid.clone(),
+            valid: valid.clone(),
+            fft_scratch: fft.make_scratch(),
+            interpolation: interpolator.make_scratch(),
+            fft,
+            interpolator,
+            sx: vec![0.0; n * n],
+            sy: vec![0.0; n * n],
+            work: vec![z; n * n],
+            spectrum: vec![z; n * n],
+        }
+    }
+}
+
+impl Reconstructor for MvmStage {
+    fn grid(&self) -> &ReconGrid {
+        &self.grid
+    }
+
+    fn valid(&self) -> &Array2<bool> {
+        &self.valid
+    }
+
+    fn reconstruct(&mut self, sx: &[f64], sy: &[f64]) {
+        let (nl, w, n) = (self.grid.n_lenslets, self.grid.window, self.grid.n());
+        self.sx.fill(0.0);
+        self.sy.fill(0.0);
+        let ns = self.mvm.slope_points.len();
+        for (i, &k) in self.mvm.slope_points.iter().enumerate() {
+            let (m, q) = (k / n - w, k % n - w);
+            self.sx[k] = sx[m * nl + q];
+            self.sy[k] = sy[m * nl + q];
+            self.input[(i, 0)] = self.sx[k];
+            self.input[(ns + i, 0)] = self.sy[k];
+        }
+        self.mvm.apply(&self.input, &mut self.output);
+        self.work.fill(Complex64::new(0.0, 0.0));
+        for (i, &k) in self.mvm.phase_points.iter().enumerate() {
+            self.work[k] = Complex64::new(self.output[(i, 0)], 0.0);
+        }
+        self.fft
+            .forward_transposed(&mut self.work, &mut self.spectrum, &mut self.fft_scratch);
+        let norm = 1.0 / (n * n) as f64;
+        self.spectrum.iter_mut().for_each(|z| *z *= norm);
+    }
+
+    fn phase_pupil(&mut self, out: &mut [f64]) {
+        self.interpolator
+            .interpolate(&self.spectrum, &mut self.interpolation, out);
+    }
+
+    fn spectrum(&self) -> &[Complex64] {
+        &self.spectrum
+    }
+
+    fn extended_slopes(&self) -> (&[f64], &[f64]) {
+        (&self.sx, &self.sy)
+    }
+
+    fn fresh(&self) -> Box<dyn Reconstructor> {
+        Box::new(MvmStage::new(
+            self.mvm.clone(),
+            &self.grid,
+            &self.valid,
+            self.interpolator.side() / self.grid.n_lenslets,
+        ))
+    }
 }

@@ -31,6 +31,16 @@ pub struct CameraScratch {
     fft: crate::fft::Fft2Scratch,
 }
 
+/// Largest PSF zero padding (the PSF grid is `pad·n_px` across).
+pub const MAX_PSF_PAD: usize = 8;
+
+/// Checks a PSF zero padding (`1..=MAX_PSF_PAD`).
+pub fn check_psf_pad(pad: usize) -> Result<(), crate::param::ParamError> {
+    crate::param::require((1..=MAX_PSF_PAD).contains(&pad), "psf_pad", || {
+        format!("must be in 1..={MAX_PSF_PAD}, got {pad}")
+    })
+}
+
 impl ScienceCamera {
     pub fn new(pupil: &Array2<f64>, wavelength_m: f64, pad: usize) -> Self {
         let n = pupil.nrows() * pad.max(1);

@@ -1,114 +1,21 @@
 //! Polars tables under `results/tables/`: one row per job (`<experiment>.{csv,parquet}`) and one
 //! per sweep point (`<experiment>_summary.{csv,parquet}`: mean, standard deviation, 95 %
-//! confidence interval of the mean and number of seeds), plus `<experiment>_provenance.toml`.
-//! Aggregation is an exact, ordered fold in Rust; polars does the columnar I/O.
+//! confidence interval of the mean and number of seeds), plus `<experiment>_provenance.toml`, and
+//! any [`Tabular`] rows (the benchmarks). Aggregation is an exact, ordered fold in Rust
+//! ([`crate::results`]); polars does the columnar I/O.
 
 use crate::experiment::run::MODEL_VERSION;
-use crate::experiment::spec::ExtensionName;
 use crate::experiment::{JobRecord, Plan};
 use crate::io::write_atomic;
+use crate::results::{Cell, PointSummary, Stat, Tabular, exposure_rms_nm, summarise};
 use polars::prelude::*;
 use std::path::Path;
 
-/// Mean, sample standard deviation and 95 % CI half-width (Student t) of a sample.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Stat {
-    pub mean: f64,
-    pub std: f64,
-    pub ci95: f64,
-    pub n: usize,
-}
-
-/// Two-sided 97.5 % Student-t quantile for `dof` degrees of freedom.
-pub fn t975(dof: usize) -> f64 {
-    const T: [f64; 30] = [
-        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
-        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
-        2.052, 2.048, 2.045, 2.042,
-    ];
-    if dof == 0 {
-        f64::NAN
-    } else if dof <= 30 {
-        T[dof - 1]
-    } else {
-        1.96
-    }
-}
-
-impl Stat {
-    pub fn of(values: &[f64]) -> Self {
-        let n = values.len();
-        let mean = values.iter().sum::<f64>() / n.max(1) as f64;
-        let std = if n > 1 {
-            (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
-        } else {
-            0.0
-        };
-        let ci95 = if n > 1 {
-            t975(n - 1) * std / (n as f64).sqrt()
-        } else {
-            0.0
-        };
-        Self { mean, std, ci95, n }
-    }
-    pub fn lo(&self) -> f64 {
-        self.mean - self.ci95
-    }
-    pub fn hi(&self) -> f64 {
-        self.mean + self.ci95
-    }
-}
-
-/// One sweep point aggregated over its seeds.
-#[derive(Debug, Clone)]
-pub struct PointSummary {
-    pub experiment: String,
-    pub point: usize,
-    pub case: String,
-    pub label: String,
-    pub first: JobRecord,
-    pub long_strehl: Stat,
-    pub marechal: Stat,
-    pub residual_rms_nm: Stat,
-    pub eta: Option<f64>,
-    pub eta_loop: Option<Stat>,
-    pub long_strehl_peak: Option<Stat>,
-}
-
-/// Mean residual rms (nm) over a job's exposure frames.
-pub fn exposure_rms_nm(r: &JobRecord) -> f64 {
-    let w = r.config.loop_.warmup_frames;
-    let v = &r.output.residual_rms_nm[w.min(r.output.residual_rms_nm.len())..];
-    (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
-}
-
-/// Aggregates records (already in (point, seed) order) per point.
-pub fn summarise(records: &[JobRecord]) -> Vec<PointSummary> {
-    let mut out: Vec<PointSummary> = Vec::new();
-    let mut start = 0;
-    while start < records.len() {
-        let p = records[start].point;
-        let end = start + records[start..].iter().take_while(|r| r.point == p).count();
-        let g = &records[start..end];
-        let col = |f: &dyn Fn(&JobRecord) -> f64| Stat::of(&g.iter().map(f).collect::<Vec<_>>());
-        let peaks: Vec<f64> = g.iter().filter_map(|r| r.output.long_strehl_peak).collect();
-        let loops: Vec<f64> = g.iter().filter_map(|r| r.eta_loop).collect();
-        out.push(PointSummary {
-            experiment: g[0].experiment.clone(),
-            point: p,
-            case: g[0].case.clone(),
-            label: g[0].label.clone(),
-            first: g[0].clone(),
-            long_strehl: col(&|r| r.output.long_strehl),
-            marechal: col(&|r| r.output.marechal),
-            residual_rms_nm: col(&|r| exposure_rms_nm(r)),
-            eta: g[0].eta,
-            eta_loop: (!loops.is_empty()).then(|| Stat::of(&loops)),
-            long_strehl_peak: (!peaks.is_empty()).then(|| Stat::of(&peaks)),
-        });
-        start = end;
-    }
-    out
+/// Where a table came from, as the caller knows it (the tables stage runs no programs).
+#[derive(Debug, Clone, Default)]
+pub struct Provenance {
+    /// Commit of the working tree (`unknown` outside a checkout).
+    pub git_commit: String,
 }
 
 fn config_columns<'a>(rows: impl Iterator<Item = &'a JobRecord> + Clone) -> Vec<Column> {
@@ -124,18 +31,12 @@ fn config_columns<'a>(rows: impl Iterator<Item = &'a JobRecord> + Clone) -> Vec<
         ),
         Column::new(
             "extension".into(),
-            r(|j| format!("{:?}", j.config.reconstructor.extension).to_lowercase()),
+            r(|j| j.config.reconstructor.extension.name().to_string()),
         ),
         Column::new(
             "iterations".into(),
             rows.clone()
-                .map(|j| {
-                    if j.config.reconstructor.extension == ExtensionName::Gerchberg {
-                        j.config.reconstructor.iterations as u32
-                    } else {
-                        0
-                    }
-                })
+                .map(|j| j.config.reconstructor.extension.iterations() as u32)
                 .collect::<Vec<u32>>(),
         ),
         Column::new(
@@ -331,22 +232,12 @@ pub fn read_parquet(path: &Path) -> anyhow::Result<DataFrame> {
     Ok(ParquetReader::new(std::fs::File::open(path)?).finish()?)
 }
 
-/// Git commit of the working tree, if any.
-pub fn git_commit() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "--short=12", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
-}
-
 /// Writes the per-job and per-point tables and the provenance file of one experiment.
 pub fn write_experiment_tables(
     plan: &Plan,
     records: &[JobRecord],
     out_dir: &Path,
+    provenance: &Provenance,
 ) -> anyhow::Result<Vec<PointSummary>> {
     let dir = out_dir.join("tables");
     let summary = summarise(records);
@@ -361,7 +252,7 @@ pub fn write_experiment_tables(
         file = plan.file,
         ver = env!("CARGO_PKG_VERSION"),
         model = MODEL_VERSION,
-        git = git_commit(),
+        git = provenance.git_commit,
         seeds = plan.seeds,
     );
     for p in &plan.points {
@@ -380,58 +271,50 @@ pub fn write_experiment_tables(
     Ok(summary)
 }
 
-/// `bench.csv`: `n_lenslets, reconstructor, iterations, precision, us_per_frame` (+ shape columns).
-pub fn bench_frame(rows: &[crate::bench::BenchRow]) -> PolarsResult<DataFrame> {
-    DataFrame::new_infer_height(vec![
-        Column::new(
-            "n_lenslets".into(),
-            rows.iter()
-                .map(|r| r.n_lenslets as u32)
-                .collect::<Vec<u32>>(),
-        ),
-        Column::new(
-            "reconstructor".into(),
-            rows.iter()
-                .map(|r| r.reconstructor.as_str())
-                .collect::<Vec<_>>(),
-        ),
-        Column::new(
-            "iterations".into(),
-            rows.iter()
-                .map(|r| r.iterations as u32)
-                .collect::<Vec<u32>>(),
-        ),
-        Column::new(
-            "precision".into(),
-            rows.iter()
-                .map(|r| r.precision.as_str())
-                .collect::<Vec<_>>(),
-        ),
-        Column::new(
-            "us_per_frame".into(),
-            rows.iter().map(|r| r.us_per_frame).collect::<Vec<f64>>(),
-        ),
-        Column::new(
-            "iterate".into(),
-            rows.iter().map(|r| r.iterate.as_str()).collect::<Vec<_>>(),
-        ),
-        Column::new(
-            "window".into(),
-            rows.iter().map(|r| r.window as u32).collect::<Vec<u32>>(),
-        ),
-        Column::new(
-            "n_modes".into(),
-            rows.iter().map(|r| r.n_modes as u32).collect::<Vec<u32>>(),
-        ),
-        Column::new(
-            "n_slopes".into(),
-            rows.iter().map(|r| r.n_slopes as u32).collect::<Vec<u32>>(),
-        ),
-        Column::new(
-            "exact_matrix".into(),
-            rows.iter().map(|r| r.exact_matrix).collect::<Vec<bool>>(),
-        ),
-    ])
+/// A table of any [`Tabular`] rows, one column per field.
+pub fn frame_of<T: Tabular>(rows: &[T]) -> PolarsResult<DataFrame> {
+    let cells: Vec<Vec<Cell>> = rows.iter().map(|r| r.cells()).collect();
+    let columns = T::COLUMNS
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let name: PlSmallStr = (*name).into();
+            let col = cells.iter().map(|r| &r[i]);
+            match cells.first().map(|r| &r[i]) {
+                Some(Cell::U(_)) => Column::new(
+                    name,
+                    col.map(|c| match c {
+                        Cell::U(v) => *v,
+                        _ => 0,
+                    })
+                    .collect::<Vec<u64>>(),
+                ),
+                Some(Cell::F(_) | Cell::OptF(_)) => Column::new(
+                    name,
+                    col.map(|c| match c {
+                        Cell::F(v) => Some(*v),
+                        Cell::OptF(v) => *v,
+                        _ => None,
+                    })
+                    .collect::<Vec<Option<f64>>>(),
+                ),
+                Some(Cell::B(_)) => Column::new(
+                    name,
+                    col.map(|c| matches!(c, Cell::B(true)))
+                        .collect::<Vec<bool>>(),
+                ),
+                _ => Column::new(
+                    name,
+                    col.map(|c| match c {
+                        Cell::S(v) => v.clone(),
+                        _ => String::new(),
+                    })
+                    .collect::<Vec<String>>(),
+                ),
+            }
+        })
+        .collect();
+    DataFrame::new_infer_height(columns)
 }
 
 /// A table of string columns (for small hand-made tables such as Table 1 and paper_numbers).

@@ -3,7 +3,15 @@
 //! `(j_r − j_l)·d/P` span to one pitch `d`. For a fully illuminated lenslet this is the difference
 //! over `d − d/P` that the Rigaut filter models (paper §2).
 
+use super::lenslets::LensletGeometry;
+use super::{Slopes, WaveFrontSensor};
+use crate::random::SimRng;
+use crate::reconstruct::model::{ForwardModel, ShackHartmannModel};
 use ndarray::Array2;
+use rand::Rng;
+use rand_distr::StandardNormal;
+use std::f64::consts::PI;
+use std::sync::Arc;
 
 /// Slopes (radians of phase difference across `d`) of `phase_rad` sampled `p` pixels per lenslet on
 /// an `nL·p` square grid, with pupil transmission `pupil` (> 0 = illuminated). Lenslets with no row
@@ -51,4 +59,61 @@ pub fn geometric_slopes(
         }
     }
     (sx, sy)
+}
+
+/// The geometric SH as a loop sensor: noise-free slopes of the OPD at the WFS wavelength, plus
+/// optional white slope noise of `noise_rad` rms on every slope (drawn for all `nL²` lenslets,
+/// x then y, so the stream does not depend on the valid set).
+pub struct GeometricSh {
+    geometry: LensletGeometry,
+    pupil: Array2<f64>,
+    wavelength_m: f64,
+    noise_rad: f64,
+    phase_rad: Array2<f64>,
+}
+
+impl GeometricSh {
+    pub fn new(
+        pupil: &Array2<f64>,
+        geometry: &LensletGeometry,
+        wavelength_m: f64,
+        noise_rad: f64,
+    ) -> Self {
+        Self {
+            geometry: geometry.clone(),
+            pupil: pupil.clone(),
+            wavelength_m,
+            noise_rad,
+            phase_rad: Array2::zeros(pupil.dim()),
+        }
+    }
+}
+
+impl WaveFrontSensor for GeometricSh {
+    fn geometry(&self) -> &LensletGeometry {
+        &self.geometry
+    }
+
+    fn forward_model(&self) -> Arc<dyn ForwardModel> {
+        Arc::new(ShackHartmannModel {
+            samples_per_lenslet: self.geometry.samples_per_lenslet,
+        })
+    }
+
+    fn slope_noise_var_rad2(&self) -> f64 {
+        0.0
+    }
+
+    fn measure(&mut self, opd_m: &Array2<f64>, rng: &mut SimRng, slopes: &mut Slopes) {
+        let k = 2.0 * PI / self.wavelength_m;
+        self.phase_rad.zip_mut_with(opd_m, |p, o| *p = o * k);
+        let (sx, sy) = geometric_slopes(&self.phase_rad, &self.pupil, self.geometry.n_lenslets);
+        slopes.x.assign(&sx);
+        slopes.y.assign(&sy);
+        if self.noise_rad > 0.0 {
+            for v in slopes.x.iter_mut().chain(slopes.y.iter_mut()) {
+                *v += self.noise_rad * rng.sample::<f64, _>(StandardNormal);
+            }
+        }
+    }
 }

@@ -2,7 +2,7 @@
 //! Rerun recordings, parquet tables, bad experiment files, and the SPHERE-like closed loop.
 
 use fourier_ao::experiment::{Plan, RunOptions, run_plan};
-use fourier_ao::tables::{read_parquet, write_experiment_tables};
+use fourier_ao::tables::{Provenance, read_parquet, write_experiment_tables};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -22,8 +22,10 @@ const SMALL: &str = r#"
 name = "small"
 seeds = 3
 
-[system]
+[telescope]
 diameter_m = 2.4
+
+[wfs]
 n_lenslets = 12
 
 [loop]
@@ -37,7 +39,7 @@ psf = true
 eta = true
 
 [sweep]
-"reconstructor.iterations" = [0, 2]
+"reconstructor.extension.iterations" = [0, 2]
 "reconstructor.periodic" = [true, false]
 "#;
 
@@ -65,7 +67,7 @@ fn one_and_two_threads_and_the_cache_give_identical_tables() {
     for threads in [1, 2] {
         let out = tmpdir(&format!("threads{threads}"));
         let records = run_plan(&plan, &opts(&out, threads, false)).unwrap();
-        write_experiment_tables(&plan, &records, &out).unwrap();
+        write_experiment_tables(&plan, &records, &out, &Provenance::default()).unwrap();
         frames.push((
             table_without_wall(&out, "small"),
             std::fs::read(out.join("tables/small_summary.csv")).unwrap(),
@@ -86,7 +88,7 @@ fn one_and_two_threads_and_the_cache_give_identical_tables() {
         std::process::id()
     ));
     let records = run_plan(&plan, &opts(&out, 2, false)).unwrap();
-    write_experiment_tables(&plan, &records, &out).unwrap();
+    write_experiment_tables(&plan, &records, &out, &Provenance::default()).unwrap();
     assert!(
         table_without_wall(&out, "small").equals_missing(&frames[1].0),
         "per-job tables from the cache differ from the fresh run"
@@ -103,7 +105,7 @@ fn parquet_tables_read_back_with_expected_columns() {
     let out = tmpdir("parquet");
     let plan = Plan::from_toml(SMALL, "small.toml", false, Some(2)).unwrap();
     let records = run_plan(&plan, &opts(&out, 2, false)).unwrap();
-    write_experiment_tables(&plan, &records, &out).unwrap();
+    write_experiment_tables(&plan, &records, &out, &Provenance::default()).unwrap();
     let runs = read_parquet(&out.join("tables/small.parquet")).unwrap();
     assert_eq!(runs.height(), 4 * 2, "4 sweep points × 2 seeds");
     for c in [
@@ -343,22 +345,22 @@ fn bad_experiment_files_exit_2_naming_file_line_and_field() {
             &["r0.toml:4", "atmosphere.r0_m"],
         ),
         (
-            "name = \"x\"\n[system]\nn_lenslets = 13\n[reconstructor]\nwindow = 3\n",
+            "name = \"x\"\n[wfs]\nn_lenslets = 13\n[reconstructor]\nwindow = 3\n",
             "nope.toml",
             &["nope.toml", "reconstructor.window"],
         ),
         (
-            "name = \"x\"\n[system]\nn_lenslets = 13\n[sweep]\n\"reconstructor.window\" = [2, 3]\n",
+            "name = \"x\"\n[wfs]\nn_lenslets = 13\n[sweep]\n\"reconstructor.window\" = [2, 3]\n",
             "sweepodd.toml",
             &["sweepodd.toml:5", "reconstructor.window", "odd"],
         ),
         (
-            "name = \"x\"\n[reconstructor]\niterations = -1\n",
+            "name = \"x\"\n[reconstructor]\nextension = { method = \"gerchberg\", iterations = -1 }\n",
             "neg.toml",
             &["neg.toml", "line 3", "iterations"],
         ),
         (
-            "name = \"x\"\n[sweep]\n\"reconstructor.itrations\" = [1]\n",
+            "name = \"x\"\n[sweep]\n\"reconstructor.extension.itrations\" = [1]\n",
             "sweepkey.toml",
             &["sweepkey.toml:3", "itrations"],
         ),
@@ -391,28 +393,67 @@ fn bad_experiment_files_exit_2_naming_file_line_and_field() {
     );
 }
 
+/// The SPHERE-like closed loop of Fig. 10 (40×40, diffractive SH with noise, Gerchberg 2
+/// iterations), all its seeds, against the committed full-scale reference and its tolerance
+/// (3 standard errors of the seed spread).
 #[test]
-fn sphere_like_closed_loop_reaches_90_percent_in_k() {
-    let text = std::fs::read_to_string(
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("experiments/sphere-closed-loop.toml"),
-    )
-    .unwrap();
-    let plan =
-        Plan::from_toml(&text, "experiments/sphere-closed-loop.toml", false, Some(1)).unwrap();
+fn sphere_like_closed_loop_matches_its_reference() {
+    let fig = fourier_ao::figures::find("fig-cl-psf").unwrap();
+    let mut plan = Plan::from_toml(fig.text, fig.file, false, None).unwrap();
+    plan.points.retain(|p| p.case == "gerchberg 2");
+    plan.points[0].index = 0;
     let out = tmpdir("sphere");
     let records = run_plan(&plan, &opts(&out, 2, false)).unwrap();
-    let sr = records[0].output.long_strehl;
-    println!("SPHERE-like closed loop, Gerchberg 2 it, window 6: K Strehl {sr:.4}");
-    assert!(sr > 0.90, "K Strehl {sr}");
+    let summary = fourier_ao::results::summarise(&records);
+    let refs = fourier_ao::reference::from_csv(
+        &std::fs::read_to_string(
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("results/reference/reference.csv"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let cmp: Vec<_> = fourier_ao::reference::compare(&refs, &summary)
+        .into_iter()
+        .filter(|c| c.row.label == summary[0].label)
+        .collect();
+    assert_eq!(cmp.len(), 1, "one reference row: {cmp:?}");
+    println!(
+        "SPHERE-like closed loop, Gerchberg 2 it: K Strehl {:?} (reference {:.4} ± {:.4})",
+        cmp[0].now, cmp[0].row.reference, cmp[0].row.tolerance
+    );
+    assert!(cmp[0].pass(), "{cmp:?}");
 }
 
+/// Every experiment file of the repository parses and validates.
+#[test]
+fn every_experiment_file_is_valid() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("experiments");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap().flatten() {
+        let path = e.path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let name = path.display().to_string();
+        if name.ends_with("fig-ops.toml") {
+            fourier_ao::bench::OpsSpec::from_toml(&text, &name, false).unwrap();
+        } else {
+            Plan::from_toml(&text, &name, false, None).unwrap_or_else(|e| panic!("{e}"));
+        }
+        n += 1;
+    }
+    assert!(n >= 11, "{n} experiment files");
+}
+
+/// The MVM behind the loop's reconstructor interface (its level is guarded by the fast
+/// regression set, case "cl mvm"): it beats the unextended Fourier reconstructor.
 #[test]
 fn a_dense_mvm_can_replace_the_fourier_reconstructor_in_the_loop() {
     let text = r#"
 name = "mvm-loop"
 seeds = 2
-[system]
+[telescope]
 diameter_m = 4.0
+
+[wfs]
 n_lenslets = 20
 [loop]
 mode = "closed"
@@ -430,15 +471,10 @@ set = { "reconstructor.extension" = "none", "reconstructor.window" = 0 }
     let plan = Plan::from_toml(text, "mvm-loop.toml", false, None).unwrap();
     let out = tmpdir("mvm");
     let records = run_plan(&plan, &opts(&out, 2, false)).unwrap();
-    let s = fourier_ao::tables::summarise(&records);
+    let s = fourier_ao::results::summarise(&records);
     println!(
         "closed loop 20×20: MVM {:.4}, Fourier without extension {:.4}",
         s[0].long_strehl.mean, s[1].long_strehl.mean
-    );
-    assert!(
-        s[0].long_strehl.mean > 0.8,
-        "MVM closed loop Strehl {}",
-        s[0].long_strehl.mean
     );
     assert!(
         s[0].long_strehl.mean > s[1].long_strehl.mean,

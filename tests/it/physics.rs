@@ -9,9 +9,8 @@ use fourier_ao::atmosphere::{
 use fourier_ao::metrics::PsdEstimator;
 use fourier_ao::optics::circular_pupil;
 use fourier_ao::optics::photometry::{band_by_name, photons_per_frame};
-use fourier_ao::reconstruct::grid::valid_from_pupil;
 use fourier_ao::science::ScienceCamera;
-use fourier_ao::wfs::{DiffractiveSh, ShSettings};
+use fourier_ao::wfs::{DiffractiveSh, LensletGeometry, ShSettings};
 use ndarray::Array2;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -196,7 +195,7 @@ fn magnitude_8_gives_226_photons_per_lenslet() {
 fn sh_case(noise: bool) -> (Array2<f64>, DiffractiveSh) {
     let (nl, p) = (10, 6);
     let pupil = circular_pupil(nl * p, 0.0);
-    let valid = valid_from_pupil(&pupil, nl, 0.5);
+    let lenslets = LensletGeometry::new(&pupil, nl, 0.5).unwrap();
     let settings = ShSettings {
         detector_pixels: 6,
         photons_per_lenslet: 226.0,
@@ -206,14 +205,14 @@ fn sh_case(noise: bool) -> (Array2<f64>, DiffractiveSh) {
     };
     (
         pupil.clone(),
-        DiffractiveSh::new(&pupil, &valid, nl, settings),
+        DiffractiveSh::new(&pupil, &lenslets, settings).unwrap(),
     )
 }
 
 #[test]
 fn shack_hartmann_flat_tilt_and_noise() {
     let (_, sh) = sh_case(false);
-    let npx = sh.pupil_px;
+    let npx = sh.pupil_px();
     let mut rng = ChaCha8Rng::seed_from_u64(12);
     let mut s = sh.make_scratch();
     let (mut sx, mut sy) = (Array2::zeros((10, 10)), Array2::zeros((10, 10)));
@@ -230,7 +229,7 @@ fn shack_hartmann_flat_tilt_and_noise() {
     );
     println!(
         "optical gain: {:.4} rad per pixel (π = {:.4})",
-        sh.rad_per_px,
+        sh.rad_per_px(),
         std::f64::consts::PI
     );
     for a in [-1.0, -0.5, -0.25, 0.25, 0.5, 1.0] {
@@ -273,6 +272,27 @@ fn shack_hartmann_flat_tilt_and_noise() {
     assert!(
         (measured / analytic - 1.0).abs() < 0.2,
         "measured {measured} vs analytic {analytic}"
+    );
+}
+
+/// The SH's buffers carry nothing between frames: a noise-free measurement after a frame of junk
+/// equals the one with fresh buffers, bit for bit.
+#[test]
+fn a_reused_sh_scratch_gives_the_fresh_result() {
+    let (_, sh) = sh_case(false);
+    let npx = sh.pupil_px();
+    let mut rng = ChaCha8Rng::seed_from_u64(14);
+    let junk = Array2::from_shape_fn((npx, npx), |_| rng.random_range(-20.0..20.0));
+    let phase = Array2::from_shape_fn((npx, npx), |(i, j)| 0.01 * (i * j) as f64);
+    let mut s = sh.make_scratch();
+    let (mut ax, mut ay) = (Array2::zeros((10, 10)), Array2::zeros((10, 10)));
+    let (mut bx, mut by) = (ax.clone(), ay.clone());
+    sh.measure(&junk, &mut rng, &mut s, &mut ax, &mut ay);
+    sh.measure(&phase, &mut rng, &mut s, &mut ax, &mut ay);
+    sh.measure(&phase, &mut rng, &mut sh.make_scratch(), &mut bx, &mut by);
+    assert!(
+        ax == bx && ay == by,
+        "a reused SH scratch changed the slopes"
     );
 }
 

@@ -5,26 +5,55 @@ use crate::common::{load_npy, masked_residual_var};
 use fourier_ao::atmosphere::PhaseScreen;
 use fourier_ao::fft::{Fft2, signed_index};
 use fourier_ao::optics::circular_pupil;
-use fourier_ao::reconstruct::extension::{self, periodic_condition};
-use fourier_ao::reconstruct::filters::{ForwardModel, sinc};
-use fourier_ao::reconstruct::grid::valid_from_pupil;
+use fourier_ao::reconstruct::extension::periodic_condition;
+use fourier_ao::reconstruct::gerchberg::{self, GerchbergIterate};
+use fourier_ao::reconstruct::model::{SampledModel, sinc};
 use fourier_ao::reconstruct::mvm::{MvmReconstructor, PhasePoints};
 use fourier_ao::reconstruct::noise::{noise_propagation_exact, noise_propagation_monte_carlo};
 use fourier_ao::reconstruct::*;
 use fourier_ao::wfs::geometric_slopes;
+use fourier_ao::wfs::valid_from_pupil;
 use ndarray::Array2;
 use num_complex::Complex64;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rustfft::FftPlanner;
 use std::f64::consts::PI;
+use std::sync::Arc;
 
-fn config(extension: Extension, periodic: bool, filter: FilterKind) -> FourierConfig {
+/// Pupil samples per lenslet of these tests (the SH model's `d − d/P`).
+const P: usize = 6;
+
+/// The forward model a filter assumes for a Shack–Hartmann of `P` samples per lenslet.
+fn model(kind: FilterKind) -> Arc<dyn ForwardModel> {
+    kind.model(Arc::new(ShackHartmannModel {
+        samples_per_lenslet: P,
+    }))
+}
+
+fn config(extension: Extension, periodic: bool) -> FourierConfig {
     FourierConfig {
-        filter,
         extension,
         periodic,
         ..FourierConfig::default()
+    }
+}
+
+/// A reconstructor of `kind`'s model on `grid` and `valid`.
+fn recon(
+    grid: &ReconGrid,
+    valid: &Array2<bool>,
+    kind: FilterKind,
+    config: &FourierConfig,
+) -> FourierReconstructor {
+    FourierReconstructor::new(grid, valid, model(kind).as_ref(), config).unwrap()
+}
+
+/// Gerchberg with the reference (complex) iterate.
+fn gerch(iterations: usize) -> Extension {
+    Extension::Gerchberg {
+        iterations,
+        iterate: GerchbergIterate::Complex,
     }
 }
 
@@ -63,7 +92,7 @@ fn eval_modes(modes: &[(i64, i64, f64, f64)], n: usize, x: f64, y: f64) -> f64 {
 /// Slopes of a grid phase through a forward model: `Re(IDFT(G·DFT(φ)))`.
 fn model_slopes(kind: FilterKind, grid: &ReconGrid, phase: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let n = grid.n();
-    let g = ForwardModel::new(kind, grid);
+    let g = SampledModel::new(model(kind).as_ref(), grid);
     let fft = Fft2::new(n, &mut FftPlanner::new());
     let mut s = fft.make_scratch();
     let mut f: Vec<Complex64> = phase.iter().map(|&v| Complex64::new(v, 0.0)).collect();
@@ -90,7 +119,7 @@ fn model_slopes(kind: FilterKind, grid: &ReconGrid, phase: &[f64]) -> (Vec<f64>,
 fn hudgin_modified_hudgin_and_fried_match_their_operators() {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let n = 16;
-    let grid = ReconGrid::new(n, 0, 0.2, 6).unwrap();
+    let grid = ReconGrid::new(n, 0, 0.2).unwrap();
     let modes = random_modes(n, 12, false, &mut rng);
     let phi = |x: f64, y: f64| eval_modes(&modes, n, x, y);
     let phase: Vec<f64> = (0..n * n)
@@ -131,7 +160,7 @@ fn rigaut_model_matches_geometric_sh_within_the_sinc_gap() {
     // averages P pixel rows where the model has the continuous average sinc(d f): their ratio
     // P-average/sinc is the only difference, largest at the band edge.
     let (nl, p, d) = (16usize, 6usize, 0.2);
-    let grid = ReconGrid::new(nl, 0, d, p).unwrap();
+    let grid = ReconGrid::new(nl, 0, d).unwrap();
     let pupil = Array2::from_elem((nl * p, nl * p), 1.0);
     let p_avg = |f: f64| {
         if f == 0.0 {
@@ -194,7 +223,7 @@ fn rigaut_model_matches_geometric_sh_within_the_sinc_gap() {
 fn least_squares_inverts_its_own_model_on_a_periodic_square() {
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     let n = 20;
-    let grid = ReconGrid::new(n, 0, 0.2, 6).unwrap();
+    let grid = ReconGrid::new(n, 0, 0.2).unwrap();
     let all = Array2::from_elem((n, n), true);
     for kind in [
         FilterKind::Hudgin,
@@ -211,8 +240,7 @@ fn least_squares_inverts_its_own_model_on_a_periodic_square() {
             .collect();
         remove_unseen(&mut phase, n, kind);
         let (sx, sy) = model_slopes(kind, &grid, &phase);
-        let r =
-            FourierReconstructor::new(&grid, &all, &config(Extension::None, false, kind)).unwrap();
+        let r = recon(&grid, &all, kind, &config(Extension::None, false));
         let mut s = r.make_scratch();
         r.reconstruct(&sx, &sy, &mut s);
         let mut out = vec![0.0; n * n];
@@ -255,7 +283,7 @@ fn extensions_keep_measured_slopes_and_close_rows_and_columns() {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let (nl, w) = (20, 3);
     let (_, valid) = pupil_case(nl);
-    let grid = ReconGrid::new(nl, w, 0.2, 6).unwrap();
+    let grid = ReconGrid::new(nl, w, 0.2).unwrap();
     let n = grid.n();
     let sx: Vec<f64> = (0..nl * nl).map(|_| rng.random_range(-1.0..1.0)).collect();
     let sy: Vec<f64> = (0..nl * nl).map(|_| rng.random_range(-1.0..1.0)).collect();
@@ -263,16 +291,11 @@ fn extensions_keep_measured_slopes_and_close_rows_and_columns() {
         Extension::None,
         Extension::Hudgin,
         Extension::Edge,
-        Extension::Gerchberg { iterations: 4 },
+        gerch(4),
     ];
     for ext in exts {
         for periodic in [false, true] {
-            let r = FourierReconstructor::new(
-                &grid,
-                &valid,
-                &config(ext, periodic, FilterKind::Rigaut),
-            )
-            .unwrap();
+            let r = recon(&grid, &valid, FilterKind::Rigaut, &config(ext, periodic));
             let mut s = r.make_scratch();
             r.extend(&sx, &sy, &mut s);
             for m in 0..nl {
@@ -312,7 +335,7 @@ fn gerchberg_in_pupil_mismatch_falls_with_iterations() {
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     let (nl, w) = (20, 3);
     let (_, valid) = pupil_case(nl);
-    let grid = ReconGrid::new(nl, w, 0.2, 6).unwrap();
+    let grid = ReconGrid::new(nl, w, 0.2).unwrap();
     let n = grid.n();
     let modes = random_modes(n, 25, false, &mut rng);
     let phase: Vec<f64> = (0..n * n)
@@ -328,16 +351,7 @@ fn gerchberg_in_pupil_mismatch_falls_with_iterations() {
     let mut last = f64::INFINITY;
     let mut history = Vec::new();
     for it in 0..=8 {
-        let r = FourierReconstructor::new(
-            &grid,
-            &valid,
-            &config(
-                Extension::Gerchberg { iterations: it },
-                false,
-                FilterKind::Rigaut,
-            ),
-        )
-        .unwrap();
+        let r = recon(&grid, &valid, FilterKind::Rigaut, &config(gerch(it), false));
         let mut s = r.make_scratch();
         r.extend(&sx, &sy, &mut s);
         // Project the extended slopes on the model's range and measure the in-pupil misfit.
@@ -363,7 +377,7 @@ fn gerchberg_in_pupil_mismatch_falls_with_iterations() {
 /// Least-squares phase on the grid from extended `N × N` slopes (Rigaut, no extension).
 fn least_squares_grid_phase(grid: &ReconGrid, sx: &[f64], sy: &[f64]) -> Vec<f64> {
     let n = grid.n();
-    let g = ForwardModel::new(FilterKind::Rigaut, grid);
+    let g = SampledModel::new(model(FilterKind::Rigaut).as_ref(), grid);
     let fft = Fft2::new(n, &mut FftPlanner::new());
     let mut s = fft.make_scratch();
     let mut a: Vec<Complex64> = sx.iter().map(|&v| Complex64::new(v, 0.0)).collect();
@@ -463,31 +477,29 @@ fn matches_the_independent_20x20_test_vectors() {
         ),
         (
             "phase_gerchberg_w3_periodic_it2",
-            Extension::Gerchberg { iterations: 2 },
+            gerch(2),
             3,
             true,
             1.3134496234234103,
         ),
         (
             "phase_gerchberg_w6_periodic_it6",
-            Extension::Gerchberg { iterations: 6 },
+            gerch(6),
             6,
             true,
             0.6595288402136115,
         ),
         (
             "phase_gerchberg_w6_noperiodic_it6",
-            Extension::Gerchberg { iterations: 6 },
+            gerch(6),
             6,
             false,
             0.9113058490912416,
         ),
     ];
     for (file, ext, w, periodic, their_var) in cases {
-        let grid = ReconGrid::new(20, w, 0.2, 6).unwrap();
-        let r =
-            FourierReconstructor::new(&grid, &valid, &config(ext, periodic, FilterKind::Rigaut))
-                .unwrap();
+        let grid = ReconGrid::new(20, w, 0.2).unwrap();
+        let r = recon(&grid, &valid, FilterKind::Rigaut, &config(ext, periodic));
         let ours = r.reconstruct_pupil(&sx, &sy);
         let theirs = load_npy(&format!("{dir}/{file}.npy"));
         let diff = masked_residual_var(&ours, &theirs, &pupil).sqrt();
@@ -522,10 +534,8 @@ fn von_karman_residuals_order_the_extensions() {
         .map(|s| geometric_slopes(s, &pupil, nl))
         .collect();
     let residual = |ext: Extension, w: usize, periodic: bool| -> f64 {
-        let grid = ReconGrid::new(nl, w, d, p).unwrap();
-        let r =
-            FourierReconstructor::new(&grid, &valid, &config(ext, periodic, FilterKind::Rigaut))
-                .unwrap();
+        let grid = ReconGrid::new(nl, w, d).unwrap();
+        let r = recon(&grid, &valid, FilterKind::Rigaut, &config(ext, periodic));
         screens
             .iter()
             .zip(&slopes)
@@ -541,7 +551,7 @@ fn von_karman_residuals_order_the_extensions() {
         "case", "w3 per", "w3 noper", "w6 per", "w6 noper"
     );
     for it in 0..=10 {
-        let e = Extension::Gerchberg { iterations: it };
+        let e = gerch(it);
         println!(
             "{:>10} {:>9.4} {:>9.4} {:>9.4} {:>9.4}",
             format!("gerch {it}"),
@@ -562,7 +572,7 @@ fn von_karman_residuals_order_the_extensions() {
         );
     }
     for w in [3, 6] {
-        let g10 = residual(Extension::Gerchberg { iterations: 10 }, w, true);
+        let g10 = residual(gerch(10), w, true);
         let hud = residual(Extension::Hudgin, w, true);
         let zero = residual(Extension::None, w, false);
         assert!(
@@ -573,9 +583,7 @@ fn von_karman_residuals_order_the_extensions() {
             hud < 0.2 * zero,
             "window {w}: Hudgin {hud} not far below zero padding {zero}"
         );
-        let g: Vec<f64> = (0..=3)
-            .map(|it| residual(Extension::Gerchberg { iterations: it }, w, true))
-            .collect();
+        let g: Vec<f64> = (0..=3).map(|it| residual(gerch(it), w, true)).collect();
         assert!(
             g[1] < g[0] && g[2] < g[1],
             "window {w}: Gerchberg residual does not fall: {g:?}"
@@ -587,16 +595,14 @@ fn von_karman_residuals_order_the_extensions() {
 fn noise_propagation_exact_matches_monte_carlo() {
     let (nl, w) = (20, 3);
     let (_, valid) = pupil_case(nl);
-    let grid = ReconGrid::new(nl, w, 0.2, 6).unwrap();
+    let grid = ReconGrid::new(nl, w, 0.2).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(6);
     for (ext, periodic) in [
         (Extension::Hudgin, true),
-        (Extension::Gerchberg { iterations: 3 }, true),
-        (Extension::Gerchberg { iterations: 3 }, false),
+        (gerch(3), true),
+        (gerch(3), false),
     ] {
-        let r =
-            FourierReconstructor::new(&grid, &valid, &config(ext, periodic, FilterKind::Rigaut))
-                .unwrap();
+        let r = recon(&grid, &valid, FilterKind::Rigaut, &config(ext, periodic));
         let exact = noise_propagation_exact(&r);
         let mc = noise_propagation_monte_carlo(&r, 400, &mut rng);
         println!("η {ext:?} periodic={periodic}: exact {exact:.4}, Monte Carlo {mc:.4}");
@@ -611,12 +617,18 @@ fn noise_propagation_exact_matches_monte_carlo() {
 fn mvm_agrees_with_fourier_least_squares_on_a_periodic_square() {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let n = 12;
-    let grid = ReconGrid::new(n, 0, 0.2, 6).unwrap();
+    let grid = ReconGrid::new(n, 0, 0.2).unwrap();
     let all = Array2::from_elem((n, n), true);
     for kind in [FilterKind::Hudgin, FilterKind::Fried] {
-        let mvm = MvmReconstructor::new(kind, &grid, &all, PhasePoints::FullGrid, 1e-10).unwrap();
-        let fourier =
-            FourierReconstructor::new(&grid, &all, &config(Extension::None, false, kind)).unwrap();
+        let mvm = MvmReconstructor::new(
+            model(kind).as_ref(),
+            &grid,
+            &all,
+            PhasePoints::FullGrid,
+            1e-10,
+        )
+        .unwrap();
+        let fourier = recon(&grid, &all, kind, &config(Extension::None, false));
         let sx: Vec<f64> = (0..n * n).map(|_| rng.random_range(-1.0..1.0)).collect();
         let sy: Vec<f64> = (0..n * n).map(|_| rng.random_range(-1.0..1.0)).collect();
         let slopes =
@@ -666,17 +678,23 @@ fn periodic_condition_writes_only_the_last_column_and_row() {
 /// the phase (the accuracy cost of the real-time precision, reported by the bench).
 #[test]
 fn real_iterate_and_f32_track_the_reference_path() {
-    use fourier_ao::reconstruct::extension::GerchbergIterate;
     let (sx, sy, valid, pupil, truth) = test_vector_inputs();
-    let cfg = |ext, periodic, iterate| FourierConfig {
-        gerchberg_iterate: iterate,
-        ..config(ext, periodic, FilterKind::Rigaut)
+    let cfg = |ext: Extension, periodic, iterate| {
+        let extension = match ext {
+            Extension::Gerchberg { iterations, .. } => Extension::Gerchberg {
+                iterations,
+                iterate,
+            },
+            other => other,
+        };
+        config(extension, periodic)
     };
+    let rigaut = model(FilterKind::Rigaut);
     for (w, it, periodic) in [(3, 2, true), (6, 6, true), (6, 6, false)] {
-        let grid = ReconGrid::new(20, w, 0.2, 6).unwrap();
-        let ext = Extension::Gerchberg { iterations: it };
+        let grid = ReconGrid::new(20, w, 0.2).unwrap();
+        let ext = gerch(it);
         let run = |iterate| {
-            FourierReconstructor::new(&grid, &valid, &cfg(ext, periodic, iterate))
+            FourierReconstructor::new(&grid, &valid, rigaut.as_ref(), &cfg(ext, periodic, iterate))
                 .unwrap()
                 .reconstruct_pupil(&sx, &sy)
         };
@@ -697,30 +715,30 @@ fn real_iterate_and_f32_track_the_reference_path() {
         );
     }
     // One iteration: the two routines themselves (the reconstructor runs the packed one for both).
-    let grid = ReconGrid::new(20, 3, 0.2, 6).unwrap();
-    let plain = FourierReconstructor::new(
+    let grid = ReconGrid::new(20, 3, 0.2).unwrap();
+    let plain = recon(
         &grid,
         &valid,
+        FilterKind::Rigaut,
         &cfg(Extension::None, false, GerchbergIterate::Complex),
-    )
-    .unwrap();
+    );
     let mut s = plain.make_scratch();
     plain.extend(sx.as_slice().unwrap(), sy.as_slice().unwrap(), &mut s);
     let n = grid.n();
-    let mask = extension::MaskIndex::new(plain.mask());
-    let proj = extension::GerchbergProjector::new(&ForwardModel::new(FilterKind::Rigaut, &grid));
+    let mask = gerchberg::MaskIndex::new(plain.mask());
+    let proj = gerchberg::GerchbergProjector::new(&SampledModel::new(rigaut.as_ref(), &grid));
     let fft = Fft2::new(n, &mut FftPlanner::new());
-    let mut g = extension::GerchbergScratch::new(n);
+    let mut g = gerchberg::GerchbergScratch::new(n);
     let mut fs = fft.make_scratch();
-    let plan = extension::GerchbergPlan {
+    let plan = gerchberg::GerchbergPlan {
         mask: &mask,
         projector: &proj,
         fft: &fft,
     };
     let (mut cx, mut cy) = (s.sx.clone(), s.sy.clone());
-    extension::gerchberg_complex(&mut cx, &mut cy, 1, &plan, &mut g, &mut fs);
+    gerchberg::gerchberg_complex(&mut cx, &mut cy, 1, &plan, &mut g, &mut fs);
     let (mut rx, mut ry) = (s.sx.clone(), s.sy.clone());
-    extension::gerchberg_real(&mut rx, &mut ry, 1, &plan, &mut g, &mut fs);
+    gerchberg::gerchberg_real(&mut rx, &mut ry, 1, &plan, &mut g, &mut fs);
     let worst = (0..n * n)
         .map(|k| (cx[k] - rx[k]).abs().max((cy[k] - ry[k]).abs()))
         .fold(0.0, f64::max);
@@ -736,23 +754,15 @@ fn real_iterate_and_f32_track_the_reference_path() {
         (Extension::None, true, GerchbergIterate::Complex),
         (Extension::Hudgin, true, GerchbergIterate::Complex),
         (Extension::Edge, true, GerchbergIterate::Complex),
-        (
-            Extension::Gerchberg { iterations: 2 },
-            false,
-            GerchbergIterate::Complex,
-        ),
-        (
-            Extension::Gerchberg { iterations: 6 },
-            true,
-            GerchbergIterate::Real,
-        ),
+        (gerch(2), false, GerchbergIterate::Complex),
+        (gerch(6), true, GerchbergIterate::Real),
     ] {
-        let grid = ReconGrid::new(20, 3, 0.2, 6).unwrap();
+        let grid = ReconGrid::new(20, 3, 0.2).unwrap();
         let c = cfg(ext, periodic, iterate);
-        let p64 = FourierReconstructor::<f64>::new(&grid, &valid, &c)
+        let p64 = FourierReconstructor::<f64>::new(&grid, &valid, rigaut.as_ref(), &c)
             .unwrap()
             .reconstruct_pupil(&sx, &sy);
-        let p32 = FourierReconstructor::<f32>::new(&grid, &valid, &c)
+        let p32 = FourierReconstructor::<f32>::new(&grid, &valid, rigaut.as_ref(), &c)
             .unwrap()
             .reconstruct_pupil(&sx32, &sy32)
             .mapv(|v| v as f64);
@@ -785,5 +795,70 @@ fn transposed_transforms_match_the_plain_ones() {
     fft.inverse_transposed(&mut t, &mut back, &mut s);
     for k in 0..n * n {
         assert!((back[k] / (n * n) as f64 - x[k]).norm() < 1e-12);
+    }
+}
+
+/// Buffers carry nothing from one frame to the next: after a frame of junk, the same slopes give
+/// bit-for-bit the phase of fresh buffers — for every extension, both iterates, both loop stages
+/// (Fourier and MVM) behind the loop's `Reconstructor` interface (RustFFT's dirty-scratch check).
+#[test]
+fn a_reused_scratch_gives_the_fresh_result() {
+    use fourier_ao::reconstruct::mvm::MvmStage;
+    use fourier_ao::reconstruct::{FourierStage, Reconstructor};
+    let (sx, sy, valid, _, _) = test_vector_inputs();
+    let (sx, sy) = (sx.as_slice().unwrap(), sy.as_slice().unwrap());
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let mut junk = || -> Vec<f64> { (0..400).map(|_| rng.random_range(-5.0..5.0)).collect() };
+    let (jx, jy) = (junk(), junk());
+    let grid = ReconGrid::new(20, 3, 0.2).unwrap();
+    let side = 20 * P;
+    let real3 = Extension::Gerchberg {
+        iterations: 3,
+        iterate: GerchbergIterate::Real,
+    };
+    let mut stages: Vec<(String, Box<dyn Reconstructor>)> = Vec::new();
+    for ext in [
+        Extension::None,
+        Extension::Hudgin,
+        Extension::Edge,
+        gerch(3),
+        real3,
+    ] {
+        for periodic in [false, true] {
+            let r = recon(&grid, &valid, FilterKind::Rigaut, &config(ext, periodic));
+            stages.push((
+                format!("{ext:?} periodic={periodic}"),
+                Box::new(FourierStage::new(Arc::new(r))),
+            ));
+        }
+    }
+    let mvm = MvmReconstructor::new(
+        model(FilterKind::Rigaut).as_ref(),
+        &ReconGrid::new(20, 1, 0.2).unwrap(),
+        &valid,
+        PhasePoints::PupilCorners,
+        1e-3,
+    )
+    .unwrap();
+    stages.push((
+        "mvm".into(),
+        Box::new(MvmStage::new(
+            Arc::new(mvm),
+            &ReconGrid::new(20, 1, 0.2).unwrap(),
+            &valid,
+            P,
+        )),
+    ));
+    for (name, mut used) in stages {
+        let mut fresh = used.fresh();
+        let (mut a, mut b) = (vec![0.0; side * side], vec![0.0; side * side]);
+        used.reconstruct(&jx, &jy);
+        used.phase_pupil(&mut a);
+        used.reconstruct(sx, sy);
+        used.phase_pupil(&mut a);
+        fresh.reconstruct(sx, sy);
+        fresh.phase_pupil(&mut b);
+        assert!(a == b, "{name}: a reused scratch changed the result");
+        assert_eq!(used.extended_slopes(), fresh.extended_slopes(), "{name}");
     }
 }

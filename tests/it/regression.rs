@@ -5,7 +5,7 @@
 use crate::common::data_dir;
 use fourier_ao::experiment::{Plan, RunOptions, run_plan};
 use fourier_ao::reference::{compare, from_csv};
-use fourier_ao::tables::{PointSummary, summarise};
+use fourier_ao::results::{PointSummary, summarise};
 use std::sync::OnceLock;
 
 fn fast_results() -> &'static Vec<PointSummary> {

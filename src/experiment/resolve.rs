@@ -1,0 +1,179 @@
+//! One sweep point's configuration → validated, derived numbers ([`Resolved`]), by the numerics'
+//! own validators (the constructors call the same checks), each error mapped back to the field of
+//! the file it came from. Derived numbers (pitch, grid, wavelengths, photons, r0 at the WFS
+//! wavelength) are computed here once; the builders only read them.
+
+use super::spec::{PointConfig, ReconKind, SensorKind};
+use crate::optics::photometry::{Band, band_named, checked_photons_per_frame};
+use crate::param::ParamError;
+use crate::reconstruct::{FourierConfig, Mmse, ModeRemoval, ReconError, ReconGrid};
+use crate::wfs::{LensletGeometry, ShSettings, diffractive::check_samples};
+
+/// A bad field of a point: its dotted name in the file and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldError {
+    pub field: String,
+    pub message: String,
+}
+
+impl FieldError {
+    fn param(section: &str, e: ParamError) -> Self {
+        Self {
+            field: format!("{section}.{}", e.field),
+            message: e.message,
+        }
+    }
+
+    fn recon(e: ReconError) -> Self {
+        let field = match e.parameter() {
+            "n_lenslets" | "pixels_per_lenslet" => format!("wfs.{}", e.parameter()),
+            "pitch_m" => "telescope.diameter_m".into(),
+            other => format!("reconstructor.{other}"),
+        };
+        Self {
+            field,
+            message: e.to_string(),
+        }
+    }
+
+    fn new(field: &str, message: impl Into<String>) -> Self {
+        Self {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// What a point derives from its configuration, computed once.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Resolved {
+    /// Pupil grid side `nL·P`.
+    pub pupil_px: usize,
+    /// Lenslet pitch `d = D/nL`.
+    pub pitch_m: f64,
+    /// Pupil pixel `d/P`.
+    pub pixel_m: f64,
+    pub grid: ReconGrid,
+    pub wfs_band: Band,
+    pub science_band: Band,
+    /// Photons per fully illuminated lenslet per frame.
+    pub photons_per_lenslet: f64,
+    /// Fried parameter at the WFS wavelength.
+    pub r0_wfs_m: f64,
+    /// SH detector settings.
+    pub sh: ShSettings,
+    /// The Fourier reconstructor's configuration; its MMSE noise variance is the sensor's and is
+    /// filled in when the sensor is built.
+    pub fourier: FourierConfig,
+}
+
+impl Resolved {
+    /// WFS wavelength, metres.
+    pub fn wfs_wavelength_m(&self) -> f64 {
+        self.wfs_band.wavelength_m
+    }
+
+    /// Science wavelength, metres.
+    pub fn science_wavelength_m(&self) -> f64 {
+        self.science_band.wavelength_m
+    }
+}
+
+/// Validates and derives one point.
+pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
+    let t = &c.telescope;
+    t.pupil
+        .validate()
+        .map_err(|e| FieldError::param("telescope.pupil", e))?;
+    let w = &c.wfs;
+    let r = &c.reconstructor;
+    let pitch_m = t.diameter_m / w.n_lenslets as f64;
+    let grid = ReconGrid::new(w.n_lenslets, r.window, pitch_m).map_err(FieldError::recon)?;
+    if w.kind == SensorKind::Diffractive {
+        check_samples(w.pixels_per_lenslet).map_err(|e| FieldError::param("wfs", e))?;
+    }
+    let pupil_px = w.n_lenslets * w.pixels_per_lenslet;
+    let pupil = t.pupil.transmission(pupil_px);
+    LensletGeometry::new(&pupil, w.n_lenslets, w.min_illumination)
+        .map_err(|e| FieldError::param("wfs", e))?;
+    let wfs_band = band_named(&w.band, "band").map_err(|e| FieldError::param("wfs", e))?;
+    let science_band =
+        band_named(&c.science.band, "band").map_err(|e| FieldError::param("science", e))?;
+    crate::science::check_psf_pad(c.science.psf_pad)
+        .map_err(|e| FieldError::param("science", e))?;
+    c.loop_
+        .validate()
+        .map_err(|e| FieldError::param("loop", e))?;
+    let photons_per_lenslet = checked_photons_per_frame(
+        &wfs_band,
+        c.source.magnitude,
+        pitch_m.powi(2),
+        c.loop_.frame_s(),
+        w.throughput,
+    )
+    .map_err(|e| match e.field {
+        "magnitude" => FieldError::param("source", e),
+        _ => FieldError::param("wfs", e),
+    })?;
+    let sh = ShSettings {
+        detector_pixels: w.detector_pixels,
+        photons_per_lenslet,
+        read_noise_e: w.read_noise_e,
+        noise: w.noise,
+        threshold_e: w.threshold_e,
+    };
+    sh.validate().map_err(|e| FieldError::param("wfs", e))?;
+    c.atmosphere
+        .validate()
+        .map_err(|e| FieldError::param("atmosphere", e))?;
+    let r0_wfs_m = c.atmosphere.r0_at(wfs_band.wavelength_m);
+    let noisy = w.kind == SensorKind::Diffractive && w.noise;
+    if r.gamma > 0.0 && !noisy {
+        return Err(FieldError::new(
+            "reconstructor.gamma",
+            "MMSE needs WFS noise (wfs.kind = \"diffractive\" and wfs.noise = true)",
+        ));
+    }
+    let fourier = FourierConfig {
+        extension: r.extension,
+        periodic: r.periodic,
+        modes: ModeRemoval {
+            global_waffle: r.global_waffle,
+            local_waffle: r.local_waffle,
+            piston: false,
+        },
+        mmse: (r.gamma > 0.0 || r.filter.antialias()).then_some(Mmse {
+            gamma: r.gamma,
+            noise_var_rad2: 0.0,
+            r0_m: r0_wfs_m,
+            outer_scale_m: c.atmosphere.outer_scale_m,
+        }),
+        antialias: r.filter.antialias().then_some(r.aliasing_gain),
+        pupil_samples_per_lenslet: w.pixels_per_lenslet,
+    };
+    let model = r.filter.model(w.kind.forward_model(w));
+    fourier
+        .validate(&grid, model.as_ref())
+        .map_err(FieldError::recon)?;
+    if r.kind == ReconKind::Mvm && c.outputs.eta {
+        return Err(FieldError::new(
+            "outputs.eta",
+            "the exact noise propagation is defined for the Fourier reconstructor (reconstructor.kind = \"fourier\")",
+        ));
+    }
+    if c.outputs.log_every < 1 {
+        return Err(FieldError::new("outputs.log_every", "must be ≥ 1"));
+    }
+    Ok(Resolved {
+        pupil_px,
+        pitch_m,
+        pixel_m: pitch_m / w.pixels_per_lenslet as f64,
+        grid,
+        wfs_band,
+        science_band,
+        photons_per_lenslet,
+        r0_wfs_m,
+        sh,
+        fourier,
+    })
+}

@@ -1,0 +1,236 @@
+//! Drawing pieces the figures share: curves with 95 % bands from point summaries, flat reference
+//! curves, seed-mean series, and the Strehl- and noise-versus-iteration layouts of the paper's
+//! Figs. 4, 6, 7 and 8.
+
+use super::plot::{Curve, PALETTE, Panel, line_figure};
+use crate::metrics::budget::Budget;
+use crate::results::{ExperimentResult, PointSummary, Stat};
+use std::path::Path;
+
+/// A curve over Gerchberg iterations from summaries and a statistic of each.
+pub fn stat_curve(
+    label: &str,
+    color: plotters::style::RGBColor,
+    pts: &[&PointSummary],
+    f: impl Fn(&PointSummary) -> Option<Stat>,
+) -> Curve {
+    let mut c = Curve::new(label, color);
+    for s in pts {
+        if let Some(st) = f(s) {
+            let x = s.iterations() as f64;
+            c.points.push((x, st.mean));
+            c.band.push((x, st.lo(), st.hi()));
+        }
+    }
+    c
+}
+
+/// A flat reference curve (method without iterations) across `0..=max_it`.
+pub fn flat_curve(label: &str, color: plotters::style::RGBColor, st: Stat, max_it: f64) -> Curve {
+    let mut c = Curve::new(format!("{label} ({:.3} ± {:.3})", st.mean, st.ci95), color);
+    c.points = vec![(0.0, st.mean), (max_it, st.mean)];
+    c.band = vec![(0.0, st.lo(), st.hi()), (max_it, st.lo(), st.hi())];
+    c.dashed = true;
+    c.markers = false;
+    c
+}
+
+pub fn seeds_note(r: &ExperimentResult) -> String {
+    format!("mean of {} seeds, 95 % CI", r.n_seeds())
+}
+
+/// The analytic reference of a Strehl figure at `window`: the budget of the Gerchberg 2
+/// iterations point without the periodic condition (its η enters the closed-loop noise term; the
+/// open-loop budget is the same at every point).
+pub fn reference_budget(r: &ExperimentResult, window: usize) -> Option<Budget> {
+    let gn = r.select("gerchberg", Some(window), Some(false));
+    gn.iter()
+        .find(|s| s.iterations() == 2)
+        .or(gn.first())
+        .and_then(|s| s.budget)
+}
+
+/// Maréchal K Strehl of a budget at the run's wavelengths.
+pub fn budget_strehl(r: &ExperimentResult, b: &Budget) -> f64 {
+    let c = &r.plan.points[0].resolved;
+    b.strehl(c.wfs_wavelength_m(), c.science_wavelength_m())
+}
+
+/// Strehl-vs-iteration figure (open or closed loop), one panel per window.
+pub fn strehl_vs_iteration(r: &ExperimentResult, stem: &Path, title: &str) -> anyhow::Result<()> {
+    let none = r.select("none", None, None).first().map(|s| s.long_strehl);
+    let none_p = r
+        .select("none + periodic", None, None)
+        .first()
+        .map(|s| s.long_strehl);
+    let what = if r.closed_loop() {
+        "fitting+aliasing+servo+noise"
+    } else {
+        "fitting+aliasing"
+    };
+    let mut panels = Vec::new();
+    for w in [3usize, 6] {
+        let gp = r.select("gerchberg", Some(w), Some(true));
+        let gn = r.select("gerchberg", Some(w), Some(false));
+        let max_it = gp
+            .iter()
+            .chain(&gn)
+            .map(|s| s.iterations())
+            .max()
+            .unwrap_or(10) as f64;
+        let mut p = Panel {
+            title: format!("window n = {w} ({})", seeds_note(r)),
+            x_label: "Gerchberg iterations".into(),
+            y_label: "K-band Strehl (long exposure)".into(),
+            ..Panel::default()
+        };
+        p.curves
+            .push(stat_curve("Gerchberg + periodic", PALETTE[0], &gp, |s| {
+                Some(s.long_strehl)
+            }));
+        p.curves
+            .push(stat_curve("Gerchberg, no periodic", PALETTE[1], &gn, |s| {
+                Some(s.long_strehl)
+            }));
+        if let Some(h) = r.select("hudgin", Some(w), None).first() {
+            p.curves.push(flat_curve(
+                "Hudgin extension",
+                PALETTE[2],
+                h.long_strehl,
+                max_it,
+            ));
+        }
+        if let Some(st) = none {
+            p.curves.push(flat_curve(
+                "no extension, no window",
+                PALETTE[3],
+                st,
+                max_it,
+            ));
+        }
+        if let Some(st) = none_p {
+            p.curves.push(flat_curve(
+                "no window, periodic condition",
+                PALETTE[4],
+                st,
+                max_it,
+            ));
+        }
+        // Zoom on the extensions; the no-extension reference is off-scale when far below (its value is in the legend).
+        let lo = p
+            .curves
+            .iter()
+            .take(3)
+            .flat_map(|c| c.points.iter().map(|q| q.1))
+            .fold(1.0f64, f64::min);
+        let y0 = (lo - 0.03).max(0.0);
+        p.y_range = Some((y0, 1.0));
+        for c in p.curves.iter_mut().skip(3) {
+            if c.points.iter().all(|q| q.1 < y0) {
+                c.points.clear();
+                c.band.clear();
+                c.label.push_str(" — below the axis");
+            }
+        }
+        if let Some(b) = reference_budget(r, w) {
+            let sr = budget_strehl(r, &b);
+            p.hlines
+                .push((format!("Maréchal, {what}: {sr:.3}"), sr, PALETTE[6]));
+        }
+        panels.push(p);
+    }
+    line_figure(stem, title, &panels, (760, 560))
+}
+
+/// The analytic reference line of a Strehl figure, as a sentence for the README.
+pub fn budget_note(r: &ExperimentResult) -> String {
+    let Some(b) = reference_budget(r, 3) else {
+        return String::new();
+    };
+    format!(
+        "\nAnalytic reference (Maréchal, window 3): fitting {:.3}, aliasing {:.3}, servo {:.3}, noise {:.3} rad² at {:.2} µm → K-band Strehl {:.3}.\n",
+        b.fitting,
+        b.aliasing,
+        b.servo,
+        b.noise,
+        r.plan.points[0].resolved.wfs_wavelength_m() * 1e6,
+        budget_strehl(r, &b)
+    )
+}
+
+/// Noise-propagation-vs-iteration figure: the exact open-loop η, or the closed-loop propagation
+/// measured through the loop; one panel per window.
+pub fn noise_vs_iteration(r: &ExperimentResult, stem: &Path, title: &str) -> anyhow::Result<()> {
+    let closed = r.closed_loop();
+    let mut panels = Vec::new();
+    for w in [3usize, 6] {
+        let gp = r.select("gerchberg", Some(w), Some(true));
+        let gn = r.select("gerchberg", Some(w), Some(false));
+        let max_it = gp
+            .iter()
+            .chain(&gn)
+            .map(|s| s.iterations())
+            .max()
+            .unwrap_or(10) as f64;
+        let exact = |s: &PointSummary| s.eta.map(Stat::exact);
+        let hudgin = r.select("hudgin", Some(w), None);
+        let mut p = Panel {
+            x_label: "Gerchberg iterations".into(),
+            ..Panel::default()
+        };
+        if closed {
+            p.title = format!("window n = {w} ({})", seeds_note(r));
+            p.y_label = "noise propagation through the loop".into();
+            p.curves.push(stat_curve(
+                "Gerchberg + periodic (loop)",
+                PALETTE[0],
+                &gp,
+                |s| s.eta_loop,
+            ));
+            p.curves.push(stat_curve(
+                "Gerchberg, no periodic (loop)",
+                PALETTE[1],
+                &gn,
+                |s| s.eta_loop,
+            ));
+            if let Some(st) = hudgin.first().and_then(|h| h.eta_loop) {
+                p.curves.push(flat_curve(
+                    "Hudgin extension (loop)",
+                    PALETTE[2],
+                    st,
+                    max_it,
+                ));
+            }
+        } else {
+            p.title = format!("window n = {w} (exact, impulse responses)");
+            p.y_label = "noise-propagation coefficient η".into();
+            p.curves
+                .push(stat_curve("Gerchberg + periodic", PALETTE[0], &gp, exact));
+            p.curves
+                .push(stat_curve("Gerchberg, no periodic", PALETTE[1], &gn, exact));
+            if let Some(st) = hudgin.first().and_then(|h| exact(h)) {
+                p.curves
+                    .push(flat_curve("Hudgin extension", PALETTE[2], st, max_it));
+            }
+        }
+        panels.push(p);
+    }
+    line_figure(stem, title, &panels, (760, 560))
+}
+
+/// Mean points and `(x, low, high)` band of a set of series.
+pub type MeanBand = (Vec<(f64, f64)>, Vec<(f64, f64, f64)>);
+
+/// Mean and 95 % band over seeds of a per-frequency series.
+pub fn mean_band(series: &[&Vec<(f64, f64)>]) -> MeanBand {
+    let n = series[0].len();
+    let mut pts = Vec::with_capacity(n);
+    let mut band = Vec::with_capacity(n);
+    for k in 0..n {
+        let v: Vec<f64> = series.iter().map(|s| s[k].1).collect();
+        let st = Stat::of(&v);
+        pts.push((series[0][k].0, st.mean));
+        band.push((series[0][k].0, st.lo().max(st.mean * 0.05), st.hi()));
+    }
+    (pts, band)
+}

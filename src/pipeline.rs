@@ -1,0 +1,95 @@
+//! The one path from a figure's file to its outcome: parse and validate (plan), run (rayon, cache),
+//! tabulate (polars) — shared by `reproduce`, `--check`, `reference update` and `run`. Errors the
+//! user caused are [`InputError`]s (exit code 2).
+
+use crate::bench::{OpsSpec, bench_all};
+use crate::experiment::describe;
+use crate::experiment::{Plan, RunOptions, run_plan};
+use crate::figures::{Figure, Outcome, Source};
+use crate::results::ExperimentResult;
+use crate::tables::{Provenance, frame_of, string_frame, write_experiment_tables, write_frame};
+use std::time::Instant;
+
+/// Bad input (a file, field or value the user gave): exit code 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct InputError(pub String);
+
+/// Shorthand: an `anyhow` error that exits with code 2.
+pub fn input_error(msg: impl Into<String>) -> anyhow::Error {
+    anyhow::Error::new(InputError(msg.into()))
+}
+
+/// How a pipeline run goes: where to write, whether it is a quick run, what to stamp on tables.
+#[derive(Debug, Clone)]
+pub struct Context {
+    pub opts: RunOptions,
+    pub quick: bool,
+    pub provenance: Provenance,
+}
+
+/// A figure's plan, validated, with the cases the figure reads checked.
+pub fn figure_plan(fig: &Figure, quick: bool) -> anyhow::Result<Plan> {
+    let plan =
+        Plan::from_toml(fig.text, fig.file, quick, None).map_err(|e| input_error(e.to_string()))?;
+    fig.check_cases(&plan)
+        .map_err(|e| input_error(e.to_string()))?;
+    Ok(plan)
+}
+
+/// Runs a plan (cached jobs are loaded), writes its tables and reports the wall time.
+pub fn run_and_tabulate(plan: Plan, ctx: &Context) -> anyhow::Result<ExperimentResult> {
+    let t0 = Instant::now();
+    let records = run_plan(&plan, &ctx.opts)?;
+    let summary = write_experiment_tables(&plan, &records, &ctx.opts.out_dir, &ctx.provenance)?;
+    eprintln!(
+        "  {:<20} {:>4} jobs {:>7.1} s",
+        plan.name,
+        records.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(ExperimentResult {
+        plan,
+        records,
+        summary,
+    })
+}
+
+/// Runs one figure's source and writes its tables.
+pub fn run_figure(fig: &Figure, ctx: &Context) -> anyhow::Result<Outcome> {
+    let tables = ctx.opts.out_dir.join("tables");
+    match fig.source {
+        Source::Experiment => Ok(Outcome::Experiment(run_and_tabulate(
+            figure_plan(fig, ctx.quick)?,
+            ctx,
+        )?)),
+        Source::Parameters => {
+            let plan = figure_plan(fig, ctx.quick)?;
+            let rows = describe::table1(&plan.points[0])?;
+            let cells: Vec<Vec<String>> = rows
+                .iter()
+                .map(|(k, v, p)| vec![k.clone(), v.clone(), p.clone()])
+                .collect();
+            write_frame(
+                &mut string_frame(&["parameter", "ours", "paper"], &cells)?,
+                &tables.join(fig.id),
+            )?;
+            Ok(Outcome::Parameters(rows))
+        }
+        Source::Bench => {
+            let spec = OpsSpec::from_toml(fig.text, fig.file, ctx.quick)
+                .map_err(|e| input_error(e.to_string()))?;
+            let t = Instant::now();
+            eprintln!("  {}: {}", spec.name, spec.description);
+            let rows = bench_all(&spec)?;
+            write_frame(&mut frame_of(&rows)?, &tables.join("bench"))?;
+            eprintln!(
+                "  {:<20} {:>4} rows {:>7.1} s",
+                fig.id,
+                rows.len(),
+                t.elapsed().as_secs_f64()
+            );
+            Ok(Outcome::Bench(rows))
+        }
+    }
+}

@@ -1,0 +1,236 @@
+//! The paper's modified Gerchberg routine (§3.3, Algorithm 1; OOMAO `GerchbergMethod`): alternating
+//! projection between "slopes that are the gradient, under the forward model `G̃`, of a periodic
+//! phase" and "slopes equal to the measurement inside the mask". Two iterates: the authors'
+//! complex one (reference) and the packed real one of Algorithm 1 read literally.
+
+use super::model::SampledModel;
+use super::spectral::{MirrorFilter, pack};
+use crate::fft::{Fft2, Fft2Scratch, Real, transposed_index};
+use num_complex::Complex;
+
+/// How the Gerchberg iterate is carried from one iteration to the next.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    serde::Serialize,
+    serde::Deserialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum GerchbergIterate {
+    /// The authors' code: the complex result of the inverse FFT is kept (its imaginary part comes
+    /// from the Nyquist lines, where `G̃` is not Hermitian). Two complex FFTs forward and two back
+    /// per iteration. The default, and what the test vectors check.
+    #[default]
+    Complex,
+    /// The paper's Algorithm 1 read literally (slopes are real): the real part is kept, so
+    /// `s_x + i s_y` packs into one complex FFT each way — the paper's operation count
+    /// `n_iter(2N log N + 3N)` (Eq. 8). Half the transforms; differs from `Complex` only through
+    /// the Nyquist lines.
+    Real,
+}
+
+/// Grid indices inside and outside a mask.
+#[derive(Debug, Clone)]
+pub struct MaskIndex {
+    pub inside: Vec<usize>,
+    pub outside: Vec<usize>,
+}
+
+impl MaskIndex {
+    pub fn new(mask: &[bool]) -> Self {
+        Self {
+            inside: (0..mask.len()).filter(|&k| mask[k]).collect(),
+            outside: (0..mask.len()).filter(|&k| !mask[k]).collect(),
+        }
+    }
+}
+
+/// Buffers of the Gerchberg routine: the two complex `N × N` iterates and their spectra
+/// (transposed layout).
+#[derive(Clone)]
+pub struct GerchbergScratch<T: Real = f64> {
+    pub ex: Vec<Complex<T>>,
+    pub ey: Vec<Complex<T>>,
+    tx: Vec<Complex<T>>,
+    ty: Vec<Complex<T>>,
+}
+
+impl<T: Real> GerchbergScratch<T> {
+    pub fn new(n: usize) -> Self {
+        let z = vec![Complex::new(T::zero(), T::zero()); n * n];
+        Self {
+            ex: z.clone(),
+            ey: z.clone(),
+            tx: z.clone(),
+            ty: z,
+        }
+    }
+}
+
+/// Precomputed projector of the Gerchberg routine: `G̃` of the chosen filter and the least-squares
+/// weight `w = 1/(N² max(|G̃|², 10⁻⁶))` (no noise term inside the loop, paper §3.3), stored in the
+/// transposed layout of [`Fft2::forward_transposed`]. `c = G̃* w` gives the phase
+/// `φ̃ = c_x s̃_x + c_y s̃_y`.
+///
+/// Real iterate, packed: with `Z = DFT(s_x + i s_y)`, `s̃_x = ½(Z + conj Z(−k))` and
+/// `s̃_y = −½i(Z − conj Z(−k))`, so `φ̃ = αZ + β conj Z(−k)` with `α = ½(c_x − i c_y)`,
+/// `β = ½(c_x + i c_y)`; the real parts of the projected slopes `G̃φ̃` pack back as
+/// `DFT(s'_x + i s'_y) = u φ̃ + v̄(−k) conj φ̃(−k)` with `u = ½(G̃_x + i G̃_y)`, `v = ½(G̃_x − i G̃_y)`.
+/// Together, one mirror filter `Z ← A Z + B conj Z(−k)`:
+/// `A = u α + v̄(−k) β̄(−k)`, `B = u β + v̄(−k) ᾱ(−k)`.
+#[derive(Clone)]
+pub struct GerchbergProjector<T: Real = f64> {
+    gx: Vec<Complex<T>>,
+    gy: Vec<Complex<T>>,
+    cx: Vec<Complex<T>>,
+    cy: Vec<Complex<T>>,
+    packed: MirrorFilter<T>,
+}
+
+impl<T: Real> GerchbergProjector<T> {
+    pub fn new(g: &SampledModel) -> Self {
+        use num_complex::Complex64;
+        let n2 = g.gx.len();
+        let n = (n2 as f64).sqrt().round() as usize;
+        let power = g.power();
+        let i = Complex64::i();
+        let mirror = |k: usize| ((n - k / n) % n) * n + (n - k % n) % n;
+        // Transposed position kt holds normal position transposed_index(kt).
+        let make = |f: &dyn Fn(usize) -> Complex64| -> Vec<Complex<T>> {
+            (0..n2)
+                .map(|kt| crate::fft::complex(f(transposed_index(kt, n))))
+                .collect()
+        };
+        let w = |k: usize| 1.0 / (n2 as f64 * power[k].max(1e-6));
+        let cx = |k: usize| g.gx[k].conj() * w(k);
+        let cy = |k: usize| g.gy[k].conj() * w(k);
+        let alpha = |k: usize| (cx(k) - i * cy(k)) * 0.5;
+        let beta = |k: usize| (cx(k) + i * cy(k)) * 0.5;
+        let u = |k: usize| (g.gx[k] + i * g.gy[k]) * 0.5;
+        let v_mirror_conj = |k: usize| ((g.gx[mirror(k)] - i * g.gy[mirror(k)]) * 0.5).conj();
+        Self {
+            gx: make(&|k| g.gx[k]),
+            gy: make(&|k| g.gy[k]),
+            cx: make(&cx),
+            cy: make(&cy),
+            packed: MirrorFilter::new(
+                &make(&|k| u(k) * alpha(k) + v_mirror_conj(k) * beta(mirror(k)).conj()),
+                &make(&|k| u(k) * beta(k) + v_mirror_conj(k) * alpha(mirror(k)).conj()),
+                n,
+            ),
+        }
+    }
+
+    /// `(s̃_x, s̃_y) ← G̃ (c_x s̃_x + c_y s̃_y)`: the least-squares phase of the slopes and the
+    /// slopes of that phase, in place on the transposed spectra.
+    #[inline(always)]
+    fn project(&self, tx: &mut [Complex<T>], ty: &mut [Complex<T>]) {
+        for k in 0..tx.len() {
+            let phi = self.cx[k] * tx[k] + self.cy[k] * ty[k];
+            tx[k] = self.gx[k] * phi;
+            ty[k] = self.gy[k] * phi;
+        }
+    }
+}
+
+/// What the Gerchberg routine needs besides the slopes and its buffers: the mask of measured
+/// slopes, the projector and the transform plan, all built once per reconstructor.
+pub struct GerchbergPlan<'a, T: Real = f64> {
+    pub mask: &'a MaskIndex,
+    pub projector: &'a GerchbergProjector<T>,
+    pub fft: &'a Fft2<T>,
+}
+
+/// The modified Gerchberg extension (Algorithm 1; OOMAO `GerchbergMethod`). Each iteration:
+/// re-insert the measured slopes inside the mask, FFT, least-squares phase
+/// `φ̃ = (G̃_x* s̃_x + G̃_y* s̃_y)/|G̃|²`, slopes `G̃ φ̃`, inverse FFT. `iterate` says whether the
+/// complex result is kept between iterations (the reference code) or only its real part (packed,
+/// half the transforms). On exit `sx, sy` hold the measured slopes inside the mask and the real
+/// part of the extrapolation outside. The periodic condition is not applied here.
+pub fn gerchberg_extend<T: Real>(
+    sx: &mut [T],
+    sy: &mut [T],
+    iterations: usize,
+    iterate: GerchbergIterate,
+    plan: &GerchbergPlan<T>,
+    g: &mut GerchbergScratch<T>,
+    fs: &mut Fft2Scratch<T>,
+) {
+    if iterations == 0 {
+        return;
+    }
+    // With one iteration the two iterates coincide (the imaginary part is only ever dropped at
+    // the end), so the packed path serves both.
+    match iterate {
+        GerchbergIterate::Complex if iterations > 1 => {
+            gerchberg_complex(sx, sy, iterations, plan, g, fs)
+        }
+        _ => gerchberg_real(sx, sy, iterations, plan, g, fs),
+    }
+}
+
+/// The complex-iterate routine at any iteration count (what [`gerchberg_extend`] runs for
+/// `Complex` from two iterations on): two forward and two inverse FFTs per iteration.
+pub fn gerchberg_complex<T: Real>(
+    sx: &mut [T],
+    sy: &mut [T],
+    iterations: usize,
+    plan: &GerchbergPlan<T>,
+    g: &mut GerchbergScratch<T>,
+    fs: &mut Fft2Scratch<T>,
+) {
+    let (fft, zero) = (plan.fft, T::zero());
+    for k in 0..sx.len() {
+        g.ex[k] = Complex::new(sx[k], zero);
+        g.ey[k] = Complex::new(sy[k], zero);
+    }
+    for it in 0..iterations {
+        if it > 0 {
+            for &k in &plan.mask.inside {
+                g.ex[k] = Complex::new(sx[k], zero);
+                g.ey[k] = Complex::new(sy[k], zero);
+            }
+        }
+        fft.forward_transposed(&mut g.ex, &mut g.tx, fs);
+        fft.forward_transposed(&mut g.ey, &mut g.ty, fs);
+        crate::simd::avx2(|| plan.projector.project(&mut g.tx, &mut g.ty));
+        fft.inverse_transposed(&mut g.tx, &mut g.ex, fs);
+        fft.inverse_transposed(&mut g.ty, &mut g.ey, fs);
+    }
+    for &k in &plan.mask.outside {
+        sx[k] = g.ex[k].re;
+        sy[k] = g.ey[k].re;
+    }
+}
+
+/// The real-iterate (packed) routine: per iteration one forward and one inverse FFT of
+/// `s_x + i s_y` and one mirror filter.
+pub fn gerchberg_real<T: Real>(
+    sx: &mut [T],
+    sy: &mut [T],
+    iterations: usize,
+    plan: &GerchbergPlan<T>,
+    g: &mut GerchbergScratch<T>,
+    fs: &mut Fft2Scratch<T>,
+) {
+    crate::simd::avx2(|| pack(sx, sy, &mut g.ex));
+    for it in 0..iterations {
+        if it > 0 {
+            for &k in &plan.mask.inside {
+                g.ex[k] = Complex::new(sx[k], sy[k]);
+            }
+        }
+        plan.fft.forward_transposed(&mut g.ex, &mut g.tx, fs);
+        plan.projector.packed.apply(&g.tx, &mut g.ty);
+        plan.fft.inverse_transposed(&mut g.ty, &mut g.ex, fs);
+    }
+    for &k in &plan.mask.outside {
+        sx[k] = g.ex[k].re;
+        sy[k] = g.ex[k].im;
+    }
+}

@@ -1,0 +1,186 @@
+//! Forward models `G̃(f)`: a sensor's linear response to phase in the Fourier domain (paper Eq. 1:
+//! `s̃ = G̃ φ̃ + η̃`), for phase on the lenslet-corner grid of pitch `d` and slopes centred on the
+//! lenslets (the `e^{iπd(f_x+f_y)}` half-pitch shift). The reconstruction filters (Eq. 3) and the
+//! Gerchberg projector are built from a model sampled on the grid, so a sensor brings its own
+//! model (the Shack–Hartmann the paper's Rigaut filter; a pyramid its own non-gradient response)
+//! and everything downstream is unchanged.
+//!
+//! References: Poyneer, Gavel & Brase 2002 (Hudgin, Fried); Rigaut, Véran & Lai 1998 and Correia &
+//! Teixeira 2014 (continuous-aperture SH and its aliasing spectrum); Bond et al. 2017 §2.
+
+use super::grid::ReconGrid;
+use crate::atmosphere::psd::von_karman_psd;
+use num_complex::Complex64;
+use std::f64::consts::PI;
+
+/// A sensor's response `(G̃_x, G̃_y)` in slopes (radians of phase difference across `d`) per radian
+/// of phase, as a function of spatial frequency.
+pub trait ForwardModel: Send + Sync + std::fmt::Debug {
+    /// `(G̃_x, G̃_y)` at `(f_x, f_y)` cycles/m on a grid of pitch `pitch_m`.
+    fn response(&self, pitch_m: f64, fx: f64, fy: f64) -> (Complex64, Complex64);
+
+    /// Aliasing terms `(R_Ax, R_Ay)` of the anti-alias filter at `(f_x, f_y)` (Correia & Teixeira
+    /// 2014), where the model defines the spectrum folded onto the lenslet band; `None` otherwise.
+    fn aliasing_terms(
+        &self,
+        _pitch_m: f64,
+        _fx: f64,
+        _fy: f64,
+        _r0_m: f64,
+        _outer_scale_m: f64,
+    ) -> Option<(f64, f64)> {
+        None
+    }
+}
+
+/// `sinc(u) = sin(πu)/(πu)`.
+#[inline]
+pub fn sinc(u: f64) -> f64 {
+    if u.abs() < 1e-12 {
+        1.0
+    } else {
+        (PI * u).sin() / (PI * u)
+    }
+}
+
+#[inline]
+fn cis(theta: f64) -> Complex64 {
+    Complex64::from_polar(1.0, theta)
+}
+
+/// The Shack–Hartmann as the paper models it (the "Rigaut filter", OOMAO `'exact'`): the
+/// derivative is a difference over `d_av = d − d/P` (the span between the first and last of the
+/// `P` pupil samples of a lenslet), the transverse average is over `d`:
+/// `G_x = 2πi d f_x · sinc(d_av f_x) · sinc(d f_y) · e^{iπd(f_x+f_y)}`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShackHartmannModel {
+    /// Pupil samples per lenslet `P` (the SH's `d_px = d/P`).
+    pub samples_per_lenslet: usize,
+}
+
+impl ShackHartmannModel {
+    /// Averaging length `d_av = d − d/P` (metres).
+    pub fn averaging_length_m(&self, pitch_m: f64) -> f64 {
+        pitch_m * (1.0 - 1.0 / self.samples_per_lenslet as f64)
+    }
+}
+
+impl ForwardModel for ShackHartmannModel {
+    fn response(&self, d: f64, fx: f64, fy: f64) -> (Complex64, Complex64) {
+        let i = Complex64::i();
+        let dav = self.averaging_length_m(d);
+        let shift = cis(PI * d * (fx + fy));
+        let gx = 2.0 * PI * i * d * fx * sinc(dav * fx) * sinc(d * fy) * shift;
+        let gy = 2.0 * PI * i * d * fy * sinc(d * fx) * sinc(dav * fy) * shift;
+        (gx, gy)
+    }
+
+    /// `((W_Sx − W_Sx0)/W_φ, (W_Sy − W_Sy0)/W_φ)`: the slope spectrum folded from `f + (m, n)/d`,
+    /// with OOMAO's fold range `m, n ∈ [−⌊(P−1)/2⌋, ⌈(P−1)/2⌉]` and its sign rule (fold towards
+    /// the centre).
+    fn aliasing_terms(
+        &self,
+        d: f64,
+        fx: f64,
+        fy: f64,
+        r0_m: f64,
+        outer_scale_m: f64,
+    ) -> Option<(f64, f64)> {
+        let dav = self.averaging_length_m(d);
+        let m = self.samples_per_lenslet as i64 - 1;
+        let (lo, hi) = (-(m / 2), (m + 1) / 2);
+        let slope_psd = |kx: f64, ky: f64| {
+            let w = von_karman_psd((kx * kx + ky * ky).sqrt(), r0_m, outer_scale_m);
+            let sx = w * (2.0 * PI * d * kx).powi(2) * (sinc(dav * kx) * sinc(d * ky)).powi(2);
+            let sy = w * (2.0 * PI * d * ky).powi(2) * (sinc(d * kx) * sinc(dav * ky)).powi(2);
+            (sx, sy)
+        };
+        let fold = |f: f64, k: i64| {
+            if f < 0.0 {
+                f + k as f64 / d
+            } else {
+                f - k as f64 / d
+            }
+        };
+        let (mut wsx, mut wsy) = (0.0, 0.0);
+        for mi in lo..=hi {
+            for ni in lo..=hi {
+                let (a, b) = slope_psd(fold(fx, mi), fold(fy, ni));
+                wsx += a;
+                wsy += b;
+            }
+        }
+        let (a0, b0) = slope_psd(fx, fy);
+        let wphi = von_karman_psd((fx * fx + fy * fy).sqrt(), r0_m, outer_scale_m);
+        Some(((wsx - a0) / wphi, (wsy - b0) / wphi))
+    }
+}
+
+/// Plain Hudgin (Freischlad 1986): `G_x = e^{2πi d f_x} − 1`, the slope on the lenslet's lower edge.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HudginModel;
+
+impl ForwardModel for HudginModel {
+    fn response(&self, d: f64, fx: f64, fy: f64) -> (Complex64, Complex64) {
+        (cis(2.0 * PI * d * fx) - 1.0, cis(2.0 * PI * d * fy) - 1.0)
+    }
+}
+
+/// Poyneer's modified Hudgin (OOMAO `'Hudgin'`): `G_x = (e^{2πi d f_x} − 1)·e^{iπ d f_y}`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ModifiedHudginModel;
+
+impl ForwardModel for ModifiedHudginModel {
+    fn response(&self, d: f64, fx: f64, fy: f64) -> (Complex64, Complex64) {
+        (
+            (cis(2.0 * PI * d * fx) - 1.0) * cis(PI * d * fy),
+            (cis(2.0 * PI * d * fy) - 1.0) * cis(PI * d * fx),
+        )
+    }
+}
+
+/// Fried geometry: `G_x = (e^{2πi d f_x} − 1)·½(1 + e^{2πi d f_y})`; blind to waffle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FriedModel;
+
+impl ForwardModel for FriedModel {
+    fn response(&self, d: f64, fx: f64, fy: f64) -> (Complex64, Complex64) {
+        (
+            (cis(2.0 * PI * d * fx) - 1.0) * 0.5 * (cis(2.0 * PI * d * fy) + 1.0),
+            (cis(2.0 * PI * d * fy) - 1.0) * 0.5 * (cis(2.0 * PI * d * fx) + 1.0),
+        )
+    }
+}
+
+/// A forward model sampled on the `N × N` grid in FFT order (row = `f_y`, column = `f_x`).
+#[derive(Debug, Clone)]
+pub struct SampledModel {
+    pub gx: Vec<Complex64>,
+    pub gy: Vec<Complex64>,
+}
+
+impl SampledModel {
+    pub fn new(model: &dyn ForwardModel, grid: &ReconGrid) -> Self {
+        let n = grid.n();
+        let mut gx = Vec::with_capacity(n * n);
+        let mut gy = Vec::with_capacity(n * n);
+        for p in 0..n {
+            let fy = grid.freq_per_m(p);
+            for q in 0..n {
+                let (x, y) = model.response(grid.pitch_m, grid.freq_per_m(q), fy);
+                gx.push(x);
+                gy.push(y);
+            }
+        }
+        Self { gx, gy }
+    }
+
+    /// `|G_x|² + |G_y|²` at each bin.
+    pub fn power(&self) -> Vec<f64> {
+        self.gx
+            .iter()
+            .zip(&self.gy)
+            .map(|(a, b)| a.norm_sqr() + b.norm_sqr())
+            .collect()
+    }
+}

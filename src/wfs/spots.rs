@@ -1,0 +1,164 @@
+//! Shack–Hartmann spot optics (OOMAO `lensletArray` defaults, paper Table 1): per lenslet a
+//! Nyquist-sampled spot, pixel `λ/2d`, `n_det × n_det` pixels (field of view `n_det·λ/2d`), centred
+//! between the four central pixels.
+//!
+//! `I[p][q] = |Σ_{j,k} E[j][k] e^{−2πi(ν_p j + ν_q k)}|²/M²` with `M = 2P` (a 2× zero-padded FFT
+//! of the lenslet's `P × P` field, photon conserving before the crop) and
+//! `ν_p = (p − (n_det − 1)/2)/M` cycles per pupil sample (rows = y).
+
+use crate::fastmath::phasors;
+use ndarray::Array2;
+use num_complex::Complex64;
+use std::f64::consts::PI;
+
+/// Largest lenslet field side `P` and detector side `n_det` the spot kernel takes (the paper: 6 and 6).
+pub const MAX_SPOT_SIDE: usize = 32;
+
+/// Planned spot optics for one pupil: DFT matrices and the field amplitude.
+#[derive(Debug, Clone)]
+pub struct SpotOptics {
+    n_lenslets: usize,
+    pupil_px: usize,
+    detector_pixels: usize,
+    /// `n_det × P` DFT matrix `W[a][j] = e^{−2πi ν_a j}`, real and imaginary parts.
+    dft_re: Vec<f64>,
+    dft_im: Vec<f64>,
+    /// Its transpose (`P × n_det`), for the second (column) stage.
+    dft_t_re: Vec<f64>,
+    dft_t_im: Vec<f64>,
+    /// Field amplitude per pupil pixel, `sqrt(photons per pixel)·transmission`.
+    amplitude: Array2<f64>,
+}
+
+/// The complex field `A e^{iφ}` on the whole pupil grid (real, imaginary parts) and one spot.
+#[derive(Debug, Clone)]
+pub struct FieldScratch {
+    field_re: Vec<f64>,
+    field_im: Vec<f64>,
+    pub spot: Vec<f64>,
+}
+
+impl SpotOptics {
+    /// `pupil` on the `nL·P` grid; `photons_per_lenslet` of a fully lit lenslet. Sizes must be in
+    /// `1..=MAX_SPOT_SIDE` (checked by the sensor).
+    pub fn new(
+        pupil: &Array2<f64>,
+        n_lenslets: usize,
+        detector_pixels: usize,
+        photons_per_lenslet: f64,
+    ) -> Self {
+        let npx = pupil.nrows();
+        let p = npx / n_lenslets;
+        let nd = detector_pixels;
+        assert!(
+            (1..=MAX_SPOT_SIDE).contains(&p) && (1..=MAX_SPOT_SIDE).contains(&nd),
+            "SH sizes P = {p}, n_det = {nd} outside 1..={MAX_SPOT_SIDE} (validated by the caller)"
+        );
+        let m = 2.0 * p as f64;
+        let w = |a: usize, j: usize| {
+            let nu = (a as f64 - (nd as f64 - 1.0) / 2.0) / m;
+            Complex64::from_polar(1.0, -2.0 * PI * nu * j as f64)
+        };
+        let dft: Vec<Complex64> = (0..nd * p).map(|i| w(i / p, i % p)).collect();
+        let dft_t: Vec<Complex64> = (0..p * nd).map(|i| w(i % nd, i / nd)).collect();
+        let per_px = photons_per_lenslet / (p * p) as f64;
+        Self {
+            n_lenslets,
+            pupil_px: npx,
+            detector_pixels: nd,
+            dft_re: dft.iter().map(|z| z.re).collect(),
+            dft_im: dft.iter().map(|z| z.im).collect(),
+            dft_t_re: dft_t.iter().map(|z| z.re).collect(),
+            dft_t_im: dft_t.iter().map(|z| z.im).collect(),
+            amplitude: pupil.mapv(|t| (t * per_px).sqrt()),
+        }
+    }
+
+    pub fn detector_pixels(&self) -> usize {
+        self.detector_pixels
+    }
+
+    pub fn make_scratch(&self) -> FieldScratch {
+        let nd = self.detector_pixels;
+        let npx2 = self.pupil_px * self.pupil_px;
+        FieldScratch {
+            field_re: vec![0.0; npx2],
+            field_im: vec![0.0; npx2],
+            spot: vec![0.0; nd * nd],
+        }
+    }
+
+    /// The field `A e^{iφ}` of a phase (radians at the WFS wavelength) on the whole pupil grid
+    /// into `s` (one vectorised pass).
+    pub fn fill_field(&self, phase_rad: &Array2<f64>, s: &mut FieldScratch) {
+        let amp = self.amplitude.as_slice().expect("standard layout");
+        let ph = phase_rad.as_slice().expect("standard layout");
+        phasors(amp, ph, 1.0, &mut s.field_re, &mut s.field_im);
+    }
+
+    /// Spot of lenslet `(m, q)` (photons per pixel) from the field already in `s`, into `s.spot`.
+    /// The usual geometry (6 samples, 6 pixels) gets a copy of the kernel with constant sizes,
+    /// which the compiler unrolls.
+    pub fn spot_from_field(&self, m: usize, q: usize, s: &mut FieldScratch) {
+        let p = self.pupil_px / self.n_lenslets;
+        let nd = self.detector_pixels;
+        crate::simd::avx2(|| self.spot_sized(p, nd, m, q, s));
+    }
+
+    #[inline(always)]
+    fn spot_sized(&self, p: usize, nd: usize, m: usize, q: usize, s: &mut FieldScratch) {
+        if (p, nd) == (6, 6) {
+            self.spot_kernel::<6, 6>(p, nd, m, q, s);
+        } else {
+            self.spot_kernel::<MAX_SPOT_SIDE, MAX_SPOT_SIDE>(p, nd, m, q, s);
+        }
+    }
+
+    /// `S = W E Wᵀ` (separable 2-D DFT of the lenslet's `P × P` field), `spot = |S|²/(4P²)`, with
+    /// `p ≤ MP`, `nd ≤ MD`. The intermediate lives in local arrays (no aliasing: the compiler keeps
+    /// it in registers and vectorises when the sizes are constants).
+    #[inline(always)]
+    fn spot_kernel<const MP: usize, const MD: usize>(
+        &self,
+        p: usize,
+        nd: usize,
+        m: usize,
+        q: usize,
+        s: &mut FieldScratch,
+    ) {
+        let npx = self.pupil_px;
+        let origin = m * p * npx + q * p;
+        // T[a][k] = Σ_j W[a][j] E[j][k]  (rows → detector y)
+        let mut tr = [[0.0; MP]; MD];
+        let mut ti = [[0.0; MP]; MD];
+        for j in 0..p {
+            let row = origin + j * npx;
+            let (er, ei) = (&s.field_re[row..row + p], &s.field_im[row..row + p]);
+            for a in 0..nd {
+                let (wr, wi) = (self.dft_re[a * p + j], self.dft_im[a * p + j]);
+                for k in 0..p {
+                    tr[a][k] += wr * er[k] - wi * ei[k];
+                    ti[a][k] += wr * ei[k] + wi * er[k];
+                }
+            }
+        }
+        // S[a][b] = Σ_k T[a][k] W[b][k]
+        let norm = 1.0 / (4.0 * (p * p) as f64);
+        for a in 0..nd {
+            let mut sr = [0.0; MD];
+            let mut si = [0.0; MD];
+            for k in 0..p {
+                let (t_r, t_i) = (tr[a][k], ti[a][k]);
+                let wr = &self.dft_t_re[k * nd..k * nd + nd];
+                let wi = &self.dft_t_im[k * nd..k * nd + nd];
+                for b in 0..nd {
+                    sr[b] += t_r * wr[b] - t_i * wi[b];
+                    si[b] += t_r * wi[b] + t_i * wr[b];
+                }
+            }
+            for b in 0..nd {
+                s.spot[a * nd + b] = (sr[b] * sr[b] + si[b] * si[b]) * norm;
+            }
+        }
+    }
+}
