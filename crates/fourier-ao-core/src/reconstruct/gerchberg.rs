@@ -9,18 +9,10 @@ use crate::fft::{Fft2, Fft2Scratch, Real, transposed_index};
 use num_complex::Complex;
 
 /// How the Gerchberg iterate is carried from one iteration to the next.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Default,
-    serde::Serialize,
-    serde::Deserialize,
-    clap::ValueEnum,
-)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum GerchbergIterate {
     /// The authors' code: the complex result of the inverse FFT is kept (its imaginary part comes
     /// from the Nyquist lines, where `G̃` is not Hermitian). Two complex FFTs forward and two back

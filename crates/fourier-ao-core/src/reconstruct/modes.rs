@@ -5,8 +5,9 @@ use num_complex::Complex64;
 use std::f64::consts::PI;
 
 /// Which modes to filter from the reconstructed phase spectrum.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct ModeRemoval {
     /// Global waffle: the single bin `f_x = f_y = −1/(2d)` set to zero.
     pub global_waffle: bool,

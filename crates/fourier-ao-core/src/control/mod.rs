@@ -26,16 +26,18 @@ use std::f64::consts::PI;
 use std::time::Instant;
 
 /// Open or closed loop.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
 pub enum LoopMode {
     Open,
     Closed,
 }
 
 /// Loop timing and gain (also the `[loop]` table of experiment files).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct LoopParams {
     pub mode: LoopMode,
     /// Integrator gain `g` (closed loop).
@@ -139,7 +141,8 @@ impl FrameObserver for NoObserver {
 }
 
 /// Wall time spent per stage, seconds.
-#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct StageTimes {
     pub atmosphere_s: f64,
     pub wfs_s: f64,
@@ -148,7 +151,8 @@ pub struct StageTimes {
 }
 
 /// Results of one run.
-#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RunOutput {
     /// Instantaneous on-axis K Strehl, every frame (warm-up included).
     pub strehl: Vec<f64>,
@@ -164,7 +168,7 @@ pub struct RunOutput {
     /// Mean residual variance over the exposure, rad² at the WFS wavelength.
     pub residual_var_wfs_rad2: f64,
     /// Long-exposure PSF (diffraction-limited peak = 1), when asked.
-    #[serde(skip)]
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub psf: Option<Array2<f64>>,
     /// Radially averaged residual and turbulent PSDs, `(f cycles/m, rad² m² at the WFS wavelength)`.
     pub psd_residual: Vec<(f64, f64)>,
@@ -183,7 +187,8 @@ pub struct Products {
 }
 
 /// Slopes of one frame: measured `nL × nL` and extended `N × N` x slopes (radians).
-#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Snapshot {
     pub n_lenslets: usize,
     pub grid_n: usize,

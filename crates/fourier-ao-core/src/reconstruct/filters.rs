@@ -9,10 +9,10 @@ use std::sync::Arc;
 
 /// The filters the paper and its references name: which forward model the reconstructor assumes
 /// and whether the aliasing term is added. The one vocabulary of experiment files and the CLI.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
-)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum FilterKind {
     /// The sensor's own model; for the Shack–Hartmann the paper's "Rigaut filter" (OOMAO
     /// `'exact'`): derivative over `d − d/P`, transverse average over `d`.
@@ -63,7 +63,8 @@ impl FilterKind {
 }
 
 /// Statistics for the MMSE (Wiener) term of Eq. 3 and for the anti-aliasing filter.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Mmse {
     /// `γ` of Eq. 3: 0 = least squares, 1 = the true MMSE in this normalisation.
     pub gamma: f64,

@@ -12,6 +12,7 @@ pub mod grid;
 pub mod interpolate;
 pub mod model;
 pub mod modes;
+#[cfg(feature = "mvm")]
 pub mod mvm;
 pub mod noise;
 pub mod spectral;

@@ -9,8 +9,9 @@ use rand::Rng;
 use std::f64::consts::PI;
 
 /// One turbulent layer.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct LayerSpec {
     /// Fraction of the turbulence (`r0_l = r0·fraction^{−3/5}`).
     pub fraction: f64,
@@ -21,8 +22,9 @@ pub struct LayerSpec {
 }
 
 /// Turbulence statistics shared by all layers.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct AtmosphereSpec {
     /// Fried parameter at `r0_wavelength_m`, metres.
     pub r0_m: f64,

@@ -14,7 +14,8 @@ use num_complex::Complex64;
 use std::f64::consts::PI;
 
 /// Error terms in rad² at the WFS wavelength.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Budget {
     pub fitting: f64,
     pub aliasing: f64,

@@ -6,13 +6,13 @@
 
 use super::gerchberg::GerchbergIterate;
 use crate::fft::{Real, real};
-use serde::de::{self, Deserializer, MapAccess, Visitor};
 
 /// How the slopes are extended before the final reconstruction: the one vocabulary of the
 /// library, experiment files (`extension = "hudgin"` or
 /// `extension = { method = "gerchberg", iterations = 3 }`) and the CLI (`--extension`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "kebab-case", tag = "method")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case", tag = "method"))]
 pub enum Extension {
     /// Zero padding only.
     None,
@@ -68,6 +68,7 @@ impl Extension {
     }
 }
 
+#[cfg(feature = "clap")]
 impl clap::ValueEnum for Extension {
     fn value_variants<'a>() -> &'a [Self] {
         &Self::ALL
@@ -78,8 +79,10 @@ impl clap::ValueEnum for Extension {
 }
 
 /// `"hudgin"` (a method with its defaults) or a table `{ method = "gerchberg", iterations = 3 }`.
+#[cfg(feature = "serde")]
 impl<'de> serde::Deserialize<'de> for Extension {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::{self, MapAccess, Visitor};
         fn two() -> usize {
             DEFAULT_GERCHBERG_ITERATIONS
         }

@@ -6,13 +6,17 @@ use crate::param::{ParamError, require};
 use ndarray::Array2;
 
 /// The shape of the telescope pupil.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(tag = "shape", rename_all = "kebab-case", deny_unknown_fields)]
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(tag = "shape", rename_all = "kebab-case", deny_unknown_fields)
+)]
 pub enum PupilShape {
     /// A disc of the telescope diameter with an optional central obstruction (a fraction of the
     /// diameter); binary, sampled at the pixel centres (the paper's pupil: obstruction 0).
     Circle {
-        #[serde(default)]
+        #[cfg_attr(feature = "serde", serde(default))]
         obstruction: f64,
     },
 }

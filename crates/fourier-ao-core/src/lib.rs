@@ -1,0 +1,41 @@
+//! fourier-ao-core: the numerics of fourier-ao — Fourier-domain wave-front reconstruction after
+//! Bond et al. 2017, *Iterative wave-front reconstruction in the Fourier domain* (Opt. Express
+//! 25, 11452), and the adaptive-optics simulation around it. No file, network, plotting or
+//! recording dependency; optional `serde` derives (configuration files) and `clap` value enums.
+//!
+//! The reconstructor alone:
+//!
+//! ```
+//! use fourier_ao_core::optics::circular_pupil;
+//! use fourier_ao_core::reconstruct::{FourierConfig, FourierReconstructor, ReconGrid, ShackHartmannModel};
+//! use fourier_ao_core::wfs::valid_from_pupil;
+//!
+//! let (n_lenslets, samples) = (20, 6);
+//! let valid = valid_from_pupil(&circular_pupil(n_lenslets * samples, 0.0), n_lenslets, 0.5);
+//! let grid = ReconGrid::new(n_lenslets, 3, 0.2)?; // 20 lenslets, window 3, pitch 0.2 m
+//! let model = ShackHartmannModel { samples_per_lenslet: samples };
+//! let r = FourierReconstructor::<f64>::new(&grid, &valid, &model, &FourierConfig::default())?;
+//! let mut scratch = r.make_scratch();
+//! let (sx, sy) = (vec![0.1; 400], vec![0.0; 400]); // slopes, rad across d, [row = y][col = x]
+//! r.reconstruct(&sx, &sy, &mut scratch);
+//! let mut phase = vec![0.0; r.pupil_side() * r.pupil_side()];
+//! r.phase_pupil(&mut scratch, &mut phase); // rad on the 120 × 120 pupil grid
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! Modules follow the optical path: `atmosphere` → `correct` → `wfs` → `reconstruct` →
+//! `control`, and `science` / `metrics` on the residual.
+
+pub mod atmosphere;
+pub mod control;
+pub mod correct;
+pub mod fastmath;
+pub mod fft;
+pub mod metrics;
+pub mod optics;
+pub mod param;
+pub mod random;
+pub mod reconstruct;
+pub mod science;
+pub mod simd;
+pub mod wfs;

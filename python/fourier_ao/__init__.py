@@ -1,0 +1,22 @@
+"""fourier-ao: Fourier-domain wave-front reconstruction with the Gerchberg extension
+(Bond et al. 2017, Opt. Express 25, 11452), from Rust.
+
+>>> import numpy as np, fourier_ao
+>>> valid = np.ones((20, 20), bool)
+>>> r = fourier_ao.FourierReconstructor(valid, pitch_m=0.2)
+>>> phase = r.reconstruct(np.zeros((20, 20)), np.zeros((20, 20)))  # rad, 120 x 120
+>>> phase.shape
+(120, 120)
+
+Conventions (as the `fourier-ao reconstruct` CLI): arrays are indexed [row = y][col = x]; a
+slope is the phase difference across one lenslet pitch d in radians at the WFS wavelength,
+s_x = phi(x + d/2) - phi(x - d/2) (x along the column index), centred on the lenslet; an angle
+theta on the sky gives s = 2 pi d theta / lambda. The output phase is in radians on the pupil
+pixel grid (nL*P across, pixel centres at (j + 1/2) d/P from the pupil corner), piston removed
+over the valid lenslets; `reconstruct_grid` gives the N x N grid of lenslet corners
+(N = nL + 2 window, the first lenslet's corner at index `window`).
+"""
+
+from ._fourier_ao import FourierReconstructor
+
+__all__ = ["FourierReconstructor"]
