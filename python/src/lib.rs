@@ -339,7 +339,12 @@ fn checked<'py, T: Real + numpy::Element>(
             .call_method1("astype", (dtype,))?
             .extract::<PyReadonlyArray2<T>>()?,
     };
-    if typed.as_array().iter().any(|v| !v.is_finite()) {
+    // Branch-free over a contiguous buffer (vectorised), element by element otherwise.
+    let finite = match typed.as_slice() {
+        Ok(s) => s.iter().fold(true, |ok, v| ok & v.is_finite()),
+        Err(_) => typed.as_array().iter().all(|v| v.is_finite()),
+    };
+    if !finite {
         return Err(value_error(format!("{name}: contains NaN or infinity")));
     }
     Ok(typed)

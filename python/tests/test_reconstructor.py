@@ -28,7 +28,7 @@ def masked_rms(a, b, mask):
 
 
 def cli_reconstruct(sx, sy, valid, args):
-    """The CLI on the same inputs: the phase on the pupil grid."""
+    """The CLI on the same inputs (its loop preset: the class's settings): the pupil-grid phase."""
     if not CLI:
         pytest.skip("FOURIER_AO_BIN not set (run through .ci/run)")
     with tempfile.TemporaryDirectory() as d:
@@ -36,8 +36,8 @@ def cli_reconstruct(sx, sy, valid, args):
         np.save(d / "sx.npy", sx)
         np.save(d / "sy.npy", sy)
         np.save(d / "valid.npy", valid.astype(np.float64))
-        cmd = [CLI, "reconstruct", "--slopes-x", d / "sx.npy", "--slopes-y", d / "sy.npy",
-               "--valid", d / "valid.npy", "--out", d / "phase.npy", *args]
+        cmd = [CLI, "reconstruct", "--preset", "closed-loop", "--slopes-x", d / "sx.npy",
+               "--slopes-y", d / "sy.npy", "--valid", d / "valid.npy", "--out", d / "phase.npy", *args]
         subprocess.run([str(c) for c in cmd], check=True, capture_output=True)
         return np.load(d / "phase.npy")
 

@@ -79,14 +79,27 @@ impl Cli {
 pub enum Command {
     /// Reconstruct a phase from your own Shack–Hartmann slopes (.npy files).
     ///
-    /// Inputs are 2-D nL×nL arrays in C order indexed [row = y][col = x]. Slopes are f64 (or f32)
-    /// phase differences across one lenslet pitch d, in radians at the WFS wavelength, centred on
-    /// each lenslet; values outside valid lenslets are ignored. The mask may be bool, uint8 or
-    /// float (non-zero = valid). The output is the f64 phase in radians on the pupil pixel grid
-    /// (nL·P × nL·P, pixel centres at (j + ½)·d/P from the pupil corner), piston removed over the
-    /// valid lenslets; --out-grid adds the N×N reconstruction grid (lenslet corners).
+    /// Layout: 2-D nL×nL arrays in C order indexed [row = y][col = x]; the mask may be bool,
+    /// uint8 or float (non-zero = valid); values of the slopes outside valid lenslets are ignored.
+    ///
+    /// Slopes: the phase difference across one lenslet pitch d, in radians at the WFS
+    /// wavelength, centred on the lenslet: s_x = φ(x + d/2) − φ(x − d/2) with x along the column
+    /// index, s_y likewise along the row index. A wave-front angle θ (radians) gives
+    /// s = 2π·d·θ/λ; a centroid shift of c pixels of p radians on the sky gives s = 2π·d·c·p/λ.
+    ///
+    /// Output: the f64 phase in radians on the pupil pixel grid (nL·P × nL·P, pixel centres at
+    /// (j + ½)·d/P from the pupil's corner), piston removed over the valid lenslets' pixels.
+    /// --out-grid adds the N×N reconstruction grid of lenslet corners (N = nL + 2·window; the
+    /// first lenslet's lower-left corner is grid index [window, window]), piston of the filter.
+    ///
+    /// Presets: --preset single-frame (the default) applies the periodic condition, iterates
+    /// Gerchberg until the extrapolated slopes converge (the count is reported) and takes
+    /// tip/tilt from the mean slopes, adding the plane back after; --preset closed-loop is the
+    /// paper's loop setting (2 iterations, no periodic condition, no tip/tilt step), right for a
+    /// loop's residual slopes but not for one frame of full turbulence. Each flag overrides its
+    /// preset (--iterations N, --no-periodic, --no-tip-tilt, …).
     #[command(verbatim_doc_comment)]
-    Reconstruct(reconstruct::ReconstructArgs),
+    Reconstruct(Box<reconstruct::ReconstructArgs>),
     /// Run one experiment file: tables under OUT/tables, recordings under OUT/recordings.
     Run(run::RunArgs),
     /// List the figure and table ids and their experiment files.

@@ -5,6 +5,7 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 use fourier_ao::fft::{Real, real};
 use fourier_ao::io::{npy, write_atomic};
+use fourier_ao::reconstruct::gerchberg::Stop;
 use fourier_ao::reconstruct::{
     Extension, FilterKind, FourierConfig, FourierReconstructor, GerchbergIterate, Mmse,
     ModeRemoval, ReconGrid, ShackHartmannModel,
@@ -19,6 +20,33 @@ pub enum PrecisionArg {
     F32,
 }
 
+/// Defaults for one use of the reconstructor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Preset {
+    /// One frame on its own (the default): the periodic condition, Gerchberg iterated to
+    /// convergence, tip/tilt from the mean slopes added back.
+    SingleFrame,
+    /// The paper's closed-loop settings (what every experiment of the project runs): Gerchberg
+    /// 2 iterations, no periodic condition, tip/tilt reconstructed like any mode.
+    ClosedLoop,
+}
+
+/// `--iterations`: a count, or `auto` (until the extension converges).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Iterations {
+    Count(usize),
+    Auto,
+}
+
+fn parse_iterations(s: &str) -> Result<Iterations, String> {
+    if s == "auto" {
+        return Ok(Iterations::Auto);
+    }
+    s.parse::<usize>()
+        .map(Iterations::Count)
+        .map_err(|_| format!("'{s}' is neither a count nor 'auto'"))
+}
+
 /// Arguments of `reconstruct` (units and layout: see the subcommand's long help).
 #[derive(Args, Debug)]
 pub struct ReconstructArgs {
@@ -31,12 +59,24 @@ pub struct ReconstructArgs {
     /// valid-lenslet mask, nL×nL .npy (bool, uint8 or float; non-zero = valid)
     #[arg(long, value_name = "MASK.npy")]
     pub valid: PathBuf,
+    /// defaults for a single frame (periodic condition, Gerchberg to convergence, tip/tilt added
+    /// back) or the paper's closed loop (2 iterations, no periodic condition, no tip/tilt step)
+    #[arg(long, value_enum, default_value = "single-frame")]
+    pub preset: Preset,
     /// slope extension outside the pupil
     #[arg(long, value_enum, default_value = "gerchberg")]
     pub extension: Extension,
-    /// Gerchberg iterations (with --extension gerchberg)
-    #[arg(long, default_value_t = 2)]
-    pub iterations: usize,
+    /// Gerchberg iterations (with --extension gerchberg): a count, or `auto` to iterate until the
+    /// extrapolated slopes move by less than --tolerance per iteration [preset: auto | 2]
+    #[arg(long, value_parser = parse_iterations)]
+    pub iterations: Option<Iterations>,
+    /// convergence tolerance of --iterations auto: the rms change of the extrapolated slopes per
+    /// iteration, relative to the rms of the measured slopes
+    #[arg(long, default_value_t = 1e-2)]
+    pub tolerance: f64,
+    /// cap of --iterations auto
+    #[arg(long, default_value_t = 100)]
+    pub max_iterations: usize,
     /// Gerchberg iterate: complex (the authors' code) or real (packed, half the FFTs)
     #[arg(long, value_enum, default_value = "complex")]
     pub gerchberg_iterate: GerchbergIterate,
@@ -46,9 +86,19 @@ pub struct ReconstructArgs {
     /// extension window n: grid points added on each side (N = nL + 2n must be even)
     #[arg(long, default_value_t = 3)]
     pub window: usize,
-    /// apply the periodic condition (paper Eq. 5) after the extension
-    #[arg(long)]
+    /// apply the periodic condition (paper Eq. 5) after the extension [preset: on | off]
+    #[arg(long, overrides_with = "no_periodic")]
     pub periodic: bool,
+    /// do not apply the periodic condition
+    #[arg(long)]
+    pub no_periodic: bool,
+    /// estimate tip/tilt from the mean slopes, reconstruct without it and add the plane back
+    /// [preset: on | off]
+    #[arg(long, overrides_with = "no_tip_tilt")]
+    pub tip_tilt: bool,
+    /// reconstruct tip/tilt like any other mode
+    #[arg(long)]
+    pub no_tip_tilt: bool,
     /// slope model of the reconstruction filter
     #[arg(long, value_enum, default_value = "rigaut")]
     pub filter: FilterKind,
@@ -153,16 +203,47 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
             ));
         }
     };
+    let single = a.preset == Preset::SingleFrame;
+    let periodic = choose(a.periodic, a.no_periodic, single);
+    let tip_tilt = choose(a.tip_tilt, a.no_tip_tilt, single);
+    let iterations = a.iterations.unwrap_or(if single {
+        Iterations::Auto
+    } else {
+        Iterations::Count(2)
+    });
+    if matches!(a.extension, Extension::Hudgin | Extension::Edge) && !periodic {
+        eprintln!(
+            "warning: --extension {} without the periodic condition loses much of a frame's low-order \
+             phase (tilt above all); add --periodic",
+            a.extension.name()
+        );
+    }
+    if !(a.tolerance > 0.0 && a.tolerance.is_finite()) || a.max_iterations == 0 {
+        return Err(input_error(format!(
+            "--tolerance must be > 0 and --max-iterations ≥ 1, got {} and {}",
+            a.tolerance, a.max_iterations
+        )));
+    }
+    let stop = match iterations {
+        Iterations::Auto => Stop::Converged {
+            tolerance: a.tolerance,
+            max_iterations: a.max_iterations,
+        },
+        Iterations::Count(n) => Stop::After(n),
+    };
     let extension = match a.extension {
         Extension::Gerchberg { .. } => Extension::Gerchberg {
-            iterations: a.iterations,
+            iterations: match iterations {
+                Iterations::Count(n) => n,
+                Iterations::Auto => a.max_iterations,
+            },
             iterate: a.gerchberg_iterate,
         },
         other => other,
     };
     let config = FourierConfig {
         extension,
-        periodic: a.periodic,
+        periodic,
         modes: ModeRemoval {
             global_waffle: a.waffle_filter,
             local_waffle: a.waffle_filter,
@@ -175,25 +256,16 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
     let model = a.filter.model(Arc::new(ShackHartmannModel {
         samples_per_lenslet: a.pixels_per_lenslet,
     }));
+    let frame = Frame {
+        sx: &sx,
+        sy: &sy,
+        stop,
+        tip_tilt,
+        with_grid: a.out_grid.is_some(),
+    };
     let out = match a.precision {
-        PrecisionArg::F64 => solve::<f64>(
-            &grid,
-            &valid,
-            &*model,
-            &config,
-            &sx,
-            &sy,
-            a.out_grid.is_some(),
-        )?,
-        PrecisionArg::F32 => solve::<f32>(
-            &grid,
-            &valid,
-            &*model,
-            &config,
-            &sx,
-            &sy,
-            a.out_grid.is_some(),
-        )?,
+        PrecisionArg::F64 => solve::<f64>(&grid, &valid, &*model, &config, &frame)?,
+        PrecisionArg::F32 => solve::<f32>(&grid, &valid, &*model, &config, &frame)?,
     };
     write_atomic(&a.out, &npy::to_bytes(&out.pupil))
         .with_context(|| format!("writing {}", a.out.display()))?;
@@ -202,14 +274,56 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
     let side = out.pupil.nrows();
+    let gerchberg = match (a.extension, iterations) {
+        (Extension::Gerchberg { .. }, Iterations::Auto) if out.iterations < a.max_iterations => {
+            format!(
+                ", Gerchberg converged after {} iterations (tolerance {})",
+                out.iterations, a.tolerance
+            )
+        }
+        (Extension::Gerchberg { .. }, Iterations::Auto) => format!(
+            ", Gerchberg stopped at the cap of {} iterations without converging (tolerance {})",
+            a.max_iterations, a.tolerance
+        ),
+        (Extension::Gerchberg { .. }, Iterations::Count(n)) => {
+            format!(", Gerchberg {n} iterations")
+        }
+        _ => String::new(),
+    };
     eprintln!(
-        "reconstructed {nl}×{nl} slopes ({} valid) on a {}×{} grid → {} ({side}×{side} px)",
+        "reconstructed {nl}×{nl} slopes ({} valid) on a {}×{} grid{gerchberg}{}{} → {} ({side}×{side} px)",
         out.n_valid,
         grid.n(),
         grid.n(),
+        if periodic { ", periodic condition" } else { "" },
+        if tip_tilt {
+            ", tip/tilt added back"
+        } else {
+            ""
+        },
         a.out.display()
     );
     Ok(())
+}
+
+/// A flag pair (`--x` / `--no-x`) over the preset's default.
+fn choose(on: bool, off: bool, preset: bool) -> bool {
+    if on {
+        true
+    } else if off {
+        false
+    } else {
+        preset
+    }
+}
+
+/// One frame to reconstruct and how.
+struct Frame<'a> {
+    sx: &'a Array2<f64>,
+    sy: &'a Array2<f64>,
+    stop: Stop,
+    tip_tilt: bool,
+    with_grid: bool,
 }
 
 /// Phases of one reconstruction, in f64 whatever the precision it ran in.
@@ -218,38 +332,49 @@ struct Solved {
     /// The `N × N` grid phase, when asked for.
     grid: Option<Array2<f64>>,
     n_valid: usize,
+    /// Gerchberg iterations done.
+    iterations: usize,
 }
 
-/// Builds the reconstructor in precision `T` and reconstructs one frame (and the grid phase if
-/// `with_grid`).
+/// Builds the reconstructor in precision `T` and reconstructs one frame (tip/tilt taken out and
+/// added back when asked), and the grid phase if asked.
 fn solve<T: Real>(
     grid: &ReconGrid,
     valid: &Array2<bool>,
     model: &dyn fourier_ao::reconstruct::ForwardModel,
     config: &FourierConfig,
-    sx: &Array2<f64>,
-    sy: &Array2<f64>,
-    with_grid: bool,
+    f: &Frame<'_>,
 ) -> anyhow::Result<Solved> {
     let r = FourierReconstructor::<T>::new(grid, valid, model, config)
         .map_err(|e| input_error(e.to_string()))?;
     let mut s = r.make_scratch();
     let to_t = |a: &Array2<f64>| -> Vec<T> { a.iter().map(|&v| real(v)).collect() };
-    r.reconstruct(&to_t(sx), &to_t(sy), &mut s);
+    let (mut sx, mut sy) = (to_t(f.sx), to_t(f.sy));
+    let (mx, my) = if f.tip_tilt {
+        r.mean_slopes(&sx, &sy)
+    } else {
+        (T::zero(), T::zero())
+    };
+    sx.iter_mut().for_each(|v| *v = *v - mx);
+    sy.iter_mut().for_each(|v| *v = *v - my);
+    let iterations = r.reconstruct_until(&sx, &sy, &mut s, f.stop);
     let to_f64 =
         |v: &[T]| -> Vec<f64> { v.iter().map(|x| x.to_f64().unwrap_or(f64::NAN)).collect() };
     let side = r.pupil_side();
     let mut phase = vec![T::zero(); side * side];
     r.phase_pupil(&mut s, &mut phase);
-    let grid_phase = with_grid.then(|| {
+    r.add_tip_tilt_pupil(&mut phase, mx, my);
+    let grid_phase = f.with_grid.then(|| {
         let n = grid.n();
         let mut g = vec![T::zero(); n * n];
         r.phase_grid(&mut s, &mut g);
+        r.add_tip_tilt_grid(&mut g, mx, my);
         Array2::from_shape_vec((n, n), to_f64(&g)).expect("N²")
     });
     Ok(Solved {
         pupil: Array2::from_shape_vec((side, side), to_f64(&phase)).expect("side²"),
         grid: grid_phase,
         n_valid: r.n_valid(),
+        iterations,
     })
 }

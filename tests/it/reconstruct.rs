@@ -736,9 +736,23 @@ fn real_iterate_and_f32_track_the_reference_path() {
         fft: &fft,
     };
     let (mut cx, mut cy) = (s.sx.clone(), s.sy.clone());
-    gerchberg::gerchberg_complex(&mut cx, &mut cy, 1, &plan, &mut g, &mut fs);
+    gerchberg::gerchberg_complex(
+        &mut cx,
+        &mut cy,
+        gerchberg::Stop::After(1),
+        &plan,
+        &mut g,
+        &mut fs,
+    );
     let (mut rx, mut ry) = (s.sx.clone(), s.sy.clone());
-    gerchberg::gerchberg_real(&mut rx, &mut ry, 1, &plan, &mut g, &mut fs);
+    gerchberg::gerchberg_real(
+        &mut rx,
+        &mut ry,
+        gerchberg::Stop::After(1),
+        &plan,
+        &mut g,
+        &mut fs,
+    );
     let worst = (0..n * n)
         .map(|k| (cx[k] - rx[k]).abs().max((cy[k] - ry[k]).abs()))
         .fold(0.0, f64::max);

@@ -8,7 +8,7 @@ use super::ReconError;
 use super::extension::{Extension, edge_correction, hudgin_extension, periodic_condition};
 use super::filters::{Mmse, ReconFilter};
 use super::gerchberg::{
-    GerchbergPlan, GerchbergProjector, GerchbergScratch, MaskIndex, gerchberg_extend,
+    GerchbergPlan, GerchbergProjector, GerchbergScratch, MaskIndex, Stop, gerchberg_extend_until,
 };
 use super::grid::ReconGrid;
 use super::interpolate::{InterpolationScratch, PupilInterpolator};
@@ -237,6 +237,19 @@ impl<T: Real> FourierReconstructor<T> {
     /// # Panics
     /// If the slices are not `nL²` long.
     pub fn extend(&self, sx: &[T], sy: &[T], s: &mut FourierScratch<T>) {
+        self.extend_until(sx, sy, s, None);
+    }
+
+    /// [`Self::extend`], the Gerchberg iterations stopped by `stop` instead of the configured
+    /// count (`None`: the configured count). Returns the Gerchberg iterations done (0 for the
+    /// other extensions).
+    pub fn extend_until(
+        &self,
+        sx: &[T],
+        sy: &[T],
+        s: &mut FourierScratch<T>,
+        stop: Option<Stop>,
+    ) -> usize {
         let (nl, n) = (self.grid.n_lenslets, self.grid.n());
         assert!(
             sx.len() == nl * nl && sy.len() == nl * nl,
@@ -248,17 +261,23 @@ impl<T: Real> FourierReconstructor<T> {
             s.sx[g] = sx[k];
             s.sy[g] = sy[k];
         }
-        match self.config.extension {
-            Extension::None => {}
-            Extension::Hudgin => hudgin_extension(&mut s.sx, &mut s.sy, &self.mask, n),
-            Extension::Edge => edge_correction(&mut s.sx, &mut s.sy, &self.mask, n),
+        let done = match self.config.extension {
+            Extension::None => 0,
+            Extension::Hudgin => {
+                hudgin_extension(&mut s.sx, &mut s.sy, &self.mask, n);
+                0
+            }
+            Extension::Edge => {
+                edge_correction(&mut s.sx, &mut s.sy, &self.mask, n);
+                0
+            }
             Extension::Gerchberg {
                 iterations,
                 iterate,
-            } => gerchberg_extend(
+            } => gerchberg_extend_until(
                 &mut s.sx,
                 &mut s.sy,
-                iterations,
+                stop.unwrap_or(Stop::After(iterations)),
                 iterate,
                 &GerchbergPlan {
                     mask: &self.mask_index,
@@ -268,10 +287,11 @@ impl<T: Real> FourierReconstructor<T> {
                 &mut s.gerchberg,
                 &mut s.fft,
             ),
-        }
+        };
         if self.config.periodic {
             periodic_condition(&mut s.sx, &mut s.sy, n);
         }
+        done
     }
 
     /// Full reconstruction of one frame: extension, then the phase spectrum in `s.spectrum`
@@ -279,6 +299,20 @@ impl<T: Real> FourierReconstructor<T> {
     pub fn reconstruct(&self, sx: &[T], sy: &[T], s: &mut FourierScratch<T>) {
         self.extend(sx, sy, s);
         self.spectrum_from_extended(s);
+    }
+
+    /// [`Self::reconstruct`] with the Gerchberg iterations stopped by `stop` (for example at
+    /// convergence, for a single frame); returns the iterations done.
+    pub fn reconstruct_until(
+        &self,
+        sx: &[T],
+        sy: &[T],
+        s: &mut FourierScratch<T>,
+        stop: Stop,
+    ) -> usize {
+        let done = self.extend_until(sx, sy, s, Some(stop));
+        self.spectrum_from_extended(s);
+        done
     }
 
     /// Phase spectrum from the extended slopes already in `s.sx`, `s.sy`.
@@ -319,6 +353,44 @@ impl<T: Real> FourierReconstructor<T> {
     pub fn phase_pupil(&self, s: &mut FourierScratch<T>, out: &mut [T]) {
         self.interpolator
             .interpolate(&s.spectrum, &mut s.interpolation, out);
+    }
+
+    /// The frame's tip and tilt: the mean x and y slopes over the valid lenslets (radians across
+    /// `d`). Fourier reconstructors usually take them out before the reconstruction and add the
+    /// plane back after (`add_tip_tilt_*`), since an extension that closes rows and columns
+    /// (periodic condition, edge correction) removes the mean slope with the aperture's edge.
+    pub fn mean_slopes(&self, sx: &[T], sy: &[T]) -> (T, T) {
+        let n = real::<T>(self.scatter.len() as f64);
+        let (x, y) = self
+            .scatter
+            .iter()
+            .fold((T::zero(), T::zero()), |(a, b), &(k, _)| {
+                (a + sx[k], b + sy[k])
+            });
+        (x / n, y / n)
+    }
+
+    /// Adds the plane of slopes `(mx, my)` (radians across `d`) to a pupil-grid phase and removes
+    /// the piston over the valid lenslets' pixels again.
+    pub fn add_tip_tilt_pupil(&self, out: &mut [T], mx: T, my: T) {
+        let side = self.pupil_side();
+        let p = real::<T>(self.interpolator.samples_per_lenslet() as f64);
+        let half = real::<T>(0.5);
+        for (k, v) in out.iter_mut().enumerate() {
+            let (i, j) = (real::<T>((k / side) as f64), real::<T>((k % side) as f64));
+            *v = *v + mx * (j + half) / p + my * (i + half) / p;
+        }
+        self.interpolator.remove_piston(out);
+    }
+
+    /// Adds the plane of slopes `(mx, my)` to a grid phase (corner `(m, n)` at
+    /// `((n − window) d, (m − window) d)`).
+    pub fn add_tip_tilt_grid(&self, out: &mut [T], mx: T, my: T) {
+        let (n, w) = (self.grid.n(), self.grid.window as f64);
+        for (k, v) in out.iter_mut().enumerate() {
+            let (m, q) = (real::<T>((k / n) as f64 - w), real::<T>((k % n) as f64 - w));
+            *v = *v + mx * q + my * m;
+        }
     }
 
     /// Convenience: reconstruct and return the pupil-grid phase as an array.

@@ -50,6 +50,9 @@ pub struct GerchbergScratch<T: Real = f64> {
     pub ey: Vec<Complex<T>>,
     tx: Vec<Complex<T>>,
     ty: Vec<Complex<T>>,
+    /// The extrapolated slopes of the previous iteration (outside cells, x then y), for
+    /// [`Stop::Converged`].
+    previous: Vec<f64>,
 }
 
 impl<T: Real> GerchbergScratch<T> {
@@ -60,8 +63,71 @@ impl<T: Real> GerchbergScratch<T> {
             ey: z.clone(),
             tx: z.clone(),
             ty: z,
+            previous: Vec::new(),
         }
     }
+}
+
+/// When the Gerchberg routine stops.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Stop {
+    /// After this many iterations (the paper's fixed count).
+    After(usize),
+    /// When one iteration moves the extrapolated slopes by less than `tolerance` times the rms of
+    /// the measured slopes (both rms over their cells), or after `max_iterations`.
+    Converged {
+        tolerance: f64,
+        max_iterations: usize,
+    },
+}
+
+impl Stop {
+    fn cap(&self) -> usize {
+        match *self {
+            Stop::After(n) => n,
+            Stop::Converged { max_iterations, .. } => max_iterations,
+        }
+    }
+}
+
+/// After iteration `it` (0-based): whether `stop` is met, given the extrapolation now in
+/// `(x(k), y(k))` over the outside cells (remembered in `previous` for the next call).
+fn converged<T: Real>(
+    stop: Stop,
+    it: usize,
+    plan: &GerchbergPlan<T>,
+    measured_rms: f64,
+    previous: &mut Vec<f64>,
+    now: impl Fn(usize) -> (T, T),
+) -> bool {
+    let Stop::Converged { tolerance, .. } = stop else {
+        return false;
+    };
+    let out = &plan.mask.outside;
+    previous.resize(2 * out.len(), 0.0);
+    let mut moved = 0.0;
+    for (i, &k) in out.iter().enumerate() {
+        let (x, y) = now(k);
+        let (x, y) = (x.to_f64().unwrap_or(0.0), y.to_f64().unwrap_or(0.0));
+        moved += (x - previous[2 * i]).powi(2) + (y - previous[2 * i + 1]).powi(2);
+        previous[2 * i] = x;
+        previous[2 * i + 1] = y;
+    }
+    let moved_rms = (moved / (2 * out.len().max(1)) as f64).sqrt();
+    it > 0 && moved_rms <= tolerance * measured_rms
+}
+
+/// The rms of the measured slopes (inside the mask), the scale of [`Stop::Converged`].
+fn measured_rms<T: Real>(sx: &[T], sy: &[T], plan: &GerchbergPlan<T>) -> f64 {
+    let inside = &plan.mask.inside;
+    let sum: f64 = inside
+        .iter()
+        .map(|&k| {
+            let (x, y) = (sx[k].to_f64().unwrap_or(0.0), sy[k].to_f64().unwrap_or(0.0));
+            x * x + y * y
+        })
+        .sum();
+    (sum / (2 * inside.len().max(1)) as f64).sqrt()
 }
 
 /// Precomputed projector of the Gerchberg routine: `G̃` of the chosen filter and the least-squares
@@ -153,35 +219,49 @@ pub fn gerchberg_extend<T: Real>(
     g: &mut GerchbergScratch<T>,
     fs: &mut Fft2Scratch<T>,
 ) {
-    if iterations == 0 {
-        return;
-    }
     // With one iteration the two iterates coincide (the imaginary part is only ever dropped at
     // the end), so the packed path serves both.
-    match iterate {
-        GerchbergIterate::Complex if iterations > 1 => {
-            gerchberg_complex(sx, sy, iterations, plan, g, fs)
-        }
-        _ => gerchberg_real(sx, sy, iterations, plan, g, fs),
-    }
+    gerchberg_extend_until(sx, sy, Stop::After(iterations), iterate, plan, g, fs);
 }
 
-/// The complex-iterate routine at any iteration count (what [`gerchberg_extend`] runs for
-/// `Complex` from two iterations on): two forward and two inverse FFTs per iteration.
-pub fn gerchberg_complex<T: Real>(
+/// [`gerchberg_extend`] until `stop`: returns the iterations done (a fixed count stops after
+/// exactly that many, computing what [`gerchberg_extend`] computes).
+pub fn gerchberg_extend_until<T: Real>(
     sx: &mut [T],
     sy: &mut [T],
-    iterations: usize,
+    stop: Stop,
+    iterate: GerchbergIterate,
     plan: &GerchbergPlan<T>,
     g: &mut GerchbergScratch<T>,
     fs: &mut Fft2Scratch<T>,
-) {
+) -> usize {
+    match (stop, iterate) {
+        (Stop::After(0), _) => 0,
+        (Stop::After(1), _) | (_, GerchbergIterate::Real) => {
+            gerchberg_real(sx, sy, stop, plan, g, fs)
+        }
+        (_, GerchbergIterate::Complex) => gerchberg_complex(sx, sy, stop, plan, g, fs),
+    }
+}
+
+/// The complex-iterate routine (what [`gerchberg_extend`] runs for `Complex` from two
+/// iterations on): two forward and two inverse FFTs per iteration. Returns the iterations done.
+pub fn gerchberg_complex<T: Real>(
+    sx: &mut [T],
+    sy: &mut [T],
+    stop: Stop,
+    plan: &GerchbergPlan<T>,
+    g: &mut GerchbergScratch<T>,
+    fs: &mut Fft2Scratch<T>,
+) -> usize {
     let (fft, zero) = (plan.fft, T::zero());
     for k in 0..sx.len() {
         g.ex[k] = Complex::new(sx[k], zero);
         g.ey[k] = Complex::new(sy[k], zero);
     }
-    for it in 0..iterations {
+    let scale = measured_rms(sx, sy, plan);
+    let mut done = stop.cap();
+    for it in 0..stop.cap() {
         if it > 0 {
             for &k in &plan.mask.inside {
                 g.ex[k] = Complex::new(sx[k], zero);
@@ -193,11 +273,19 @@ pub fn gerchberg_complex<T: Real>(
         crate::simd::avx2(|| plan.projector.project(&mut g.tx, &mut g.ty));
         fft.inverse_transposed(&mut g.tx, &mut g.ex, fs);
         fft.inverse_transposed(&mut g.ty, &mut g.ey, fs);
+        let (ex, ey) = (&g.ex, &g.ey);
+        if converged(stop, it, plan, scale, &mut g.previous, |k| {
+            (ex[k].re, ey[k].re)
+        }) {
+            done = it + 1;
+            break;
+        }
     }
     for &k in &plan.mask.outside {
         sx[k] = g.ex[k].re;
         sy[k] = g.ey[k].re;
     }
+    done
 }
 
 /// The real-iterate (packed) routine: per iteration one forward and one inverse FFT of
@@ -205,13 +293,15 @@ pub fn gerchberg_complex<T: Real>(
 pub fn gerchberg_real<T: Real>(
     sx: &mut [T],
     sy: &mut [T],
-    iterations: usize,
+    stop: Stop,
     plan: &GerchbergPlan<T>,
     g: &mut GerchbergScratch<T>,
     fs: &mut Fft2Scratch<T>,
-) {
+) -> usize {
     crate::simd::avx2(|| pack(sx, sy, &mut g.ex));
-    for it in 0..iterations {
+    let scale = measured_rms(sx, sy, plan);
+    let mut done = stop.cap();
+    for it in 0..stop.cap() {
         if it > 0 {
             for &k in &plan.mask.inside {
                 g.ex[k] = Complex::new(sx[k], sy[k]);
@@ -220,9 +310,17 @@ pub fn gerchberg_real<T: Real>(
         plan.fft.forward_transposed(&mut g.ex, &mut g.tx, fs);
         plan.projector.packed.apply(&g.tx, &mut g.ty);
         plan.fft.inverse_transposed(&mut g.ty, &mut g.ex, fs);
+        let ex = &g.ex;
+        if converged(stop, it, plan, scale, &mut g.previous, |k| {
+            (ex[k].re, ex[k].im)
+        }) {
+            done = it + 1;
+            break;
+        }
     }
     for &k in &plan.mask.outside {
         sx[k] = g.ex[k].re;
         sy[k] = g.ex[k].im;
     }
+    done
 }

@@ -154,11 +154,21 @@ impl<T: Real> PupilInterpolator<T> {
                 }
             }
         }
+        self.remove_piston(out);
+    }
+
+    /// Subtracts the mean over the pixels of valid lenslets from a pupil-grid phase.
+    pub fn remove_piston(&self, out: &mut [T]) {
         let sum = self
             .valid_pixels
             .iter()
             .fold(T::zero(), |acc, &k| acc + out[k]);
         let mean = sum / real(self.valid_pixels.len() as f64);
         out.iter_mut().for_each(|v| *v = *v - mean);
+    }
+
+    /// Pupil samples per lenslet `P`.
+    pub fn samples_per_lenslet(&self) -> usize {
+        self.samples
     }
 }
