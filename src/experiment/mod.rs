@@ -3,6 +3,7 @@
 
 pub mod build;
 pub mod describe;
+pub mod limits;
 pub mod plan;
 pub mod resolve;
 pub mod run;

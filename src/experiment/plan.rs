@@ -2,6 +2,7 @@
 //! point is resolved here by the numerics' own validators ([`resolve`]); if a `Plan` exists,
 //! every point builds.
 
+use super::limits::{check_identifier, check_label};
 use super::resolve::{FieldError, Resolved, resolve};
 use super::spec::{ExperimentFile, PointConfig};
 use serde::Serialize;
@@ -56,11 +57,9 @@ impl Point {
         })
     }
 
-    /// File-name-safe label.
+    /// File-name form of the label (ASCII letters, digits, '.', '-' and '_' only).
     pub fn slug(&self) -> String {
-        self.label()
-            .replace([' ', '='], "_")
-            .replace(['/', '"', '\''], "")
+        super::limits::slug(&self.label())
     }
 }
 
@@ -182,6 +181,19 @@ impl Plan {
             file: file.into(),
             message: e.to_string().trim_end().replace('\n', " | "),
         })?;
+        let field_error = |field: &str, message: String| ConfigError::Field {
+            file: file.into(),
+            line: line_of(text, field),
+            field: field.into(),
+            message,
+        };
+        check_identifier(&parsed.name).map_err(|m| field_error("name", m))?;
+        if let Some(stream) = &parsed.stream {
+            check_identifier(stream).map_err(|m| field_error("stream", m))?;
+        }
+        for case in &parsed.cases {
+            check_label(&case.label).map_err(|m| field_error("label", m))?;
+        }
         let base = parsed.base();
         let base_value =
             toml::Table::try_from(&base).map_err(|e| ConfigError::Other(e.to_string()))?;

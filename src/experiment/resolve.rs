@@ -79,6 +79,69 @@ impl Resolved {
     }
 }
 
+/// Hard limits checked before any size is computed (so no estimate overflows).
+fn check_limits(c: &PointConfig) -> Result<(), FieldError> {
+    use super::limits::{MAX_FRAMES, MAX_LENSLETS, MAX_WINDOW};
+    let frames = c
+        .loop_
+        .warmup_frames
+        .saturating_add(c.loop_.exposure_frames);
+    let stride = c.loop_.frame_stride;
+    for (ok, field, message) in [
+        (
+            c.wfs.n_lenslets <= MAX_LENSLETS,
+            "wfs.n_lenslets",
+            format!("must be ≤ {MAX_LENSLETS}, got {}", c.wfs.n_lenslets),
+        ),
+        (
+            c.reconstructor.window <= MAX_WINDOW,
+            "reconstructor.window",
+            format!("must be ≤ {MAX_WINDOW}, got {}", c.reconstructor.window),
+        ),
+        (
+            frames <= MAX_FRAMES && frames.saturating_mul(stride.max(1)) <= MAX_FRAMES,
+            "loop.exposure_frames",
+            format!(
+                "warm-up + exposure frames (× frame_stride) must be ≤ {MAX_FRAMES}, got {frames} × {stride}"
+            ),
+        ),
+        (
+            c.atmosphere.layers.len() <= 64,
+            "atmosphere.layers",
+            format!("at most 64 layers, got {}", c.atmosphere.layers.len()),
+        ),
+    ] {
+        if !ok {
+            return Err(FieldError::new(field, message));
+        }
+    }
+    Ok(())
+}
+
+/// The estimated memory of one job against this machine's: at most 40 % of it (two jobs run at
+/// once on two cores), else an error naming the field behind the largest term.
+fn check_size(
+    c: &PointConfig,
+    pupil_px: usize,
+    grid_n: usize,
+    pixel_m: f64,
+) -> Result<(), FieldError> {
+    let (bytes, driver) = super::limits::job_bytes(c, pupil_px, grid_n, pixel_m);
+    let machine = super::limits::machine_bytes();
+    // NaN (an estimate of nonsense) fails too.
+    if bytes.is_nan() || bytes > 0.4 * machine {
+        return Err(FieldError::new(
+            driver,
+            format!(
+                "one job would need about {:.1} GB, more than 40 % of this machine's {:.1} GB (this field drives the largest part)",
+                bytes / 1e9,
+                machine / 1e9
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Validates and derives one point.
 pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
     let t = &c.telescope;
@@ -87,20 +150,22 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
         .map_err(|e| FieldError::param("telescope.pupil", e))?;
     let w = &c.wfs;
     let r = &c.reconstructor;
+    check_limits(c)?;
+    crate::science::check_psf_pad(c.science.psf_pad)
+        .map_err(|e| FieldError::param("science", e))?;
     let pitch_m = t.diameter_m / w.n_lenslets as f64;
     let grid = ReconGrid::new(w.n_lenslets, r.window, pitch_m).map_err(FieldError::recon)?;
     if w.kind == SensorKind::Diffractive {
         check_samples(w.pixels_per_lenslet).map_err(|e| FieldError::param("wfs", e))?;
     }
     let pupil_px = w.n_lenslets * w.pixels_per_lenslet;
+    check_size(c, pupil_px, grid.n(), pitch_m / w.pixels_per_lenslet as f64)?;
     let pupil = t.pupil.transmission(pupil_px);
     LensletGeometry::new(&pupil, w.n_lenslets, w.min_illumination)
         .map_err(|e| FieldError::param("wfs", e))?;
     let wfs_band = band_named(&w.band, "band").map_err(|e| FieldError::param("wfs", e))?;
     let science_band =
         band_named(&c.science.band, "band").map_err(|e| FieldError::param("science", e))?;
-    crate::science::check_psf_pad(c.science.psf_pad)
-        .map_err(|e| FieldError::param("science", e))?;
     c.loop_
         .validate()
         .map_err(|e| FieldError::param("loop", e))?;

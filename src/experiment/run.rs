@@ -203,6 +203,16 @@ pub fn run_plan(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Vec<JobRecord>
 }
 
 fn run_in_pool(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Vec<JobRecord>> {
+    let cache = cache_dir(&opts.out_dir, plan);
+    for dir in [&cache, &opts.out_dir.join("cache").join("eta")] {
+        anyhow::ensure!(
+            super::limits::contained(&opts.out_dir, dir),
+            "{} is not under the output folder {}",
+            dir.display(),
+            opts.out_dir.display()
+        );
+        crate::io::remove_stale_temporaries(dir);
+    }
     let etas = point_etas(plan, &opts.out_dir)?;
     let groups = groups(plan);
     let n_jobs: usize = groups.iter().map(|g| g.len()).sum();
@@ -410,6 +420,11 @@ mod rec {
             return Ok(None);
         }
         let path = recording_path(&opts.out_dir, plan, point, seed);
+        anyhow::ensure!(
+            crate::experiment::limits::contained(&opts.out_dir, &path),
+            "recording {} is not under the output folder",
+            path.display()
+        );
         let id = format!("{}-{:03}-seed{seed:02}", plan.name, point);
         let name = format!(
             "{} / {} / seed {seed}",

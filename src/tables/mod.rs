@@ -240,6 +240,12 @@ pub fn write_experiment_tables(
     provenance: &Provenance,
 ) -> anyhow::Result<Vec<PointSummary>> {
     let dir = out_dir.join("tables");
+    anyhow::ensure!(
+        crate::experiment::limits::contained(out_dir, &dir.join(&plan.name)),
+        "table {} is not under the output folder {}",
+        plan.name,
+        out_dir.display()
+    );
     let summary = summarise(records);
     write_frame(&mut runs_frame(records)?, &dir.join(&plan.name))?;
     write_frame(

@@ -501,3 +501,118 @@ fn concurrent_atomic_writes_of_one_file_never_fail() {
         .collect();
     assert!(leftovers.is_empty(), "temporary files left behind");
 }
+
+/// Names that become file names are identifiers: traversal, empty, absolute, too long and
+/// non-ASCII names exit 2 naming the field, and nothing is written anywhere.
+#[test]
+fn untrusted_names_exit_2_and_write_nothing() {
+    let long = "n".repeat(65);
+    let names = [
+        "../../escape",
+        "",
+        "/tmp/abs",
+        long.as_str(),
+        "naïve",
+        "a/b",
+        "..",
+    ];
+    for (k, name) in names.iter().enumerate() {
+        let dir = tmpdir(&format!("names{k}"));
+        let out = dir.join("a").join("b").join("out");
+        let file = dir.join("e.toml");
+        std::fs::write(&file, format!("name = {name:?}\n[wfs]\nn_lenslets = 8\n")).unwrap();
+        let o = bin()
+            .args(["run", file.to_str().unwrap(), "--no-rerun", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{name:?}: {err}");
+        assert!(
+            err.contains("`name`") && err.trim().lines().count() == 1,
+            "{err}"
+        );
+        let written: Vec<_> = walk(&dir).into_iter().filter(|p| p != &file).collect();
+        assert!(written.is_empty(), "{name:?} wrote {written:?}");
+    }
+    // A label is free text, but not a path.
+    let dir = tmpdir("label");
+    let file = dir.join("e.toml");
+    std::fs::write(&file, "name = \"x\"\n[[case]]\nlabel = \"../up\"\n").unwrap();
+    let o = bin()
+        .args(["run", file.to_str().unwrap(), "--no-rerun", "--out"])
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("label"));
+}
+
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut v = Vec::new();
+    if let Ok(rd) = std::fs::read_dir(dir) {
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                v.extend(walk(&p));
+            } else {
+                v.push(p);
+            }
+        }
+    }
+    v
+}
+
+/// Sizes are bounded before allocating: a huge lenslet count is refused by its hard limit, a
+/// plan whose job would not fit this machine by its memory estimate — exit 2 naming the field,
+/// at once (no abort, nothing allocated at that size).
+#[test]
+fn an_oversized_plan_exits_2_before_allocating() {
+    for (text, field, needle) in [
+        ("[wfs]\nn_lenslets = 100000\n", "wfs.n_lenslets", "≤ 2048"),
+        ("[wfs]\nn_lenslets = 2000\n", "wfs.n_lenslets", "GB"),
+        (
+            "[loop]\nexposure_frames = 900000\n",
+            "loop.exposure_frames",
+            "GB",
+        ),
+        ("[science]\npsf_pad = 1000\n", "science.psf_pad", "1..=8"),
+    ] {
+        let dir = tmpdir("huge");
+        let file = dir.join("e.toml");
+        std::fs::write(&file, format!("name = \"huge\"\n{text}")).unwrap();
+        let t = std::time::Instant::now();
+        let o = bin()
+            .args(["run", file.to_str().unwrap(), "--no-rerun", "--out"])
+            .arg(dir.join("out"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{text}: {err}");
+        assert!(err.contains(field) && err.contains(needle), "{text}: {err}");
+        assert!(t.elapsed().as_secs() < 10, "{text}: took {:?}", t.elapsed());
+    }
+}
+
+/// A temporary file left by a killed writer is removed at the next start and never read as a
+/// record; the tables are the same.
+#[test]
+fn a_stale_temporary_file_is_removed_and_the_tables_are_unchanged() {
+    let plan = Plan::from_toml(SMALL, "small.toml", false, Some(1)).unwrap();
+    let out = tmpdir("stale");
+    let records = run_plan(&plan, &opts(&out, 2, false)).unwrap();
+    write_experiment_tables(&plan, &records, &out, &Provenance::default()).unwrap();
+    let before = std::fs::read(out.join("tables/small_summary.csv")).unwrap();
+    let cache = out.join("cache/small");
+    // pid 4194304 is above Linux's pid_max limit: no live process writes it.
+    let stale = cache.join(".0123456789abcdef.json.4194304.0.tmp");
+    std::fs::write(&stale, b"{ half a record").unwrap();
+    let records = run_plan(&plan, &opts(&out, 2, false)).unwrap();
+    write_experiment_tables(&plan, &records, &out, &Provenance::default()).unwrap();
+    assert!(!stale.exists(), "stale temporary file kept");
+    assert_eq!(
+        std::fs::read(out.join("tables/small_summary.csv")).unwrap(),
+        before,
+        "tables moved"
+    );
+}
