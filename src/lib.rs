@@ -15,6 +15,7 @@ pub use fourier_ao_core::{
 pub mod bench;
 pub mod experiment;
 pub mod figures;
+pub mod fuzzing;
 pub mod io;
 pub mod pipeline;
 #[cfg(feature = "viz")]

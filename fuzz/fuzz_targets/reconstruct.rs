@@ -1,0 +1,5 @@
+//! See `fourier_ao::fuzzing::reconstruct`.
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| fourier_ao::fuzzing::reconstruct(data));
