@@ -89,7 +89,7 @@ fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
         return Vec::new();
     };
     let mut out = Vec::new();
-    let number = |q: &str| NUMBERS.iter().find(|n| n.quantity == q).expect("listed");
+    let number = |q: &str| PaperNumber::find(NUMBERS, q).expect("listed");
     let ours = |q: &str| number(q).ours(r);
     let within = |q: &str, s: &Stat| number(q).within(s);
     let paper = |q: &str| 100.0 * number(q).paper;

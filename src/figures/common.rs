@@ -56,6 +56,23 @@ pub fn budget_strehl(r: &ExperimentResult, b: &Budget) -> f64 {
     b.strehl(c.wfs_wavelength_m(), c.science_wavelength_m())
 }
 
+/// The Gerchberg points of window `w` with and without the periodic condition, and the largest
+/// iteration count among them (the x extent of the flat reference lines; 10 if there are none).
+fn gerchberg_series(
+    r: &ExperimentResult,
+    w: usize,
+) -> (Vec<&PointSummary>, Vec<&PointSummary>, f64) {
+    let gp = r.select("gerchberg", Some(w), Some(true));
+    let gn = r.select("gerchberg", Some(w), Some(false));
+    let max_it = gp
+        .iter()
+        .chain(&gn)
+        .map(|s| s.iterations())
+        .max()
+        .unwrap_or(10) as f64;
+    (gp, gn, max_it)
+}
+
 /// Strehl-vs-iteration figure (open or closed loop), one panel per window.
 pub fn strehl_vs_iteration(r: &ExperimentResult, stem: &Path, title: &str) -> anyhow::Result<()> {
     let none = r.select("none", None, None).first().map(|s| s.long_strehl);
@@ -70,14 +87,7 @@ pub fn strehl_vs_iteration(r: &ExperimentResult, stem: &Path, title: &str) -> an
     };
     let mut panels = Vec::new();
     for w in [3usize, 6] {
-        let gp = r.select("gerchberg", Some(w), Some(true));
-        let gn = r.select("gerchberg", Some(w), Some(false));
-        let max_it = gp
-            .iter()
-            .chain(&gn)
-            .map(|s| s.iterations())
-            .max()
-            .unwrap_or(10) as f64;
+        let (gp, gn, max_it) = gerchberg_series(r, w);
         let mut p = Panel {
             title: format!("window n = {w} ({})", seeds_note(r)),
             x_label: "Gerchberg iterations".into(),
@@ -164,14 +174,7 @@ pub fn noise_vs_iteration(r: &ExperimentResult, stem: &Path, title: &str) -> any
     let closed = r.closed_loop();
     let mut panels = Vec::new();
     for w in [3usize, 6] {
-        let gp = r.select("gerchberg", Some(w), Some(true));
-        let gn = r.select("gerchberg", Some(w), Some(false));
-        let max_it = gp
-            .iter()
-            .chain(&gn)
-            .map(|s| s.iterations())
-            .max()
-            .unwrap_or(10) as f64;
+        let (gp, gn, max_it) = gerchberg_series(r, w);
         let exact = |s: &PointSummary| s.eta.map(Stat::exact);
         let hudgin = r.select("hudgin", Some(w), None);
         let mut p = Panel {

@@ -104,12 +104,14 @@ impl PaperNumber {
             .map(|s| s.long_strehl)
     }
 
+    /// The number named `quantity` among `numbers`.
+    pub fn find<'a>(numbers: &'a [PaperNumber], quantity: &str) -> Option<&'a PaperNumber> {
+        numbers.iter().find(|n| n.quantity == quantity)
+    }
+
     /// The paper's value of `quantity` among `numbers`.
     pub fn value(numbers: &[PaperNumber], quantity: &str) -> f64 {
-        numbers
-            .iter()
-            .find(|n| n.quantity == quantity)
-            .map_or(f64::NAN, |n| n.paper)
+        Self::find(numbers, quantity).map_or(f64::NAN, |n| n.paper)
     }
 
     pub fn within(&self, s: &Stat) -> bool {

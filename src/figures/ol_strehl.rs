@@ -75,15 +75,11 @@ fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
         return Vec::new();
     };
     let mut out = Vec::new();
-    let ours = |q: &str| {
-        NUMBERS
-            .iter()
-            .find(|n| n.quantity == q)
-            .and_then(|n| n.ours(r))
-    };
+    let ours = |q: &str| PaperNumber::find(NUMBERS, q).and_then(|n| n.ours(r));
     let paper = |q: &str| PaperNumber::value(NUMBERS, q);
-    let within =
-        |q: &str, s: &crate::results::Stat| NUMBERS.iter().any(|n| n.quantity == q && n.within(s));
+    let within = |q: &str, s: &crate::results::Stat| {
+        PaperNumber::find(NUMBERS, q).is_some_and(|n| n.within(s))
+    };
     if let (Some(n), Some(a), Some(b)) = (
         ours("ol_none"),
         ours("ol_zeropad_n3"),

@@ -1,6 +1,6 @@
 //! The `fourier-ao` binary as a user runs it: `reconstruct` on good and bad input.
 
-use crate::common::data_dir;
+use crate::common::{data_dir, read_npy};
 use fourier_ao::io::npy;
 use ndarray::Array2;
 use std::path::{Path, PathBuf};
@@ -70,23 +70,12 @@ fn reconstruct_reproduces_a_test_vector() {
         ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let ours = npy::parse(&std::fs::read(&out).unwrap()).unwrap().data;
-    let theirs =
-        npy::parse(&std::fs::read(vectors("phase_gerchberg_w6_periodic_it6.npy")).unwrap())
-            .unwrap()
-            .data;
-    let pupil = npy::parse(&std::fs::read(vectors("pupil.npy")).unwrap())
-        .unwrap()
-        .data;
+    let ours = read_npy(&out);
+    let theirs = read_npy(&vectors("phase_gerchberg_w6_periodic_it6.npy"));
+    let pupil = read_npy(&vectors("pupil.npy"));
     let rms = crate::common::masked_residual_var(&ours, &theirs, &pupil).sqrt();
     assert!(rms < 1e-8, "rms {rms}");
-    assert_eq!(
-        npy::parse(&std::fs::read(&grid).unwrap())
-            .unwrap()
-            .data
-            .dim(),
-        (32, 32)
-    );
+    assert_eq!(read_npy(&grid).dim(), (32, 32));
 }
 
 /// `--precision f32` (the real-time path) and `--gerchberg-iterate real` stay close to the test
@@ -94,10 +83,9 @@ fn reconstruct_reproduces_a_test_vector() {
 #[test]
 fn reconstruct_runs_in_f32_and_with_the_real_iterate() {
     let dir = tmpdir("f32");
-    let load = |p: &Path| npy::parse(&std::fs::read(p).unwrap()).unwrap().data;
-    let theirs = load(&vectors("phase_gerchberg_w6_periodic_it6.npy"));
-    let truth = load(&vectors("phase_true.npy"));
-    let pupil = load(&vectors("pupil.npy"));
+    let theirs = read_npy(&vectors("phase_gerchberg_w6_periodic_it6.npy"));
+    let truth = read_npy(&vectors("phase_true.npy"));
+    let pupil = read_npy(&vectors("pupil.npy"));
     let base = [
         "--iterations",
         "6",
@@ -117,7 +105,7 @@ fn reconstruct_runs_in_f32_and_with_the_real_iterate() {
             &args,
         );
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        load(&out)
+        read_npy(&out)
     };
     let var = |a: &ndarray::Array2<f64>, b: &ndarray::Array2<f64>| {
         crate::common::masked_residual_var(a, b, &pupil)
@@ -233,7 +221,7 @@ fn single_frame_defaults_recover_low_order_modes_and_turbulence() {
         let out = dir.join(format!("{name}-phase.npy"));
         let o = reconstruct(&sx, &sy, &valid_path, &out, extra);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        npy::parse(&std::fs::read(&out).unwrap()).unwrap().data
+        read_npy(&out)
     };
     // Projection coefficient of `rec` on `truth` over the pupil, both piston-removed.
     let coefficient = |rec: &Array2<f64>, truth: &Array2<f64>| {

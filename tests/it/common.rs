@@ -2,15 +2,20 @@
 
 use fourier_ao::io::npy;
 use ndarray::Array2;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 pub fn data_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data")
 }
 
+/// A test data file, by its path under `tests/data`.
 pub fn load_npy(rel: &str) -> Array2<f64> {
-    let path = data_dir().join(rel);
-    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    read_npy(&data_dir().join(rel))
+}
+
+/// An NPY file anywhere (e.g. one a command just wrote); panics naming the path.
+pub fn read_npy(path: &Path) -> Array2<f64> {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     npy::parse(&bytes)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
         .data
