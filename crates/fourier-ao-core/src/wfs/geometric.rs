@@ -27,38 +27,35 @@ pub fn geometric_slopes(
     for m in 0..n_lenslets {
         for q in 0..n_lenslets {
             let (r0, c0) = (m * p, q * p);
-            let lit = |i: usize, j: usize| pupil[[r0 + i, c0 + j]] > 0.0;
-            let (mut num, mut den) = (0.0, 0.0);
-            for i in 0..p {
-                if let (Some(l), Some(r)) = (
-                    (0..p).find(|&j| lit(i, j)),
-                    (0..p).rev().find(|&j| lit(i, j)),
-                ) && r > l
-                {
-                    num += phase_rad[[r0 + i, c0 + r]] - phase_rad[[r0 + i, c0 + l]];
-                    den += (r - l) as f64;
-                }
-            }
-            if den > 0.0 {
-                sx[[m, q]] = num / den * p as f64;
-            }
-            let (mut num, mut den) = (0.0, 0.0);
-            for j in 0..p {
-                if let (Some(t), Some(b)) = (
-                    (0..p).find(|&i| lit(i, j)),
-                    (0..p).rev().find(|&i| lit(i, j)),
-                ) && b > t
-                {
-                    num += phase_rad[[r0 + b, c0 + j]] - phase_rad[[r0 + t, c0 + j]];
-                    den += (b - t) as f64;
-                }
-            }
-            if den > 0.0 {
-                sy[[m, q]] = num / den * p as f64;
-            }
+            sx[[m, q]] = lenslet_gradient(phase_rad, pupil, p, |i, j| (r0 + i, c0 + j));
+            sy[[m, q]] = lenslet_gradient(phase_rad, pupil, p, |j, i| (r0 + i, c0 + j));
         }
     }
     (sx, sy)
+}
+
+/// One lenslet's slope along one axis: over its `p` lines, the phase difference between the last
+/// and first illuminated pixel, summed and divided by the summed spans, times `p` (0 when no line
+/// has two illuminated pixels). `at(line, k)` is the (row, column) of pixel `k` of line `line`.
+fn lenslet_gradient(
+    phase_rad: &Array2<f64>,
+    pupil: &Array2<f64>,
+    p: usize,
+    at: impl Fn(usize, usize) -> (usize, usize),
+) -> f64 {
+    let lit = |line: usize, k: usize| pupil[at(line, k)] > 0.0;
+    let (mut num, mut den) = (0.0, 0.0);
+    for line in 0..p {
+        if let (Some(l), Some(r)) = (
+            (0..p).find(|&k| lit(line, k)),
+            (0..p).rev().find(|&k| lit(line, k)),
+        ) && r > l
+        {
+            num += phase_rad[at(line, r)] - phase_rad[at(line, l)];
+            den += (r - l) as f64;
+        }
+    }
+    if den > 0.0 { num / den * p as f64 } else { 0.0 }
 }
 
 /// The geometric SH as a loop sensor: noise-free slopes of the OPD at the WFS wavelength, plus
