@@ -127,6 +127,8 @@ pub fn time_us(frames: usize, mut f: impl FnMut()) -> f64 {
 pub struct Timer {
     pub row: BenchRow,
     pub frame: Box<dyn FnMut()>,
+    /// The frame's transforms alone (Fourier rows), for `transform_us`.
+    pub transforms: Option<Box<dyn FnMut()>>,
     pub frames: usize,
     pub scale: f64,
 }
@@ -170,10 +172,13 @@ pub fn prepare_fourier<T: Real>(
     let mut out = vec![T::zero(); r.n_valid()];
     let n = point.resolved.grid.n();
     let (n_modes, n_slopes) = (n * n, 2 * r.n_valid());
+    let r = std::sync::Arc::new(r);
+    let (r2, mut zeros) = (r.clone(), r.make_scratch());
     let frame = Box::new(move || {
-        r.reconstruct(&sx, &sy, &mut s);
-        r.phase_valid_points(&mut s, &mut out);
+        r.reconstruct_valid_points(&sx, &sy, &mut s, &mut out);
     });
+    // On a scratch of zeros, which the transforms keep at zero (no overflow, no denormals).
+    let transforms = Box::new(move || r2.frame_transforms(&mut zeros));
     // With 0 or 1 iterations both iterates are the same computation.
     let iterate = match ext {
         Extension::Gerchberg { iterations, .. } if iterations < 2 => "",
@@ -194,6 +199,7 @@ pub fn prepare_fourier<T: Real>(
             iterations: ext.iterations(),
             precision: std::any::type_name::<T>().into(),
             us_per_frame: f64::NAN,
+            transform_us: f64::NAN,
             iterate: iterate.into(),
             window,
             n_modes,
@@ -201,6 +207,7 @@ pub fn prepare_fourier<T: Real>(
             exact_matrix: true,
         },
         frame,
+        transforms: Some(transforms),
         frames,
         scale: 1.0,
     })
@@ -211,11 +218,20 @@ pub fn prepare_fourier<T: Real>(
 pub fn run_timers(mut timers: Vec<Timer>, passes: usize) -> Vec<BenchRow> {
     for t in timers.iter_mut() {
         t.row.us_per_frame = f64::INFINITY;
+        t.row.transform_us = if t.transforms.is_some() {
+            f64::INFINITY
+        } else {
+            f64::NAN
+        };
     }
     for _ in 0..passes.max(1) {
         for t in timers.iter_mut() {
             let us = time_us(t.frames, &mut t.frame) * t.scale;
             t.row.us_per_frame = t.row.us_per_frame.min(us);
+            if let Some(f) = t.transforms.as_mut() {
+                let us = time_us(t.frames, f) * t.scale;
+                t.row.transform_us = t.row.transform_us.min(us);
+            }
         }
     }
     timers.into_iter().map(|t| t.row).collect()
@@ -296,6 +312,7 @@ pub fn prepare_mvm(point: &Point, exact_max: usize, frames: usize) -> anyhow::Re
                 iterations: 0,
                 precision: precision.into(),
                 us_per_frame: f64::NAN,
+                transform_us: f64::NAN,
                 iterate: String::new(),
                 window: 0,
                 n_modes: n_phase_true,
@@ -303,6 +320,7 @@ pub fn prepare_mvm(point: &Point, exact_max: usize, frames: usize) -> anyhow::Re
                 exact_matrix: exact,
             },
             frame,
+            transforms: None,
             frames,
             scale,
         })

@@ -268,6 +268,9 @@ pub struct BenchRow {
     pub iterations: usize,
     pub precision: String,
     pub us_per_frame: f64,
+    /// Of `us_per_frame`, the transforms alone (row FFTs and the transposes between them, timed on
+    /// their own with the same plans and buffers); NaN for the MVM.
+    pub transform_us: f64,
     /// Gerchberg iterate (`complex`: the reference code, `real`: packed); empty for the others.
     pub iterate: String,
     /// Extension window `n` of the Fourier grid `N = nL + 2n` (0 for the MVM).
@@ -286,6 +289,7 @@ impl Tabular for BenchRow {
         "iterations",
         "precision",
         "us_per_frame",
+        "transform_us",
         "iterate",
         "window",
         "n_modes",
@@ -299,6 +303,7 @@ impl Tabular for BenchRow {
             Cell::U(self.iterations as u64),
             Cell::S(self.precision.clone()),
             Cell::F(self.us_per_frame),
+            Cell::F(self.transform_us),
             Cell::S(self.iterate.clone()),
             Cell::U(self.window as u64),
             Cell::U(self.n_modes as u64),

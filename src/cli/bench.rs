@@ -33,8 +33,17 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
         write_frame(&mut frame_of(&rows)?, &out.join("tables").join("bench"))?;
     }
     println!(
-        "{:>5} {:<18} {:>4} {:<8} {:>4} {:>5} {:>12} {:>10}",
-        "nL", "reconstructor", "it", "iterate", "N", "prec", "µs/frame", "MVM/this"
+        "{:>5} {:<18} {:>4} {:<8} {:>4} {:>5} {:>12} {:>12} {:>7} {:>10}",
+        "nL",
+        "reconstructor",
+        "it",
+        "iterate",
+        "N",
+        "prec",
+        "µs/frame",
+        "transforms",
+        "other",
+        "MVM/this"
     );
     for r in &rows {
         // Ratio to the MVM of the same size and precision.
@@ -51,8 +60,16 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
         } else {
             ""
         };
+        let (transforms, other) = if r.transform_us.is_finite() {
+            (
+                format!("{:.1}", r.transform_us),
+                format!("{:.0} %", 100.0 * (1.0 - r.transform_us / r.us_per_frame)),
+            )
+        } else {
+            ("-".into(), "-".into())
+        };
         println!(
-            "{:>5} {:<18} {:>4} {:<8} {:>4} {:>5} {:>12.1} {:>10.1}{note}",
+            "{:>5} {:<18} {:>4} {:<8} {:>4} {:>5} {:>12.1} {:>12} {:>7} {:>10.1}{note}",
             r.n_lenslets,
             r.reconstructor,
             r.iterations,
@@ -64,6 +81,8 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
             },
             r.precision,
             r.us_per_frame,
+            transforms,
+            other,
             mvm / r.us_per_frame
         );
     }

@@ -147,26 +147,54 @@ fn notes(o: &Outcome) -> String {
     if rows.is_empty() {
         return String::new();
     }
+    let row = |nl: usize, name: &str, it: usize, iterate: &str, prec: &str| {
+        rows.iter().find(|r| {
+            r.n_lenslets == nl
+                && r.reconstructor == name
+                && r.iterations == it
+                && r.iterate == iterate
+                && r.precision == prec
+        })
+    };
     let find = |nl: usize, name: &str, it: usize, iterate: &str, prec: &str| {
-        rows.iter()
-            .find(|r| {
-                r.n_lenslets == nl
-                    && r.reconstructor == name
-                    && r.iterations == it
-                    && r.iterate == iterate
-                    && r.precision == prec
-            })
-            .map(|r| r.us_per_frame)
+        row(nl, name, it, iterate, prec).map(|r| r.us_per_frame)
     };
     let mut md = String::from(
         "Measured on this machine, one core: medians over repeated frames, the fastest of 3 passes \
          over the whole table (`results/tables/bench.csv`; the window of each precision is the \
          fastest FFT size for N = nL + 2n, n ∈ [3, 10]). \
          \"complex\" is the reference Gerchberg iterate (4 FFTs per iteration), \"real\" the packed \
-         one of Algorithm 1 (2 FFTs).\n\n\
+         one of Algorithm 1 (2 FFTs). A Fourier frame is slopes in, phase at the valid corners out \
+         (`reconstruct_valid_points`); \"outside the transforms\" is the frame minus its row FFTs \
+         and transposes timed alone (`transform_us`). libFTR timed beside fourier-ao on the same \
+         machine: README, Speed (`tools/versus-libftr`).\n\n\
          | quantity | target | measured |\n|---|---|---|\n",
     );
     let fmt = |v: Option<f64>| v.map_or("–".into(), |v| format!("{v:.1} µs"));
+    // Issue 15's targets: libFTR's edge-corrected frame (C, FFTW) measured on the reference machine
+    // at 23.9 µs (40×40) and 92.5 µs (80×80), f64; the target is 0.8× of it.
+    for (nl, target) in [
+        (40, "≤ 19 µs (0.8× libFTR's 23.9)"),
+        (80, "≤ 74 µs (0.8× libFTR's 92.5)"),
+    ] {
+        if let Some(r) = row(nl, "fourier-edge", 0, "", "f64") {
+            let _ = writeln!(
+                md,
+                "| {nl}×{nl} edge-corrected frame, f64 | {target} | {:.1} µs ({:.0} % outside the transforms) |",
+                r.us_per_frame,
+                100.0 * (1.0 - r.transform_us / r.us_per_frame)
+            );
+        }
+    }
+    if let Some(r) = row(40, "fourier-gerchberg", 2, "real", "f32") {
+        let _ = writeln!(
+            md,
+            "| 40×40 Gerchberg 2 it, real iterate, f32: share outside the transforms | ≤ 25 % | {:.0} % (transforms {:.1} of {:.1} µs) |",
+            100.0 * (1.0 - r.transform_us / r.us_per_frame),
+            r.transform_us,
+            r.us_per_frame
+        );
+    }
     for (iterate, prec) in [
         ("complex", "f64"),
         ("real", "f64"),

@@ -876,3 +876,202 @@ fn a_reused_scratch_gives_the_fresh_result() {
         assert_eq!(used.extended_slopes(), fresh.extended_slopes(), "{name}");
     }
 }
+
+/// The half-plane inverse equals the real part of the complex inverse on a spectrum that is not
+/// Hermitian (as the filter's Nyquist lines make it), for every row range: all rows, an odd count,
+/// one row, none.
+#[test]
+fn half_plane_inverse_is_the_real_part_of_the_complex_one() {
+    use fourier_ao::fft::HalfInverse;
+    for n in [8, 12, 48] {
+        let mut planner = FftPlanner::new();
+        let fft = Fft2::new(n, &mut planner);
+        let half = HalfInverse::new(n, &mut planner);
+        let (mut fs, mut hs) = (fft.make_scratch(), half.make_scratch());
+        let x: Vec<Complex64> = (0..n * n)
+            .map(|k| Complex64::new((k as f64 * 0.37).sin(), (k as f64 * 0.11).cos()))
+            .collect();
+        let (mut a, mut full) = (x.clone(), vec![Complex64::new(0.0, 0.0); n * n]);
+        fft.inverse_transposed(&mut a, &mut full, &mut fs);
+        let scale = full.iter().map(|z| z.re.abs()).fold(0.0, f64::max);
+        for rows in [0..n, 1..n - 2, 3..4, 2..2] {
+            let mut out = vec![f64::NAN; n * n];
+            half.re_idft_rows(&x, rows.clone(), &mut out, &mut hs);
+            for (k, (&o, z)) in out.iter().zip(&full).enumerate() {
+                if rows.contains(&(k / n)) {
+                    assert!((o - z.re).abs() < 1e-12 * scale, "n={n} {rows:?} k={k}");
+                } else {
+                    assert!(o.is_nan(), "n={n} {rows:?}: row {} written", k / n);
+                }
+            }
+        }
+    }
+}
+
+/// The real-time path (`reconstruct_valid_points`: half-plane filter and inverse) gives the phase
+/// of `reconstruct` + `phase_valid_points` up to rounding, for every extension, in f64 and f32,
+/// and `phase_grid` matches the complex inverse of the spectrum.
+#[test]
+fn the_real_time_path_matches_the_spectrum_path() {
+    let (sx, sy, valid, _, _) = test_vector_inputs();
+    let (sx, sy) = (sx.as_slice().unwrap(), sy.as_slice().unwrap());
+    let grid = ReconGrid::new(20, 3, 0.2).unwrap();
+    let n = grid.n();
+    let real2 = Extension::Gerchberg {
+        iterations: 2,
+        iterate: GerchbergIterate::Real,
+    };
+    for ext in [
+        Extension::None,
+        Extension::Hudgin,
+        Extension::Edge,
+        gerch(2),
+        real2,
+    ] {
+        for periodic in [false, true] {
+            let r = recon(&grid, &valid, FilterKind::Rigaut, &config(ext, periodic));
+            let mut s = r.make_scratch();
+            r.reconstruct(sx, sy, &mut s);
+            let mut slow = vec![0.0; r.n_valid()];
+            r.phase_valid_points(&mut s, &mut slow);
+            let mut g = vec![0.0; n * n];
+            r.phase_grid(&mut s, &mut g);
+            let (mut t, mut spectrum_inverse) =
+                (s.spectrum.clone(), vec![Complex64::new(0.0, 0.0); n * n]);
+            Fft2::new(n, &mut FftPlanner::new()).inverse_transposed(
+                &mut t,
+                &mut spectrum_inverse,
+                &mut Fft2::new(n, &mut FftPlanner::new()).make_scratch(),
+            );
+            let mut fast = vec![0.0; r.n_valid()];
+            r.reconstruct_valid_points(sx, sy, &mut r.make_scratch(), &mut fast);
+            let scale = slow.iter().map(|v: &f64| v.abs()).fold(0.0, f64::max);
+            let err = |a: &[f64], b: &[f64]| {
+                a.iter()
+                    .zip(b)
+                    .map(|(x, y)| (x - y).abs())
+                    .fold(0.0, f64::max)
+            };
+            assert!(err(&fast, &slow) < 1e-12 * scale, "{ext:?} {periodic}");
+            let re: Vec<f64> = spectrum_inverse.iter().map(|z| z.re).collect();
+            assert!(
+                err(&g, &re) < 1e-12 * scale,
+                "{ext:?} {periodic}: phase_grid"
+            );
+            let r32 = FourierReconstructor::<f32>::new(
+                &grid,
+                &valid,
+                model(FilterKind::Rigaut).as_ref(),
+                &config(ext, periodic),
+            )
+            .unwrap();
+            let (x32, y32): (Vec<f32>, Vec<f32>) = (
+                sx.iter().map(|&v| v as f32).collect(),
+                sy.iter().map(|&v| v as f32).collect(),
+            );
+            let mut f32_out = vec![0.0f32; r32.n_valid()];
+            r32.reconstruct_valid_points(&x32, &y32, &mut r32.make_scratch(), &mut f32_out);
+            let f32_err = f32_out
+                .iter()
+                .zip(&slow)
+                .map(|(&a, b)| (a as f64 - b).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                f32_err < 1e-5 * scale,
+                "{ext:?} {periodic}: f32 {f32_err:e}"
+            );
+        }
+    }
+}
+
+/// The extensions on precomputed lines and the blocked sums of the periodic condition give
+/// bit for bit what a plain scan of the mask and one fold per line give, on a pupil with interior
+/// holes (central obstruction, a missing column of lenslets).
+#[test]
+fn extensions_on_lines_match_a_plain_scan_bit_for_bit() {
+    use fourier_ao::reconstruct::extension::{edge_correction, hudgin_extension};
+    let n = 26;
+    let mask: Vec<bool> = (0..n * n)
+        .map(|k| {
+            let (m, q) = ((k / n) as f64 - 12.5, (k % n) as f64 - 12.5);
+            let r = (m * m + q * q).sqrt();
+            (3.0..10.5).contains(&r) && k % n != 15
+        })
+        .collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let mut draw = || -> Vec<f64> {
+        (0..n * n)
+            .map(|k| {
+                if mask[k] {
+                    rng.random_range(-1.0..1.0)
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    };
+    let (sx0, sy0) = (draw(), draw());
+    let span = |f: &dyn Fn(usize) -> bool| -> Option<(usize, usize)> {
+        let first = (0..n).find(|&i| f(i))?;
+        Some((first, (0..n).rev().find(|&i| f(i)).unwrap()))
+    };
+    // Plain references: scan the mask per frame, one fold per line.
+    let (mut ex, mut ey) = (sx0.clone(), sy0.clone());
+    for row in 0..n {
+        if let Some((l, r)) = span(&|q| mask[row * n + q]) {
+            let t = -0.5
+                * (l..=r)
+                    .filter(|&q| mask[row * n + q])
+                    .fold(0.0, |a, q| a + ex[row * n + q]);
+            ex[row * n + l - 1] = t;
+            ex[row * n + r + 1] = t;
+        }
+    }
+    for col in 0..n {
+        if let Some((t0, b)) = span(&|m| mask[m * n + col]) {
+            let t = -0.5
+                * (t0..=b)
+                    .filter(|&m| mask[m * n + col])
+                    .fold(0.0, |a, m| a + ey[m * n + col]);
+            ey[(t0 - 1) * n + col] = t;
+            ey[(b + 1) * n + col] = t;
+        }
+    }
+    for row in 0..n {
+        ex[row * n + n - 1] = -(0..n - 1).fold(0.0, |a, q| a + ex[row * n + q]);
+    }
+    for col in 0..n {
+        ey[(n - 1) * n + col] = -(0..n - 1).fold(0.0, |a, m| a + ey[m * n + col]);
+    }
+    let (mut sx, mut sy) = (sx0.clone(), sy0.clone());
+    edge_correction(&mut sx, &mut sy, &mask, n);
+    periodic_condition(&mut sx, &mut sy, n);
+    assert!(
+        sx.iter().zip(&ex).all(|(a, b)| a.to_bits() == b.to_bits()),
+        "edge + periodic, x"
+    );
+    assert!(
+        sy.iter().zip(&ey).all(|(a, b)| a.to_bits() == b.to_bits()),
+        "edge + periodic, y"
+    );
+    // Hudgin: the first/last valid value of each column (x) and row (y) copied outwards.
+    let (mut hx, mut hy) = (sx0.clone(), sy0.clone());
+    for col in 0..n {
+        if let Some((t0, b)) = span(&|m| mask[m * n + col]) {
+            let (a, z) = (hx[t0 * n + col], hx[b * n + col]);
+            (0..t0).for_each(|m| hx[m * n + col] = a);
+            (b + 1..n).for_each(|m| hx[m * n + col] = z);
+        }
+    }
+    for row in 0..n {
+        if let Some((l, r)) = span(&|q| mask[row * n + q]) {
+            let (a, z) = (hy[row * n + l], hy[row * n + r]);
+            (0..l).for_each(|q| hy[row * n + q] = a);
+            (r + 1..n).for_each(|q| hy[row * n + q] = z);
+        }
+    }
+    let (mut sx, mut sy) = (sx0.clone(), sy0.clone());
+    hudgin_extension(&mut sx, &mut sy, &mask, n);
+    assert_eq!(sx, hx);
+    assert_eq!(sy, hy);
+}

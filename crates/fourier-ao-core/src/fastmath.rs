@@ -59,7 +59,10 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 pub fn phasors(amp: &[f64], phase: &[f64], scale: f64, re: &mut [f64], im: &mut [f64]) {
     let n = amp.len();
     assert!(phase.len() == n && re.len() == n && im.len() == n);
-    crate::simd::avx2(|| phasors_generic(amp, phase, scale, re, im));
+    crate::simd::avx2(
+        #[inline(always)]
+        || phasors_generic(amp, phase, scale, re, im),
+    );
 }
 
 #[inline(always)]

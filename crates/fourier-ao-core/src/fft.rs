@@ -148,29 +148,227 @@ pub fn transposed_index(kt: usize, n: usize) -> usize {
     (kt % n) * n + kt / n
 }
 
-/// Out-of-place transpose of a square row-major matrix: eight source rows at a time, so every
-/// destination write is a run of eight contiguous elements (3–5× faster here than a blocked
-/// element-by-element loop, whose scattered single stores dominate).
+/// Out-of-place transpose of a square row-major matrix: the `transpose` crate's (rustfft's own),
+/// measured 1.2× faster here than [`transpose`] on 48² and 88² complex arrays.
 pub fn transpose_square<T: Copy>(src: &[T], dst: &mut [T], n: usize) {
-    const R: usize = 8;
     assert!(
         src.len() == n * n && dst.len() == n * n,
         "transpose: not n×n"
     );
+    ::transpose::transpose(src, dst, n, n);
+}
+
+/// Out-of-place transpose of a row-major `rows × cols` matrix into `cols × rows`: eight source rows
+/// at a time, so every destination write is a run of eight contiguous elements (3–5× faster here
+/// than a blocked element-by-element loop, whose scattered single stores dominate; 1.2× faster
+/// than the `transpose` crate on the 25 × 48 half plane).
+pub fn transpose<T: Copy>(src: &[T], rows: usize, cols: usize, dst: &mut [T]) {
+    const R: usize = 8;
+    assert!(
+        src.len() == rows * cols && dst.len() == rows * cols,
+        "transpose: not rows×cols"
+    );
     let mut i = 0;
-    while i + R <= n {
-        let rows: [&[T]; R] = std::array::from_fn(|a| &src[(i + a) * n..(i + a + 1) * n]);
-        for j in 0..n {
-            let d = &mut dst[j * n + i..j * n + i + R];
+    while i + R <= rows {
+        let block: [&[T]; R] = std::array::from_fn(|a| &src[(i + a) * cols..(i + a + 1) * cols]);
+        for j in 0..cols {
+            let d = &mut dst[j * rows + i..j * rows + i + R];
             for a in 0..R {
-                d[a] = rows[a][j];
+                d[a] = block[a][j];
             }
         }
         i += R;
     }
-    for ii in i..n {
-        for j in 0..n {
-            dst[j * n + ii] = src[ii * n + j];
+    for ii in i..rows {
+        for j in 0..cols {
+            dst[j * rows + ii] = src[ii * cols + j];
+        }
+    }
+}
+
+/// `Re(IDFT(X))` of an `n × n` spectrum `X` given in the transposed layout of
+/// [`Fft2::forward_transposed`], on the half plane: `Re(IDFT(X)) = IDFT(H)` with the Hermitian part
+/// `H(k) = ½(X(k) + conj X(−k))`, so only the `n/2 + 1` columns `q ≤ n/2` of `H` are transformed
+/// along `p`; then the output rows, real, go two at a time through one complex transform
+/// (`IDFT(Y₁ + iY₂) = y₁ + i y₂` for Hermitian `Y₁, Y₂`), as the forward transform packs
+/// `s_x + i s_y`. About `n + 1` row transforms instead of `2n` and no transpose; the same values up
+/// to rounding. (rustfft's complex kernels: realfft's complex-to-real rows measured slower here,
+/// 1.8× in f64 and 4.9× in f32 against the packed pairs at `n = 48`.)
+#[derive(Clone)]
+pub struct HalfInverse<T: Real = f64> {
+    n: usize,
+    plan: Arc<dyn Fft<T>>,
+    scratch_len: usize,
+}
+
+/// Caller-owned buffers of [`HalfInverse`].
+#[derive(Clone)]
+pub struct HalfInverseScratch<T: Real = f64> {
+    /// `H` on the columns `q ≤ n/2`, transformed along `p` in place (`(n/2 + 1) × n`).
+    half: Vec<Complex<T>>,
+    /// `half` transposed (`n × (n/2 + 1)`).
+    half_t: Vec<Complex<T>>,
+    /// The packed output row pairs (`⌈n/2⌉ × n`).
+    pairs: Vec<Complex<T>>,
+    fft: Vec<Complex<T>>,
+}
+
+impl<T: Real> HalfInverse<T> {
+    /// # Panics
+    /// If `n` is odd (the reconstructor's grids are even).
+    pub fn new(n: usize, planner: &mut FftPlanner<T>) -> Self {
+        assert!(n.is_multiple_of(2), "HalfInverse: n must be even");
+        let plan = planner.plan_fft_inverse(n);
+        let scratch_len = plan.get_inplace_scratch_len();
+        Self {
+            n,
+            plan,
+            scratch_len,
+        }
+    }
+
+    pub fn make_scratch(&self) -> HalfInverseScratch<T> {
+        let z = Complex::new(T::zero(), T::zero());
+        let n = self.n;
+        HalfInverseScratch {
+            half: vec![z; (n / 2 + 1) * n],
+            half_t: vec![z; (n / 2 + 1) * n],
+            pairs: vec![z; n.div_ceil(2) * n],
+            fft: vec![z; self.scratch_len],
+        }
+    }
+
+    /// The transforms alone of [`Self::idft_rows_of_half`] for `n_rows` output rows (the column
+    /// pass, the transpose, the pair pass; on whatever the buffers hold), for the bench's split.
+    pub fn transforms_only(&self, n_rows: usize, s: &mut HalfInverseScratch<T>) {
+        let (n, h) = (self.n, self.n / 2 + 1);
+        self.plan.process_with_scratch(&mut s.half, &mut s.fft);
+        transpose(&s.half, h, n, &mut s.half_t);
+        let pairs = &mut s.pairs[..n_rows.div_ceil(2) * n];
+        self.plan.process_with_scratch(pairs, &mut s.fft);
+    }
+
+    /// Rows `rows` of `Re(IDFT(spectrum_t))` into `out` (`n × n`, row-major); the other rows of
+    /// `out` are left as they are.
+    pub fn re_idft_rows(
+        &self,
+        spectrum_t: &[Complex<T>],
+        rows: std::ops::Range<usize>,
+        out: &mut [T],
+        s: &mut HalfInverseScratch<T>,
+    ) {
+        let n = self.n;
+        assert!(spectrum_t.len() == n * n, "HalfInverse: not n×n");
+        let half = real::<T>(0.5);
+        self.idft_rows_of_half(
+            |q, row| {
+                // Transposed row q is frequency column q; its mirror is row (n − q) mod n, reversed.
+                let x = &spectrum_t[q * n..(q + 1) * n];
+                let m = &spectrum_t[((n - q) % n) * n..((n - q) % n) * n + n];
+                crate::simd::avx2(
+                    #[inline(always)]
+                    || {
+                        row[0] = (x[0] + m[0].conj()) * half;
+                        for (o, (a, b)) in row[1..]
+                            .iter_mut()
+                            .zip(x[1..].iter().zip(m[1..].iter().rev()))
+                        {
+                            *o = (*a + b.conj()) * half;
+                        }
+                    },
+                )
+            },
+            rows,
+            out,
+            s,
+        );
+    }
+
+    /// Rows `rows` of `IDFT(H)` into `out` for a Hermitian `H` that `fill_row(q, row)` writes on
+    /// the half plane, one transposed row `q ≤ n/2` at a time — for example a filter whose result
+    /// is Hermitian by construction, applied on those rows only. (Transforming each block of rows
+    /// right after filling it, while in cache, measured slower here than one batched call.)
+    pub fn idft_rows_of_half(
+        &self,
+        mut fill_row: impl FnMut(usize, &mut [Complex<T>]),
+        rows: std::ops::Range<usize>,
+        out: &mut [T],
+        s: &mut HalfInverseScratch<T>,
+    ) {
+        let (n, h) = (self.n, self.n / 2 + 1);
+        assert!(out.len() == n * n && rows.end <= n, "HalfInverse: not n×n");
+        if rows.is_empty() {
+            return;
+        }
+        for (q, row) in s.half.chunks_exact_mut(n).enumerate() {
+            fill_row(q, row);
+        }
+        self.plan.process_with_scratch(&mut s.half, &mut s.fft);
+        // s.half[q·n + m] is now output row m's spectrum at column frequency q ≤ n/2; transposed,
+        // row m is contiguous.
+        transpose(&s.half, h, n, &mut s.half_t);
+        let n_pairs = rows.len().div_ceil(2);
+        let pairs = &mut s.pairs[..n_pairs * n];
+        let half_t = &s.half_t;
+        crate::simd::avx2(
+            #[inline(always)]
+            || pack_row_pairs(half_t, h, rows.start, pairs),
+        );
+        self.plan.process_with_scratch(pairs, &mut s.fft);
+        crate::simd::avx2(
+            #[inline(always)]
+            || unpack_row_pairs(pairs, n, rows, out),
+        );
+    }
+}
+
+/// Output rows `start + 2j` and `start + 2j + 1` packed as `W = Y₁ + iY₂` (full length `n`) from
+/// their half spectra (rows of `half_t`, `h = n/2 + 1` long): `Y` on `q < n/2`, its Hermitian
+/// extension `conj(Y₁) + i conj(Y₂)` on `q > n/2`; `q = 0` and `n/2` are real by symmetry up to
+/// rounding, and their real parts are the exact projection.
+#[inline(always)]
+fn pack_row_pairs<T: Real>(
+    half_t: &[Complex<T>],
+    h: usize,
+    start: usize,
+    pairs: &mut [Complex<T>],
+) {
+    let hn = h - 1;
+    let n = 2 * hn;
+    for (j, w) in pairs.chunks_exact_mut(n).enumerate() {
+        let m1 = start + 2 * j;
+        let m2 = (m1 + 1).min(n - 1);
+        let (y1, y2) = (&half_t[m1 * h..(m1 + 1) * h], &half_t[m2 * h..(m2 + 1) * h]);
+        let (lo, hi) = w.split_at_mut(hn);
+        lo[0] = Complex::new(y1[0].re, y2[0].re);
+        hi[0] = Complex::new(y1[hn].re, y2[hn].re);
+        for ((o, a), b) in lo[1..].iter_mut().zip(&y1[1..hn]).zip(&y2[1..hn]) {
+            *o = Complex::new(a.re - b.im, a.im + b.re);
+        }
+        for ((o, a), b) in hi[1..].iter_mut().rev().zip(&y1[1..hn]).zip(&y2[1..hn]) {
+            *o = Complex::new(a.re + b.im, b.re - a.im);
+        }
+    }
+}
+
+/// The transformed pairs back into output rows: real parts to the first row, imaginary parts to
+/// the second (when it is wanted).
+#[inline(always)]
+fn unpack_row_pairs<T: Real>(
+    pairs: &[Complex<T>],
+    n: usize,
+    rows: std::ops::Range<usize>,
+    out: &mut [T],
+) {
+    for (j, w) in pairs.chunks_exact(n).enumerate() {
+        let m1 = rows.start + 2 * j;
+        for (o, z) in out[m1 * n..(m1 + 1) * n].iter_mut().zip(w) {
+            *o = z.re;
+        }
+        if m1 + 1 < rows.end {
+            for (o, z) in out[(m1 + 1) * n..(m1 + 2) * n].iter_mut().zip(w) {
+                *o = z.im;
+            }
         }
     }
 }

@@ -112,7 +112,10 @@ impl PhaseScreen {
         tmp.resize((rows + 3) * cols, 0.0);
         let ph = self.phase_rad.as_slice().expect("standard layout");
         let out = out.as_slice_mut().expect("standard layout");
-        crate::simd::avx2(|| bicubic_window(ph, n, ix, iy, wx, wy, scale, rows, cols, out, tmp));
+        crate::simd::avx2(
+            #[inline(always)]
+            || bicubic_window(ph, n, ix, iy, wx, wy, scale, rows, cols, out, tmp),
+        );
     }
 }
 

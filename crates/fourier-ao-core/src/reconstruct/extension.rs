@@ -133,36 +133,67 @@ impl<'de> serde::Deserialize<'de> for Extension {
     }
 }
 
-/// First and last `true` index of an iterator of flags.
-fn span(flags: impl Iterator<Item = bool>) -> Option<(usize, usize)> {
-    let mut first = None;
-    let mut last = 0;
-    for (i, f) in flags.enumerate() {
-        if f {
-            first.get_or_insert(i);
-            last = i;
+/// The first and last valid cell of one row (or column) of a mask.
+#[derive(Debug, Clone, Copy)]
+struct Line {
+    /// Row (for a row line) or column (for a column line).
+    at: usize,
+    first: usize,
+    last: usize,
+}
+
+/// The rows and columns of an `N × N` mask that hold valid cells with their first and last valid
+/// cell, found once per reconstructor so that an extension touches only the cells it writes (no
+/// scan of the mask per frame).
+#[derive(Debug, Clone)]
+pub struct MaskLines {
+    n: usize,
+    rows: Vec<Line>,
+    cols: Vec<Line>,
+}
+
+impl MaskLines {
+    pub fn new(mask: &[bool], n: usize) -> Self {
+        assert!(mask.len() == n * n, "mask is not n×n");
+        let lines = |by_row: bool| -> Vec<Line> {
+            let index = |at: usize, k: usize| if by_row { at * n + k } else { k * n + at };
+            (0..n)
+                .filter_map(|at| {
+                    let first = (0..n).find(|&k| mask[index(at, k)])?;
+                    let last = (0..n).rev().find(|&k| mask[index(at, k)])?;
+                    Some(Line { at, first, last })
+                })
+                .collect()
+        };
+        Self {
+            n,
+            rows: lines(true),
+            cols: lines(false),
         }
     }
-    first.map(|f| (f, last))
 }
 
 /// Hudgin extension (Poyneer et al. 2002 "extension method"; OOMAO `'simple'`): for each column,
 /// `s_x` above the first valid lenslet takes that lenslet's value and below the last, the last's;
 /// for each row, `s_y` likewise to the left and right. Gaps inside the pupil are left alone.
 pub fn hudgin_extension<T: Copy>(sx: &mut [T], sy: &mut [T], mask: &[bool], n: usize) {
-    for col in 0..n {
-        if let Some((top, bot)) = span((0..n).map(|m| mask[m * n + col])) {
-            let (a, b) = (sx[top * n + col], sx[bot * n + col]);
-            (0..top).for_each(|m| sx[m * n + col] = a);
-            (bot + 1..n).for_each(|m| sx[m * n + col] = b);
-        }
+    hudgin_extension_lines(sx, sy, &MaskLines::new(mask, n));
+}
+
+/// [`hudgin_extension`] on the lines of a mask found beforehand.
+pub fn hudgin_extension_lines<T: Copy>(sx: &mut [T], sy: &mut [T], lines: &MaskLines) {
+    let n = lines.n;
+    for c in &lines.cols {
+        let (col, top, bot) = (c.at, c.first, c.last);
+        let (a, b) = (sx[top * n + col], sx[bot * n + col]);
+        (0..top).for_each(|m| sx[m * n + col] = a);
+        (bot + 1..n).for_each(|m| sx[m * n + col] = b);
     }
-    for row in 0..n {
-        if let Some((left, right)) = span((0..n).map(|q| mask[row * n + q])) {
-            let (a, b) = (sy[row * n + left], sy[row * n + right]);
-            (0..left).for_each(|q| sy[row * n + q] = a);
-            (right + 1..n).for_each(|q| sy[row * n + q] = b);
-        }
+    for r in &lines.rows {
+        let row = &mut sy[r.at * n..(r.at + 1) * n];
+        let (a, b) = (row[r.first], row[r.last]);
+        row[..r.first].fill(a);
+        row[r.last + 1..].fill(b);
     }
 }
 
@@ -170,40 +201,84 @@ pub fn hudgin_extension<T: Copy>(sx: &mut [T], sy: &mut [T], mask: &[bool], n: u
 /// the first and just right of the last valid lenslet of the row; likewise `s_y` above/below each
 /// column. Every row sum of `s_x` and column sum of `s_y` is then zero. Needs a window ≥ 1.
 pub fn edge_correction<T: Real>(sx: &mut [T], sy: &mut [T], mask: &[bool], n: usize) {
-    for row in 0..n {
-        if let Some((left, right)) = span((0..n).map(|q| mask[row * n + q])) {
-            let t = -real::<T>(0.5)
-                * (left..=right)
-                    .filter(|&q| mask[row * n + q])
-                    .fold(T::zero(), |acc, q| acc + sx[row * n + q]);
-            sx[row * n + left - 1] = t;
-            sx[row * n + right + 1] = t;
-        }
+    let mut sums = vec![T::zero(); 2 * n];
+    edge_correction_lines(sx, sy, &MaskLines::new(mask, n), &mut sums);
+}
+
+/// [`edge_correction`] on the lines of a mask found beforehand, with `2N` sums of scratch. The
+/// slopes outside the mask are zero on entry, so each sum over a line's valid cells is the sum
+/// over the whole row (or column) in the same order: rows eight at a time, columns as a vector
+/// loop, and the same values as one fold per line.
+pub fn edge_correction_lines<T: Real>(
+    sx: &mut [T],
+    sy: &mut [T],
+    lines: &MaskLines,
+    sums: &mut [T],
+) {
+    let n = lines.n;
+    let (rows, cols) = sums[..2 * n].split_at_mut(n);
+    row_sums(sx, n, n, |_, r, v| rows[r] = v);
+    column_sums(sy, n, n, cols);
+    let half = real::<T>(0.5);
+    for r in &lines.rows {
+        let t = -half * rows[r.at];
+        sx[r.at * n + r.first - 1] = t;
+        sx[r.at * n + r.last + 1] = t;
     }
-    for col in 0..n {
-        if let Some((top, bot)) = span((0..n).map(|m| mask[m * n + col])) {
-            let t = -real::<T>(0.5)
-                * (top..=bot)
-                    .filter(|&m| mask[m * n + col])
-                    .fold(T::zero(), |acc, m| acc + sy[m * n + col]);
-            sy[(top - 1) * n + col] = t;
-            sy[(bot + 1) * n + col] = t;
+    for c in &lines.cols {
+        let t = -half * cols[c.at];
+        sy[(c.first - 1) * n + c.at] = t;
+        sy[(c.last + 1) * n + c.at] = t;
+    }
+}
+
+/// `put(v, row, Σ_{q < cols} v[row][q])` for every row of an `n`-wide array (`put` gets the
+/// array back to write into), each sum in ascending order from zero; eight rows at a time (eight
+/// independent chains of additions instead of one), which changes the speed, not the result.
+fn row_sums<T: Real>(v: &mut [T], n: usize, cols: usize, mut put: impl FnMut(&mut [T], usize, T)) {
+    const R: usize = 8;
+    let rows = v.len() / n;
+    let mut row = 0;
+    while row + R <= rows {
+        let mut acc = [T::zero(); R];
+        let block: [&[T]; R] = std::array::from_fn(|a| &v[(row + a) * n..(row + a) * n + cols]);
+        for q in 0..cols {
+            for (a, b) in acc.iter_mut().zip(&block) {
+                *a = *a + b[q];
+            }
+        }
+        for (a, s) in acc.into_iter().enumerate() {
+            put(v, row + a, s);
+        }
+        row += R;
+    }
+    for row in row..rows {
+        let s = v[row * n..row * n + cols]
+            .iter()
+            .fold(T::zero(), |acc, &x| acc + x);
+        put(v, row, s);
+    }
+}
+
+/// `acc[col] = Σ_{m < rows} v[m][col]`, each sum in ascending `m` from zero (a vector loop over
+/// the columns).
+fn column_sums<T: Real>(v: &[T], n: usize, rows: usize, acc: &mut [T]) {
+    acc.fill(T::zero());
+    for r in v[..rows * n].chunks_exact(n) {
+        for (a, &x) in acc.iter_mut().zip(r) {
+            *a = *a + x;
         }
     }
 }
 
 /// Periodic condition (Eq. 5): `s_x(m, N) = −Σ_{n<N} s_x(m, n)` on the last column and
 /// `s_y(N, n) = −Σ_{m<N} s_y(m, n)` on the last row, so every row of `s_x` and column of `s_y`
-/// sums to zero. With a window ≥ 1 these cells are padding.
+/// sums to zero. With a window ≥ 1 these cells are padding. Each sum runs in ascending order from
+/// zero, as written ([`row_sums`], [`column_sums`]).
 pub fn periodic_condition<T: Real>(sx: &mut [T], sy: &mut [T], n: usize) {
-    for row in 0..n {
-        let s = sx[row * n..row * n + n - 1]
-            .iter()
-            .fold(T::zero(), |acc, &v| acc + v);
-        sx[row * n + n - 1] = -s;
-    }
-    for col in 0..n {
-        let s = (0..n - 1).fold(T::zero(), |acc, m| acc + sy[m * n + col]);
-        sy[(n - 1) * n + col] = -s;
-    }
+    assert!(sx.len() == n * n && sy.len() == n * n, "slopes are not n×n");
+    row_sums(sx, n, n - 1, |v, row, s| v[row * n + n - 1] = -s);
+    let (body, last) = sy.split_at_mut((n - 1) * n);
+    column_sums(body, n, n - 1, last);
+    last.iter_mut().for_each(|l| *l = -*l);
 }

@@ -5,17 +5,22 @@
 //! caller-owned [`FourierScratch`] and allocates nothing.
 
 use super::ReconError;
-use super::extension::{Extension, edge_correction, hudgin_extension, periodic_condition};
+use super::extension::{
+    Extension, MaskLines, edge_correction_lines, hudgin_extension_lines, periodic_condition,
+};
 use super::filters::{Mmse, ReconFilter};
 use super::gerchberg::{
     GerchbergPlan, GerchbergProjector, GerchbergScratch, MaskIndex, Stop, gerchberg_extend_until,
+    gerchberg_transforms,
 };
 use super::grid::ReconGrid;
 use super::interpolate::{InterpolationScratch, PupilInterpolator};
 use super::model::{ForwardModel, SampledModel};
 use super::modes::{ModeRemoval, mode_filter};
 use super::spectral::{MirrorFilter, pack};
-use crate::fft::{Fft2, Fft2Scratch, Real, complex, real, transposed_index};
+use crate::fft::{
+    Fft2, Fft2Scratch, HalfInverse, HalfInverseScratch, Real, complex, real, transposed_index,
+};
 use ndarray::Array2;
 use num_complex::{Complex, Complex64};
 use rustfft::FftPlanner;
@@ -97,6 +102,11 @@ pub struct FourierScratch<T: Real = f64> {
     grid_out: Vec<Complex<T>>,
     gerchberg: GerchbergScratch<T>,
     fft: Fft2Scratch<T>,
+    half_inverse: HalfInverseScratch<T>,
+    /// Row and column sums of the edge correction (`2N`).
+    line_sums: Vec<T>,
+    /// The real phase on the grid (only the rows [`FourierReconstructor::phase_valid_points`] reads).
+    grid_real: Vec<T>,
     interpolation: InterpolationScratch<T>,
 }
 
@@ -112,13 +122,28 @@ pub struct FourierReconstructor<T: Real = f64> {
     /// Inside/outside lists of `mask`; `inside` are the grid indices of the phase points of valid
     /// lenslets (their corners), in mask order.
     mask_index: MaskIndex,
+    /// Rows and columns of `mask` with valid cells (for the Hudgin and edge extensions).
+    lines: MaskLines,
     /// `(slope index in nL × nL, grid index in N × N)` of every valid lenslet.
     scatter: Vec<(usize, usize)>,
+    /// `scatter` as runs `(slope index, grid index, length)` of consecutive cells (a row of the
+    /// pupil is one or a few runs), copied as slices.
+    scatter_runs: Vec<(usize, usize, usize)>,
+    /// `mask_index.inside` as runs `(grid index, point index, length)`.
+    gather_runs: Vec<(usize, usize, usize)>,
     fft: Fft2<T>,
+    /// `Re(IDFT)` of the spectrum on the half plane, for the phase on the grid.
+    half_inverse: HalfInverse<T>,
+    /// Grid rows from the first to the last that holds phase points of valid lenslets.
+    valid_rows: std::ops::Range<usize>,
     projector: GerchbergProjector<T>,
     /// Packed filter: `φ̃(k) = a(k)·Z(k) + b(k)·conj(Z(−k))` with `Z = DFT(s_x + i s_y)`, which equals
     /// `H(k)(R̃_x s̃_x + R̃_y s̃_y)/N²` (transposed layout).
     filter: MirrorFilter<T>,
+    /// The same filter followed by the projection on Hermitian spectra,
+    /// `H(k) = ½(φ̃(k) + conj φ̃(−k))` (`Re` of the phase, done in the Fourier domain), on the half
+    /// plane (transposed rows `q ≤ N/2`) only: `a' = ½(a + conj b(−k))`, `b' = ½(b + conj a(−k))`.
+    half_filter: MirrorFilter<T>,
     interpolator: PupilInterpolator<T>,
 }
 
@@ -150,7 +175,9 @@ impl<T: Real> FourierReconstructor<T> {
         check_mask(grid, valid)?;
         config.validate(grid, model)?;
         let (nl, w, n) = (grid.n_lenslets, grid.window, grid.n());
-        let fft = Fft2::new(n, &mut FftPlanner::new());
+        let mut planner = FftPlanner::new();
+        let fft = Fft2::new(n, &mut planner);
+        let half_inverse = HalfInverse::new(n, &mut planner);
         let g = SampledModel::new(model, grid);
         let r = ReconFilter::new(grid, model, &g, config.mmse.as_ref(), config.antialias);
         let h = mode_filter(&config.modes, grid);
@@ -160,13 +187,29 @@ impl<T: Real> FourierReconstructor<T> {
         for kt in 0..n * n {
             let k = transposed_index(kt, n);
             let hk = h.as_ref().map_or(Complex64::new(1.0, 0.0), |h| h[k]);
-            a.push(complex(hk * (r.rx[k] - i * r.ry[k]) * 0.5 * norm));
-            b.push(complex(hk * (r.rx[k] + i * r.ry[k]) * 0.5 * norm));
+            a.push(hk * (r.rx[k] - i * r.ry[k]) * 0.5 * norm);
+            b.push(hk * (r.rx[k] + i * r.ry[k]) * 0.5 * norm);
         }
+        let mirror = |kt: usize| ((n - kt / n) % n) * n + (n - kt % n) % n;
+        let h_rows = (n / 2 + 1) * n;
+        let a_half: Vec<Complex<T>> = (0..h_rows)
+            .map(|kt| complex((a[kt] + b[mirror(kt)].conj()) * 0.5))
+            .collect();
+        let b_half: Vec<Complex<T>> = (0..h_rows)
+            .map(|kt| complex((b[kt] + a[mirror(kt)].conj()) * 0.5))
+            .collect();
+        let a: Vec<Complex<T>> = a.into_iter().map(complex).collect();
+        let b: Vec<Complex<T>> = b.into_iter().map(complex).collect();
         let padded = grid.pad(valid);
         let mask: Vec<bool> = padded.iter().copied().collect();
         let mask_index = MaskIndex::new(&mask);
-        let scatter = (0..nl * nl)
+        let lines = MaskLines::new(&mask, n);
+        let gather_runs = runs(mask_index.inside.iter().copied().zip(0..));
+        let valid_rows = match (mask_index.inside.first(), mask_index.inside.last()) {
+            (Some(&a), Some(&b)) => a / n..b / n + 1,
+            _ => 0..0,
+        };
+        let scatter: Vec<(usize, usize)> = (0..nl * nl)
             .filter(|&k| valid[[k / nl, k % nl]])
             .map(|k| (k, (k / nl + w) * n + k % nl + w))
             .collect();
@@ -176,10 +219,16 @@ impl<T: Real> FourierReconstructor<T> {
             valid: valid.clone(),
             mask,
             mask_index,
+            lines,
+            scatter_runs: runs(scatter.iter().copied()),
+            gather_runs,
             scatter,
             fft,
+            half_inverse,
+            valid_rows,
             projector: GerchbergProjector::new(&g),
             filter: MirrorFilter::new(&a, &b, n),
+            half_filter: MirrorFilter::new(&a_half, &b_half, n),
             interpolator: PupilInterpolator::new(grid, valid, config.pupil_samples_per_lenslet),
         })
     }
@@ -227,6 +276,9 @@ impl<T: Real> FourierReconstructor<T> {
             grid_out: vec![z; n * n],
             gerchberg: GerchbergScratch::new(n),
             fft: self.fft.make_scratch(),
+            half_inverse: self.half_inverse.make_scratch(),
+            grid_real: vec![T::zero(); n * n],
+            line_sums: vec![T::zero(); 2 * n],
             interpolation: self.interpolator.make_scratch(),
         }
     }
@@ -255,43 +307,49 @@ impl<T: Real> FourierReconstructor<T> {
             sx.len() == nl * nl && sy.len() == nl * nl,
             "slopes must be nL×nL"
         );
-        s.sx.fill(T::zero());
-        s.sy.fill(T::zero());
-        for &(k, g) in &self.scatter {
-            s.sx[g] = sx[k];
-            s.sy[g] = sy[k];
-        }
-        let done = match self.config.extension {
-            Extension::None => 0,
-            Extension::Hudgin => {
-                hudgin_extension(&mut s.sx, &mut s.sy, &self.mask, n);
-                0
-            }
-            Extension::Edge => {
-                edge_correction(&mut s.sx, &mut s.sy, &self.mask, n);
-                0
-            }
-            Extension::Gerchberg {
-                iterations,
-                iterate,
-            } => gerchberg_extend_until(
-                &mut s.sx,
-                &mut s.sy,
-                stop.unwrap_or(Stop::After(iterations)),
-                iterate,
-                &GerchbergPlan {
-                    mask: &self.mask_index,
-                    projector: &self.projector,
-                    fft: &self.fft,
-                },
-                &mut s.gerchberg,
-                &mut s.fft,
-            ),
-        };
-        if self.config.periodic {
-            periodic_condition(&mut s.sx, &mut s.sy, n);
-        }
-        done
+        // The loops of the extensions compiled for AVX2 where the CPU has it (same results).
+        crate::simd::avx2(
+            #[inline(always)]
+            || {
+                s.sx.fill(T::zero());
+                s.sy.fill(T::zero());
+                for &(k, g, len) in &self.scatter_runs {
+                    s.sx[g..g + len].copy_from_slice(&sx[k..k + len]);
+                    s.sy[g..g + len].copy_from_slice(&sy[k..k + len]);
+                }
+                let done = match self.config.extension {
+                    Extension::None => 0,
+                    Extension::Hudgin => {
+                        hudgin_extension_lines(&mut s.sx, &mut s.sy, &self.lines);
+                        0
+                    }
+                    Extension::Edge => {
+                        edge_correction_lines(&mut s.sx, &mut s.sy, &self.lines, &mut s.line_sums);
+                        0
+                    }
+                    Extension::Gerchberg {
+                        iterations,
+                        iterate,
+                    } => gerchberg_extend_until(
+                        &mut s.sx,
+                        &mut s.sy,
+                        stop.unwrap_or(Stop::After(iterations)),
+                        iterate,
+                        &GerchbergPlan {
+                            mask: &self.mask_index,
+                            projector: &self.projector,
+                            fft: &self.fft,
+                        },
+                        &mut s.gerchberg,
+                        &mut s.fft,
+                    ),
+                };
+                if self.config.periodic {
+                    periodic_condition(&mut s.sx, &mut s.sy, n);
+                }
+                done
+            },
+        )
     }
 
     /// Full reconstruction of one frame: extension, then the phase spectrum in `s.spectrum`
@@ -315,37 +373,92 @@ impl<T: Real> FourierReconstructor<T> {
         done
     }
 
-    /// Phase spectrum from the extended slopes already in `s.sx`, `s.sy`.
-    pub fn spectrum_from_extended(&self, s: &mut FourierScratch<T>) {
-        crate::simd::avx2(|| pack(&s.sx, &s.sy, &mut s.work));
+    /// `s.grid_out = DFT(s_x + i s_y)` of the extended slopes (transposed layout).
+    fn forward_packed(&self, s: &mut FourierScratch<T>) {
+        crate::simd::avx2(
+            #[inline(always)]
+            || pack(&s.sx, &s.sy, &mut s.work),
+        );
         self.fft
             .forward_transposed(&mut s.work, &mut s.grid_out, &mut s.fft);
+    }
+
+    /// Phase spectrum from the extended slopes already in `s.sx`, `s.sy`.
+    pub fn spectrum_from_extended(&self, s: &mut FourierScratch<T>) {
+        self.forward_packed(s);
         self.filter.apply(&s.grid_out, &mut s.spectrum);
     }
 
     /// Reconstructed phase on the full `N × N` grid (lenslet corners), radians, not masked and with
-    /// the piston of the filter (zero mean over the grid).
+    /// the piston of the filter (zero mean over the grid): `Re(IDFT(spectrum))`, computed on the
+    /// half plane ([`HalfInverse`]).
     pub fn phase_grid(&self, s: &mut FourierScratch<T>, out: &mut [T]) {
-        self.grid_phase(s);
-        for (o, z) in out.iter_mut().zip(&s.grid_out) {
-            *o = z.re;
-        }
+        let n = self.grid.n();
+        self.half_inverse
+            .re_idft_rows(&s.spectrum, 0..n, out, &mut s.half_inverse);
     }
 
-    /// `s.grid_out = IDFT(spectrum)` in normal layout; the spectrum is kept.
-    fn grid_phase(&self, s: &mut FourierScratch<T>) {
-        s.work.copy_from_slice(&s.spectrum);
-        self.fft
-            .inverse_transposed(&mut s.work, &mut s.grid_out, &mut s.fft);
-    }
-
-    /// Phase at the corners of the valid lenslets (in mask order), piston removed over them.
+    /// Phase at the corners of the valid lenslets (in mask order), piston removed over them; only
+    /// the grid rows that hold such corners are transformed.
     pub fn phase_valid_points(&self, s: &mut FourierScratch<T>, out: &mut [T]) {
-        self.grid_phase(s);
-        for (o, &k) in out.iter_mut().zip(&self.mask_index.inside) {
-            *o = s.grid_out[k].re;
+        self.half_inverse.re_idft_rows(
+            &s.spectrum,
+            self.valid_rows.clone(),
+            &mut s.grid_real,
+            &mut s.half_inverse,
+        );
+        self.gather_valid(&s.grid_real, out);
+    }
+
+    /// The grid phase at the valid corners, piston removed over them.
+    fn gather_valid(&self, grid: &[T], out: &mut [T]) {
+        for &(g, k, len) in &self.gather_runs {
+            out[k..k + len].copy_from_slice(&grid[g..g + len]);
         }
         remove_mean(out);
+    }
+
+    /// One frame from slopes to the phase at the valid lenslets' corners (in mask order, piston
+    /// removed over them), the path of a real-time controller: extension, one packed forward
+    /// transform, the filter evaluated only on the half plane of the (Hermitian) real phase, and
+    /// the half-plane inverse of the rows that hold valid corners. The same values as
+    /// [`Self::reconstruct`] then [`Self::phase_valid_points`] up to rounding; `s.spectrum` is not
+    /// written (the pupil-grid and spectrum outputs need [`Self::reconstruct`]).
+    pub fn reconstruct_valid_points(
+        &self,
+        sx: &[T],
+        sy: &[T],
+        s: &mut FourierScratch<T>,
+        out: &mut [T],
+    ) {
+        self.extend(sx, sy, s);
+        self.forward_packed(s);
+        let (z, filter) = (&s.grid_out, &self.half_filter);
+        self.half_inverse.idft_rows_of_half(
+            |q, row| filter.apply_row(z, q, row),
+            self.valid_rows.clone(),
+            &mut s.grid_real,
+            &mut s.half_inverse,
+        );
+        self.gather_valid(&s.grid_real, out);
+    }
+
+    /// The transforms alone of one [`Self::reconstruct_valid_points`] frame — the Gerchberg
+    /// iterations' 2-D transforms, the forward transform of the slopes, the half-plane inverse —
+    /// on whatever the buffers hold (a fresh scratch holds zeros): the bench times it beside the
+    /// frame to split the frame into transforms (row FFTs and transposes) and everything else.
+    pub fn frame_transforms(&self, s: &mut FourierScratch<T>) {
+        if let Extension::Gerchberg {
+            iterations,
+            iterate,
+        } = self.config.extension
+        {
+            gerchberg_transforms(iterations, iterate, &self.fft, &mut s.gerchberg, &mut s.fft);
+        }
+        self.fft
+            .forward_transposed(&mut s.work, &mut s.grid_out, &mut s.fft);
+        self.half_inverse
+            .transforms_only(self.valid_rows.len(), &mut s.half_inverse);
     }
 
     /// Fourier-interpolated phase on the `nL·P × nL·P` pupil pixel grid, pixel centres at
@@ -406,11 +519,33 @@ impl<T: Real> FourierReconstructor<T> {
     }
 }
 
-/// Subtracts the mean of a slice in place.
+/// Runs of consecutive index pairs `(from, to)` (both advancing by one) as `(from, to, length)`.
+fn runs(pairs: impl Iterator<Item = (usize, usize)>) -> Vec<(usize, usize, usize)> {
+    let mut out: Vec<(usize, usize, usize)> = Vec::new();
+    for (a, b) in pairs {
+        match out.last_mut() {
+            Some((f, t, len)) if *f + *len == a && *t + *len == b => *len += 1,
+            _ => out.push((a, b, 1)),
+        }
+    }
+    out
+}
+
+/// Subtracts the mean of a slice in place (the sum in eight interleaved partial sums: a vector
+/// loop instead of one chain of dependent additions).
 pub fn remove_mean<T: Real>(v: &mut [T]) {
     if v.is_empty() {
         return;
     }
-    let m = v.iter().fold(T::zero(), |acc, &x| acc + x) / real(v.len() as f64);
+    let mut acc = [T::zero(); 8];
+    let mut chunks = v.chunks_exact(8);
+    for c in &mut chunks {
+        for (a, &x) in acc.iter_mut().zip(c) {
+            *a = *a + x;
+        }
+    }
+    let tail = chunks.remainder().iter().fold(T::zero(), |s, &x| s + x);
+    let sum = acc.iter().fold(tail, |s, &x| s + x);
+    let m = sum / real(v.len() as f64);
     v.iter_mut().for_each(|x| *x = *x - m);
 }

@@ -26,19 +26,46 @@ pub enum GerchbergIterate {
     Real,
 }
 
-/// Grid indices inside and outside a mask.
+/// Grid indices inside and outside a mask, and the same as runs of consecutive indices
+/// (`start..end`; a pupil row is one or a few runs) for the loops that copy them.
 #[derive(Debug, Clone)]
 pub struct MaskIndex {
     pub inside: Vec<usize>,
     pub outside: Vec<usize>,
+    pub inside_runs: Vec<std::ops::Range<usize>>,
+    pub outside_runs: Vec<std::ops::Range<usize>>,
 }
 
 impl MaskIndex {
     pub fn new(mask: &[bool]) -> Self {
+        let inside: Vec<usize> = (0..mask.len()).filter(|&k| mask[k]).collect();
+        let outside: Vec<usize> = (0..mask.len()).filter(|&k| !mask[k]).collect();
         Self {
-            inside: (0..mask.len()).filter(|&k| mask[k]).collect(),
-            outside: (0..mask.len()).filter(|&k| !mask[k]).collect(),
+            inside_runs: index_runs(&inside),
+            outside_runs: index_runs(&outside),
+            inside,
+            outside,
         }
+    }
+}
+
+/// Ascending indices as runs of consecutive ones.
+fn index_runs(ks: &[usize]) -> Vec<std::ops::Range<usize>> {
+    let mut runs: Vec<std::ops::Range<usize>> = Vec::new();
+    for &k in ks {
+        match runs.last_mut() {
+            Some(r) if r.end == k => r.end += 1,
+            _ => runs.push(k..k + 1),
+        }
+    }
+    runs
+}
+
+/// `z[k] = x[k] + i·y[k]` over the runs (the measured slopes re-inserted into a packed iterate).
+#[inline]
+fn pack_runs<T: Real>(runs: &[std::ops::Range<usize>], x: &[T], y: &[T], z: &mut [Complex<T>]) {
+    for r in runs {
+        pack(&x[r.clone()], &y[r.clone()], &mut z[r.clone()]);
     }
 }
 
@@ -117,8 +144,12 @@ fn converged<T: Real>(
     it > 0 && moved_rms <= tolerance * measured_rms
 }
 
-/// The rms of the measured slopes (inside the mask), the scale of [`Stop::Converged`].
-fn measured_rms<T: Real>(sx: &[T], sy: &[T], plan: &GerchbergPlan<T>) -> f64 {
+/// The rms of the measured slopes (inside the mask), the scale of [`Stop::Converged`] (not
+/// computed for a fixed count).
+fn measured_rms<T: Real>(stop: Stop, sx: &[T], sy: &[T], plan: &GerchbergPlan<T>) -> f64 {
+    if let Stop::After(_) = stop {
+        return 0.0;
+    }
     let inside = &plan.mask.inside;
     let sum: f64 = inside
         .iter()
@@ -259,18 +290,27 @@ pub fn gerchberg_complex<T: Real>(
         g.ex[k] = Complex::new(sx[k], zero);
         g.ey[k] = Complex::new(sy[k], zero);
     }
-    let scale = measured_rms(sx, sy, plan);
+    let scale = measured_rms(stop, sx, sy, plan);
     let mut done = stop.cap();
     for it in 0..stop.cap() {
         if it > 0 {
-            for &k in &plan.mask.inside {
-                g.ex[k] = Complex::new(sx[k], zero);
-                g.ey[k] = Complex::new(sy[k], zero);
+            for r in &plan.mask.inside_runs {
+                for ((e, f), (&x, &y)) in g.ex[r.clone()]
+                    .iter_mut()
+                    .zip(&mut g.ey[r.clone()])
+                    .zip(sx[r.clone()].iter().zip(&sy[r.clone()]))
+                {
+                    *e = Complex::new(x, zero);
+                    *f = Complex::new(y, zero);
+                }
             }
         }
         fft.forward_transposed(&mut g.ex, &mut g.tx, fs);
         fft.forward_transposed(&mut g.ey, &mut g.ty, fs);
-        crate::simd::avx2(|| plan.projector.project(&mut g.tx, &mut g.ty));
+        crate::simd::avx2(
+            #[inline(always)]
+            || plan.projector.project(&mut g.tx, &mut g.ty),
+        );
         fft.inverse_transposed(&mut g.tx, &mut g.ex, fs);
         fft.inverse_transposed(&mut g.ty, &mut g.ey, fs);
         let (ex, ey) = (&g.ex, &g.ey);
@@ -281,9 +321,13 @@ pub fn gerchberg_complex<T: Real>(
             break;
         }
     }
-    for &k in &plan.mask.outside {
-        sx[k] = g.ex[k].re;
-        sy[k] = g.ey[k].re;
+    for r in &plan.mask.outside_runs {
+        for (x, e) in sx[r.clone()].iter_mut().zip(&g.ex[r.clone()]) {
+            *x = e.re;
+        }
+        for (y, e) in sy[r.clone()].iter_mut().zip(&g.ey[r.clone()]) {
+            *y = e.re;
+        }
     }
     done
 }
@@ -298,14 +342,15 @@ pub fn gerchberg_real<T: Real>(
     g: &mut GerchbergScratch<T>,
     fs: &mut Fft2Scratch<T>,
 ) -> usize {
-    crate::simd::avx2(|| pack(sx, sy, &mut g.ex));
-    let scale = measured_rms(sx, sy, plan);
+    crate::simd::avx2(
+        #[inline(always)]
+        || pack(sx, sy, &mut g.ex),
+    );
+    let scale = measured_rms(stop, sx, sy, plan);
     let mut done = stop.cap();
     for it in 0..stop.cap() {
         if it > 0 {
-            for &k in &plan.mask.inside {
-                g.ex[k] = Complex::new(sx[k], sy[k]);
-            }
+            pack_runs(&plan.mask.inside_runs, sx, sy, &mut g.ex);
         }
         plan.fft.forward_transposed(&mut g.ex, &mut g.tx, fs);
         plan.projector.packed.apply(&g.tx, &mut g.ty);
@@ -318,9 +363,38 @@ pub fn gerchberg_real<T: Real>(
             break;
         }
     }
-    for &k in &plan.mask.outside {
-        sx[k] = g.ex[k].re;
-        sy[k] = g.ex[k].im;
+    for r in &plan.mask.outside_runs {
+        for ((x, y), e) in sx[r.clone()]
+            .iter_mut()
+            .zip(&mut sy[r.clone()])
+            .zip(&g.ex[r.clone()])
+        {
+            *x = e.re;
+            *y = e.im;
+        }
     }
     done
+}
+
+/// The transforms alone of [`gerchberg_extend`] with `iterations` and `iterate` (row FFTs and the
+/// transposes between them, on whatever the buffers hold; nothing else): the bench's split of a
+/// frame into transforms and the rest.
+pub fn gerchberg_transforms<T: Real>(
+    iterations: usize,
+    iterate: GerchbergIterate,
+    fft: &Fft2<T>,
+    g: &mut GerchbergScratch<T>,
+    fs: &mut Fft2Scratch<T>,
+) {
+    let complex = iterate == GerchbergIterate::Complex && iterations >= 2;
+    for _ in 0..iterations {
+        fft.forward_transposed(&mut g.ex, &mut g.tx, fs);
+        if complex {
+            fft.forward_transposed(&mut g.ey, &mut g.ty, fs);
+            fft.inverse_transposed(&mut g.tx, &mut g.ex, fs);
+            fft.inverse_transposed(&mut g.ty, &mut g.ey, fs);
+        } else {
+            fft.inverse_transposed(&mut g.tx, &mut g.ex, fs);
+        }
+    }
 }

@@ -21,11 +21,14 @@ impl Detector {
         if !self.noise {
             return;
         }
-        crate::simd::avx2(|| {
-            for (e, &l) in exp_buf.iter_mut().zip(pixels.iter()) {
-                *e = exp_neg(l);
-            }
-        });
+        crate::simd::avx2(
+            #[inline(always)]
+            || {
+                for (e, &l) in exp_buf.iter_mut().zip(pixels.iter()) {
+                    *e = exp_neg(l);
+                }
+            },
+        );
         for (px, &p0) in pixels.iter_mut().zip(exp_buf.iter()) {
             let photons = poisson_from(*px, p0, rng);
             let read: f64 = rng.sample(StandardNormal);

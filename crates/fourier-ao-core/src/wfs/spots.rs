@@ -102,7 +102,10 @@ impl SpotOptics {
     pub fn spot_from_field(&self, m: usize, q: usize, s: &mut FieldScratch) {
         let p = self.pupil_px / self.n_lenslets;
         let nd = self.detector_pixels;
-        crate::simd::avx2(|| self.spot_sized(p, nd, m, q, s));
+        crate::simd::avx2(
+            #[inline(always)]
+            || self.spot_sized(p, nd, m, q, s),
+        );
     }
 
     #[inline(always)]

@@ -1,0 +1,263 @@
+//! Interleaved timing on one machine whose speed drifts: libFTR (C, FFTW; through its C API),
+//! fourier-ao-core as of an old commit, and the current one, on the same frame — scatter/slope
+//! management, edge correction, periodic condition, forward transforms, filter, inverse. Each
+//! round times every implementation on 40 frames (median) in turn; the report gives, per
+//! implementation, the median and minimum of the round medians and the median of its per-round
+//! ratio to the first. "rustfft rows only" is the row transforms alone of fourier-ao's frame (the
+//! floor of its FFT work). `profile edge|g2f32` runs one frame for 4 s (for `perf record`).
+//! Built and run by `run.sh` (not part of the workspace or CI).
+use ndarray::Array2;
+use std::time::Instant;
+
+#[repr(C)]
+struct Opaque {
+    _p: [u8; 0],
+}
+unsafe extern "C" {
+    fn ftr_plan_reconstructor(
+        ny: i32,
+        nx: i32,
+        sx: *mut f64,
+        sy: *mut f64,
+        est: *mut f64,
+    ) -> *mut Opaque;
+    fn ftr_set_filter(p: *mut Opaque, gx: *const [f64; 2], gy: *const [f64; 2]);
+    fn ftr_reconstruct_with_callback(p: *mut Opaque, cb: *const u8, data: *mut u8);
+    fn slope_management_plan(ny: i32, nx: i32, ap: *const i32) -> *mut Opaque;
+    fn slope_management_execute(p: *mut Opaque, sy: *mut f64, sx: *mut f64);
+}
+
+fn med(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+fn time(frames: usize, f: &mut dyn FnMut()) -> f64 {
+    for _ in 0..5 {
+        f();
+    }
+    let mut v: Vec<f64> = (0..frames)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64() * 1e6
+        })
+        .collect();
+    med(&mut v)
+}
+
+macro_rules! frame {
+    (new, $r:ident, $sx:ident, $sy:ident, $s:ident, $out:ident) => {
+        Box::new(move || $r.reconstruct_valid_points(&$sx, &$sy, &mut $s, &mut $out))
+            as Box<dyn FnMut()>
+    };
+    (old, $r:ident, $sx:ident, $sy:ident, $s:ident, $out:ident) => {
+        Box::new(move || {
+            $r.reconstruct(&$sx, &$sy, &mut $s);
+            $r.phase_valid_points(&mut $s, &mut $out);
+        }) as Box<dyn FnMut()>
+    };
+}
+macro_rules! ours {
+    ($krate:ident, $T:ty, $nl:expr, $w:expr, $ext:expr, $periodic:expr) => {{
+        use $krate::reconstruct::*;
+        let (nl, w) = ($nl, $w);
+        let grid = ReconGrid::new(nl, w, 0.2).unwrap();
+        let valid = mask(nl);
+        let model = ShackHartmannModel {
+            samples_per_lenslet: 6,
+        };
+        let r = FourierReconstructor::<$T>::new(
+            &grid,
+            &valid,
+            &model,
+            &FourierConfig {
+                extension: $ext,
+                periodic: $periodic,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let mut s = r.make_scratch();
+        let sx: Vec<$T> = (0..nl * nl)
+            .map(|k| (((k * 7919) % 1000) as f64 / 1000.0 - 0.5) as $T)
+            .collect();
+        let sy: Vec<$T> = (0..nl * nl)
+            .map(|k| (((k * 104729) % 1000) as f64 / 1000.0 - 0.5) as $T)
+            .collect();
+        let mut out = vec![0.0 as $T; r.n_valid()];
+        frame!($krate, r, sx, sy, s, out)
+    }};
+}
+
+fn mask(nl: usize) -> Array2<bool> {
+    let c = nl as f64 / 2.0;
+    Array2::from_shape_fn((nl, nl), |(i, j)| {
+        let (x, y) = (j as f64 + 0.5 - c, i as f64 + 0.5 - c);
+        (x * x + y * y).sqrt() <= c
+    })
+}
+
+fn libftr(nl: usize, w: usize) -> Box<dyn FnMut()> {
+    let n = nl + 2 * w;
+    let valid = mask(nl);
+    let mut ap = vec![0i32; n * n];
+    for ((i, j), &v) in valid.indexed_iter() {
+        if v {
+            ap[(i + w) * n + j + w] = 1;
+        }
+    }
+    let mut sx = vec![0.0f64; n * n];
+    let mut sy = sx.clone();
+    let mut est = sx.clone();
+    for k in 0..n * n {
+        if ap[k] == 1 {
+            sx[k] = ((k * 7919) % 1000) as f64 / 1000.0 - 0.5;
+            sy[k] = ((k * 104729) % 1000) as f64 / 1000.0 - 0.5;
+        }
+    }
+    let g: Vec<[f64; 2]> = (0..n * n).map(|k| [1.0 + (k % 7) as f64, 0.5]).collect();
+    let (p, m) = unsafe {
+        let p = ftr_plan_reconstructor(
+            n as i32,
+            n as i32,
+            sx.as_mut_ptr(),
+            sy.as_mut_ptr(),
+            est.as_mut_ptr(),
+        );
+        ftr_set_filter(p, g.as_ptr(), g.as_ptr());
+        (p, slope_management_plan(n as i32, n as i32, ap.as_ptr()))
+    };
+    let keep = ap;
+    Box::new(move || unsafe {
+        let _ = &keep;
+        let _ = &est;
+        slope_management_execute(m, sy.as_mut_ptr(), sx.as_mut_ptr());
+        ftr_reconstruct_with_callback(p, std::ptr::null(), std::ptr::null_mut());
+    })
+}
+
+/// The row transforms alone of our edge frame: 2n forward (the packed 2-D transform) and
+/// (n/2 + 1) + ⌈rows/2⌉ inverse (the half-plane inverse), no other work.
+fn fft_floor(nl: usize, w: usize) -> Box<dyn FnMut()> {
+    use num_complex::Complex;
+    let n = nl + 2 * w;
+    let mut p = rustfft::FftPlanner::<f64>::new();
+    let (f, i) = (p.plan_fft_forward(n), p.plan_fft_inverse(n));
+    let z = Complex::new(0.001, 0.002);
+    let mut a = vec![z; n * n];
+    let mut sc = vec![z; f.get_inplace_scratch_len().max(i.get_inplace_scratch_len())];
+    let inv_rows = n / 2 + 1 + (nl + 1).div_ceil(2);
+    Box::new(move || {
+        f.process_with_scratch(&mut a, &mut sc);
+        f.process_with_scratch(&mut a, &mut sc);
+        i.process_with_scratch(&mut a[..inv_rows * n], &mut sc);
+        a.iter_mut().take(n).for_each(|v| *v = z);
+    })
+}
+
+fn compare(title: &str, mut impls: Vec<(&str, Box<dyn FnMut()>)>, rounds: usize, frames: usize) {
+    let k = impls.len();
+    let mut t = vec![Vec::new(); k];
+    let mut ratio = vec![Vec::new(); k];
+    for _ in 0..rounds {
+        let m: Vec<f64> = impls
+            .iter_mut()
+            .map(|(_, f)| time(frames, f.as_mut()))
+            .collect();
+        for i in 0..k {
+            t[i].push(m[i]);
+            ratio[i].push(m[i] / m[0]);
+        }
+    }
+    println!("== {title}");
+    for i in 0..k {
+        let (mut a, mut r) = (t[i].clone(), ratio[i].clone());
+        let min = a.iter().cloned().fold(f64::INFINITY, f64::min);
+        println!(
+            "  {:<24} median {:8.2} µs  min {:8.2} µs  ratio to {} {:.3}",
+            impls[i].0,
+            med(&mut a),
+            min,
+            impls[0].0,
+            med(&mut r)
+        );
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if args.get(1).map(|s| s.as_str()) == Some("profile") {
+        let which = args[2].as_str();
+        let mut f = match which {
+            "g2f32" => ours!(
+                new,
+                f32,
+                40,
+                4,
+                new::reconstruct::Extension::Gerchberg {
+                    iterations: 2,
+                    iterate: new::reconstruct::GerchbergIterate::Real
+                },
+                false
+            ),
+            _ => ours!(new, f64, 40, 4, new::reconstruct::Extension::Edge, true),
+        };
+        let t = Instant::now();
+        while t.elapsed().as_secs_f64() < 4.0 {
+            for _ in 0..100 {
+                f();
+            }
+        }
+        return;
+    }
+    let rounds: usize = args.get(1).map_or(30, |s| s.parse().unwrap());
+    let edge_new = || new::reconstruct::Extension::Edge;
+    let edge_old = || old::reconstruct::Extension::Edge;
+    for &(nl, w) in &[(40usize, 4usize), (80, 4)] {
+        compare(
+            &format!("{nl}x{nl} edge f64 (N={})", nl + 2 * w),
+            vec![
+                ("libFTR", libftr(nl, w)),
+                ("old", ours!(old, f64, nl, w, edge_old(), true)),
+                ("new", ours!(new, f64, nl, w, edge_new(), true)),
+                ("rustfft rows only", fft_floor(nl, w)),
+            ],
+            rounds,
+            40,
+        );
+    }
+    let g_new = || new::reconstruct::Extension::Gerchberg {
+        iterations: 2,
+        iterate: new::reconstruct::GerchbergIterate::Real,
+    };
+    let g_old = || old::reconstruct::Extension::Gerchberg {
+        iterations: 2,
+        iterate: old::reconstruct::GerchbergIterate::Real,
+    };
+    compare(
+        "40x40 gerchberg-2 real f32 (N=48)",
+        vec![
+            ("old", ours!(old, f32, 40, 4, g_old(), false)),
+            ("new", ours!(new, f32, 40, 4, g_new(), false)),
+        ],
+        rounds,
+        40,
+    );
+    let gc_new = || new::reconstruct::Extension::Gerchberg {
+        iterations: 2,
+        iterate: new::reconstruct::GerchbergIterate::Complex,
+    };
+    let gc_old = || old::reconstruct::Extension::Gerchberg {
+        iterations: 2,
+        iterate: old::reconstruct::GerchbergIterate::Complex,
+    };
+    compare(
+        "40x40 gerchberg-2 complex f64 (N=48)",
+        vec![
+            ("old", ours!(old, f64, 40, 4, gc_old(), false)),
+            ("new", ours!(new, f64, 40, 4, gc_new(), false)),
+        ],
+        rounds,
+        40,
+    );
+}
