@@ -318,6 +318,51 @@ fn strehl_flat_and_small_phase() {
     assert!((sr / expect - 1.0).abs() < 0.01);
 }
 
+/// OOMAO's Strehl estimator (Σ|OTF| of the image over that of the diffraction-limited one, issue
+/// 14's conventions): 1 for a flat wave; for white pixel phase of σ² = 0.09 rad² it is the
+/// on-axis Strehl (the aberrated OTF is real and positive but for noise, so the absolute values
+/// add nothing measurable: 0.9177 both) and sits 0.4 % above Maréchal (near zero frequency the
+/// aberrated OTF keeps the diffraction-limited value); a tilt of 1 λ/D leaves it at 1 where the
+/// on-axis Strehl falls to ≈ 0.13, the estimator's known blindness to image motion.
+#[test]
+fn otf_strehl_estimator_flat_white_phase_and_tilt() {
+    let (n, lambda) = (64, 2.179e-6);
+    let pupil = circular_pupil(n, 0.0);
+    let cam = ScienceCamera::new(&pupil, lambda, 2);
+    let mut s = cam.make_scratch();
+    let flat = Array2::zeros((n, n));
+    let dl = cam.psf(&flat, &mut s);
+    assert!((cam.strehl_otf_abs(&dl, &mut s) - 1.0).abs() < 1e-12);
+    let mut rng = ChaCha8Rng::seed_from_u64(15);
+    let sigma_rad = 0.3;
+    let to_opd = lambda / (2.0 * std::f64::consts::PI);
+    let opd = Array2::from_shape_fn((n, n), |_| {
+        let g: f64 = rng.sample(StandardNormal);
+        g * sigma_rad * to_opd
+    });
+    let psf = cam.psf(&opd, &mut s);
+    let (otf, on_axis) = (cam.strehl_otf_abs(&psf, &mut s), cam.strehl_of_psf(&psf));
+    let expect = (-sigma_rad * sigma_rad).exp();
+    println!(
+        "σ = {sigma_rad} rad: OTF estimator {otf:.4}, on-axis {on_axis:.4}, exp(−σ²) {expect:.4}"
+    );
+    assert!(otf >= on_axis - 1e-12, "Σ|OTF| below the on-axis Strehl");
+    assert!(otf - on_axis < 1e-3, "{otf} vs on-axis {on_axis}");
+    assert!(
+        otf > expect && otf - expect < 0.02,
+        "{otf} vs Maréchal {expect}"
+    );
+    // A tilt of one λ/D across the pupil: on-axis Strehl drops to the Airy value at 1 λ/D (≈ 0.13),
+    // the |OTF| ratio stays 1 (a tilt only shifts the image).
+    let tilt = Array2::from_shape_fn((n, n), |(_, j)| j as f64 / n as f64 * lambda);
+    let psf = cam.psf(&tilt, &mut s);
+    let (otf, on_axis) = (cam.strehl_otf_abs(&psf, &mut s), cam.strehl_of_psf(&psf));
+    assert!(
+        (otf - 1.0).abs() < 1e-9 && on_axis < 0.2,
+        "tilt: {otf} {on_axis}"
+    );
+}
+
 #[test]
 fn psd_integrates_to_the_phase_variance() {
     // A field stationary on the window's scale (L0 = 0.5 m): the windowed PSD must integrate to its

@@ -135,6 +135,29 @@ impl ScienceCamera {
         psf[[n / 2, n / 2]] / total * dl_total
     }
 
+    /// Strehl by OOMAO's `imager` estimator: `Σ|OTF| / Σ|OTF_DL|` of the long-exposure image, each
+    /// OTF normalised to its value at zero frequency (the image's energy), with absolute values of
+    /// the OTF — so it is never below the on-axis Strehl of the same image and equals 1 for a
+    /// flat wave. For the paper's conventions (issue 14), beside [`Self::strehl_of_psf`].
+    pub fn strehl_otf_abs(&self, psf: &Array2<f64>, s: &mut CameraScratch) -> f64 {
+        let dl = self.psf(&Array2::zeros(self.pupil.dim()), s);
+        self.otf_abs_sum(psf, s) / self.otf_abs_sum(&dl, s)
+    }
+
+    /// `Σ|OTF(f)| / |OTF(0)|` of a PSF of this camera's grid.
+    fn otf_abs_sum(&self, psf: &Array2<f64>, s: &mut CameraScratch) -> f64 {
+        assert!(
+            psf.dim() == (self.fft.n(), self.fft.n()),
+            "PSF is not psf_side²"
+        );
+        for (f, &v) in s.field.iter_mut().zip(psf.iter()) {
+            *f = Complex64::new(v, 0.0);
+        }
+        self.fft.forward(&mut s.field, &mut s.fft);
+        let zero = s.field[0].norm();
+        s.field.iter().map(|z| z.norm()).sum::<f64>() / zero
+    }
+
     /// Strehl from the PSF peak (insensitive to a global tilt), energy-normalised.
     pub fn strehl_peak(&self, psf: &Array2<f64>) -> f64 {
         let n = self.fft.n();
