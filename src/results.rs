@@ -282,6 +282,16 @@ pub struct BenchRow {
     pub exact_matrix: bool,
 }
 
+impl BenchRow {
+    /// The share of the frame spent outside its transforms, `1 − transform_us / us_per_frame`
+    /// (`None` where the transforms were not timed: the MVM).
+    pub fn outside_transforms(&self) -> Option<f64> {
+        self.transform_us
+            .is_finite()
+            .then(|| 1.0 - self.transform_us / self.us_per_frame)
+    }
+}
+
 impl Tabular for BenchRow {
     const COLUMNS: &'static [&'static str] = &[
         "n_lenslets",

@@ -60,13 +60,12 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
         } else {
             ""
         };
-        let (transforms, other) = if r.transform_us.is_finite() {
-            (
+        let (transforms, other) = match r.outside_transforms() {
+            Some(share) => (
                 format!("{:.1}", r.transform_us),
-                format!("{:.0} %", 100.0 * (1.0 - r.transform_us / r.us_per_frame)),
-            )
-        } else {
-            ("-".into(), "-".into())
+                format!("{:.0} %", 100.0 * share),
+            ),
+            None => ("-".into(), "-".into()),
         };
         println!(
             "{:>5} {:<18} {:>4} {:<8} {:>4} {:>5} {:>12.1} {:>12} {:>7} {:>10.1}{note}",

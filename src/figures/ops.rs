@@ -182,7 +182,7 @@ fn notes(o: &Outcome) -> String {
                 md,
                 "| {nl}×{nl} edge-corrected frame, f64 | {target} | {:.1} µs ({:.0} % outside the transforms) |",
                 r.us_per_frame,
-                100.0 * (1.0 - r.transform_us / r.us_per_frame)
+                100.0 * r.outside_transforms().unwrap_or(f64::NAN)
             );
         }
     }
@@ -190,7 +190,7 @@ fn notes(o: &Outcome) -> String {
         let _ = writeln!(
             md,
             "| 40×40 Gerchberg 2 it, real iterate, f32: share outside the transforms | ≤ 25 % | {:.0} % (transforms {:.1} of {:.1} µs) |",
-            100.0 * (1.0 - r.transform_us / r.us_per_frame),
+            100.0 * r.outside_transforms().unwrap_or(f64::NAN),
             r.transform_us,
             r.us_per_frame
         );

@@ -4,6 +4,14 @@ use fourier_ao::io::npy;
 use ndarray::Array2;
 use std::path::{Path, PathBuf};
 
+/// An empty folder `<temp>/fourier-ao-<prefix>-<name>-<pid>` (removed first if a run left it).
+pub fn fresh_tmpdir(prefix: &str, name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("fourier-ao-{prefix}-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
 pub fn data_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data")
 }

@@ -11,10 +11,7 @@ fn bin() -> Command {
 }
 
 fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fourier-ao-harness-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    crate::common::fresh_tmpdir("harness", name)
 }
 
 /// A small closed-loop experiment (12×12 lenslets) with a sweep.

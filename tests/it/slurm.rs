@@ -13,10 +13,7 @@ fn bin() -> Command {
 }
 
 fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fourier-ao-slurm-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    crate::common::fresh_tmpdir("slurm", name)
 }
 
 fn run_ok(cmd: &mut Command) -> Output {

@@ -261,19 +261,22 @@ impl<T: Real> HalfInverse<T> {
         assert!(spectrum_t.len() == n * n, "HalfInverse: not n×n");
         let half = real::<T>(0.5);
         self.idft_rows_of_half(
-            |q, row| {
-                // Transposed row q is frequency column q; its mirror is row (n − q) mod n, reversed.
-                let x = &spectrum_t[q * n..(q + 1) * n];
-                let m = &spectrum_t[((n - q) % n) * n..((n - q) % n) * n + n];
+            |h| {
                 crate::simd::avx2(
                     #[inline(always)]
                     || {
-                        row[0] = (x[0] + m[0].conj()) * half;
-                        for (o, (a, b)) in row[1..]
-                            .iter_mut()
-                            .zip(x[1..].iter().zip(m[1..].iter().rev()))
-                        {
-                            *o = (*a + b.conj()) * half;
+                        // Transposed row q is frequency column q; its mirror is row (n − q) mod n,
+                        // reversed.
+                        for (q, row) in h.chunks_exact_mut(n).enumerate() {
+                            let x = &spectrum_t[q * n..(q + 1) * n];
+                            let m = &spectrum_t[((n - q) % n) * n..((n - q) % n) * n + n];
+                            row[0] = (x[0] + m[0].conj()) * half;
+                            for (o, (a, b)) in row[1..]
+                                .iter_mut()
+                                .zip(x[1..].iter().zip(m[1..].iter().rev()))
+                            {
+                                *o = (*a + b.conj()) * half;
+                            }
                         }
                     },
                 )
@@ -284,13 +287,13 @@ impl<T: Real> HalfInverse<T> {
         );
     }
 
-    /// Rows `rows` of `IDFT(H)` into `out` for a Hermitian `H` that `fill_row(q, row)` writes on
-    /// the half plane, one transposed row `q ≤ n/2` at a time — for example a filter whose result
-    /// is Hermitian by construction, applied on those rows only. (Transforming each block of rows
+    /// Rows `rows` of `IDFT(H)` into `out` for a Hermitian `H` that `fill_half` writes on the half
+    /// plane (transposed rows `q ≤ n/2`, `(n/2 + 1) × n`) — for example a filter whose result is
+    /// Hermitian by construction, applied on those rows only. (Transforming each block of rows
     /// right after filling it, while in cache, measured slower here than one batched call.)
     pub fn idft_rows_of_half(
         &self,
-        mut fill_row: impl FnMut(usize, &mut [Complex<T>]),
+        fill_half: impl FnOnce(&mut [Complex<T>]),
         rows: std::ops::Range<usize>,
         out: &mut [T],
         s: &mut HalfInverseScratch<T>,
@@ -300,9 +303,7 @@ impl<T: Real> HalfInverse<T> {
         if rows.is_empty() {
             return;
         }
-        for (q, row) in s.half.chunks_exact_mut(n).enumerate() {
-            fill_row(q, row);
-        }
+        fill_half(&mut s.half);
         self.plan.process_with_scratch(&mut s.half, &mut s.fft);
         // s.half[q·n + m] is now output row m's spectrum at column frequency q ≤ n/2; transposed,
         // row m is contiguous.

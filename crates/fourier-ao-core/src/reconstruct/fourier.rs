@@ -11,7 +11,7 @@ use super::extension::{
 use super::filters::{Mmse, ReconFilter};
 use super::gerchberg::{
     GerchbergPlan, GerchbergProjector, GerchbergScratch, MaskIndex, Stop, gerchberg_extend_until,
-    gerchberg_transforms,
+    gerchberg_transforms, runs,
 };
 use super::grid::ReconGrid;
 use super::interpolate::{InterpolationScratch, PupilInterpolator};
@@ -435,7 +435,7 @@ impl<T: Real> FourierReconstructor<T> {
         self.forward_packed(s);
         let (z, filter) = (&s.grid_out, &self.half_filter);
         self.half_inverse.idft_rows_of_half(
-            |q, row| filter.apply_row(z, q, row),
+            |half| filter.apply(z, half),
             self.valid_rows.clone(),
             &mut s.grid_real,
             &mut s.half_inverse,
@@ -517,18 +517,6 @@ impl<T: Real> FourierReconstructor<T> {
         self.phase_pupil(&mut s, out.as_slice_mut().unwrap());
         out
     }
-}
-
-/// Runs of consecutive index pairs `(from, to)` (both advancing by one) as `(from, to, length)`.
-fn runs(pairs: impl Iterator<Item = (usize, usize)>) -> Vec<(usize, usize, usize)> {
-    let mut out: Vec<(usize, usize, usize)> = Vec::new();
-    for (a, b) in pairs {
-        match out.last_mut() {
-            Some((f, t, len)) if *f + *len == a && *t + *len == b => *len += 1,
-            _ => out.push((a, b, 1)),
-        }
-    }
-    out
 }
 
 /// Subtracts the mean of a slice in place (the sum in eight interleaved partial sums: a vector

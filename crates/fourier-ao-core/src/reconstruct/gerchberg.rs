@@ -51,14 +51,22 @@ impl MaskIndex {
 
 /// Ascending indices as runs of consecutive ones.
 fn index_runs(ks: &[usize]) -> Vec<std::ops::Range<usize>> {
-    let mut runs: Vec<std::ops::Range<usize>> = Vec::new();
-    for &k in ks {
-        match runs.last_mut() {
-            Some(r) if r.end == k => r.end += 1,
-            _ => runs.push(k..k + 1),
+    runs(ks.iter().map(|&k| (k, k)))
+        .into_iter()
+        .map(|(k, _, len)| k..k + len)
+        .collect()
+}
+
+/// Runs of consecutive index pairs `(from, to)` (both advancing by one) as `(from, to, length)`.
+pub(crate) fn runs(pairs: impl Iterator<Item = (usize, usize)>) -> Vec<(usize, usize, usize)> {
+    let mut out: Vec<(usize, usize, usize)> = Vec::new();
+    for (a, b) in pairs {
+        match out.last_mut() {
+            Some((f, t, len)) if *f + *len == a && *t + *len == b => *len += 1,
+            _ => out.push((a, b, 1)),
         }
     }
-    runs
+    out
 }
 
 /// `z[k] = x[k] + i·y[k]` over the runs (the measured slopes re-inserted into a packed iterate).

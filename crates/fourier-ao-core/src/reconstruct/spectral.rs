@@ -46,15 +46,7 @@ impl<T: Real> MirrorFilter<T> {
         );
     }
 
-    /// Row `p` of [`Self::apply`] into `d` (`n` long): for a caller that transforms each row
-    /// while it is still in cache.
-    pub fn apply_row(&self, src: &[Complex<T>], p: usize, d: &mut [Complex<T>]) {
-        crate::simd::avx2(
-            #[inline(always)]
-            || self.row(src, p, d),
-        );
-    }
-
+    /// Row `p` of [`Self::apply`] into `d` (`n` long).
     #[inline(always)]
     fn row(&self, src: &[Complex<T>], p: usize, d: &mut [Complex<T>]) {
         let n = self.n;
