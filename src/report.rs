@@ -24,7 +24,7 @@ fn known_difference(quantity: &str) -> &'static str {
             "without the periodic condition the unextended closed loop slowly diverges in several seeds; with it the paper's number is reproduced, so the paper's closed-loop \"no extension\" run kept OOMAO's default — the paper's two \"no extension\" numbers are consistent only with different settings"
         }
         "cl_hudgin" | "cl_gerchberg" | "cl_zeropad_large" => {
-            "our closed loop sits below the paper, and below the analytic budget of our own system (the note under Fig. 7); known contributors on our side are the unwindowed 6×6 centre of gravity (its slope noise is in Table 1, mostly read noise) and aliasing, which the budget treats as in open loop; the ordering of the methods holds"
+            "our closed loop sits below the paper, and below the analytic budget of our own system (the note under Fig. 7); the measured budget (`ext-budget`) puts most of the difference from that analytic budget in aliasing, measured at more than twice the open-loop theory line, and in the diffractive SH's non-linearity, which the theory leaves out, with noise and delay terms above their analytic values; none of the conventions the paper leaves open, tried one at a time in `ext-conventions` (Strehl estimator, PSF sampling, warm-up, exposure, delay, gain, wind, SH field of view, threshold), reproduces the paper's three numbers, so no `conventions` preset is offered; the ordering of the methods holds"
         }
         _ => "not investigated",
     }
@@ -133,7 +133,17 @@ pub fn readme(
             }
         }
     }
+    let mut beyond = false;
     for (f, o) in outcomes {
+        let ext = f.id.starts_with("ext-");
+        if ext && !beyond {
+            beyond = true;
+            md.push_str(include_str!("figures/choices.md"));
+            let _ = writeln!(
+                md,
+                "\n# Beyond the paper\n\nStudies the paper does not make, on the same simulation (ids `ext-*`); their claims are ours, checked against theory.\n"
+            );
+        }
         let _ = writeln!(md, "\n## {} (`reproduce {}`)\n", f.title, f.id);
         for img in f.images {
             if img.ends_with(".png") {
@@ -144,14 +154,17 @@ pub fn readme(
         }
         let claims = (f.claims)(o, judge);
         if !claims.is_empty() {
-            let _ = writeln!(md, "| paper's claim | ours | verdict |\n|---|---|---|");
+            let head = if ext { "claim" } else { "paper's claim" };
+            let _ = writeln!(md, "| {head} | ours | verdict |\n|---|---|---|");
             for (c, ours, v) in claims {
                 let _ = writeln!(md, "| {c} | {ours} | {v} |");
             }
         }
         md.push_str(&(f.notes)(o));
     }
-    md.push_str(include_str!("figures/choices.md"));
+    if !beyond {
+        md.push_str(include_str!("figures/choices.md"));
+    }
     if !differing.is_empty() {
         md.push_str("\n## Where we differ from the paper, and why as far as we know\n\n");
         for (n, s) in differing {

@@ -88,6 +88,8 @@ pub struct PointSummary {
     pub eta: Option<f64>,
     pub eta_loop: Option<Stat>,
     pub long_strehl_peak: Option<Stat>,
+    /// OOMAO's `Σ|OTF|` estimator on the long-exposure PSF (when accumulated).
+    pub long_strehl_otf: Option<Stat>,
     /// The analytic error budget of the point's system (from its first job).
     pub budget: Option<Budget>,
 }
@@ -124,6 +126,7 @@ pub fn summarise(records: &[JobRecord]) -> Vec<PointSummary> {
         let g = &records[start..end];
         let col = |f: &dyn Fn(&JobRecord) -> f64| Stat::of(&g.iter().map(f).collect::<Vec<_>>());
         let peaks: Vec<f64> = g.iter().filter_map(|r| r.output.long_strehl_peak).collect();
+        let otfs: Vec<f64> = g.iter().filter_map(|r| r.output.long_strehl_otf).collect();
         let loops: Vec<f64> = g.iter().filter_map(|r| r.eta_loop).collect();
         out.push(PointSummary {
             experiment: g[0].experiment.clone(),
@@ -137,6 +140,7 @@ pub fn summarise(records: &[JobRecord]) -> Vec<PointSummary> {
             eta: g[0].eta,
             eta_loop: (!loops.is_empty()).then(|| Stat::of(&loops)),
             long_strehl_peak: (!peaks.is_empty()).then(|| Stat::of(&peaks)),
+            long_strehl_otf: (!otfs.is_empty()).then(|| Stat::of(&otfs)),
             budget: g[0].budget,
         });
         start = end;

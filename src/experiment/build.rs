@@ -6,7 +6,7 @@ use super::plan::Point;
 use super::spec::{CorrectorSpec, ReconKind, SensorKind};
 use crate::atmosphere::FrozenFlow;
 use crate::control::{Controller, Lane, SciencePath};
-use crate::correct::{Corrector, IdealCorrector};
+use crate::correct::{Corrector, IdealCorrector, NoCorrector};
 use crate::metrics::PsdEstimator;
 use crate::random::SimRng;
 use crate::reconstruct::mvm::{MvmReconstructor, MvmStage, PhasePoints};
@@ -37,6 +37,12 @@ pub fn build_sensor(
             lambda,
         )),
         SensorKind::Geometric => Box::new(GeometricSh::new(pupil, lenslets, lambda, 0.0)),
+        SensorKind::GeometricNoisy => {
+            let diffractive =
+                ShackHartmann::new(DiffractiveSh::new(pupil, lenslets, p.resolved.sh)?, lambda);
+            let noise_rad = diffractive.slope_noise_var_rad2().sqrt();
+            Box::new(GeometricSh::new(pupil, lenslets, lambda, noise_rad))
+        }
     })
 }
 
@@ -111,6 +117,7 @@ pub fn build_reconstructor(
 pub fn build_corrector(p: &Point) -> Box<dyn Corrector> {
     match p.config.corrector {
         CorrectorSpec::Ideal => Box::new(IdealCorrector::new(p.resolved.pupil_px)),
+        CorrectorSpec::None => Box::new(NoCorrector),
     }
 }
 
@@ -132,6 +139,7 @@ pub fn build_atmosphere(p: &Point, steps: usize, rng: &mut SimRng) -> FrozenFlow
         p.resolved.pixel_m,
         p.config.loop_.frame_s(),
         steps,
+        p.config.telescope.diameter_m / p.config.wfs.n_lenslets as f64,
         rng,
     )
 }

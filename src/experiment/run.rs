@@ -153,6 +153,19 @@ fn load_cached(path: &Path, want_psf: bool) -> Option<JobRecord> {
     Some(rec)
 }
 
+/// A cached record under this plan's names. The cache is keyed by the physics alone, so a record
+/// may have been computed for another point, case or experiment sharing the stream (or for this
+/// experiment before its file changed): its results hold, its names are this plan's.
+fn identify(rec: &mut JobRecord, plan: &Plan, point: usize) {
+    let pt = &plan.points[point];
+    rec.experiment = plan.name.clone();
+    rec.point = point;
+    rec.case = pt.case.clone();
+    rec.label = pt.label();
+    rec.overrides = pt.overrides.clone();
+    rec.config = pt.config.clone();
+}
+
 fn store(path: &Path, rec: &JobRecord) -> anyhow::Result<()> {
     if let Some(psf) = &rec.psf {
         write_atomic(&psf_path(path), &npy::to_bytes(psf))?;
@@ -374,8 +387,7 @@ fn attach_budgets(plan: &Plan, records: &mut [JobRecord]) {
                         &c.atmosphere,
                         r.pitch_m,
                         wfs,
-                        c.loop_.frame_s(),
-                        c.loop_.gain,
+                        &c.loop_,
                         eta,
                         rec.slope_noise_var_rad2,
                     )
@@ -401,7 +413,10 @@ fn run_group(
         // A cached job is reused as it is; its recording was written when it was computed
         // (possibly under another experiment sharing the stream).
         match load_cached(&path, c.outputs.psf) {
-            Some(rec) => done.push(rec),
+            Some(mut rec) => {
+                identify(&mut rec, plan, point);
+                done.push(rec);
+            }
             None => todo.push((point, seed, path)),
         }
     }

@@ -52,6 +52,11 @@ pub enum SensorKind {
     Diffractive,
     /// Noise-free geometric Shack–Hartmann (the `d − d_px` difference).
     Geometric,
+    /// The geometric SH plus white Gaussian slope noise of the diffractive SH's analytic variance
+    /// (this source, detector and threshold; none when `noise = false`): the diffractive sensor's
+    /// noise without its spots' non-linearity and optical gain (error-budget switch).
+    #[serde(rename = "geometric-noisy")]
+    GeometricNoisy,
 }
 
 impl SensorKind {
@@ -59,9 +64,11 @@ impl SensorKind {
     /// building the sensor.
     pub fn forward_model(self, w: &WfsSpec) -> Arc<dyn ForwardModel> {
         match self {
-            SensorKind::Diffractive | SensorKind::Geometric => Arc::new(ShackHartmannModel {
-                samples_per_lenslet: w.pixels_per_lenslet,
-            }),
+            SensorKind::Diffractive | SensorKind::Geometric | SensorKind::GeometricNoisy => {
+                Arc::new(ShackHartmannModel {
+                    samples_per_lenslet: w.pixels_per_lenslet,
+                })
+            }
         }
     }
 }
@@ -147,6 +154,8 @@ pub enum CorrectorSpec {
     /// subtracted on the pupil grid.
     #[default]
     Ideal,
+    /// No correction: the residual is the turbulence (the error budget's fitting run).
+    None,
 }
 
 /// Fourier reconstructor, or the dense least-squares MVM on the same slope model.

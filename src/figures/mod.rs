@@ -5,11 +5,13 @@
 //!
 //! Adding a figure: one file here, one line in [`REGISTRY`], one experiment file.
 
+pub mod budget;
 pub mod cl_noise;
 pub mod cl_psf;
 pub mod cl_stability;
 pub mod cl_strehl;
 pub mod common;
+pub mod conventions;
 pub mod extended_slopes;
 pub mod ol_noise;
 pub mod ol_psd;
@@ -34,6 +36,8 @@ pub const REGISTRY: &[&Figure] = &[
     &cl_noise::FIGURE,
     &cl_stability::FIGURE,
     &cl_psf::FIGURE,
+    &budget::FIGURE,
+    &conventions::FIGURE,
 ];
 
 /// The figure of an id.

@@ -112,6 +112,13 @@ pub fn runs_frame(records: &[JobRecord]) -> PolarsResult<DataFrame> {
                 .collect::<Vec<Option<f64>>>(),
         ),
         Column::new(
+            "strehl_k_otf".into(),
+            records
+                .iter()
+                .map(|r| r.output.long_strehl_otf)
+                .collect::<Vec<Option<f64>>>(),
+        ),
+        Column::new(
             "marechal_k".into(),
             records
                 .iter()
@@ -206,6 +213,7 @@ pub fn summary_frame(s: &[PointSummary]) -> PolarsResult<DataFrame> {
     ));
     cols.extend(stat("strehl_k", &|p| Some(p.long_strehl)));
     cols.extend(stat("strehl_k_peak", &|p| p.long_strehl_peak));
+    cols.extend(stat("strehl_k_otf", &|p| p.long_strehl_otf));
     cols.extend(stat("marechal_k", &|p| Some(p.marechal)));
     cols.extend(stat("residual_rms_nm", &|p| Some(p.residual_rms_nm)));
     cols.push(Column::new(

@@ -714,3 +714,60 @@ fn a_stale_temporary_file_is_removed_and_the_tables_are_unchanged() {
         "tables moved"
     );
 }
+
+/// `experiments/ext-budget.toml` on a small telescope (12×12 lenslets, the quick schedule) with
+/// `extra` tables appended, run; its budgets.
+fn small_budget(extra: &str, name: &str) -> Vec<fourier_ao::figures::budget::CaseBudget> {
+    let fig = fourier_ao::figures::find("ext-budget").unwrap();
+    let text = format!(
+        "{}\n[telescope]\ndiameter_m = 2.4\n[wfs]\nn_lenslets = 12\n{extra}",
+        fig.text
+    );
+    let plan = Plan::from_toml(&text, fig.file, true, None).unwrap();
+    let out = tmpdir(name);
+    let records = run_plan(&plan, &opts(&out, 2, false)).unwrap();
+    let summary = fourier_ao::results::summarise(&records);
+    let r = fourier_ao::results::ExperimentResult {
+        plan,
+        records,
+        summary,
+    };
+    fourier_ao::figures::budget::budgets(&r)
+}
+
+/// The error budget's switches: on a loop without noise (and so without a noise difference
+/// between the sensors) and without wind, the noise, non-linearity and frozen terms are exactly
+/// zero (the runs are the same, on common random numbers) and the budget closes up to its delay
+/// term exactly; with noise and wind on, the noise and delay terms are positive (for the loops
+/// that converge).
+#[test]
+fn each_budget_switch_off_makes_its_term_zero() {
+    let off = small_budget(
+        "noise = false\nkind = \"geometric\"\n[atmosphere]\nwind_scale = 0.0\n",
+        "budget-off",
+    );
+    assert_eq!(off.len(), 6);
+    for c in &off {
+        for k in [3, 5] {
+            assert_eq!(c.terms[k].mean, 0.0, "{}: term {k}", c.reconstructor);
+        }
+        assert_eq!(c.frozen.mean, 0.0, "{}: frozen", c.reconstructor);
+        // The floor run is then the controllable-band run, so Σ − full is the delay term alone.
+        let d = c.closure.mean - c.terms[4].mean;
+        assert!(d.abs() < 1e-12 * c.full.mean, "{}: {d:e}", c.reconstructor);
+        assert!(c.terms[0].mean > 0.0 && c.terms[2].mean >= 0.0);
+    }
+    let on = small_budget("", "budget-on");
+    // Without extension the loop diverges in some seeds (paper §4.2), so its differences are noise.
+    for c in on.iter().filter(|c| c.reconstructor != "none + periodic") {
+        println!(
+            "{}: full {:.4}, terms {:?}, closure {:+.4}",
+            c.reconstructor,
+            c.full.mean,
+            c.terms.map(|t| (t.mean * 1e4).round() / 1e4),
+            c.closure.mean
+        );
+        assert!(c.terms[5].mean > 0.0, "{}: noise", c.reconstructor);
+        assert!(c.terms[4].mean > 0.0, "{}: temporal", c.reconstructor);
+    }
+}

@@ -3,8 +3,8 @@
 
 use fourier_ao::atmosphere::layers::screen_size;
 use fourier_ao::atmosphere::{
-    AtmosphereSpec, FrozenFlow, LayerSpec, PhaseScreen, von_karman_structure_function,
-    von_karman_variance,
+    AtmosphereSpec, FrozenFlow, LayerSpec, PhaseScreen, SpatialBand, TurbulenceBand,
+    von_karman_structure_function, von_karman_variance,
 };
 use fourier_ao::metrics::PsdEstimator;
 use fourier_ao::optics::circular_pupil;
@@ -167,7 +167,7 @@ fn frozen_flow_translation_equals_a_shifted_screen() {
     };
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let npx = 48;
-    let mut atm = FrozenFlow::new(&spec, npx, dx, frame_s, 100, &mut rng);
+    let mut atm = FrozenFlow::new(&spec, npx, dx, frame_s, 100, 0.2, &mut rng);
     let (mut a, mut b) = (Array2::zeros((npx, npx)), Array2::zeros((npx, npx)));
     atm.opd_m(0, &mut a);
     for k in [4usize, 40, 100] {
@@ -181,6 +181,129 @@ fn frozen_flow_translation_equals_a_shifted_screen() {
     }
     assert_eq!(screen_size(1000), 1024);
     assert_eq!(screen_size(700), 729);
+}
+
+/// The error budget's band switch: one seed's controllable and uncontrollable screens add up to
+/// its full screen, and each holds no power in the other's band (periodic screen: exact FFT).
+#[test]
+fn band_limited_screens_split_the_full_screen_by_frequency() {
+    let (n, dx, d) = (128, 0.2 / 6.0, 0.2);
+    let fc = 0.5 / d;
+    let draw = |band, sub| {
+        PhaseScreen::von_karman_band(
+            n,
+            dx,
+            0.15,
+            30.0,
+            sub,
+            band,
+            &mut ChaCha8Rng::seed_from_u64(7),
+        )
+        .phase_rad
+    };
+    for sub in [true, false] {
+        let full = draw(SpatialBand::Full, sub);
+        let sum = draw(SpatialBand::Below(fc), sub) + draw(SpatialBand::Above(fc), sub);
+        let err = (&full - &sum).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let rms = full.std(0.0);
+        assert!(
+            err < 1e-12 * rms,
+            "subharmonics {sub}: {err:e} of rms {rms}"
+        );
+    }
+    use rustfft::{FftPlanner, num_complex::Complex64};
+    let fft = FftPlanner::new().plan_fft_forward(n);
+    let spectrum = |a: &Array2<f64>| {
+        let mut c: Vec<Complex64> = a.iter().map(|&v| Complex64::new(v, 0.0)).collect();
+        for row in c.chunks_mut(n) {
+            fft.process(row);
+        }
+        let mut t = vec![Complex64::new(0.0, 0.0); n * n];
+        for i in 0..n {
+            for j in 0..n {
+                t[j * n + i] = c[i * n + j];
+            }
+        }
+        for row in t.chunks_mut(n) {
+            fft.process(row);
+        }
+        t // t[q * n + p]: frequency (fx index q, fy index p)
+    };
+    let freq = |k: usize| {
+        let s = if k < n / 2 {
+            k as f64
+        } else {
+            k as f64 - n as f64
+        };
+        s / (n as f64 * dx)
+    };
+    for (band, inside) in [
+        (SpatialBand::Below(fc), false),
+        (SpatialBand::Above(fc), true),
+    ] {
+        let (s, full) = (
+            spectrum(&draw(band, false)),
+            spectrum(&draw(SpatialBand::Full, false)),
+        );
+        let (mut leak, mut total) = (0.0, 0.0);
+        for q in 0..n {
+            for p in 0..n {
+                let is_inside = freq(q).abs() < fc && freq(p).abs() < fc;
+                total += full[q * n + p].norm_sqr();
+                if is_inside == inside {
+                    leak += s[q * n + p].norm_sqr();
+                }
+            }
+        }
+        assert!(
+            leak < 1e-24 * total,
+            "{band:?}: {leak:e} of {total:e} outside its band"
+        );
+    }
+}
+
+/// The error budget's static switch: with `wind_scale = 0` every frame is the moving run's frame 0
+/// (the same screens), so the temporal term is the only thing removed.
+#[test]
+fn wind_scale_zero_freezes_the_first_frame_of_the_same_screens() {
+    let (npx, dx, frame_s) = (48, 0.2 / 6.0, 1e-3);
+    let moving = AtmosphereSpec::default();
+    let frozen = AtmosphereSpec {
+        wind_scale: 0.0,
+        ..AtmosphereSpec::default()
+    };
+    let make = |spec: &AtmosphereSpec| {
+        FrozenFlow::new(
+            spec,
+            npx,
+            dx,
+            frame_s,
+            200,
+            0.2,
+            &mut ChaCha8Rng::seed_from_u64(3),
+        )
+    };
+    let (mut m, mut f) = (make(&moving), make(&frozen));
+    let (mut a, mut b, mut c) = (
+        Array2::zeros((npx, npx)),
+        Array2::zeros((npx, npx)),
+        Array2::zeros((npx, npx)),
+    );
+    m.opd_m(0, &mut a);
+    m.opd_m(150, &mut c);
+    assert!(
+        (&a - &c).std(0.0) > 0.1 * a.std(0.0),
+        "the moving run moves"
+    );
+    for k in [0, 1, 150] {
+        f.opd_m(k, &mut b);
+        assert_eq!(a, b, "frozen frame {k}");
+    }
+    assert!(TurbulenceBand::Full.is_full());
+    assert_eq!(
+        TurbulenceBand::Controllable.at(0.2),
+        SpatialBand::Below(2.5)
+    );
 }
 
 #[test]

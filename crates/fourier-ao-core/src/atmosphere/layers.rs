@@ -2,7 +2,7 @@
 //! translated by `v·T` per frame with bicubic sub-pixel interpolation. Screens are sized so the
 //! longest run never wraps around (no re-used turbulence). On-axis guide star: layers add.
 
-use super::screen::PhaseScreen;
+use super::screen::{PhaseScreen, SpatialBand};
 use crate::param::ParamError;
 use ndarray::Array2;
 use rand::Rng;
@@ -33,6 +33,52 @@ pub struct AtmosphereSpec {
     pub layers: Vec<LayerSpec>,
     /// Add Johansson–Gavel sub-harmonics to each screen.
     pub subharmonics: bool,
+    /// The part of the spectrum kept (error-budget switch; default `"full"`).
+    #[cfg_attr(
+        feature = "serde",
+        serde(skip_serializing_if = "TurbulenceBand::is_full")
+    )]
+    pub band: TurbulenceBand,
+    /// Multiplies every layer's wind speed (error-budget switch: 0 freezes the turbulence at the
+    /// moving run's first frame, on the same screens; default 1).
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "is_one"))]
+    pub wind_scale: f64,
+}
+
+fn is_one(v: &f64) -> bool {
+    *v == 1.0
+}
+
+/// Which spatial frequencies of the turbulence a run keeps, relative to the square band
+/// `|fx|, |fy| < 1/(2d)` a corrector of the lenslet pitch `d` can represent. The screens are drawn
+/// from the same random numbers whatever the choice, so `controllable + uncontrollable = full`
+/// frame by frame (common random numbers across the error budget's runs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+pub enum TurbulenceBand {
+    #[default]
+    Full,
+    /// Inside the band: no fitting error and no aliasing (sub-harmonics included).
+    Controllable,
+    /// Outside the band: the fitting error alone.
+    Uncontrollable,
+}
+
+impl TurbulenceBand {
+    pub fn is_full(&self) -> bool {
+        *self == TurbulenceBand::Full
+    }
+
+    /// The band for a corrector of pitch `pitch_m` (cutoff `1/(2d)`).
+    pub fn at(self, pitch_m: f64) -> SpatialBand {
+        let fc = 0.5 / pitch_m;
+        match self {
+            TurbulenceBand::Full => SpatialBand::Full,
+            TurbulenceBand::Controllable => SpatialBand::Below(fc),
+            TurbulenceBand::Uncontrollable => SpatialBand::Above(fc),
+        }
+    }
 }
 
 impl Default for AtmosphereSpec {
@@ -54,6 +100,8 @@ impl Default for AtmosphereSpec {
                 layer(0.05, 10000.0, 20.0, 180.0),
             ],
             subharmonics: true,
+            band: TurbulenceBand::Full,
+            wind_scale: 1.0,
         }
     }
 }
@@ -76,6 +124,12 @@ impl AtmosphereSpec {
             return err(
                 "r0_wavelength_m",
                 format!("must be > 0, got {}", self.r0_wavelength_m),
+            );
+        }
+        if !(self.wind_scale >= 0.0 && self.wind_scale.is_finite()) {
+            return err(
+                "wind_scale",
+                format!("must be ≥ 0 and finite, got {}", self.wind_scale),
             );
         }
         if self.layers.is_empty() {
@@ -127,13 +181,16 @@ pub struct FrozenFlow {
 }
 
 impl FrozenFlow {
-    /// Draws the screens for a run of `steps` frames of `frame_s` seconds.
+    /// Draws the screens for a run of `steps` frames of `frame_s` seconds; `pitch_m` (the lenslet
+    /// pitch) places the band edge of [`AtmosphereSpec::band`]. The screens' sizes and origins
+    /// follow the unscaled winds, so `wind_scale` changes neither the draws nor frame 0.
     pub fn new(
         spec: &AtmosphereSpec,
         n_px: usize,
         dx_m: f64,
         frame_s: f64,
         steps: usize,
+        pitch_m: f64,
         rng: &mut impl Rng,
     ) -> Self {
         let t_total = frame_s * steps as f64;
@@ -149,12 +206,13 @@ impl FrozenFlow {
                 let travel = (vx.abs().max(vy.abs()) * t_total).ceil() as usize;
                 let n = screen_size(n_px + travel + 8).max(2 * n_px);
                 let r0_l = spec.r0_m * l.fraction.powf(-3.0 / 5.0);
-                let screen = PhaseScreen::von_karman(
+                let screen = PhaseScreen::von_karman_band(
                     n,
                     dx_m,
                     r0_l,
                     spec.outer_scale_m,
                     spec.subharmonics,
+                    spec.band.at(pitch_m),
                     rng,
                 );
                 // φ(x, t) = φ₀(x − v t): the window moves against the wind over the screen.
@@ -164,8 +222,8 @@ impl FrozenFlow {
                     screen,
                     x0_px: x0,
                     y0_px: y0,
-                    vx_px: vx * frame_s,
-                    vy_px: vy * frame_s,
+                    vx_px: vx * frame_s * spec.wind_scale,
+                    vy_px: vy * frame_s * spec.wind_scale,
                 }
             })
             .collect();

@@ -5,9 +5,9 @@ pub mod layers;
 pub mod psd;
 pub mod screen;
 
-pub use layers::{AtmosphereSpec, FrozenFlow, LayerSpec};
+pub use layers::{AtmosphereSpec, FrozenFlow, LayerSpec, TurbulenceBand};
 pub use psd::{von_karman_psd, von_karman_structure_function, von_karman_variance};
-pub use screen::PhaseScreen;
+pub use screen::{PhaseScreen, SpatialBand};
 
 use ndarray::Array2;
 

@@ -17,6 +17,31 @@ pub struct PhaseScreen {
     pub dx_m: f64,
 }
 
+/// The part of the spectrum a screen keeps. The random draws do not depend on it, so for one
+/// seed the screens of [`SpatialBand::Below`] and [`SpatialBand::Above`] at the same cutoff add
+/// up to the [`SpatialBand::Full`] screen (the error budget's fitting/aliasing split).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SpatialBand {
+    Full,
+    /// Only `|fx| < fc` and `|fy| < fc` (cycles/m): the square band a corrector of pitch
+    /// `d = 1/(2 fc)` can represent (sub-harmonics included).
+    Below(f64),
+    /// The complement of [`SpatialBand::Below`]: what such a corrector cannot fit.
+    Above(f64),
+}
+
+impl SpatialBand {
+    /// Whether the frequency `(fx, fy)` (cycles/m) is kept.
+    pub fn keeps(self, fx: f64, fy: f64) -> bool {
+        let inside = |fc: f64| fx.abs() < fc && fy.abs() < fc;
+        match self {
+            SpatialBand::Full => true,
+            SpatialBand::Below(fc) => inside(fc),
+            SpatialBand::Above(fc) => !inside(fc),
+        }
+    }
+}
+
 impl PhaseScreen {
     /// Draws an `n × n` von Kármán screen. Without sub-harmonics the screen is periodic and its
     /// lowest frequency is `1/(n dx)`; with them, frequencies down to `1/(27 n dx)` are added.
@@ -28,6 +53,27 @@ impl PhaseScreen {
         subharmonics: bool,
         rng: &mut impl Rng,
     ) -> Self {
+        Self::von_karman_band(
+            n,
+            dx_m,
+            r0_m,
+            outer_scale_m,
+            subharmonics,
+            SpatialBand::Full,
+            rng,
+        )
+    }
+
+    /// [`PhaseScreen::von_karman`] keeping only the frequencies of `band` (the same draws).
+    pub fn von_karman_band(
+        n: usize,
+        dx_m: f64,
+        r0_m: f64,
+        outer_scale_m: f64,
+        subharmonics: bool,
+        band: SpatialBand,
+        rng: &mut impl Rng,
+    ) -> Self {
         let df = 1.0 / (n as f64 * dx_m);
         let mut c = vec![Complex64::new(0.0, 0.0); n * n];
         for p in 0..n {
@@ -35,7 +81,7 @@ impl PhaseScreen {
             for q in 0..n {
                 let fx = signed_index(q, n) as f64 * df;
                 let (a, b): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
-                if p == 0 && q == 0 {
+                if (p == 0 && q == 0) || !band.keeps(fx, fy) {
                     continue;
                 }
                 let amp =
@@ -55,10 +101,10 @@ impl PhaseScreen {
                     for j in -1i32..=1 {
                         let (a, b): (f64, f64) =
                             (rng.sample(StandardNormal), rng.sample(StandardNormal));
-                        if i == 0 && j == 0 {
+                        let (fx, fy) = (j as f64 * dfp, i as f64 * dfp);
+                        if (i == 0 && j == 0) || !band.keeps(fx, fy) {
                             continue;
                         }
-                        let (fx, fy) = (j as f64 * dfp, i as f64 * dfp);
                         let amp = von_karman_psd((fx * fx + fy * fy).sqrt(), r0_m, outer_scale_m)
                             .sqrt()
                             * dfp;

@@ -42,7 +42,9 @@ pub struct LoopParams {
     pub mode: LoopMode,
     /// Integrator gain `g` (closed loop).
     pub gain: f64,
-    /// Frames between a measurement and the first frame it corrects (≥ 1).
+    /// Frames between a measurement and the first frame it corrects: 1 (the paper's loop) or
+    /// more; 0 is the loop without delay, the camera seeing the correction of the current
+    /// frame's own measurement (the error budget's delay switch).
     pub delay_frames: usize,
     /// Frames run before the exposure starts.
     pub warmup_frames: usize,
@@ -79,9 +81,11 @@ impl LoopParams {
                 format!("must be in (0, 2), got {}", self.gain)
             })?;
         }
-        require(self.delay_frames >= 1, "delay_frames", || {
-            "must be ≥ 1".into()
-        })?;
+        require(
+            self.delay_frames >= 1 || self.mode == LoopMode::Closed,
+            "delay_frames",
+            || "must be ≥ 1 in open loop".into(),
+        )?;
         require(self.exposure_frames >= 1, "exposure_frames", || {
             "must be ≥ 1".into()
         })?;
@@ -163,6 +167,10 @@ pub struct RunOutput {
     pub long_strehl: f64,
     /// Long-exposure Strehl from the accumulated PSF's peak (when the PSF is accumulated).
     pub long_strehl_peak: Option<f64>,
+    /// Long-exposure Strehl by OOMAO's `imager` estimator, `Σ|OTF| / Σ|OTF_DL|` of the accumulated
+    /// PSF (when the PSF is accumulated).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub long_strehl_otf: Option<f64>,
     /// Maréchal `exp(−σ²)` of the mean residual variance at the science wavelength.
     pub marechal: f64,
     /// Mean residual variance over the exposure, rad² at the WFS wavelength.
@@ -251,6 +259,8 @@ impl Lane {
 struct Frame {
     step: usize,
     closed: bool,
+    /// Closed loop without delay: the camera sees the residual after this frame's update.
+    no_delay: bool,
     exposing: bool,
     products: Products,
     turbulence_m: Array2<f64>,
@@ -293,7 +303,7 @@ fn frame_step(
     let increment = lane.corrector.increment(&mut estimate);
     lane.controller.update(increment, &mut lane.commands);
     let estimated = estimate.computed();
-    if !f.closed {
+    if !f.closed || f.no_delay {
         lane.corrector
             .residual(&lane.commands, &f.turbulence_m, &mut lane.residual_m);
     }
@@ -414,6 +424,7 @@ pub fn run(
     let mut f = Frame {
         step: 0,
         closed,
+        no_delay: closed && params.delay_frames == 0,
         exposing: false,
         products,
         turbulence_m: Array2::zeros((npx, npx)),
@@ -471,6 +482,8 @@ fn finish(
                 if let Some(mut psf) = lane.psf_sum.take() {
                     psf.mapv_inplace(|v| v / n);
                     out.long_strehl_peak = Some(camera.strehl_peak(&psf));
+                    out.long_strehl_otf =
+                        Some(camera.strehl_otf_abs(&psf, &mut camera.make_scratch()));
                     out.psf = Some(psf);
                 }
             }

@@ -106,6 +106,22 @@ impl Corrector for IdealCorrector {
     }
 }
 
+/// No correction: the residual is the turbulence (commands are ignored). The error budget's
+/// fitting term is the residual of this corrector on the uncontrollable band of the turbulence.
+pub struct NoCorrector;
+
+impl Corrector for NoCorrector {
+    fn n_commands(&self) -> usize {
+        0
+    }
+    fn increment<'e>(&'e mut self, _: &'e mut Estimate<'_>) -> &'e [f64] {
+        &[]
+    }
+    fn residual(&mut self, _: &[f64], turbulence_m: &Array2<f64>, residual_m: &mut Array2<f64>) {
+        residual_m.assign(turbulence_m);
+    }
+}
+
 /// `λ/2π`: metres of OPD per radian at `wavelength_m`.
 pub fn opd_per_rad_m(wavelength_m: f64) -> f64 {
     1.0 / (2.0 * PI / wavelength_m)

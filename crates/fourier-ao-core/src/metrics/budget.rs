@@ -8,8 +8,9 @@
 //!   integrator with one-frame delay, `E(z) = (1 − z⁻¹)/(1 − (1 − g)z⁻¹)`;
 //! - noise: `η σ²_s g/(2 − g)` (closed loop), `η σ²_s` (open loop).
 
-use crate::atmosphere::AtmosphereSpec;
 use crate::atmosphere::psd::von_karman_psd;
+use crate::atmosphere::{AtmosphereSpec, TurbulenceBand};
+use crate::control::LoopParams;
 use num_complex::Complex64;
 use std::f64::consts::PI;
 
@@ -33,15 +34,33 @@ impl Budget {
     }
 }
 
-/// Fitting + aliasing (open loop without noise).
+/// Fitting + aliasing (open loop without noise); both vanish on the controllable band alone.
 pub fn open_loop_budget(atm: &AtmosphereSpec, pitch_m: f64, wfs_m: f64) -> Budget {
     let x = (pitch_m / atm.r0_at(wfs_m)).powf(5.0 / 3.0);
+    let outside = if atm.band == TurbulenceBand::Controllable {
+        0.0
+    } else {
+        1.0
+    };
     Budget {
-        fitting: 0.23 * x,
-        aliasing: 0.073 * x,
+        fitting: 0.23 * x * outside,
+        aliasing: 0.073 * x * outside,
         servo: 0.0,
         noise: 0.0,
     }
+}
+
+/// Servo-lag variance of the loop without delay (the camera sees the correction of the current
+/// frame's measurement): its rejection is `(1 − g)` times that of the one-frame delay
+/// (`e_k = (1 − g)(φ_k − c_{k−1})`), so its variance is `(1 − g)²` times [`servo_lag`].
+pub fn servo_lag_no_delay(
+    atm: &AtmosphereSpec,
+    pitch_m: f64,
+    wfs_m: f64,
+    frame_s: f64,
+    gain: f64,
+) -> f64 {
+    (1.0 - gain).powi(2) * servo_lag(atm, pitch_m, wfs_m, frame_s, gain)
 }
 
 /// Servo-lag variance (rad² at `wfs_m`) of the integrator with one-frame delay.
@@ -53,10 +72,8 @@ pub fn servo_lag(atm: &AtmosphereSpec, pitch_m: f64, wfs_m: f64, frame_s: f64, g
     let mut total = 0.0;
     for layer in &atm.layers {
         let th = layer.wind_direction_deg.to_radians();
-        let (vx, vy) = (
-            layer.wind_speed_m_per_s * th.cos(),
-            layer.wind_speed_m_per_s * th.sin(),
-        );
+        let v = layer.wind_speed_m_per_s * atm.wind_scale;
+        let (vx, vy) = (v * th.cos(), v * th.sin());
         let r0_l = r0 * layer.fraction.powf(-3.0 / 5.0);
         for i in 0..n {
             let fy = -fc + (i as f64 + 0.5) * df;
@@ -76,18 +93,23 @@ pub fn servo_lag(atm: &AtmosphereSpec, pitch_m: f64, wfs_m: f64, frame_s: f64, g
     total
 }
 
-/// Fitting + aliasing + servo lag + noise through the loop.
+/// Fitting + aliasing + servo lag + noise through the loop of `params` (servo lag of the
+/// one-frame delay, or of none when `delay_frames = 0`).
 pub fn closed_loop_budget(
     atm: &AtmosphereSpec,
     pitch_m: f64,
     wfs_m: f64,
-    frame_s: f64,
-    gain: f64,
+    params: &LoopParams,
     eta: f64,
     slope_noise_var_rad2: f64,
 ) -> Budget {
+    let (frame_s, gain) = (params.frame_s(), params.gain);
     let mut b = open_loop_budget(atm, pitch_m, wfs_m);
-    b.servo = servo_lag(atm, pitch_m, wfs_m, frame_s, gain);
+    b.servo = if params.delay_frames == 0 {
+        servo_lag_no_delay(atm, pitch_m, wfs_m, frame_s, gain)
+    } else {
+        servo_lag(atm, pitch_m, wfs_m, frame_s, gain)
+    };
     b.noise = eta * slope_noise_var_rad2 * gain / (2.0 - gain);
     b
 }

@@ -98,7 +98,7 @@ impl WaveFrontSensor for GeometricSh {
     }
 
     fn slope_noise_var_rad2(&self) -> f64 {
-        0.0
+        self.noise_rad * self.noise_rad
     }
 
     fn measure(&mut self, opd_m: &Array2<f64>, rng: &mut SimRng, slopes: &mut Slopes) {

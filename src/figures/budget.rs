@@ -1,0 +1,554 @@
+//! Beyond the paper (issue 14): the closed-loop residual of Fig. 7's cases split into error terms,
+//! each measured by running the loop with one effect removed, on the same seeds (the variants of
+//! `experiments/ext-budget.toml`), so every term is a paired difference of residual variances:
+//!
+//! - fitting = the uncontrollable band of the turbulence alone, uncorrected;
+//! - aliasing = full − controllable band − fitting (what the band outside `1/(2d)` costs beyond
+//!   its own variance: its aliases in the slopes);
+//! - reconstruction = the floor run (controllable band, static, noise-free geometric SH): what the
+//!   reconstructor and its extension leave on a phase it could represent, with exact slopes;
+//! - non-linearity = full − geometric SH with the same noise variance (spots, optical gain);
+//! - temporal (delay) = full − the loop without delay (the camera sees the correction of the
+//!   current frame's measurement): the servo lag the one-frame delay adds, `1 − (1 − g)²` of the
+//!   integrator's servo lag;
+//! - beside the stack, frozen = full − static turbulence (wind × 0 on the same screens): all the
+//!   temporal error if the loop has no mode it cannot see; with such modes (no extension, Hudgin,
+//!   edge) a frozen drive integrates into them and the static run is worse than the moving one;
+//! - noise = full − noise off.
+//!
+//! The terms are removed one at a time from the full run, so their sum equals the full residual
+//! only if the effects add; the closure (Σ − full, paired by seed) measures how well they do.
+
+use super::plot::{PALETTE, Painter, category_chart, category_legend, err, save};
+use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment};
+use crate::experiment_file;
+use crate::io::write_atomic;
+use crate::results::{ExperimentResult, Stat};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+const FILE: (&str, &str) = experiment_file!("ext-budget");
+
+/// The reconstructors of the budget (case labels are `"<reconstructor> | <variant>"`).
+pub const RECONSTRUCTORS: [&str; 6] = [
+    "none + periodic",
+    "hudgin",
+    "edge",
+    "gerchberg 1",
+    "gerchberg 2",
+    "zero padding",
+];
+
+/// The runs of each reconstructor: the full loop, then one effect removed per variant.
+pub const VARIANTS: [&str; 7] = [
+    "full",
+    "no noise",
+    "geometric",
+    "current frame",
+    "controllable",
+    "floor",
+    "static",
+];
+
+/// The reconstructor whose loop diverges in some seeds (kept in the table, left out of the claims).
+const DIVERGING: &str = "none + periodic";
+
+/// The case of the fitting run (shared by the reconstructors: it has no correction).
+pub const FITTING_CASE: &str = "fitting";
+
+/// The error terms, in the order of the stacked bars (bottom first).
+pub const TERMS: [&str; 6] = [
+    "fitting",
+    "aliasing",
+    "reconstruction",
+    "non-linearity",
+    "temporal (delay)",
+    "noise",
+];
+
+/// Every case the figure reads.
+const CASES: [&str; 43] = [
+    "none + periodic | full",
+    "none + periodic | no noise",
+    "none + periodic | geometric",
+    "none + periodic | current frame",
+    "none + periodic | controllable",
+    "none + periodic | floor",
+    "none + periodic | static",
+    "hudgin | full",
+    "hudgin | no noise",
+    "hudgin | geometric",
+    "hudgin | current frame",
+    "hudgin | controllable",
+    "hudgin | floor",
+    "hudgin | static",
+    "edge | full",
+    "edge | no noise",
+    "edge | geometric",
+    "edge | current frame",
+    "edge | controllable",
+    "edge | floor",
+    "edge | static",
+    "gerchberg 1 | full",
+    "gerchberg 1 | no noise",
+    "gerchberg 1 | geometric",
+    "gerchberg 1 | current frame",
+    "gerchberg 1 | controllable",
+    "gerchberg 1 | floor",
+    "gerchberg 1 | static",
+    "gerchberg 2 | full",
+    "gerchberg 2 | no noise",
+    "gerchberg 2 | geometric",
+    "gerchberg 2 | current frame",
+    "gerchberg 2 | controllable",
+    "gerchberg 2 | floor",
+    "gerchberg 2 | static",
+    "zero padding | full",
+    "zero padding | no noise",
+    "zero padding | geometric",
+    "zero padding | current frame",
+    "zero padding | controllable",
+    "zero padding | floor",
+    "zero padding | static",
+    FITTING_CASE,
+];
+
+/// The measured budget of one reconstructor, rad² at the WFS wavelength.
+#[derive(Debug, Clone)]
+pub struct CaseBudget {
+    pub reconstructor: &'static str,
+    /// The full run's residual variance.
+    pub full: Stat,
+    /// Measured terms, in the order of [`TERMS`] (paired differences across seeds).
+    pub terms: [Stat; 6],
+    /// Σ terms − full, paired by seed (0 if the effects add).
+    pub closure: Stat,
+    /// Full − static turbulence, and its analytic value (the integrator's whole servo lag).
+    pub frozen: Stat,
+    pub frozen_analytic: f64,
+    /// Analytic values in the order of [`TERMS`] (NaN where there is none): fitting
+    /// `0.23 (d/r0)^{5/3}`, aliasing `0.073 (d/r0)^{5/3}`, servo lag of the integrator, noise
+    /// `η σ² g/(2 − g)` with the reconstructor's η.
+    pub analytic: [f64; 6],
+    pub seeds: usize,
+}
+
+/// Residual variance (rad² at the WFS wavelength) of each seed of the case labelled `label`.
+fn residual_by_seed(r: &ExperimentResult, label: &str) -> BTreeMap<u64, f64> {
+    r.records
+        .iter()
+        .filter(|j| j.case == label)
+        .map(|j| (j.seed, j.output.residual_var_wfs_rad2))
+        .collect()
+}
+
+/// Per seed, the terms `[fitting, aliasing, reconstruction, non-linearity, temporal (delay),
+/// noise]` from the residual variances of the variants `[full, no noise, geometric, current frame,
+/// controllable, floor]` and of the fitting run.
+pub fn terms_of(variants: [f64; 6], fitting: f64) -> [f64; 6] {
+    let [full, no_noise, geometric, current, controllable, floor] = variants;
+    [
+        fitting,
+        full - controllable - fitting,
+        floor,
+        full - geometric,
+        full - current,
+        full - no_noise,
+    ]
+}
+
+/// The measured budget of `reconstructor` over the seeds every one of its runs has.
+pub fn case_budget(r: &ExperimentResult, reconstructor: &'static str) -> Option<CaseBudget> {
+    let runs: Vec<BTreeMap<u64, f64>> = VARIANTS
+        .iter()
+        .map(|v| residual_by_seed(r, &format!("{reconstructor} | {v}")))
+        .collect();
+    let fitting = residual_by_seed(r, FITTING_CASE);
+    let seeds: Vec<u64> = runs[0]
+        .keys()
+        .copied()
+        .filter(|s| fitting.contains_key(s) && runs.iter().all(|m| m.contains_key(s)))
+        .collect();
+    if seeds.is_empty() {
+        return None;
+    }
+    let per_seed: Vec<([f64; 6], f64, f64)> = seeds
+        .iter()
+        .map(|s| {
+            let v: [f64; 6] = std::array::from_fn(|i| runs[i][s]);
+            (terms_of(v, fitting[s]), v[0], v[0] - runs[6][s])
+        })
+        .collect();
+    let terms =
+        std::array::from_fn(|k| Stat::of(&per_seed.iter().map(|p| p.0[k]).collect::<Vec<_>>()));
+    let closure = Stat::of(
+        &per_seed
+            .iter()
+            .map(|(t, full, _)| t.iter().sum::<f64>() - full)
+            .collect::<Vec<_>>(),
+    );
+    let full = Stat::of(&per_seed.iter().map(|p| p.1).collect::<Vec<_>>());
+    let frozen = Stat::of(&per_seed.iter().map(|p| p.2).collect::<Vec<_>>());
+    let point = r
+        .summary
+        .iter()
+        .find(|s| s.case == format!("{reconstructor} | full"))?;
+    let gain = point.first.config.loop_.gain;
+    // The delay's share of the servo lag: delay 1 minus no delay, `1 − (1 − g)²` of it.
+    let delay_share = 1.0 - (1.0 - gain).powi(2);
+    let analytic = point.budget.map_or([f64::NAN; 6], |b| {
+        [
+            b.fitting,
+            b.aliasing,
+            f64::NAN,
+            f64::NAN,
+            b.servo * delay_share,
+            b.noise,
+        ]
+    });
+    let frozen_analytic = point.budget.map_or(f64::NAN, |b| b.servo);
+    Some(CaseBudget {
+        reconstructor,
+        full,
+        terms,
+        closure,
+        frozen,
+        frozen_analytic,
+        analytic,
+        seeds: seeds.len(),
+    })
+}
+
+/// The budgets of every reconstructor the result has.
+pub fn budgets(r: &ExperimentResult) -> Vec<CaseBudget> {
+    RECONSTRUCTORS
+        .iter()
+        .filter_map(|c| case_budget(r, c))
+        .collect()
+}
+
+/// `(λ_WFS/λ_science)²`: rad² at the WFS wavelength → rad² at the science wavelength.
+fn to_science(r: &ExperimentResult) -> f64 {
+    let res = &r.plan.points[0].resolved;
+    (res.wfs_wavelength_m() / res.science_wavelength_m()).powi(2)
+}
+
+fn ci(s: &Stat) -> String {
+    format!("{:.4} ± {:.4}", s.mean, s.ci95)
+}
+
+/// A measured term agrees with its analytic value within its CI plus 10 % of the value.
+fn agrees(s: &Stat, analytic: f64) -> bool {
+    (s.mean - analytic).abs() <= s.ci95 + 0.1 * analytic.abs()
+}
+
+struct Bars<'a> {
+    title: String,
+    budgets: &'a [CaseBudget],
+}
+
+impl Painter for Bars<'_> {
+    fn paint<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> anyhow::Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let b = self.budgets;
+        let heights: Vec<f64> = b
+            .iter()
+            .map(|c| {
+                let measured: f64 = c.terms.iter().map(|t| t.mean.max(0.0)).sum();
+                let analytic: f64 = c.analytic.iter().filter(|v| v.is_finite()).sum();
+                measured.max(analytic).max(c.full.hi())
+            })
+            .collect();
+        // A diverging case (the loop without extension) would flatten the others: the axis stops
+        // at 2.5× the median height and such a case is labelled with its value.
+        let mut sorted = heights.clone();
+        sorted.sort_by(f64::total_cmp);
+        let median = sorted.get(sorted.len() / 2).copied().unwrap_or(1.0);
+        let top = heights
+            .iter()
+            .copied()
+            .fold(0.0, f64::max)
+            .min(2.5 * median)
+            * 1.12;
+        let names: Vec<&str> = b.iter().map(|c| c.reconstructor).collect();
+        let mut chart = category_chart(
+            root,
+            &self.title,
+            &names,
+            0f64..top,
+            "residual variance, rad² at the WFS wavelength",
+        )?;
+        // Measured (left bar of each case) and analytic (right bar, hatched by lighter colour).
+        let (w, gap) = (0.34, 0.02);
+        for (k, term) in TERMS.iter().enumerate() {
+            let color = PALETTE[k];
+            let rects: Vec<Rectangle<(f64, f64)>> = b
+                .iter()
+                .enumerate()
+                .map(|(i, c)| {
+                    let below: f64 = c.terms[..k].iter().map(|t| t.mean.max(0.0)).sum();
+                    let x0 = i as f64 - w - gap;
+                    let (y0, y1) = (below.min(top), (below + c.terms[k].mean.max(0.0)).min(top));
+                    Rectangle::new([(x0, y0), (x0 + w, y1)], color.filled())
+                })
+                .collect();
+            chart
+                .draw_series(rects)
+                .map_err(err)?
+                .label(format!("{term} (measured)"))
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 6), (x + 14, y + 6)], color.filled())
+                });
+        }
+        for (k, _) in TERMS.iter().enumerate() {
+            let color = PALETTE[k].mix(0.45);
+            let rects: Vec<Rectangle<(f64, f64)>> = b
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| c.analytic[k].is_finite())
+                .map(|(i, c)| {
+                    let below: f64 = c.analytic[..k].iter().filter(|v| v.is_finite()).sum();
+                    let x0 = i as f64 + gap;
+                    let (y0, y1) = (below.min(top), (below + c.analytic[k]).min(top));
+                    Rectangle::new([(x0, y0), (x0 + w, y1)], color.filled())
+                })
+                .collect();
+            chart.draw_series(rects).map_err(err)?;
+        }
+        chart
+            .draw_series(
+                b.iter()
+                    .enumerate()
+                    .filter(|(_, c)| c.full.hi() > top)
+                    .map(|(i, c)| {
+                        Text::new(
+                            format!("full {:.2} ± {:.2} (off scale)", c.full.mean, c.full.ci95),
+                            (i as f64 - 0.45, top * 0.96),
+                            ("sans-serif", 14),
+                        )
+                    }),
+            )
+            .map_err(err)?;
+        chart
+            .draw_series(b.iter().enumerate().map(|(i, c)| {
+                let x = i as f64 - w / 2.0 - gap;
+                ErrorBar::new_vertical(
+                    x,
+                    c.full.lo().clamp(0.0, top),
+                    c.full.mean.min(top),
+                    c.full.hi().min(top),
+                    BLACK.stroke_width(2),
+                    10,
+                )
+            }))
+            .map_err(err)?
+            .label("full run (mean, 95 % CI)")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], BLACK.stroke_width(2)));
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(0.0, 0.0), (0.0, 0.0)],
+                PALETTE[0].mix(0.45).filled(),
+            )))
+            .map_err(err)?
+            .label("right bars: analytic (fitting, aliasing, the delay's servo lag, noise)")
+            .legend(|(x, y)| {
+                Rectangle::new([(x, y - 6), (x + 14, y + 6)], PALETTE[0].mix(0.45).filled())
+            });
+        category_legend(&mut chart, SeriesLabelPosition::UpperRight)
+    }
+}
+
+/// One row per (reconstructor, term): measured mean, 95 % CI half-width, seeds, analytic value.
+fn terms_csv(b: &[CaseBudget]) -> String {
+    let mut csv = String::from("reconstructor,term,mean_rad2,ci95_rad2,n_seeds,analytic_rad2\n");
+    for c in b {
+        let rows = TERMS
+            .iter()
+            .zip(&c.terms)
+            .zip(&c.analytic)
+            .map(|((t, s), a)| (*t, s, *a))
+            .chain([
+                ("frozen (full - static)", &c.frozen, c.frozen_analytic),
+                ("full", &c.full, f64::NAN),
+                ("sum - full", &c.closure, f64::NAN),
+            ]);
+        for (t, s, a) in rows {
+            let a = if a.is_finite() {
+                format!("{a}")
+            } else {
+                String::new()
+            };
+            let _ = writeln!(
+                csv,
+                "{},{t},{},{},{},{a}",
+                c.reconstructor, s.mean, s.ci95, s.n
+            );
+        }
+    }
+    csv
+}
+
+fn draw(o: &Outcome, dir: &std::path::Path) -> anyhow::Result<()> {
+    let r = expect_experiment(o, "ext-budget")?;
+    let b = budgets(r);
+    let title = format!(
+        "Closed-loop error budget, measured one effect at a time ({} seeds; left: measured, right: analytic)",
+        b.first().map_or(0, |c| c.seeds)
+    );
+    write_atomic(&dir.join("ext-budget.csv"), terms_csv(&b).as_bytes())?;
+    save(
+        &dir.join("ext-budget"),
+        (1300, 720),
+        &Bars { title, budgets: &b },
+    )
+}
+
+fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
+    let Some(r) = o.experiment() else {
+        return Vec::new();
+    };
+    // The loop without extension diverges in some seeds (paper §4.2): its differences are noise,
+    // so the claims are on the loops that converge (its row stays in the table).
+    let b: Vec<CaseBudget> = budgets(r)
+        .into_iter()
+        .filter(|c| c.reconstructor != DIVERGING)
+        .collect();
+    let mut out = Vec::new();
+    if b.is_empty() {
+        return out;
+    }
+    let closes: Vec<String> = b
+        .iter()
+        .map(|c| {
+            format!(
+                "{}: {:+.4} ± {:.4}",
+                c.reconstructor, c.closure.mean, c.closure.ci95
+            )
+        })
+        .collect();
+    out.push((
+        "The terms, each removed alone, add up to the full run's residual (Σ − full = 0 within its CI)."
+            .into(),
+        closes.join("; "),
+        judge.verdict(b.iter().all(|c| c.closure.lo() <= 0.0 && 0.0 <= c.closure.hi())),
+    ));
+    for (k, what) in [
+        (0, "Fitting = 0.23 (d/r0)^{5/3}"),
+        (1, "Aliasing = 0.073 (d/r0)^{5/3} (the open-loop value)"),
+        (
+            4,
+            "Temporal (delay) = the servo lag the one-frame delay adds, 1 − (1 − g)² of the integrator's",
+        ),
+        (5, "Noise = η σ² g/(2 − g)"),
+    ] {
+        let ours: Vec<String> = b
+            .iter()
+            .map(|c| {
+                format!(
+                    "{}: {} vs {:.4}",
+                    c.reconstructor,
+                    ci(&c.terms[k]),
+                    c.analytic[k]
+                )
+            })
+            .collect();
+        out.push((
+            format!("{what} (within the CI + 10 %)."),
+            ours.join("; "),
+            judge.verdict(b.iter().all(|c| agrees(&c.terms[k], c.analytic[k]))),
+        ));
+    }
+    let frozen: Vec<String> = b
+        .iter()
+        .map(|c| {
+            format!(
+                "{}: {} vs {:.4}",
+                c.reconstructor,
+                ci(&c.frozen),
+                c.frozen_analytic
+            )
+        })
+        .collect();
+    out.push((
+        "Frozen turbulence removes the whole servo lag (full − static = the integrator's servo lag, within the CI + 10 %).".into(),
+        frozen.join("; "),
+        judge.verdict(b.iter().all(|c| agrees(&c.frozen, c.frozen_analytic))),
+    ));
+    out
+}
+
+fn notes(o: &Outcome) -> String {
+    let Some(r) = o.experiment() else {
+        return String::new();
+    };
+    let b = budgets(r);
+    if b.is_empty() {
+        return String::new();
+    }
+    let k2 = to_science(r);
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "\nMeasured terms, rad² at the WFS wavelength (mean ± 95 % CI over {} seeds, paired differences of runs on the same turbulence and noise draws); in brackets the K-band Strehl the term alone costs, `100·(1 − exp(−σ²·(λ_WFS/λ_K)²))` points. The loop without extension (`none + periodic`) diverges in some seeds, so its differences are noise; the claims above leave it out. Reading the table: a measured term above its analytic value is a term the theory underestimates; Σ − full > 0 means the effects, removed one at a time, overlap (removing one also removes part of another: the diffractive SH's non-linearity acts on the aliased and noisy signal too); a negative frozen column means the static loop is *worse* than the moving one — a frozen drive integrating into modes the loop cannot see (Hudgin, edge), which the moving turbulence averages out.\n",
+        b[0].seeds
+    );
+    let _ = write!(md, "| reconstructor | full run |");
+    for t in TERMS {
+        let _ = write!(md, " {t} |");
+    }
+    let _ = writeln!(md, " Σ − full | frozen (full − static) |");
+    let _ = writeln!(md, "|---|---|{}---|---|", "---|".repeat(TERMS.len()));
+    let cost = |v: f64| {
+        let c = 100.0 * (1.0 - (-v * k2).exp());
+        if (-100.0..=100.0).contains(&c) {
+            format!("{c:.2}")
+        } else {
+            "—".into()
+        }
+    };
+    for c in &b {
+        let _ = write!(
+            md,
+            "| {} | {} [{}] |",
+            c.reconstructor,
+            ci(&c.full),
+            cost(c.full.mean)
+        );
+        for t in &c.terms {
+            let _ = write!(md, " {} [{}] |", ci(t), cost(t.mean));
+        }
+        let _ = writeln!(md, " {} | {} |", ci(&c.closure), ci(&c.frozen));
+    }
+    let _ = writeln!(
+        md,
+        "\nAnalytic values beside them (the reference lines of Figs. 5–7): fitting {:.4}, aliasing {:.4}, the delay's servo lag {:.4} (of the integrator's whole servo lag {:.4}, which the frozen column measures) rad²; noise `η σ² g/(2 − g)` per reconstructor: {}.\n",
+        b[0].analytic[0],
+        b[0].analytic[1],
+        b[0].analytic[4],
+        b[0].frozen_analytic,
+        b.iter()
+            .map(|c| format!("{} {:.4}", c.reconstructor, c.analytic[5]))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    md
+}
+
+pub const FIGURE: Figure = Figure {
+    id: "ext-budget",
+    title: "ext-budget — the closed-loop error budget, measured term by term",
+    what: "closed-loop residual split into fitting, aliasing, reconstruction, non-linearity, temporal, noise",
+    file: FILE.0,
+    text: FILE.1,
+    source: Source::Experiment,
+    cases: &CASES,
+    images: &["ext-budget.png", "ext-budget.csv"],
+    numbers: &[],
+    draw,
+    claims,
+    notes,
+};
