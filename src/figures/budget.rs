@@ -23,6 +23,7 @@ use super::plot::{PALETTE, Painter, category_chart, category_legend, err, save};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment};
 use crate::experiment_file;
 use crate::io::write_atomic;
+use crate::metrics::budget::ls_aliasing_variance;
 use crate::results::{ExperimentResult, Stat};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -69,7 +70,7 @@ pub const TERMS: [&str; 6] = [
 ];
 
 /// Every case the figure reads.
-const CASES: [&str; 43] = [
+const CASES: [&str; 46] = [
     "none + periodic | full",
     "none + periodic | no noise",
     "none + periodic | geometric",
@@ -113,6 +114,9 @@ const CASES: [&str; 43] = [
     "zero padding | floor",
     "zero padding | static",
     FITTING_CASE,
+    "open loop | full",
+    "open loop | controllable",
+    "open loop | fitting",
 ];
 
 /// The measured budget of one reconstructor, rad² at the WFS wavelength.
@@ -129,9 +133,13 @@ pub struct CaseBudget {
     pub frozen: Stat,
     pub frozen_analytic: f64,
     /// Analytic values in the order of [`TERMS`] (NaN where there is none): fitting
-    /// `0.23 (d/r0)^{5/3}`, aliasing `0.073 (d/r0)^{5/3}`, servo lag of the integrator, noise
-    /// `η σ² g/(2 − g)` with the reconstructor's η.
+    /// `0.23 (d/r0)^{5/3}`, aliasing of the least-squares reconstructor on this sensor's slope
+    /// model ([`ls_aliasing_variance`]), the delay's servo lag, noise `η σ² g/(2 − g)` with the
+    /// reconstructor's η.
     pub analytic: [f64; 6],
+    /// The figures' reference aliasing line, `0.073 (d/r0)^{5/3}` (a full-lenslet average
+    /// gradient).
+    pub aliasing_line: f64,
     pub seeds: usize,
 }
 
@@ -198,10 +206,11 @@ pub fn case_budget(r: &ExperimentResult, reconstructor: &'static str) -> Option<
     let gain = point.first.config.loop_.gain;
     // The delay's share of the servo lag: delay 1 minus no delay, `1 − (1 − g)²` of it.
     let delay_share = 1.0 - (1.0 - gain).powi(2);
+    let aliasing_model = model_aliasing(r, point.point);
     let analytic = point.budget.map_or([f64::NAN; 6], |b| {
         [
             b.fitting,
-            b.aliasing,
+            aliasing_model,
             f64::NAN,
             f64::NAN,
             b.servo * delay_share,
@@ -209,6 +218,7 @@ pub fn case_budget(r: &ExperimentResult, reconstructor: &'static str) -> Option<
         ]
     });
     let frozen_analytic = point.budget.map_or(f64::NAN, |b| b.servo);
+    let aliasing_line = point.budget.map_or(f64::NAN, |b| b.aliasing);
     Some(CaseBudget {
         reconstructor,
         full,
@@ -216,9 +226,37 @@ pub fn case_budget(r: &ExperimentResult, reconstructor: &'static str) -> Option<
         closure,
         frozen,
         frozen_analytic,
+        aliasing_line,
         analytic,
         seeds: seeds.len(),
     })
+}
+
+/// The least-squares aliasing sum ([`ls_aliasing_variance`]) of the sensor and system of `point`.
+fn model_aliasing(r: &ExperimentResult, point: usize) -> f64 {
+    let p = &r.plan.points[point];
+    ls_aliasing_variance(
+        p.config.wfs.kind.forward_model(&p.config.wfs).as_ref(),
+        &p.config.atmosphere,
+        p.resolved.pitch_m,
+        p.config.wfs.n_lenslets,
+        p.resolved.wfs_wavelength_m(),
+        p.config.wfs.pixels_per_lenslet,
+    )
+}
+
+/// Open-loop aliasing of the noise-free geometric SH alone (full − controllable − fitting, paired by
+/// seed), and the least-squares aliasing sum of its slope model.
+pub fn open_loop_aliasing(r: &ExperimentResult) -> Option<(Stat, f64)> {
+    let [full, ctrl, fit] = ["full", "controllable", "fitting"]
+        .map(|v| residual_by_seed(r, &format!("open loop | {v}")));
+    let values: Vec<f64> = full
+        .iter()
+        .filter_map(|(s, f)| Some(f - ctrl.get(s)? - fit.get(s)?))
+        .collect();
+    let point = r.summary.iter().find(|s| s.case == "open loop | full")?;
+    let model = model_aliasing(r, point.point);
+    (!values.is_empty()).then(|| (Stat::of(&values), model))
 }
 
 /// The budgets of every reconstructor the result has.
@@ -438,7 +476,10 @@ fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
     ));
     for (k, what) in [
         (0, "Fitting = 0.23 (d/r0)^{5/3}"),
-        (1, "Aliasing = 0.073 (d/r0)^{5/3} (the open-loop value)"),
+        (
+            1,
+            "Aliasing = the least-squares aliasing sum of this sensor's slope model (the d − d/P difference), open loop",
+        ),
         (
             4,
             "Temporal (delay) = the servo lag the one-frame delay adds, 1 − (1 − g)² of the integrator's",
@@ -462,6 +503,29 @@ fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
             judge.verdict(b.iter().all(|c| agrees(&c.terms[k], c.analytic[k]))),
         ));
     }
+    if let Some((s, model)) = open_loop_aliasing(r) {
+        out.push((
+            "Open loop, noise-free geometric SH (Gerchberg 10 it, n = 6, periodic): aliasing = the least-squares aliasing sum of its slope model (within the CI + 10 %).".into(),
+            format!("{} vs {model:.4}", ci(&s)),
+            judge.verdict(agrees(&s, model)),
+        ));
+    }
+    let lines: Vec<String> = b
+        .iter()
+        .map(|c| {
+            format!(
+                "{}: {} vs {:.4}",
+                c.reconstructor,
+                ci(&c.terms[1]),
+                c.aliasing_line
+            )
+        })
+        .collect();
+    out.push((
+        "Aliasing = 0.073 (d/r0)^{5/3}, the figures' reference line (a full-lenslet average gradient; within the CI + 10 %).".into(),
+        lines.join("; "),
+        judge.verdict(b.iter().all(|c| agrees(&c.terms[1], c.aliasing_line))),
+    ));
     let frozen: Vec<String> = b
         .iter()
         .map(|c| {
@@ -525,9 +589,10 @@ fn notes(o: &Outcome) -> String {
     }
     let _ = writeln!(
         md,
-        "\nAnalytic values beside them (the reference lines of Figs. 5–7): fitting {:.4}, aliasing {:.4}, the delay's servo lag {:.4} (of the integrator's whole servo lag {:.4}, which the frozen column measures) rad²; noise `η σ² g/(2 − g)` per reconstructor: {}.\n",
+        "\nAnalytic values beside them: fitting {:.4}, aliasing {:.4} (the least-squares aliasing sum of this sensor's `d − d/P` slope model; the figures' `0.073 (d/r0)^{{5/3}}` line, {:.4}, is that sum for a full-lenslet average gradient, which nulls the folded slopes at the lenslet pitch — the `d − d/P` difference does not, and folds the high band onto low frequencies, where the reconstructor's gain is largest), the delay's servo lag {:.4} (of the integrator's whole servo lag {:.4}, which the frozen column measures) rad²; noise `η σ² g/(2 − g)` per reconstructor: {}.\n",
         b[0].analytic[0],
         b[0].analytic[1],
+        b[0].aliasing_line,
         b[0].analytic[4],
         b[0].frozen_analytic,
         b.iter()

@@ -7,8 +7,10 @@ use fourier_ao::atmosphere::{
     von_karman_structure_function, von_karman_variance,
 };
 use fourier_ao::metrics::PsdEstimator;
+use fourier_ao::metrics::budget::{ls_aliasing_variance, open_loop_budget};
 use fourier_ao::optics::circular_pupil;
 use fourier_ao::optics::photometry::{band_by_name, photons_per_frame};
+use fourier_ao::reconstruct::{ForwardModel, ShackHartmannModel};
 use fourier_ao::science::ScienceCamera;
 use fourier_ao::wfs::{DiffractiveSh, LensletGeometry, ShSettings};
 use ndarray::Array2;
@@ -519,4 +521,47 @@ fn psd_integrates_to_the_phase_variance() {
     }
     println!("Σ PSD Δf² = {lhs:.3}, variance = {rhs:.3} rad²");
     assert!((lhs / rhs - 1.0).abs() < 0.05);
+}
+
+/// A full-lenslet average gradient: `2πi d f_x sinc(d f_x) sinc(d f_y)` (the slope model behind
+/// the `0.073 (d/r0)^{5/3}` aliasing line).
+#[derive(Debug)]
+struct AverageGradient;
+
+impl ForwardModel for AverageGradient {
+    fn response(
+        &self,
+        d: f64,
+        fx: f64,
+        fy: f64,
+    ) -> (num_complex::Complex64, num_complex::Complex64) {
+        use fourier_ao::reconstruct::model::sinc;
+        let i = num_complex::Complex64::i() * 2.0 * std::f64::consts::PI * d;
+        let s = sinc(d * fx) * sinc(d * fy);
+        (i * fx * s, i * fy * s)
+    }
+}
+
+/// The aliasing of the least-squares reconstructor: for the average gradient the analytic sum
+/// gives the `0.073 (d/r0)^{5/3}` line; for the `d − d/P` difference of our SH it gives the
+/// values an independent NumPy sum of the same formula gave (0.2240 on 40×40, 0.2388 on 80×80 for
+/// the paper's system) — the level the error budget measures, twice the line.
+#[test]
+fn least_squares_aliasing_of_the_average_gradient_is_the_0073_line() {
+    let atm = AtmosphereSpec::default();
+    let (d, wfs) = (0.2, 0.55e-6);
+    let line = open_loop_budget(&atm, d, wfs).aliasing;
+    let avg = ls_aliasing_variance(&AverageGradient, &atm, d, 40, wfs, 6);
+    assert!((avg / line - 1.0).abs() < 0.01, "{avg} vs {line}");
+    let sh = ShackHartmannModel {
+        samples_per_lenslet: 6,
+    };
+    let (a40, a80) = (
+        ls_aliasing_variance(&sh, &atm, d, 40, wfs, 6),
+        ls_aliasing_variance(&sh, &atm, d, 80, wfs, 6),
+    );
+    println!(
+        "LS aliasing: average gradient {avg:.4} (line {line:.4}); d − d/P {a40:.4} (40×40), {a80:.4} (80×80)"
+    );
+    assert!((a40 / 0.2240 - 1.0).abs() < 0.005 && (a80 / 0.2388 - 1.0).abs() < 0.005);
 }

@@ -11,6 +11,7 @@
 use crate::atmosphere::psd::von_karman_psd;
 use crate::atmosphere::{AtmosphereSpec, TurbulenceBand};
 use crate::control::LoopParams;
+use crate::reconstruct::model::ForwardModel;
 use num_complex::Complex64;
 use std::f64::consts::PI;
 
@@ -48,6 +49,57 @@ pub fn open_loop_budget(atm: &AtmosphereSpec, pitch_m: f64, wfs_m: f64) -> Budge
         servo: 0.0,
         noise: 0.0,
     }
+}
+
+/// Aliasing variance (rad² at `wfs_m`) of a least-squares Fourier reconstructor `R = G̃*/|G̃|²`
+/// on the slope model `model` (Rigaut, Véran & Lai 1998):
+/// `Σ_f Σ_{(m,n)≠0} |R(f)·G̃(f + (m,n)/d)|² W(f + (m,n)/d) Δf²`, over the frequencies `f = k/D`
+/// of the band `|fx|, |fy| < 1/(2d)` that a pupil of `D = nL·d` resolves (piston `k = 0`
+/// excluded), the folds kept up to the pupil grid's Nyquist `P/(2d)` (the simulated turbulence has
+/// nothing above it). For a full-lenslet average gradient this is the `0.073 (d/r0)^{5/3}` line;
+/// the `d − d/P` difference of the geometric SH (the "rigaut" model) folds slopes that do not
+/// vanish as `f → 0`, where `R ~ 1/f`, so its aliasing is larger and grows as `log(D/d)` — the
+/// reason for the sum at the pupil's resolution instead of an integral.
+pub fn ls_aliasing_variance(
+    model: &dyn ForwardModel,
+    atm: &AtmosphereSpec,
+    pitch_m: f64,
+    n_lenslets: usize,
+    wfs_m: f64,
+    pupil_samples_per_lenslet: usize,
+) -> f64 {
+    let (r0, l0, d) = (atm.r0_at(wfs_m), atm.outer_scale_m, pitch_m);
+    let df = 1.0 / (n_lenslets as f64 * d);
+    let nyquist = pupil_samples_per_lenslet as f64 * 0.5 / d;
+    let folds = pupil_samples_per_lenslet as i64 / 2 + 1;
+    let half = n_lenslets as i64 / 2;
+    let mut total = 0.0;
+    for i in -half..n_lenslets as i64 - half {
+        for j in -half..n_lenslets as i64 - half {
+            if i == 0 && j == 0 {
+                continue;
+            }
+            let (fx, fy) = (j as f64 * df, i as f64 * df);
+            let (gx, gy) = model.response(d, fx, fy);
+            let den = gx.norm_sqr() + gy.norm_sqr();
+            if den == 0.0 {
+                continue;
+            }
+            let (rx, ry) = (gx.conj() / den, gy.conj() / den);
+            for m in -folds..=folds {
+                for k in -folds..=folds {
+                    let (ax, ay) = (fx + m as f64 / d, fy + k as f64 / d);
+                    if (m == 0 && k == 0) || ax.abs() >= nyquist || ay.abs() >= nyquist {
+                        continue;
+                    }
+                    let (hx, hy) = model.response(d, ax, ay);
+                    total += (rx * hx + ry * hy).norm_sqr()
+                        * von_karman_psd((ax * ax + ay * ay).sqrt(), r0, l0);
+                }
+            }
+        }
+    }
+    total * df * df
 }
 
 /// Servo-lag variance of the loop without delay (the camera sees the correction of the current
