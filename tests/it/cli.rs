@@ -185,7 +185,8 @@ fn reconstruct_rejects_bad_input_with_exit_code_2() {
 /// Zernike-like low-order modes and von Kármán turbulence on a 40×40 pupil (d = 0.2 m, 6 px per
 /// lenslet) through the geometric SH, reconstructed by the CLI with its single-frame defaults and
 /// with the closed-loop preset. Each mode must come back within 3 %; the turbulence residual is
-/// compared with the Rigaut-type fitting + aliasing expectation (0.23 + 0.073)(d/r0)^{5/3}.
+/// compared with the fitting + aliasing expectation: `0.23 (d/r0)^{5/3}` plus the least-squares
+/// aliasing of this sensor's slope model (within 10 %).
 #[test]
 fn single_frame_defaults_recover_low_order_modes_and_turbulence() {
     use fourier_ao::atmosphere::PhaseScreen;
@@ -273,25 +274,35 @@ fn single_frame_defaults_recover_low_order_modes_and_turbulence() {
         old_var / screens as f64,
         turb_var / screens as f64,
     );
-    let expected = (0.23 + 0.073) * (d / r0).powf(5.0 / 3.0);
+    // Fitting (0.23 (d/r0)^{5/3}) plus the least-squares aliasing of this sensor's own slope
+    // model, the `d − d/P` difference (`ls_aliasing_variance`; 0.224 rad² here): the
+    // `0.073 (d/r0)^{5/3}` line (0.118) is that of a full-lenslet average gradient.
+    let atm = fourier_ao::atmosphere::AtmosphereSpec {
+        r0_m: r0,
+        outer_scale_m: l0,
+        ..Default::default()
+    };
+    let lambda = atm.r0_wavelength_m; // the screens are radians at r0's wavelength
+    let sensor = fourier_ao::reconstruct::ShackHartmannModel {
+        samples_per_lenslet: p,
+    };
+    let aliasing =
+        fourier_ao::metrics::budget::ls_aliasing_variance(&sensor, &atm, d, nl, lambda, p);
+    let expected = 0.23 * (d / r0).powf(5.0 / 3.0) + aliasing;
     println!(
-        "turbulence ({screens} screens, r0 {r0} m, L0 {l0} m): residual single-frame {new_var:.3} rad², closed-loop preset {old_var:.3} rad², fitting + aliasing expectation {expected:.3} rad² (turbulence {turb_var:.1} rad²)"
+        "turbulence ({screens} screens, r0 {r0} m, L0 {l0} m): residual single-frame {new_var:.3} rad², closed-loop preset {old_var:.3} rad², fitting + aliasing expectation {expected:.3} rad² (aliasing {aliasing:.3}; with the 0.073 line {:.3}; turbulence {turb_var:.1} rad²)",
+        (0.23 + 0.073) * (d / r0).powf(5.0 / 3.0)
     );
     assert!(
         new_var < old_var / 10.0,
         "single-frame residual {new_var} not far below the closed-loop preset's {old_var}"
     );
-    // Measured: 19 % above the analytic expectation (the issue asked for 10 %), flat from 5 to 100
-    // Gerchberg iterations and as high inside r < 0.8 R (0.576) as on the edge ring (0.596), so
-    // not an edge effect. Split term by term on these screens (band-limited part and the rest,
-    // each through the same sensor and reconstructor): fitting 0.366 rad² (analytic 0.372), the
-    // band-limited part reconstructed to 0.011 rad², aliasing 0.267 rad² against the 0.118 of the
-    // 0.073 coefficient — which is the aliasing of an average-gradient SH (its x response
-    // vanishes at f_x = m/d); this OOMAO-style `geomGrad` differences pixels (P − 1)·d/P apart
-    // and has no such zeros, so it aliases about twice as much.
+    // Split term by term on these screens (an earlier session): fitting 0.366 rad² (analytic
+    // 0.372), the band-limited part reconstructed to 0.011 rad², aliasing 0.267 rad²; against the
+    // 0.073 line the residual was 19 % high, against this sensor's own aliasing it is within 10 %.
     assert!(
-        new_var > expected && new_var < 1.25 * expected,
-        "single-frame residual {new_var} vs expectation {expected}"
+        (new_var / expected - 1.0).abs() < 0.10,
+        "single-frame residual {new_var} vs expectation {expected} (aliasing {aliasing})"
     );
 }
 
