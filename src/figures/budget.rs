@@ -19,11 +19,11 @@
 //! The terms are removed one at a time from the full run, so their sum equals the full residual
 //! only if the effects add; the closure (Σ − full, paired by seed) measures how well they do.
 
+use super::common::sensor_aliasing;
 use super::plot::{PALETTE, Painter, category_chart, category_legend, err, save};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment};
 use crate::experiment_file;
 use crate::io::write_atomic;
-use crate::metrics::budget::ls_aliasing_variance;
 use crate::results::{ExperimentResult, Stat};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -134,7 +134,7 @@ pub struct CaseBudget {
     pub frozen_analytic: f64,
     /// Analytic values in the order of [`TERMS`] (NaN where there is none): fitting
     /// `0.23 (d/r0)^{5/3}`, aliasing of the least-squares reconstructor on this sensor's slope
-    /// model ([`ls_aliasing_variance`]), the delay's servo lag, noise `η σ² g/(2 − g)` with the
+    /// model ([`sensor_aliasing`]), the delay's servo lag, noise `η σ² g/(2 − g)` with the
     /// reconstructor's η.
     pub analytic: [f64; 6],
     /// The figures' reference aliasing line, `0.073 (d/r0)^{5/3}` (a full-lenslet average
@@ -206,7 +206,7 @@ pub fn case_budget(r: &ExperimentResult, reconstructor: &'static str) -> Option<
     let gain = point.first.config.loop_.gain;
     // The delay's share of the servo lag: delay 1 minus no delay, `1 − (1 − g)²` of it.
     let delay_share = 1.0 - (1.0 - gain).powi(2);
-    let aliasing_model = model_aliasing(r, point.point);
+    let aliasing_model = sensor_aliasing(r, point.point);
     let analytic = point.budget.map_or([f64::NAN; 6], |b| {
         [
             b.fitting,
@@ -232,19 +232,6 @@ pub fn case_budget(r: &ExperimentResult, reconstructor: &'static str) -> Option<
     })
 }
 
-/// The least-squares aliasing sum ([`ls_aliasing_variance`]) of the sensor and system of `point`.
-fn model_aliasing(r: &ExperimentResult, point: usize) -> f64 {
-    let p = &r.plan.points[point];
-    ls_aliasing_variance(
-        p.config.wfs.kind.forward_model(&p.config.wfs).as_ref(),
-        &p.config.atmosphere,
-        p.resolved.pitch_m,
-        p.config.wfs.n_lenslets,
-        p.resolved.wfs_wavelength_m(),
-        p.config.wfs.pixels_per_lenslet,
-    )
-}
-
 /// Open-loop aliasing of the noise-free geometric SH alone (full − controllable − fitting, paired by
 /// seed), and the least-squares aliasing sum of its slope model.
 pub fn open_loop_aliasing(r: &ExperimentResult) -> Option<(Stat, f64)> {
@@ -255,7 +242,7 @@ pub fn open_loop_aliasing(r: &ExperimentResult) -> Option<(Stat, f64)> {
         .filter_map(|(s, f)| Some(f - ctrl.get(s)? - fit.get(s)?))
         .collect();
     let point = r.summary.iter().find(|s| s.case == "open loop | full")?;
-    let model = model_aliasing(r, point.point);
+    let model = sensor_aliasing(r, point.point);
     (!values.is_empty()).then(|| (Stat::of(&values), model))
 }
 

@@ -3,7 +3,7 @@
 //! Figs. 4, 6, 7 and 8.
 
 use super::plot::{Curve, PALETTE, Panel, line_figure};
-use crate::metrics::budget::Budget;
+use crate::metrics::budget::{Budget, ls_aliasing_variance};
 use crate::results::{ExperimentResult, PointSummary, Stat};
 use std::path::Path;
 
@@ -152,19 +152,39 @@ pub fn strehl_vs_iteration(r: &ExperimentResult, stem: &Path, title: &str) -> an
     line_figure(stem, title, &panels, (760, 560))
 }
 
+/// The least-squares aliasing sum ([`ls_aliasing_variance`]) of the sensor and system of `point`.
+pub fn sensor_aliasing(r: &ExperimentResult, point: usize) -> f64 {
+    let p = &r.plan.points[point];
+    ls_aliasing_variance(
+        p.config.wfs.kind.forward_model(&p.config.wfs).as_ref(),
+        &p.config.atmosphere,
+        p.resolved.pitch_m,
+        p.config.wfs.n_lenslets,
+        p.resolved.wfs_wavelength_m(),
+        p.config.wfs.pixels_per_lenslet,
+    )
+}
+
 /// The analytic reference line of a Strehl figure, as a sentence for the README.
 pub fn budget_note(r: &ExperimentResult) -> String {
     let Some(b) = reference_budget(r, 3) else {
         return String::new();
     };
+    let p = &r.plan.points[0];
+    let own = Budget {
+        aliasing: sensor_aliasing(r, 0),
+        ..b
+    };
     format!(
-        "\nAnalytic reference (Maréchal, window 3): fitting {:.3}, aliasing {:.3}, servo {:.3}, noise {:.3} rad² at {:.2} µm → K-band Strehl {:.3}.\n",
+        "\nAnalytic reference (Maréchal, window 3): fitting {:.3}, aliasing {:.3}, servo {:.3}, noise {:.3} rad² at {:.2} µm → K-band Strehl {:.3}. The aliasing line `0.073 (d/r0)^{{5/3}}` is that of a full-lenslet average gradient; with the least-squares aliasing of this sensor's own `d − d/P` slope model ({:.3} rad², see `ext-budget`) the same budget gives {:.3}.\n",
         b.fitting,
         b.aliasing,
         b.servo,
         b.noise,
-        r.plan.points[0].resolved.wfs_wavelength_m() * 1e6,
-        budget_strehl(r, &b)
+        p.resolved.wfs_wavelength_m() * 1e6,
+        budget_strehl(r, &b),
+        own.aliasing,
+        budget_strehl(r, &own)
     )
 }
 

@@ -45,6 +45,7 @@ pub struct AtmosphereSpec {
     pub wind_scale: f64,
 }
 
+#[cfg(feature = "serde")]
 fn is_one(v: &f64) -> bool {
     *v == 1.0
 }
