@@ -139,7 +139,7 @@ pub fn build_atmosphere(p: &Point, steps: usize, rng: &mut SimRng) -> FrozenFlow
         p.resolved.pixel_m,
         p.config.loop_.frame_s(),
         steps,
-        p.config.telescope.diameter_m / p.config.wfs.n_lenslets as f64,
+        p.resolved.pitch_m,
         rng,
     )
 }

@@ -604,3 +604,22 @@ pub const FIGURE: Figure = Figure {
     claims,
     notes,
 };
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The case list the figure declares is every (reconstructor, variant) pair the budget reads,
+    /// then the fitting run and the open-loop aliasing runs: a variant added to one list and not
+    /// the other fails here.
+    #[test]
+    fn the_declared_cases_are_the_reconstructor_variant_pairs() {
+        let mut expected: Vec<String> = RECONSTRUCTORS
+            .iter()
+            .flat_map(|r| VARIANTS.iter().map(move |v| format!("{r} | {v}")))
+            .collect();
+        expected.push(FITTING_CASE.into());
+        expected.extend(["full", "controllable", "fitting"].map(|v| format!("open loop | {v}")));
+        assert_eq!(CASES.to_vec(), expected);
+    }
+}

@@ -266,3 +266,22 @@ pub const FIGURE: Figure = Figure {
     claims,
     notes,
 };
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The declared cases are every (convention, reconstructor) pair the figure reads.
+    #[test]
+    fn the_declared_cases_are_the_convention_reconstructor_pairs() {
+        let expected: Vec<String> = CONVENTIONS
+            .iter()
+            .flat_map(|c| {
+                RECONSTRUCTORS
+                    .iter()
+                    .map(move |(r, _)| format!("{r} | {c}"))
+            })
+            .collect();
+        assert_eq!(CASES.to_vec(), expected);
+    }
+}

@@ -4,6 +4,7 @@
 use crate::io::write_atomic;
 use ndarray::Array2;
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
 use std::path::Path;
@@ -268,6 +269,9 @@ pub trait Painter {
         DB::ErrorType: 'static;
 }
 
+/// The chart [`category_chart`] makes: f64 axes, categories at integer x.
+pub type CategoryChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
 /// A chart of named categories at x = 0, 1, …, its y axis `y` described by `y_desc`, mesh drawn.
 pub fn category_chart<'a, DB: DrawingBackend>(
     root: &'a DrawingArea<DB, Shift>,
@@ -275,13 +279,7 @@ pub fn category_chart<'a, DB: DrawingBackend>(
     names: &[&str],
     y: std::ops::Range<f64>,
     y_desc: &str,
-) -> anyhow::Result<
-    ChartContext<
-        'a,
-        DB,
-        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
-    >,
->
+) -> anyhow::Result<CategoryChart<'a, DB>>
 where
     DB::ErrorType: 'static,
 {
@@ -310,11 +308,7 @@ where
 
 /// The series legend of a [`category_chart`] at `position`.
 pub fn category_legend<'a, DB: DrawingBackend + 'a>(
-    chart: &mut ChartContext<
-        'a,
-        DB,
-        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
-    >,
+    chart: &mut CategoryChart<'a, DB>,
     position: SeriesLabelPosition,
 ) -> anyhow::Result<()>
 where

@@ -213,32 +213,16 @@ fn band_limited_screens_split_the_full_screen_by_frequency() {
             "subharmonics {sub}: {err:e} of rms {rms}"
         );
     }
-    use rustfft::{FftPlanner, num_complex::Complex64};
-    let fft = FftPlanner::new().plan_fft_forward(n);
-    let spectrum = |a: &Array2<f64>| {
+    use fourier_ao::fft::{Fft2, signed_index};
+    use num_complex::Complex64;
+    let fft = Fft2::new(n, &mut rustfft::FftPlanner::new());
+    let mut scratch = fft.make_scratch();
+    let mut spectrum = |a: &Array2<f64>| {
         let mut c: Vec<Complex64> = a.iter().map(|&v| Complex64::new(v, 0.0)).collect();
-        for row in c.chunks_mut(n) {
-            fft.process(row);
-        }
-        let mut t = vec![Complex64::new(0.0, 0.0); n * n];
-        for i in 0..n {
-            for j in 0..n {
-                t[j * n + i] = c[i * n + j];
-            }
-        }
-        for row in t.chunks_mut(n) {
-            fft.process(row);
-        }
-        t // t[q * n + p]: frequency (fx index q, fy index p)
+        fft.forward(&mut c, &mut scratch);
+        c // c[p * n + q]: frequency (fy index p, fx index q)
     };
-    let freq = |k: usize| {
-        let s = if k < n / 2 {
-            k as f64
-        } else {
-            k as f64 - n as f64
-        };
-        s / (n as f64 * dx)
-    };
+    let freq = |k: usize| signed_index(k, n) as f64 / (n as f64 * dx);
     for (band, inside) in [
         (SpatialBand::Below(fc), false),
         (SpatialBand::Above(fc), true),
@@ -248,12 +232,12 @@ fn band_limited_screens_split_the_full_screen_by_frequency() {
             spectrum(&draw(SpatialBand::Full, false)),
         );
         let (mut leak, mut total) = (0.0, 0.0);
-        for q in 0..n {
-            for p in 0..n {
+        for p in 0..n {
+            for q in 0..n {
                 let is_inside = freq(q).abs() < fc && freq(p).abs() < fc;
-                total += full[q * n + p].norm_sqr();
+                total += full[p * n + q].norm_sqr();
                 if is_inside == inside {
-                    leak += s[q * n + p].norm_sqr();
+                    leak += s[p * n + q].norm_sqr();
                 }
             }
         }
