@@ -431,7 +431,7 @@ fn e2e_once(point: &Point, label: &str, frames: usize) -> anyhow::Result<E2eRow>
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let t = Instant::now();
     let out = crate::control::run(
-        &mut atm,
+        atm.as_mut(),
         sensor.as_mut(),
         &science,
         vec![lane],

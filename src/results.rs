@@ -90,6 +90,8 @@ pub struct PointSummary {
     pub long_strehl_peak: Option<Stat>,
     /// OOMAO's `Σ|OTF|` estimator on the long-exposure PSF (when accumulated).
     pub long_strehl_otf: Option<Stat>,
+    /// Mean over the exposure of the residual's petal-piston rms, nm (pupils with spiders).
+    pub petal_rms_nm: Option<Stat>,
     /// The analytic error budget of the point's system (from its first job).
     pub budget: Option<Budget>,
 }
@@ -116,6 +118,13 @@ pub fn exposure_rms_nm(r: &JobRecord) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
 }
 
+/// Rms over a job's exposure frames of the residual's petal-piston rms, nm (pupils with spiders).
+pub fn exposure_petal_rms_nm(r: &JobRecord) -> Option<f64> {
+    let w = r.config.loop_.warmup_frames;
+    let v = r.output.petal_rms_nm.get(w..).filter(|v| !v.is_empty())?;
+    Some((v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt())
+}
+
 /// Aggregates records (already in (point, seed) order) per point.
 pub fn summarise(records: &[JobRecord]) -> Vec<PointSummary> {
     let mut out: Vec<PointSummary> = Vec::new();
@@ -128,6 +137,7 @@ pub fn summarise(records: &[JobRecord]) -> Vec<PointSummary> {
         let peaks: Vec<f64> = g.iter().filter_map(|r| r.output.long_strehl_peak).collect();
         let otfs: Vec<f64> = g.iter().filter_map(|r| r.output.long_strehl_otf).collect();
         let loops: Vec<f64> = g.iter().filter_map(|r| r.eta_loop).collect();
+        let petals: Vec<f64> = g.iter().filter_map(exposure_petal_rms_nm).collect();
         out.push(PointSummary {
             experiment: g[0].experiment.clone(),
             point: p,
@@ -141,6 +151,7 @@ pub fn summarise(records: &[JobRecord]) -> Vec<PointSummary> {
             eta_loop: (!loops.is_empty()).then(|| Stat::of(&loops)),
             long_strehl_peak: (!peaks.is_empty()).then(|| Stat::of(&peaks)),
             long_strehl_otf: (!otfs.is_empty()).then(|| Stat::of(&otfs)),
+            petal_rms_nm: (!petals.is_empty()).then(|| Stat::of(&petals)),
             budget: g[0].budget,
         });
         start = end;

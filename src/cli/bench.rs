@@ -4,6 +4,8 @@
 use super::input_error;
 use clap::Args;
 use fourier_ao::bench::{OpsSpec, bench_all, bench_e2e};
+use fourier_ao::experiment::Point;
+use fourier_ao::experiment::spec::SensorKind;
 use fourier_ao::figures::find;
 use fourier_ao::pipeline::figure_plan;
 use fourier_ao::tables::{frame_of, write_frame};
@@ -85,31 +87,50 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
             mvm / r.us_per_frame
         );
     }
+    // A figure's point, its sensor and noise switched as asked, ready to time.
+    let bench_point = |id: &str,
+                       pick: &dyn Fn(&Point) -> bool,
+                       kind: Option<SensorKind>|
+     -> anyhow::Result<Point> {
+        let plan = figure_plan(find(id).expect("registered"), false)?;
+        let base = plan.points.iter().find(|p| pick(p)).expect("case");
+        let mut config = base.config.clone();
+        config.outputs.psf = false;
+        if let Some(kind) = kind {
+            config.wfs.kind = kind;
+        }
+        if a.no_noise {
+            config.wfs.noise = false;
+        }
+        base.reconfigured(config)
+            .map_err(|e| input_error(format!("{}: {}", e.field, e.message)))
+    };
     // The SPHERE-like closed loop of fig-cl-psf's Gerchberg case, built like the experiment's.
-    let plan = figure_plan(find("fig-cl-psf").expect("registered"), false)?;
-    let base = plan
-        .points
-        .iter()
-        .find(|p| p.case.starts_with("gerchberg"))
-        .expect("case");
-    let mut config = base.config.clone();
-    config.outputs.psf = false;
-    if a.no_noise {
-        config.wfs.noise = false;
-    }
-    let point = base
-        .reconfigured(config)
-        .map_err(|e| input_error(format!("{}: {}", e.field, e.message)))?;
+    let point = bench_point("fig-cl-psf", &|p| p.case.starts_with("gerchberg"), None)?;
     let frames = if quick { 100 } else { 500 };
     let label = "sphere-like closed loop gerchberg 2 (diffractive SH; 3 layers)";
-    let e = pool.install(|| bench_e2e(&point, label, frames))?;
-    write_frame(
-        &mut frame_of(std::slice::from_ref(&e))?,
-        &out.join("tables").join("bench_e2e"),
-    )?;
-    println!(
-        "\nend-to-end SPHERE-like closed loop: {:.0} frames/s (atmosphere {:.2} ms, WFS {:.2} ms, reconstruction {:.2} ms, science {:.2} ms per frame)",
-        e.frames_per_s, e.atmosphere_ms, e.wfs_ms, e.reconstruction_ms, e.science_ms
-    );
+    let mut rows = vec![pool.install(|| bench_e2e(&point, label, frames))?];
+    // The true-scale ELT of ext-elt (80×80 lenslets of 0.5 m, 480-px pupil, 0.4 m spiders),
+    // with the paper's diffractive SH and with the geometric SH (the loop without the spots).
+    let elt = |p: &Point| {
+        p.case == "elt 0.4 | closed | gerchberg"
+            && p.config.reconstructor.extension.iterations() == 2
+    };
+    let frames = if quick { 20 } else { 100 };
+    for (kind, sensor) in [
+        (SensorKind::Diffractive, "diffractive SH"),
+        (SensorKind::Geometric, "geometric SH"),
+    ] {
+        let point = bench_point("ext-elt", &elt, Some(kind))?;
+        let label = format!("ELT 39 m 80x80 closed loop gerchberg 2 ({sensor}; spiders 0.4 m)");
+        rows.push(pool.install(|| bench_e2e(&point, &label, frames))?);
+    }
+    write_frame(&mut frame_of(&rows)?, &out.join("tables").join("bench_e2e"))?;
+    for e in &rows {
+        println!(
+            "\nend-to-end {}: {:.0} frames/s (atmosphere {:.2} ms, WFS {:.2} ms, reconstruction {:.2} ms, science {:.2} ms per frame)",
+            e.config, e.frames_per_s, e.atmosphere_ms, e.wfs_ms, e.reconstruction_ms, e.science_ms
+        );
+    }
     Ok(())
 }

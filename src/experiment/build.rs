@@ -4,14 +4,16 @@
 
 use super::plan::Point;
 use super::spec::{CorrectorSpec, ReconKind, SensorKind};
-use crate::atmosphere::FrozenFlow;
+use crate::atmosphere::{FrozenFlow, Turbulence, WithStaticOpd};
 use crate::control::{Controller, Lane, SciencePath};
 use crate::correct::{Corrector, IdealCorrector, NoCorrector};
-use crate::metrics::PsdEstimator;
+use crate::metrics::{PetalMetric, PsdEstimator};
+use crate::optics::PupilSectors;
 use crate::random::SimRng;
 use crate::reconstruct::mvm::{MvmReconstructor, MvmStage, PhasePoints};
 use crate::reconstruct::{FourierReconstructor, FourierStage, Mmse, Reconstructor};
 use crate::science::ScienceCamera;
+use crate::wfs::lenslets::valid_by_light_ratio;
 use crate::wfs::{DiffractiveSh, GeometricSh, LensletGeometry, ShackHartmann, WaveFrontSensor};
 use ndarray::Array2;
 use std::sync::Arc;
@@ -19,7 +21,7 @@ use std::sync::Arc;
 /// Pupil transmission on the `nL·P` grid and the lenslets over it.
 pub fn pupil_and_lenslets(p: &Point) -> anyhow::Result<(Array2<f64>, LensletGeometry)> {
     let c = &p.config;
-    let pupil = c.telescope.pupil.transmission(p.resolved.pupil_px);
+    let pupil = pupil_transmission(&c.telescope, p.resolved.pupil_px);
     let lenslets = LensletGeometry::new(&pupil, c.wfs.n_lenslets, c.wfs.min_illumination)?;
     Ok((pupil, lenslets))
 }
@@ -57,6 +59,7 @@ pub fn build_science(p: &Point, pupil: &Array2<f64>) -> SciencePath {
         )),
         psd: PsdEstimator::new(pupil.nrows(), r.pixel_m),
         mask: pupil.clone(),
+        petals: petal_sectors(p).map(|s| PetalMetric::new(pupil, &s)),
         wfs_wavelength_m: r.wfs_wavelength_m(),
     }
 }
@@ -76,12 +79,15 @@ pub fn build_fourier(
         };
     }
     let model = p.config.reconstructor.filter.model(sensor.forward_model());
-    Ok(FourierReconstructor::new(
-        &r.grid,
-        &sensor.geometry().valid,
-        model.as_ref(),
-        &config,
-    )?)
+    let geometry = sensor.geometry();
+    let recon = FourierReconstructor::new(&r.grid, &geometry.valid, model.as_ref(), &config)?;
+    Ok(match p.config.reconstructor.gerchberg_min_illumination {
+        Some(t) => {
+            let lit = valid_by_light_ratio(&geometry.illumination, t);
+            recon.with_gerchberg_mask(&(&lit & &geometry.valid))?
+        }
+        None => recon,
+    })
 }
 
 /// The loop's reconstructor of a point: the Fourier reconstructor, or the dense MVM on the same
@@ -131,8 +137,58 @@ pub fn build_lane(p: &Point, sensor: &dyn WaveFrontSensor) -> anyhow::Result<Lan
     ))
 }
 
+/// The telescope's pupil transmission on an `n_px` grid, rasterised once per process for each
+/// shape and grid (plans resolve and build many points of one pupil; the large segmented ones
+/// take a good part of a second).
+pub fn pupil_transmission(t: &crate::experiment::spec::TelescopeSpec, n_px: usize) -> Array2<f64> {
+    use std::collections::HashMap;
+    use std::sync::{Mutex, OnceLock};
+    static MEMO: OnceLock<Mutex<HashMap<String, Arc<Array2<f64>>>>> = OnceLock::new();
+    if matches!(t.pupil, crate::optics::PupilShape::Circle { .. }) {
+        return t.pupil.transmission(n_px, t.diameter_m);
+    }
+    let key = format!(
+        "{}|{n_px}|{}",
+        serde_json::to_string(&t.pupil).unwrap_or_default(),
+        t.diameter_m.to_bits()
+    );
+    let memo = MEMO.get_or_init(Default::default);
+    if let Some(m) = memo.lock().ok().and_then(|m| m.get(&key).cloned()) {
+        return (*m).clone();
+    }
+    let map = Arc::new(t.pupil.transmission(n_px, t.diameter_m));
+    if let Ok(mut m) = memo.lock() {
+        if m.len() >= 16 {
+            m.clear();
+        }
+        m.insert(key, map.clone());
+    }
+    (*map).clone()
+}
+
+/// The petal label of every pupil pixel, for pupils split by spiders.
+fn petal_sectors(p: &Point) -> Option<PupilSectors> {
+    let t = &p.config.telescope;
+    t.pupil.sectors(p.resolved.pupil_px, t.diameter_m)
+}
+
+/// The atmosphere of a run of `steps` atmosphere frames: frozen flow, plus the injected petal
+/// piston when there is one.
+pub fn build_atmosphere(p: &Point, steps: usize, rng: &mut SimRng) -> Box<dyn Turbulence> {
+    let flow = frozen_flow(p, steps, rng);
+    match (p.config.telescope.petal_piston, petal_sectors(p)) {
+        (Some(pp), Some(s)) => Box::new(WithStaticOpd {
+            turbulence: flow,
+            static_opd_m: s
+                .label
+                .mapv(|k| if k == pp.sector { pp.opd_m } else { 0.0 }),
+        }),
+        _ => Box::new(flow),
+    }
+}
+
 /// The frozen-flow atmosphere of a run of `steps` atmosphere frames.
-pub fn build_atmosphere(p: &Point, steps: usize, rng: &mut SimRng) -> FrozenFlow {
+pub fn frozen_flow(p: &Point, steps: usize, rng: &mut SimRng) -> FrozenFlow {
     FrozenFlow::new(
         &p.config.atmosphere,
         p.resolved.pupil_px,

@@ -5,8 +5,10 @@
 use super::limits::{check_identifier, check_label};
 use super::resolve::{FieldError, Resolved, resolve};
 use super::spec::{ExperimentFile, PointConfig};
+use crate::optics::PupilShape;
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::path::Path;
 
 /// Bad experiment input: names the file, the line where known, and the field.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -84,13 +86,59 @@ type Case = (
 /// Line (1-based) of the first `key =` in `text`, for error messages.
 fn line_of(text: &str, key: &str) -> usize {
     let bare = key.rsplit('.').next().unwrap_or(key);
-    text.lines()
-        .position(|l| {
-            let t = l.trim_start().trim_start_matches('"');
-            t.starts_with(key)
-                || t.starts_with(bare) && t[bare.len()..].trim_start().starts_with(['=', '"'])
+    let starts = text.lines().position(|l| {
+        let t = l.trim_start().trim_start_matches('"');
+        t.starts_with(key)
+            || t.starts_with(bare) && t[bare.len()..].trim_start().starts_with(['=', '"'])
+    });
+    // Inside an inline table (`pupil = { shape = "vlt", spider_width_m = … }`): the innermost
+    // part of the key written as `part =` anywhere on a line.
+    let inline = || {
+        key.rsplit('.').find_map(|part| {
+            text.lines().position(|l| {
+                l.match_indices(part).any(|(i, _)| {
+                    let before = l[..i].chars().next_back();
+                    before.is_none_or(|c| !c.is_alphanumeric() && c != '_')
+                        && l[i + part.len()..].trim_start().starts_with('=')
+                })
+            })
         })
-        .map_or(0, |i| i + 1)
+    };
+    starts.or_else(inline).map_or(0, |i| i + 1)
+}
+
+/// Largest pupil mask file read, bytes (a 4096² float64 map is 128 MiB).
+const MAX_MASK_BYTES: u64 = 1 << 27;
+
+/// Reads the `.npy` map of a `shape = "mask"` pupil (the path relative to the experiment file's
+/// folder) into the configuration, with a digest of its bytes.
+fn load_pupil_map(config: &mut PointConfig, experiment_file: &str) -> Result<(), String> {
+    let PupilShape::Mask { file, .. } = &config.telescope.pupil else {
+        return Ok(());
+    };
+    let base = Path::new(experiment_file).parent().unwrap_or(Path::new(""));
+    let path = base.join(file);
+    let shown = path.display();
+    let meta = std::fs::metadata(&path).map_err(|e| format!("{shown}: cannot read: {e}"))?;
+    if !meta.is_file() || meta.len() > MAX_MASK_BYTES {
+        return Err(format!(
+            "{shown}: not a regular file of at most {MAX_MASK_BYTES} bytes"
+        ));
+    }
+    let bytes = std::fs::read(&path).map_err(|e| format!("{shown}: cannot read: {e}"))?;
+    let arr = crate::io::npy::parse(&bytes).map_err(|e| format!("{shown}: {e}"))?;
+    // 64 bits: enough to tell a changed file from the one a cached job used.
+    let digest = crate::random::fnv1a(&[&bytes]);
+    config.telescope.pupil = config
+        .telescope
+        .pupil
+        .clone()
+        .with_map(arr.data, format!("{digest:016x}"));
+    config
+        .telescope
+        .pupil
+        .validate()
+        .map_err(|e| format!("{shown}: {e}"))
 }
 
 /// Sets `path` (dotted) in a TOML table, creating tables on the way. A method given by name
@@ -258,6 +306,12 @@ impl Plan {
                             }
                         })?;
                 let mut config = config;
+                load_pupil_map(&mut config, file).map_err(|m| ConfigError::Field {
+                    file: file.into(),
+                    line: line_of(text, "file"),
+                    field: "telescope.pupil.file".into(),
+                    message: m,
+                })?;
                 if quick {
                     if let Some(w) = parsed.quick.warmup_frames {
                         config.loop_.warmup_frames = w;
@@ -441,5 +495,9 @@ set = { "reconstructor.extension" = "gerchberg", "reconstructor.extension.iterat
         assert_eq!(line_of(text, "atmosphere.r0_m"), 3);
         assert_eq!(line_of(text, "reconstructor.window"), 5);
         assert_eq!(line_of(text, "nowhere"), 0);
+        let inline =
+            "name = \"x\"\n[telescope]\npupil = { shape = \"vlt\", spider_width_m = -1 }\n";
+        assert_eq!(line_of(inline, "telescope.pupil.spider_width_m"), 3);
+        assert_eq!(line_of(inline, "telescope.pupil.rotation_deg"), 3);
     }
 }

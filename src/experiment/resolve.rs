@@ -160,7 +160,52 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
     }
     let pupil_px = w.n_lenslets * w.pixels_per_lenslet;
     check_size(c, pupil_px, grid.n(), pitch_m / w.pixels_per_lenslet as f64)?;
-    let pupil = t.pupil.transmission(pupil_px);
+    if let Some(side) = t.pupil.map_side()
+        && side != pupil_px
+    {
+        return Err(FieldError::new(
+            "telescope.pupil.file",
+            format!(
+                "the mask is {side}×{side} pixels; this sensor's pupil grid is {pupil_px}×{pupil_px} (wfs.n_lenslets × wfs.pixels_per_lenslet)"
+            ),
+        ));
+    }
+    let needed_m = t.pupil.outer_diameter_m();
+    if t.diameter_m < needed_m - 1e-9 {
+        return Err(FieldError::new(
+            "telescope.diameter_m",
+            format!(
+                "the lenslet array spans {} m, smaller than this pupil ({needed_m:.3} m across)",
+                t.diameter_m
+            ),
+        ));
+    }
+    let pupil = super::build::pupil_transmission(t, pupil_px);
+    if let Some(pp) = t.petal_piston {
+        let n = t.pupil.aperture().map_or(0, |a| a.n_sectors());
+        if pp.sector >= n {
+            return Err(FieldError::new(
+                "telescope.petal_piston.sector",
+                if n == 0 {
+                    format!(
+                        "this pupil has no petals ({}): use a pupil with spiders",
+                        t.pupil
+                    )
+                } else {
+                    format!(
+                        "{} is not a petal of this pupil (petals 0..{n}: {})",
+                        pp.sector, t.pupil
+                    )
+                },
+            ));
+        }
+        if !pp.opd_m.is_finite() || pp.opd_m.abs() > 1e-5 {
+            return Err(FieldError::new(
+                "telescope.petal_piston.opd_m",
+                format!("must be finite and within ±10 µm, got {}", pp.opd_m),
+            ));
+        }
+    }
     LensletGeometry::new(&pupil, w.n_lenslets, w.min_illumination)
         .map_err(|e| FieldError::param("wfs", e))?;
     let wfs_band = band_named(&w.band, "band").map_err(|e| FieldError::param("wfs", e))?;
@@ -192,6 +237,14 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
         .validate()
         .map_err(|e| FieldError::param("atmosphere", e))?;
     let r0_wfs_m = c.atmosphere.r0_at(wfs_band.wavelength_m);
+    if let Some(t) = r.gerchberg_min_illumination
+        && !(t > 0.0 && t <= 1.0)
+    {
+        return Err(FieldError::new(
+            "reconstructor.gerchberg_min_illumination",
+            format!("must be in (0, 1], got {t}"),
+        ));
+    }
     let noisy = w.kind == SensorKind::Diffractive && w.noise;
     if r.gamma > 0.0 && !noisy {
         return Err(FieldError::new(

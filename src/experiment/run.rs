@@ -464,7 +464,7 @@ fn run_group(
         snapshot: c0.outputs.snapshot,
     };
     let outputs = crate::control::run(
-        &mut atm,
+        atm.as_mut(),
         sensor.as_mut(),
         &science,
         lanes,
@@ -565,6 +565,7 @@ mod rec {
             contents: crate::record::JobContents {
                 psf: c.outputs.psf,
                 psd: c.outputs.psd,
+                petals: c.telescope.pupil.aperture().is_some(),
             },
         };
         Ok(Some(Recorder(JobRecorder::create(&path, &meta)?)))

@@ -3,7 +3,8 @@
 //! choices the paper leaves open). Unknown fields are errors.
 //!
 //! ```toml
-//! [telescope]      # diameter_m, pupil = { shape = "circle", obstruction = 0.0 }
+//! [telescope]      # diameter_m, pupil = { shape = "circle" | "vlt" | "elt" | "elt-mini", … },
+//!                  # petal_piston = { sector, opd_m }
 //! [wfs]            # kind, n_lenslets, pixels_per_lenslet, min_illumination, band, detector_pixels,
 //!                  # read_noise_e, noise, threshold_e, throughput
 //! [source]         # magnitude (in the WFS band)
@@ -26,13 +27,28 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
-/// The telescope: diameter and pupil shape.
+/// The telescope: the lenslet array's extent and the pupil shape.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TelescopeSpec {
-    /// Pupil diameter, metres (paper: 8 m).
+    /// Extent of the lenslet array and of the pupil grid, metres (paper: the 8 m pupil
+    /// diameter). The circle spans it; the other shapes have their own size in metres and must
+    /// fit (`pupil.outer_diameter_m()`).
     pub diameter_m: f64,
     pub pupil: PupilShape,
+    /// A static piston added to one petal of the pupil (what the sensor can and cannot see).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub petal_piston: Option<PetalPiston>,
+}
+
+/// A static OPD piston on one pupil fragment between spiders.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PetalPiston {
+    /// The petal, `0..` its number (counter-clockwise from the first spider arm).
+    pub sector: usize,
+    /// OPD, metres.
+    pub opd_m: f64,
 }
 
 impl Default for TelescopeSpec {
@@ -40,6 +56,7 @@ impl Default for TelescopeSpec {
         Self {
             diameter_m: 8.0,
             pupil: PupilShape::default(),
+            petal_piston: None,
         }
     }
 }
@@ -81,7 +98,8 @@ pub struct WfsSpec {
     pub n_lenslets: usize,
     /// Pupil samples per lenslet `P` (the pupil grid is `nL·P` pixels across).
     pub pixels_per_lenslet: usize,
-    /// Minimum illuminated fraction of a valid lenslet.
+    /// Minimum light of a valid lenslet, as a share of the brightest lenslet's (OOMAO
+    /// `minLightRatio`; the lit fraction for pupils whose full lenslets transmit 1).
     pub min_illumination: f64,
     /// Photometric band of the WFS (its centre wavelength is the WFS wavelength).
     pub band: String,
@@ -187,6 +205,11 @@ pub struct ReconstructorSpec {
     pub gamma: f64,
     /// Gain of the anti-alias filter's aliasing term.
     pub aliasing_gain: f64,
+    /// Gerchberg re-insertion mask (OOMAO `GerchbergMask`): re-insert the measured slopes only of
+    /// valid lenslets with at least this share of the brightest lenslet's light, and re-estimate
+    /// the others (partial, spider-touched). Unset: every valid lenslet (the paper's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gerchberg_min_illumination: Option<f64>,
 }
 
 impl Default for ReconstructorSpec {
@@ -204,6 +227,7 @@ impl Default for ReconstructorSpec {
             local_waffle: false,
             gamma: 0.0,
             aliasing_gain: 1.0,
+            gerchberg_min_illumination: None,
         }
     }
 }

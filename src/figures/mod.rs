@@ -12,12 +12,15 @@ pub mod cl_stability;
 pub mod cl_strehl;
 pub mod common;
 pub mod conventions;
+pub mod elt;
 pub mod extended_slopes;
 pub mod ol_noise;
 pub mod ol_psd;
 pub mod ol_strehl;
 pub mod ops;
+pub mod petals;
 pub mod plot;
+pub mod pupils;
 pub mod table1;
 
 use crate::experiment::Plan;
@@ -38,6 +41,9 @@ pub const REGISTRY: &[&Figure] = &[
     &cl_psf::FIGURE,
     &budget::FIGURE,
     &conventions::FIGURE,
+    &pupils::FIGURE,
+    &elt::FIGURE,
+    &petals::FIGURE,
 ];
 
 /// The figure of an id.

@@ -3,9 +3,9 @@
 //! long-exposure PSF and PSDs (static), with the layout of [`job_blueprint`].
 
 use super::layout::{
-    EXTENDED_X_RAD, EXTENDED_Y_RAD, JobContents, PSD_RESIDUAL, PSD_TURBULENCE, PSF_LOG10,
-    RECONSTRUCTION_NM, RESIDUAL_NM, RMS_NM, SLOPES_X_RAD, SLOPES_Y_RAD, STREHL, TURBULENCE_NM,
-    job_blueprint,
+    EXTENDED_X_RAD, EXTENDED_Y_RAD, JobContents, PETAL_RMS_NM, PSD_RESIDUAL, PSD_TURBULENCE,
+    PSF_LOG10, RECONSTRUCTION_NM, RESIDUAL_NM, RMS_NM, SLOPES_X_RAD, SLOPES_Y_RAD, STREHL,
+    TURBULENCE_NM, job_blueprint,
 };
 use super::{BarSlot, FileStream, log_series, log10_psd_bars, log10_psf_map, scalar_map};
 use crate::control::{FrameObserver, FrameView, LoopMode, LoopParams, RunOutput};
@@ -104,6 +104,10 @@ impl JobRecorder {
         log_series(rec, STREHL, "K-band Strehl (on-axis)", None, 0, &out.strehl)?;
         let rms = &out.residual_rms_nm[w..];
         log_series(rec, RMS_NM, "residual rms, exposure [nm]", None, w, rms)?;
+        if let Some(petal) = out.petal_rms_nm.get(w..).filter(|p| !p.is_empty()) {
+            let name = "petal piston rms, exposure [nm]";
+            log_series(rec, PETAL_RMS_NM, name, None, w, petal)?;
+        }
         if let Some(psf) = psf {
             rec.log_static(PSF_LOG10, &log10_psf_map(psf))?;
         }

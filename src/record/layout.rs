@@ -15,6 +15,8 @@ pub const STREHL: &str = "strehl";
 /// Residual rms over the pupil, nm, exposure frames only (the warm-up's turbulence-level rms
 /// would flatten the converged one against the axis; convergence shows in the Strehl).
 pub const RMS_NM: &str = "residual_rms_nm";
+/// `rms_k P_k` of the residual's petal pistons, nm, exposure frames (pupils with spiders).
+pub const PETAL_RMS_NM: &str = "petal_rms_nm";
 /// Phase snapshots, nm.
 pub const TURBULENCE_NM: &str = "phase/turbulence_nm";
 pub const RECONSTRUCTION_NM: &str = "phase/reconstruction_nm";
@@ -38,6 +40,8 @@ pub const PSD_TITLE: &str = "PSD: log10 W [rad² m²] vs log10 f [m⁻¹]";
 pub struct JobContents {
     pub psf: bool,
     pub psd: bool,
+    /// The pupil has petals (the petal-piston series is logged).
+    pub petals: bool,
 }
 
 fn time_panel() -> TimePanel {
@@ -65,12 +69,18 @@ fn map(title: &str, origin: &str) -> ContainerLike {
 
 /// The layout of one run: series (tall enough to read), phase row, slope row, long-exposure row.
 pub fn job_blueprint(contents: JobContents) -> Blueprint {
+    let mut top = vec![
+        series("K-band Strehl (on-axis), every frame", STREHL),
+        series("Residual rms in the exposure [nm]", RMS_NM),
+    ];
+    if contents.petals {
+        top.push(series(
+            "Petal piston rms in the exposure [nm]",
+            PETAL_RMS_NM,
+        ));
+    }
     let mut rows = vec![
-        Horizontal::new([
-            series("K-band Strehl (on-axis), every frame", STREHL),
-            series("Residual rms in the exposure [nm]", RMS_NM),
-        ])
-        .into(),
+        Horizontal::new(top).into(),
         Horizontal::new([
             map("Turbulence [nm]", TURBULENCE_NM),
             map("Reconstruction [nm]", RECONSTRUCTION_NM),

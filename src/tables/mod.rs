@@ -7,7 +7,9 @@
 use crate::experiment::run::MODEL_VERSION;
 use crate::experiment::{JobRecord, Plan};
 use crate::io::write_atomic;
-use crate::results::{Cell, PointSummary, Stat, Tabular, exposure_rms_nm, summarise};
+use crate::results::{
+    Cell, PointSummary, Stat, Tabular, exposure_petal_rms_nm, exposure_rms_nm, summarise,
+};
 use polars::prelude::*;
 use std::path::Path;
 
@@ -152,6 +154,11 @@ pub fn runs_frame(records: &[JobRecord]) -> PolarsResult<DataFrame> {
             records.iter().map(|r| r.wall_s).collect::<Vec<f64>>(),
         ),
     ]);
+    // Pupils with petals only (the paper's tables keep their columns).
+    let petals: Vec<Option<f64>> = records.iter().map(exposure_petal_rms_nm).collect();
+    if petals.iter().any(Option::is_some) {
+        cols.push(Column::new("petal_rms_nm".into(), petals));
+    }
     DataFrame::new_infer_height(cols)
 }
 
@@ -221,6 +228,9 @@ pub fn summary_frame(s: &[PointSummary]) -> PolarsResult<DataFrame> {
         s.iter().map(|r| r.eta).collect::<Vec<Option<f64>>>(),
     ));
     cols.extend(stat("eta_loop", &|p| p.eta_loop));
+    if s.iter().any(|p| p.petal_rms_nm.is_some()) {
+        cols.extend(stat("petal_rms_nm", &|p| p.petal_rms_nm));
+    }
     DataFrame::new_infer_height(cols)
 }
 

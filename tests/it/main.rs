@@ -5,6 +5,7 @@ mod common;
 mod fuzz_cases;
 mod harness;
 mod physics;
+mod pupils;
 mod reconstruct;
 mod regression;
 mod slurm;

@@ -23,6 +23,19 @@ impl Turbulence for FrozenFlow {
     }
 }
 
+/// A turbulence plus a static OPD map (an injected petal piston, a fixed aberration).
+pub struct WithStaticOpd<T> {
+    pub turbulence: T,
+    pub static_opd_m: Array2<f64>,
+}
+
+impl<T: Turbulence> Turbulence for WithStaticOpd<T> {
+    fn opd_m(&mut self, frame: usize, out: &mut Array2<f64>) {
+        self.turbulence.opd_m(frame, out);
+        *out += &self.static_opd_m;
+    }
+}
+
 /// No turbulence (zero OPD): the loop driven by its own noise only.
 pub struct NoTurbulence;
 

@@ -15,7 +15,7 @@ pub use controller::{Controller, DelayLine};
 
 use crate::atmosphere::{NoTurbulence, Turbulence};
 use crate::correct::{Corrector, Estimate, IdealCorrector, opd_per_rad_m};
-use crate::metrics::{PsdEstimator, masked_variance};
+use crate::metrics::{PetalMetric, PsdEstimator, masked_variance};
 use crate::param::{ParamError, require};
 use crate::random::SimRng;
 use crate::reconstruct::Reconstructor;
@@ -162,6 +162,18 @@ pub struct RunOutput {
     pub strehl: Vec<f64>,
     /// Residual rms over the pupil, nm, piston removed, every frame.
     pub residual_rms_nm: Vec<f64>,
+    /// `rms_k P_k` of the residual's petal pistons, nm, every frame (pupils with spiders).
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Vec::is_empty")
+    )]
+    pub petal_rms_nm: Vec<f64>,
+    /// Each petal's residual piston `P_k` averaged over the exposure, nm (pupils with spiders).
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Vec::is_empty")
+    )]
+    pub petal_piston_nm: Vec<f64>,
     /// Long-exposure Strehl over the exposure, OTF (on-axis) definition: the mean of the
     /// instantaneous on-axis values, since every frame carries the same energy.
     pub long_strehl: f64,
@@ -211,6 +223,8 @@ pub struct SciencePath {
     pub psd: PsdEstimator,
     /// Where the residual variance (and rms) is evaluated (> 0): the pupil.
     pub mask: Array2<f64>,
+    /// The petal metric, for pupils split by spiders.
+    pub petals: Option<PetalMetric>,
     /// WFS wavelength (the PSDs and the residual variance are reported in radians there).
     pub wfs_wavelength_m: f64,
 }
@@ -228,6 +242,9 @@ pub struct Lane {
     psd_sum: Vec<f64>,
     strehl_sum: f64,
     var_sum: f64,
+    /// Petal pistons of this frame and their sums over the exposure, m.
+    petal_now: Vec<f64>,
+    petal_sum: Vec<f64>,
     out: RunOutput,
 }
 
@@ -250,6 +267,8 @@ impl Lane {
             psd_sum: Vec::new(),
             strehl_sum: 0.0,
             var_sum: 0.0,
+            petal_now: Vec::new(),
+            petal_sum: Vec::new(),
             out: RunOutput::default(),
         }
     }
@@ -361,6 +380,18 @@ fn observe(lane: &mut Lane, f: &mut Frame, science: &SciencePath) -> f64 {
         lane.out.strehl.push(strehl);
     }
     lane.out.residual_rms_nm.push(var.sqrt() * 1e9);
+    if let Some(pm) = &science.petals {
+        lane.petal_now.resize(pm.n_sectors(), 0.0);
+        let rms = pm.rms(resid, &mut lane.petal_now);
+        lane.out.petal_rms_nm.push(rms * 1e9);
+        if f.exposing {
+            lane.petal_sum.resize(pm.n_sectors(), 0.0);
+            lane.petal_sum
+                .iter_mut()
+                .zip(&lane.petal_now)
+                .for_each(|(s, p)| *s += p);
+        }
+    }
     if f.exposing && f.products.snapshot && lane.out.snapshot.is_none() {
         lane.out.snapshot = Some(Snapshot {
             n_lenslets: f.slopes.x.nrows(),
@@ -476,6 +507,7 @@ fn finish(
             let mut out = std::mem::take(&mut lane.out);
             out.long_strehl = lane.strehl_sum / n;
             out.residual_var_wfs_rad2 = lane.var_sum / n * k_wfs * k_wfs;
+            out.petal_piston_nm = lane.petal_sum.iter().map(|s| s / n * 1e9).collect();
             if let Some(camera) = &science.camera {
                 let k_sci = 2.0 * PI / camera.wavelength_m;
                 out.marechal = (-(lane.var_sum / n) * k_sci * k_sci).exp();
@@ -522,6 +554,7 @@ pub fn loop_noise_propagation(
         camera: None,
         psd: PsdEstimator::new(npx, 1.0),
         mask: geometry.valid_pixels(),
+        petals: None,
         wfs_wavelength_m,
     };
     let lane = Lane::new(

@@ -1,6 +1,9 @@
 //! Residual-phase metrics: windowed radially averaged PSD (rad² m² against cycles/m) and rms.
 
 pub mod budget;
+pub mod petals;
+
+pub use petals::PetalMetric;
 
 use crate::fft::Fft2;
 use ndarray::Array2;

@@ -1,9 +1,25 @@
-//! Telescope pupils: the transmission map on the pupil pixel grid (`[row = y][col = x]`, the pupil
-//! diameter spanning the grid, pixel centres at `(j + ½)·D/n_px`). One variant per shape; a new
-//! shape is one variant here and one file beside this one.
+//! Telescope pupils: the transmission map on the pupil pixel grid (`[row = y][col = x]`, the grid
+//! spanning the lenslet array's extent `L`, pixel centres at `(j + ½)·L/n_px − L/2`). One variant
+//! per shape; a new shape is one variant here and one file beside this one implementing
+//! [`Aperture`] (reference `pupils-and-dm.md` §1).
+//!
+//! Rasterisation: the paper's circle is sampled at the pixel centres (binary). The other shapes
+//! are averaged over `supersample²` points per pixel (HCIPy's `evaluate_supersampled`), so a
+//! spider thinner than a pixel gives fractional transmission; `supersample = 1` is the binary,
+//! pixel-centre mask OOPAO, OOMAO and COMPASS use, for cross-checks. The transmission is the
+//! field amplitude (the SH's photons per pixel scale with its square).
 
+#[cfg(feature = "serde")]
+use super::elt::ELT_SPIDER_WIDTH_M;
+use super::elt::{ELT_DIAMETER_M, EltPupil};
+#[cfg(feature = "serde")]
+use super::vlt::VLT_SPIDER_WIDTH_M;
+use super::vlt::{VLT_DIAMETER_M, VltPupil};
 use crate::param::{ParamError, require};
 use ndarray::Array2;
+
+/// ELT-mini: the ELT geometry scaled to the paper's 8 m (`8 / 39.14634`).
+pub const ELT_MINI_SCALE: f64 = 8.0 / ELT_DIAMETER_M;
 
 /// The shape of the telescope pupil.
 #[derive(Debug, Clone, PartialEq)]
@@ -13,13 +29,77 @@ use ndarray::Array2;
     serde(tag = "shape", rename_all = "kebab-case", deny_unknown_fields)
 )]
 pub enum PupilShape {
-    /// A disc of the telescope diameter with an optional central obstruction (a fraction of the
-    /// diameter); binary, sampled at the pixel centres (the paper's pupil: obstruction 0).
+    /// A disc spanning the grid with an optional central obstruction (a fraction of the
+    /// diameter); binary, sampled at the pixel centres (the paper's pupil: obstruction 0; the
+    /// VLT's 1.116/8 = 0.1395 gives SAXO's 1240 valid lenslets).
     Circle {
         #[cfg_attr(feature = "serde", serde(default))]
         obstruction: f64,
     },
+    /// VLT Unit Telescope 1–3: 8.000 m, 1.116 m obstruction, four spiders off the centre.
+    Vlt {
+        #[cfg_attr(feature = "serde", serde(default = "vlt_spider_width"))]
+        spider_width_m: f64,
+        #[cfg_attr(feature = "serde", serde(default))]
+        rotation_deg: f64,
+        #[cfg_attr(feature = "serde", serde(default = "default_supersample"))]
+        supersample: usize,
+    },
+    /// ELT-like: 798 hexagonal segments, central hole, six spiders (the grid must span
+    /// [`PupilShape::outer_diameter_m`], 39.04 m unrotated: 80 lenslets of 0.5 m do).
+    Elt {
+        #[cfg_attr(feature = "serde", serde(default = "elt_spider_width"))]
+        spider_width_m: f64,
+        #[cfg_attr(feature = "serde", serde(default))]
+        rotation_deg: f64,
+        #[cfg_attr(feature = "serde", serde(default = "default_supersample"))]
+        supersample: usize,
+    },
+    /// The ELT geometry scaled to 8 m (segments 0.296 m, gaps 0.8 mm; 7.98 m across unrotated,
+    /// so it fits the paper's 8 m grid); spiders keep the width given (default the scaled
+    /// 0.40 m = 0.082 m).
+    EltMini {
+        #[cfg_attr(feature = "serde", serde(default = "elt_mini_spider_width"))]
+        spider_width_m: f64,
+        #[cfg_attr(feature = "serde", serde(default))]
+        rotation_deg: f64,
+        #[cfg_attr(feature = "serde", serde(default = "default_supersample"))]
+        supersample: usize,
+    },
+    /// A user transmission map on the pupil grid (`nL·P` square, values in `[0, 1]`), from an
+    /// `.npy` file the caller reads ([`PupilShape::with_map`]); no petals.
+    Mask {
+        file: String,
+        /// The map, set by the caller that read `file` (never serialised).
+        #[cfg_attr(feature = "serde", serde(skip))]
+        map: Option<std::sync::Arc<Array2<f64>>>,
+        /// A digest of the file's bytes, set with the map, so that a changed file is a new job.
+        #[cfg_attr(feature = "serde", serde(default))]
+        digest: String,
+    },
 }
+
+#[cfg(feature = "serde")]
+fn vlt_spider_width() -> f64 {
+    VLT_SPIDER_WIDTH_M
+}
+#[cfg(feature = "serde")]
+fn elt_spider_width() -> f64 {
+    ELT_SPIDER_WIDTH_M
+}
+#[cfg(feature = "serde")]
+fn elt_mini_spider_width() -> f64 {
+    ELT_SPIDER_WIDTH_M * ELT_MINI_SCALE
+}
+/// Sub-samples per pixel side of the shapes other than the circle: 16 resolves the VLT's 40 mm
+/// spiders (1.2 px at 8 m / 240 px) to ±1.7 mm.
+pub const DEFAULT_SUPERSAMPLE: usize = 16;
+#[cfg(feature = "serde")]
+fn default_supersample() -> usize {
+    DEFAULT_SUPERSAMPLE
+}
+/// Largest supersampling.
+pub const MAX_SUPERSAMPLE: usize = 64;
 
 impl Default for PupilShape {
     fn default() -> Self {
@@ -33,7 +113,96 @@ impl std::fmt::Display for PupilShape {
             PupilShape::Circle { obstruction } => {
                 write!(f, "circle, central obstruction {obstruction}")
             }
+            PupilShape::Vlt {
+                spider_width_m,
+                rotation_deg,
+                ..
+            } => write!(
+                f,
+                "VLT UT, spiders {spider_width_m} m, rotated {rotation_deg}°"
+            ),
+            PupilShape::Elt {
+                spider_width_m,
+                rotation_deg,
+                ..
+            } => write!(
+                f,
+                "ELT, spiders {spider_width_m} m, rotated {rotation_deg}°"
+            ),
+            PupilShape::EltMini {
+                spider_width_m,
+                rotation_deg,
+                ..
+            } => write!(
+                f,
+                "ELT-mini (8 m), spiders {spider_width_m} m, rotated {rotation_deg}°"
+            ),
+            PupilShape::Mask { file, .. } => write!(f, "mask {file}"),
         }
+    }
+}
+
+/// A pupil described in metres about its centre (x right, y up the rows).
+pub trait Aperture {
+    /// Transmission at a point, in `[0, 1]`.
+    fn transmission_at(&self, x_m: f64, y_m: f64) -> f64;
+    /// The pupil fragment (petal) between spiders the point belongs to, `0..n_sectors()`.
+    fn sector_at(&self, x_m: f64, y_m: f64) -> usize;
+    fn n_sectors(&self) -> usize;
+    /// Side of the smallest centred square holding every lit point, m.
+    fn extent_m(&self) -> f64;
+    /// True when the transmission is the same everywhere within `radius_m` of the point (then a
+    /// pixel there needs no sub-samples); `false` is always safe.
+    fn uniform_near(&self, _x_m: f64, _y_m: f64, _radius_m: f64) -> bool {
+        false
+    }
+}
+
+/// A spider arm: the rectangle `{p : 0 ≤ (p − s)·u ≤ |e − s|, |(p − s) × u| ≤ w/2}` (HCIPy
+/// `make_spider`).
+#[derive(Debug, Clone, Copy)]
+pub struct Spider {
+    pub start: (f64, f64),
+    /// Unit direction from start to end.
+    pub direction: (f64, f64),
+    pub length_m: f64,
+    pub half_width_m: f64,
+}
+
+impl Spider {
+    pub fn new(start: (f64, f64), end: (f64, f64), width_m: f64) -> Self {
+        let (dx, dy) = (end.0 - start.0, end.1 - start.1);
+        let length_m = dx.hypot(dy);
+        Self {
+            start,
+            direction: (dx / length_m, dy / length_m),
+            length_m,
+            half_width_m: width_m / 2.0,
+        }
+    }
+
+    /// `u × (p − s)`: positive to the left of the arm (counter-clockwise), negative to its right.
+    pub fn side(&self, x: f64, y: f64) -> f64 {
+        let (px, py) = (x - self.start.0, y - self.start.1);
+        let (ux, uy) = self.direction;
+        ux * py - uy * px
+    }
+
+    /// No point within `radius_m` of `(x, y)` is on the spider.
+    pub fn clear_of(&self, x: f64, y: f64, radius_m: f64) -> bool {
+        let (px, py) = (x - self.start.0, y - self.start.1);
+        let (ux, uy) = self.direction;
+        let along = px * ux + py * uy;
+        (ux * py - uy * px).abs() > self.half_width_m + radius_m
+            || along < -radius_m
+            || along > self.length_m + radius_m
+    }
+
+    pub fn covers(&self, x: f64, y: f64) -> bool {
+        let (px, py) = (x - self.start.0, y - self.start.1);
+        let (ux, uy) = self.direction;
+        let along = px * ux + py * uy;
+        (0.0..=self.length_m).contains(&along) && (ux * py - uy * px).abs() <= self.half_width_m
     }
 }
 
@@ -46,15 +215,190 @@ impl PupilShape {
                     format!("must be in [0, 1), got {obstruction}")
                 })
             }
+            PupilShape::Vlt {
+                spider_width_m,
+                rotation_deg,
+                supersample,
+            }
+            | PupilShape::Elt {
+                spider_width_m,
+                rotation_deg,
+                supersample,
+            }
+            | PupilShape::EltMini {
+                spider_width_m,
+                rotation_deg,
+                supersample,
+            } => {
+                let max_w = self.nominal_diameter_m() / 4.0;
+                require(
+                    spider_width_m.is_finite() && (0.0..max_w).contains(&spider_width_m),
+                    "spider_width_m",
+                    || format!("must be in [0, {max_w}) m, got {spider_width_m}"),
+                )?;
+                require(rotation_deg.is_finite(), "rotation_deg", || {
+                    format!("must be finite, got {rotation_deg}")
+                })?;
+                require(
+                    (1..=MAX_SUPERSAMPLE).contains(&supersample),
+                    "supersample",
+                    || format!("must be in 1..={MAX_SUPERSAMPLE}, got {supersample}"),
+                )
+            }
+            PupilShape::Mask { ref map, .. } => {
+                let Some(m) = map else {
+                    return Err(ParamError {
+                        field: "file",
+                        message: "the mask file was not read".into(),
+                    });
+                };
+                if let Some(((r, c), v)) = m.indexed_iter().find(|(_, v)| !(0.0..=1.0).contains(*v))
+                {
+                    return Err(ParamError {
+                        field: "file",
+                        message: format!("transmission {v} at [row {r}, col {c}] is not in [0, 1]"),
+                    });
+                }
+                require(m.nrows() == m.ncols(), "file", || {
+                    format!("the mask is {}×{}, not square", m.nrows(), m.ncols())
+                })
+            }
         }
     }
 
-    /// Transmission on an `n_px × n_px` grid spanning the diameter.
-    pub fn transmission(&self, n_px: usize) -> Array2<f64> {
-        match *self {
-            PupilShape::Circle { obstruction } => circular_pupil(n_px, obstruction),
+    /// The shape with the map of a [`PupilShape::Mask`] and the digest of its file (other shapes
+    /// are returned unchanged).
+    pub fn with_map(self, map: Array2<f64>, digest: String) -> Self {
+        match self {
+            PupilShape::Mask { file, .. } => PupilShape::Mask {
+                file,
+                map: Some(std::sync::Arc::new(map)),
+                digest,
+            },
+            other => other,
         }
     }
+
+    /// Side of the map of a [`PupilShape::Mask`] in pixels (other shapes: any grid).
+    pub fn map_side(&self) -> Option<usize> {
+        match self {
+            PupilShape::Mask { map: Some(m), .. } => Some(m.nrows()),
+            _ => None,
+        }
+    }
+
+    /// Smallest grid extent that holds the whole pupil, m (the circle spans any grid: 0).
+    pub fn outer_diameter_m(&self) -> f64 {
+        self.aperture().map_or(0.0, |a| a.extent_m())
+    }
+
+    /// Largest size scale of the shape, m (bounds the spider width).
+    fn nominal_diameter_m(&self) -> f64 {
+        match self {
+            PupilShape::Circle { .. } | PupilShape::Mask { .. } => 1.0,
+            PupilShape::Vlt { .. } => VLT_DIAMETER_M,
+            PupilShape::Elt { .. } => ELT_DIAMETER_M,
+            PupilShape::EltMini { .. } => ELT_DIAMETER_M * ELT_MINI_SCALE,
+        }
+    }
+
+    /// The shape in metres, for the shapes drawn from a geometry (not the circle).
+    pub fn aperture(&self) -> Option<Box<dyn Aperture>> {
+        match *self {
+            PupilShape::Circle { .. } | PupilShape::Mask { .. } => None,
+            PupilShape::Vlt {
+                spider_width_m,
+                rotation_deg,
+                ..
+            } => Some(Box::new(VltPupil::new(spider_width_m, rotation_deg))),
+            PupilShape::Elt {
+                spider_width_m,
+                rotation_deg,
+                supersample,
+            } => Some(Box::new(EltPupil::new(
+                1.0,
+                spider_width_m,
+                rotation_deg,
+                supersample > 1,
+            ))),
+            PupilShape::EltMini {
+                spider_width_m,
+                rotation_deg,
+                supersample,
+            } => Some(Box::new(EltPupil::new(
+                ELT_MINI_SCALE,
+                spider_width_m,
+                rotation_deg,
+                supersample > 1,
+            ))),
+        }
+    }
+
+    fn supersample(&self) -> usize {
+        match *self {
+            PupilShape::Circle { .. } | PupilShape::Mask { .. } => 1,
+            PupilShape::Vlt { supersample, .. }
+            | PupilShape::Elt { supersample, .. }
+            | PupilShape::EltMini { supersample, .. } => supersample,
+        }
+    }
+
+    /// Transmission on an `n_px × n_px` grid spanning `extent_m` (the circle spans the grid; a
+    /// mask is its map, which must be `n_px` square: [`PupilShape::map_side`]).
+    pub fn transmission(&self, n_px: usize, extent_m: f64) -> Array2<f64> {
+        match (self, self.aperture()) {
+            (&PupilShape::Circle { obstruction }, _) => circular_pupil(n_px, obstruction),
+            (PupilShape::Mask { map: Some(m), .. }, _) => {
+                assert_eq!(m.nrows(), n_px, "mask size checked by the caller");
+                (**m).clone()
+            }
+            (_, Some(a)) => rasterise(&*a, n_px, extent_m, self.supersample()),
+            (_, None) => unreachable!("every shape but the circle has an aperture"),
+        }
+    }
+
+    /// The petal (sector between spiders) of every pixel centre, when the pupil has more than
+    /// one; pixels are labelled whether lit or not (weight them by the transmission).
+    pub fn sectors(&self, n_px: usize, extent_m: f64) -> Option<PupilSectors> {
+        let a = self.aperture()?;
+        let dx = extent_m / n_px as f64;
+        let at = |k: usize| (k as f64 + 0.5) * dx - extent_m / 2.0;
+        Some(PupilSectors {
+            n_sectors: a.n_sectors(),
+            label: Array2::from_shape_fn((n_px, n_px), |(i, j)| a.sector_at(at(j), at(i))),
+        })
+    }
+}
+
+/// The petal label of every pupil pixel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PupilSectors {
+    pub n_sectors: usize,
+    pub label: Array2<usize>,
+}
+
+/// Mean transmission of `os × os` points per pixel (`os = 1`: the pixel centre) of an aperture on
+/// an `n_px` grid spanning `extent_m`: `T[i][j] = (1/os²) Σ_{a,b} A(x_j + ((b+½)/os − ½)Δx, …)`.
+/// A pixel over which the aperture is uniform ([`Aperture::uniform_near`]) takes its centre's
+/// value, which is what its sub-samples would all give.
+pub fn rasterise(a: &dyn Aperture, n_px: usize, extent_m: f64, os: usize) -> Array2<f64> {
+    let dx = extent_m / n_px as f64;
+    let sub = |k: usize, s: usize| (k as f64 + (s as f64 + 0.5) / os as f64) * dx - extent_m / 2.0;
+    let centre = |k: usize| (k as f64 + 0.5) * dx - extent_m / 2.0;
+    let half_diagonal = dx * std::f64::consts::FRAC_1_SQRT_2;
+    let norm = 1.0 / (os * os) as f64;
+    Array2::from_shape_fn((n_px, n_px), |(i, j)| {
+        if os > 1 && a.uniform_near(centre(j), centre(i), half_diagonal) {
+            return a.transmission_at(centre(j), centre(i));
+        }
+        let mut t = 0.0;
+        for sa in 0..os {
+            for sb in 0..os {
+                t += a.transmission_at(sub(j, sb), sub(i, sa));
+            }
+        }
+        t * norm
+    })
 }
 
 /// Circular pupil of `n_px` pixels across the diameter, transmission 1 where the pixel centre

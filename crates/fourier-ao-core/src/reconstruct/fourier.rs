@@ -122,6 +122,9 @@ pub struct FourierReconstructor<T: Real = f64> {
     /// Inside/outside lists of `mask`; `inside` are the grid indices of the phase points of valid
     /// lenslets (their corners), in mask order.
     mask_index: MaskIndex,
+    /// The cells whose measured slopes Gerchberg re-inserts each iteration, when not all the
+    /// valid ones (OOMAO `GerchbergMask`): the others are measured once, then re-estimated.
+    gerchberg_index: Option<MaskIndex>,
     /// Rows and columns of `mask` with valid cells (for the Hudgin and edge extensions).
     lines: MaskLines,
     /// `(slope index in nL × nL, grid index in N × N)` of every valid lenslet.
@@ -219,6 +222,7 @@ impl<T: Real> FourierReconstructor<T> {
             valid: valid.clone(),
             mask,
             mask_index,
+            gerchberg_index: None,
             lines,
             scatter_runs: runs(scatter.iter().copied()),
             gather_runs,
@@ -235,6 +239,22 @@ impl<T: Real> FourierReconstructor<T> {
 
     pub fn grid(&self) -> &ReconGrid {
         &self.grid
+    }
+
+    /// The reconstructor with a Gerchberg re-insertion mask `trusted` (`nL × nL`, a non-empty
+    /// subset of the valid lenslets): each iteration re-inserts the measured slopes of the
+    /// trusted lenslets only, so the other valid ones (partial, spider-touched) are re-estimated
+    /// from their neighbours. The other extensions ignore it.
+    pub fn with_gerchberg_mask(mut self, trusted: &Array2<bool>) -> Result<Self, ReconError> {
+        let ok = trusted.dim() == self.valid.dim()
+            && trusted.iter().any(|&t| t)
+            && trusted.iter().zip(&self.valid).all(|(&t, &v)| v || !t);
+        if !ok {
+            return Err(ReconError::GerchbergMask);
+        }
+        let padded: Vec<bool> = self.grid.pad(trusted).iter().copied().collect();
+        self.gerchberg_index = (padded != self.mask).then(|| MaskIndex::new(&padded));
+        Ok(self)
     }
 
     pub fn config(&self) -> &FourierConfig {
@@ -336,7 +356,7 @@ impl<T: Real> FourierReconstructor<T> {
                         stop.unwrap_or(Stop::After(iterations)),
                         iterate,
                         &GerchbergPlan {
-                            mask: &self.mask_index,
+                            mask: self.gerchberg_index.as_ref().unwrap_or(&self.mask_index),
                             projector: &self.projector,
                             fft: &self.fft,
                         },

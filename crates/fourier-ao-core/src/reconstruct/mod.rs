@@ -52,6 +52,8 @@ pub enum ReconError {
     },
     #[error("valid-lenslet mask has no valid lenslet")]
     EmptyMask,
+    #[error("the Gerchberg re-insertion mask must be a non-empty subset of the valid lenslets")]
+    GerchbergMask,
     #[error("edge correction needs an extension window ≥ 1")]
     EdgeNeedsWindow,
     #[error("MMSE needs γ ≥ 0, noise variance ≥ 0, r0 > 0 and L0 > 0, got {0:?}")]
@@ -88,6 +90,7 @@ impl ReconError {
                 "pixels_per_lenslet"
             }
             ReconError::Svd(_) => "kind",
+            ReconError::GerchbergMask => "gerchberg_min_illumination",
         }
     }
 }

@@ -219,13 +219,27 @@ impl DiffractiveSh {
         }
     }
 
+    /// The lenslet of largest illumination nearest the array's centre `(nL/2, nL/2)`.
+    fn brightest_central_lenslet(&self) -> (usize, usize) {
+        let c = (self.n_lenslets() / 2) as i64;
+        let ill = &self.geometry.illumination;
+        let max = ill.iter().copied().fold(0.0, f64::max);
+        ill.indexed_iter()
+            .filter(|(_, f)| **f == max)
+            .map(|(k, _)| k)
+            .min_by_key(|&(m, q)| (m as i64 - c).pow(2) + (q as i64 - c).pow(2))
+            .unwrap_or((c as usize, c as usize))
+    }
+
     /// Linearised CoG noise variance (rad²) of one full lenslet: photon term `⟨(x−c)²⟩/n_ph` from
     /// the noise-free flat-wave-front spot and read term `σ_ron² Σ(x_j−c)²/n_ph²` over all pixels.
+    /// The lenslet is the brightest one nearest the centre (the centre one of a clear pupil; an
+    /// obstructed centre is dark).
     pub fn analytic_noise_var_rad2(&self) -> f64 {
         let mut s = self.make_scratch();
         let npx = self.pupil_px();
         let flat = Array2::zeros((npx, npx));
-        let (m, q) = (self.n_lenslets() / 2, self.n_lenslets() / 2);
+        let (m, q) = self.brightest_central_lenslet();
         self.spot(&flat, m, q, &mut s);
         let spot = &s.field.spot;
         let nd = self.settings.detector_pixels;

@@ -1,5 +1,5 @@
 //! Geometric Shack–Hartmann (OOMAO `geomGrad`): per lenslet, the mean over its pixel rows of the
-//! phase difference between the last and first illuminated pixel, rescaled from the
+//! phase difference between the last and first illuminated pixel of each lit run, rescaled from the
 //! `(j_r − j_l)·d/P` span to one pitch `d`. For a fully illuminated lenslet this is the difference
 //! over `d − d/P` that the Rigaut filter models (paper §2).
 
@@ -14,7 +14,7 @@ use std::f64::consts::PI;
 use std::sync::Arc;
 
 /// Slopes (radians of phase difference across `d`) of `phase_rad` sampled `p` pixels per lenslet on
-/// an `nL·p` square grid, with pupil transmission `pupil` (> 0 = illuminated). Lenslets with no row
+/// an `nL·p` square grid, with pupil transmission `pupil` (≥ [`LIT_TRANSMISSION`] = illuminated). Lenslets with no row
 /// of two illuminated pixels get 0; the caller masks invalid lenslets.
 pub fn geometric_slopes(
     phase_rad: &Array2<f64>,
@@ -34,25 +34,41 @@ pub fn geometric_slopes(
     (sx, sy)
 }
 
-/// One lenslet's slope along one axis: over its `p` lines, the phase difference between the last
-/// and first illuminated pixel, summed and divided by the summed spans, times `p` (0 when no line
-/// has two illuminated pixels). `at(line, k)` is the (row, column) of pixel `k` of line `line`.
+/// A pixel counts as illuminated from this transmission on: binary pupils are unaffected, and a
+/// pixel more than half covered by a spider is dark, so a step under a spider thinner than two
+/// pixels is not bridged by its grey neighbours.
+pub const LIT_TRANSMISSION: f64 = 0.5;
+
+/// One lenslet's slope along one axis: over its `p` lines and each line's runs of illuminated
+/// pixels, the phase difference between a run's last and first pixel, summed and divided by the
+/// summed spans, times `p` (0 when no run has two pixels). `at(line, k)` is the (row, column) of
+/// pixel `k` of line `line`. A convex lenslet has one run per line (OOMAO `geomGrad`); a step
+/// hidden under a spider between two runs is not seen (OOPAO's geometric SH, the untruncated-CoG
+/// limit; reference `pupils-and-dm.md` §1.6).
 fn lenslet_gradient(
     phase_rad: &Array2<f64>,
     pupil: &Array2<f64>,
     p: usize,
     at: impl Fn(usize, usize) -> (usize, usize),
 ) -> f64 {
-    let lit = |line: usize, k: usize| pupil[at(line, k)] > 0.0;
+    let lit = |line: usize, k: usize| pupil[at(line, k)] >= LIT_TRANSMISSION;
     let (mut num, mut den) = (0.0, 0.0);
     for line in 0..p {
-        if let (Some(l), Some(r)) = (
-            (0..p).find(|&k| lit(line, k)),
-            (0..p).rev().find(|&k| lit(line, k)),
-        ) && r > l
-        {
-            num += phase_rad[at(line, r)] - phase_rad[at(line, l)];
-            den += (r - l) as f64;
+        let mut k = 0;
+        while k < p {
+            if !lit(line, k) {
+                k += 1;
+                continue;
+            }
+            let l = k;
+            while k + 1 < p && lit(line, k + 1) {
+                k += 1;
+            }
+            if k > l {
+                num += phase_rad[at(line, k)] - phase_rad[at(line, l)];
+                den += (k - l) as f64;
+            }
+            k += 1;
         }
     }
     if den > 0.0 { num / den * p as f64 } else { 0.0 }

@@ -1,6 +1,8 @@
 //! Lenslet geometry shared by the sensors: `nL × nL` lenslets of `P × P` pupil pixels, the
-//! illuminated fraction of each, and the valid set (fraction ≥ a threshold, 0.5 in the paper's
-//! set-up; OOMAO `minLightRatio`).
+//! illuminated fraction of each, and the valid set: the lenslet's light relative to the brightest
+//! lenslet's at least a threshold (0.5 in the paper's set-up; OOMAO `minLightRatio`, OOPAO
+//! `lightRatio`). For a pupil whose full lenslets transmit 1 (the circle, VLT) this is the lit
+//! fraction; for the segmented pupils it discounts the gaps' uniform loss.
 
 use crate::param::{ParamError, require};
 use ndarray::Array2;
@@ -14,7 +16,7 @@ pub struct LensletGeometry {
     pub samples_per_lenslet: usize,
     /// Mean pupil transmission over each lenslet's pixels.
     pub illumination: Array2<f64>,
-    /// Lenslets whose illumination is at least the threshold.
+    /// Lenslets whose illumination relative to the brightest is at least the threshold.
     pub valid: Array2<bool>,
 }
 
@@ -45,7 +47,7 @@ impl LensletGeometry {
             || format!("must be in (0, 1], got {min_illumination}"),
         )?;
         let illumination = illuminated_fraction(pupil, n_lenslets);
-        let valid = illumination.mapv(|f| f >= min_illumination);
+        let valid = valid_by_light_ratio(&illumination, min_illumination);
         require(valid.iter().any(|&v| v), "min_illumination", || {
             "no lenslet is lit enough to be valid".into()
         })?;
@@ -94,8 +96,15 @@ pub fn illuminated_fraction(pupil: &Array2<f64>, n_lenslets: usize) -> Array2<f6
     })
 }
 
-/// Valid lenslets of a pupil transmission map sampled `P` pixels per lenslet: the fraction of the
-/// lenslet that is lit is at least `min_fraction`.
+/// Valid lenslets of a pupil transmission map sampled `P` pixels per lenslet: the lenslet's light
+/// relative to the brightest lenslet's is at least `min_fraction`.
 pub fn valid_from_pupil(pupil: &Array2<f64>, n_lenslets: usize, min_fraction: f64) -> Array2<bool> {
-    illuminated_fraction(pupil, n_lenslets).mapv(|f| f >= min_fraction)
+    valid_by_light_ratio(&illuminated_fraction(pupil, n_lenslets), min_fraction)
+}
+
+/// `f / max f ≥ min_fraction`, with a tolerance of 1e-9 so that a lenslet cut exactly in half (a
+/// spider of one pitch on a lenslet boundary) does not fall either way by rounding.
+pub fn valid_by_light_ratio(illumination: &Array2<f64>, min_fraction: f64) -> Array2<bool> {
+    let max = illumination.iter().copied().fold(0.0, f64::max);
+    illumination.mapv(|f| max > 0.0 && f / max >= min_fraction - 1e-9)
 }
