@@ -3,12 +3,14 @@
 //! sensor, reconstructor and corrector kind.
 
 use super::plan::Point;
-use super::spec::{CorrectorSpec, ReconKind, SensorKind};
+use super::spec::{CorrectorSpec, DmValidRule, ReconKind, SensorKind};
 use crate::atmosphere::{FrozenFlow, Turbulence, WithStaticOpd};
 use crate::control::{Controller, Lane, SciencePath};
+use crate::correct::dm::{Dm, DmCorrector, ValidActuators};
 use crate::correct::{Corrector, IdealCorrector, NoCorrector};
 use crate::metrics::{PetalMetric, PsdEstimator};
 use crate::optics::PupilSectors;
+use crate::optics::PupilShape;
 use crate::random::SimRng;
 use crate::reconstruct::mvm::{MvmReconstructor, MvmStage, PhasePoints};
 use crate::reconstruct::{FourierReconstructor, FourierStage, Mmse, Reconstructor};
@@ -120,18 +122,42 @@ pub fn build_reconstructor(
 }
 
 /// The corrector of a point.
-pub fn build_corrector(p: &Point) -> Box<dyn Corrector> {
-    match p.config.corrector {
+pub fn build_corrector(
+    p: &Point,
+    sensor: &dyn WaveFrontSensor,
+) -> anyhow::Result<Box<dyn Corrector>> {
+    Ok(match p.config.corrector {
         CorrectorSpec::Ideal => Box::new(IdealCorrector::new(p.resolved.pupil_px)),
         CorrectorSpec::None => Box::new(NoCorrector),
-    }
+        CorrectorSpec::Dm { coupling, valid } => {
+            let rule = match (valid, &p.config.telescope.pupil) {
+                (DmValidRule::Corners, _) => ValidActuators::Corners,
+                (DmValidRule::Radius, PupilShape::Circle { obstruction }) => {
+                    ValidActuators::Radius {
+                        obstruction: *obstruction,
+                    }
+                }
+                (DmValidRule::Radius, _) => ValidActuators::Radius { obstruction: 0.0 },
+            };
+            let g = sensor.geometry();
+            let dm = Dm::fried(
+                &g.valid,
+                g.samples_per_lenslet,
+                p.resolved.pitch_m,
+                coupling,
+                rule,
+            )?;
+            let pupil = pupil_transmission(&p.config.telescope, p.resolved.pupil_px);
+            Box::new(DmCorrector::new(dm, &pupil)?)
+        }
+    })
 }
 
 /// One lane of a point's loop.
 pub fn build_lane(p: &Point, sensor: &dyn WaveFrontSensor) -> anyhow::Result<Lane> {
     Ok(Lane::new(
         build_reconstructor(p, sensor)?,
-        build_corrector(p),
+        build_corrector(p, sensor)?,
         Controller::for_loop(&p.config.loop_),
         p.resolved.pupil_px,
     ))

@@ -245,6 +245,10 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
             format!("must be in (0, 1], got {t}"),
         ));
     }
+    if let crate::experiment::spec::CorrectorSpec::Dm { coupling, .. } = c.corrector {
+        crate::correct::dm::check_coupling(coupling)
+            .map_err(|e| FieldError::param("corrector", e))?;
+    }
     let noisy = w.kind == SensorKind::Diffractive && w.noise;
     if r.gamma > 0.0 && !noisy {
         return Err(FieldError::new(

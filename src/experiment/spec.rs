@@ -174,6 +174,31 @@ pub enum CorrectorSpec {
     Ideal,
     /// No correction: the residual is the turbulence (the error budget's fitting run).
     None,
+    /// A Fried-geometry deformable mirror (`nL + 1` actuators per side on the lenslet corners,
+    /// Gaussian influence functions of `coupling` at one pitch, transmissive `OPD = Σ aᵢ IFᵢ`):
+    /// each frame's pupil estimate is fitted by least squares on the valid actuators
+    /// (`valid = "corners"`, OOMAO's rule, or `"radius"`, OOPAO's).
+    Dm {
+        #[serde(default = "default_coupling")]
+        coupling: f64,
+        #[serde(default)]
+        valid: DmValidRule,
+    },
+}
+
+/// Which DM actuators are driven.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DmValidRule {
+    /// Corners of valid lenslets (OOMAO).
+    #[default]
+    Corners,
+    /// Within `D/2 + 0.7533 d` of the centre and outside the obstruction (OOPAO).
+    Radius,
+}
+
+fn default_coupling() -> f64 {
+    0.35
 }
 
 /// Fourier reconstructor, or the dense least-squares MVM on the same slope model.

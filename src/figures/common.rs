@@ -5,7 +5,30 @@
 use super::plot::{Curve, PALETTE, Panel, line_figure};
 use crate::metrics::budget::{Budget, ls_aliasing_variance};
 use crate::results::{ExperimentResult, PointSummary, Stat};
+use std::collections::BTreeMap;
 use std::path::Path;
+
+/// Long-exposure K Strehl of each seed of a point.
+pub fn strehl_by_seed(r: &ExperimentResult, p: &PointSummary) -> BTreeMap<u64, f64> {
+    r.records_of(p.point)
+        .into_iter()
+        .map(|x| (x.seed, x.output.long_strehl))
+        .collect()
+}
+
+/// `a − b` over the seeds both have (paired: points of one stream share each seed's draws).
+pub fn paired_difference(a: &BTreeMap<u64, f64>, b: &BTreeMap<u64, f64>) -> Option<Stat> {
+    let v: Vec<f64> = a
+        .iter()
+        .filter_map(|(k, x)| b.get(k).map(|y| x - y))
+        .collect();
+    (!v.is_empty()).then(|| Stat::of(&v))
+}
+
+/// A Strehl difference in signed points with its 95 % CI, `+0.19 ± 0.09`.
+pub fn signed_points(s: &Stat) -> String {
+    format!("{:+.2} ± {:.2}", 100.0 * s.mean, 100.0 * s.ci95)
+}
 
 /// A curve over Gerchberg iterations from summaries and a statistic of each.
 pub fn stat_curve(

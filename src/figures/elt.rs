@@ -3,7 +3,7 @@
 //! (the ELT geometry at 8 m, 40×40) with spiders of 0, 0.1 and 0.2 m and on the 39 m ELT at
 //! 80×80; the residual's petal pistons over the loop, and the shadow-filling maps.
 
-use super::common::{flat_curve, seeds_note, stat_curve};
+use super::common::{flat_curve, paired_difference, seeds_note, stat_curve};
 use super::plot::{Curve, Heat, PALETTE, Panel, heat_figure, line_figure};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment};
 use crate::experiment::build::pupil_and_lenslets;
@@ -270,15 +270,6 @@ fn per_seed(
         .collect()
 }
 
-/// `a − b` per seed over the seeds both have.
-fn paired(a: &BTreeMap<u64, f64>, b: &BTreeMap<u64, f64>) -> Option<Stat> {
-    let v: Vec<f64> = a
-        .iter()
-        .filter_map(|(k, x)| b.get(k).map(|y| x - y))
-        .collect();
-    (!v.is_empty()).then(|| Stat::of(&v))
-}
-
 fn strehl(x: &crate::experiment::JobRecord) -> Option<f64> {
     Some(x.output.long_strehl)
 }
@@ -291,7 +282,7 @@ fn pts(s: &Stat) -> String {
 fn spider_loss(r: &ExperimentResult, pupil: &str, w: &str, mode: &str, its: usize) -> Option<Stat> {
     let a = gerchberg(r, &label(pupil, "0.0", mode, "gerchberg"), its)?;
     let b = gerchberg(r, &label(pupil, w, mode, "gerchberg"), its)?;
-    paired(&per_seed(r, a, strehl), &per_seed(r, b, strehl))
+    paired_difference(&per_seed(r, a, strehl), &per_seed(r, b, strehl))
 }
 
 fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
@@ -334,7 +325,7 @@ fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
             continue;
         };
         let petal = |x: &crate::experiment::JobRecord| crate::results::exposure_petal_rms_nm(x);
-        let Some(d) = paired(&per_seed(r, a, petal), &per_seed(r, b, petal)) else {
+        let Some(d) = paired_difference(&per_seed(r, a, petal), &per_seed(r, b, petal)) else {
             continue;
         };
         drift &= d.lo() > 0.0;

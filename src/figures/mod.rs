@@ -12,6 +12,7 @@ pub mod cl_stability;
 pub mod cl_strehl;
 pub mod common;
 pub mod conventions;
+pub mod dm;
 pub mod elt;
 pub mod extended_slopes;
 pub mod ol_noise;
@@ -44,6 +45,7 @@ pub const REGISTRY: &[&Figure] = &[
     &pupils::FIGURE,
     &elt::FIGURE,
     &petals::FIGURE,
+    &dm::FIGURE,
 ];
 
 /// The figure of an id.

@@ -4,7 +4,7 @@
 //! to obstructions: it fills every cell outside the valid set, interior holes included, while
 //! Hudgin's extension and the edge correction act only at the ends of each row and column.
 
-use super::common::{flat_curve, seeds_note, stat_curve};
+use super::common::{flat_curve, seeds_note, signed_points, stat_curve, strehl_by_seed};
 use super::plot::{PALETTE, Panel, line_figure};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment};
 use crate::experiment::build::pupil_and_lenslets;
@@ -169,14 +169,6 @@ fn draw(r: &ExperimentResult, mode: &str, stem: &Path) -> anyhow::Result<()> {
     line_figure(stem, &title, &panels, (620, 520))
 }
 
-/// Long-exposure Strehl of each seed of a point.
-fn per_seed(r: &ExperimentResult, p: &PointSummary) -> BTreeMap<u64, f64> {
-    r.records_of(p.point)
-        .into_iter()
-        .map(|x| (x.seed, x.output.long_strehl))
-        .collect()
-}
-
 /// The compared point of a method (Gerchberg at [`GERCHBERG_ITERATIONS`]).
 fn method_point<'a>(
     r: &'a ExperimentResult,
@@ -199,8 +191,8 @@ fn loss_per_seed(
     mode: &str,
     method: &str,
 ) -> Option<BTreeMap<u64, f64>> {
-    let c = per_seed(r, method_point(r, "circle", mode, method)?);
-    let p = per_seed(r, method_point(r, pupil, mode, method)?);
+    let c = strehl_by_seed(r, method_point(r, "circle", mode, method)?);
+    let p = strehl_by_seed(r, method_point(r, pupil, mode, method)?);
     Some(
         c.iter()
             .filter_map(|(k, vc)| p.get(k).map(|vp| (*k, vc - vp)))
@@ -226,10 +218,6 @@ fn excess_loss(r: &ExperimentResult, pupil: &str, mode: &str, other: &str) -> Op
             .filter_map(|(k, vo)| g.get(k).map(|vg| (*k, vo - vg)))
             .collect(),
     )
-}
-
-fn pts(s: &Stat) -> String {
-    format!("{:+.2} ± {:.2}", 100.0 * s.mean, 100.0 * s.ci95)
 }
 
 fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
@@ -258,11 +246,11 @@ fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
             ),
             format!(
                 "K Strehl lost, circle → VLT UT3, points (paired by seed): Gerchberg {GERCHBERG_ITERATIONS} it {}, Hudgin {}, edge {}; Hudgin's loss − Gerchberg's {}, edge's − Gerchberg's {}",
-                pts(&g),
-                pts(&h),
-                pts(&e),
-                bh.map_or("—".into(), |s| pts(&s)),
-                be.map_or("—".into(), |s| pts(&s)),
+                signed_points(&g),
+                signed_points(&h),
+                signed_points(&e),
+                bh.map_or("—".into(), |s| signed_points(&s)),
+                be.map_or("—".into(), |s| signed_points(&s)),
             ),
             judge.verdict(holds),
         ));
@@ -328,7 +316,7 @@ fn notes(o: &Outcome) -> String {
                         .then(|| loss(r, pupil, mode, method))
                         .flatten()
                         .map_or(String::new(), |l| {
-                            format!(" ({})", pts(&Stat { mean: -l.mean, ..l }))
+                            format!(" ({})", signed_points(&Stat { mean: -l.mean, ..l }))
                         });
                     format!(
                         "{:.1} ± {:.1}{l}",

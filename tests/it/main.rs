@@ -2,6 +2,7 @@
 
 mod cli;
 mod common;
+mod dm;
 mod fuzz_cases;
 mod harness;
 mod physics;

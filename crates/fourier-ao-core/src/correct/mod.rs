@@ -4,6 +4,8 @@
 //! itself on the pupil grid ([`IdealCorrector`]). A DM is another implementation of
 //! [`Corrector`]; the loop does not change.
 
+pub mod dm;
+
 use crate::reconstruct::Reconstructor;
 use ndarray::Array2;
 use std::f64::consts::PI;
