@@ -129,7 +129,11 @@ pub fn build_corrector(
     Ok(match p.config.corrector {
         CorrectorSpec::Ideal => Box::new(IdealCorrector::new(p.resolved.pupil_px)),
         CorrectorSpec::None => Box::new(NoCorrector),
-        CorrectorSpec::Dm { coupling, valid } => {
+        CorrectorSpec::Dm {
+            coupling,
+            valid,
+            projection,
+        } => {
             let rule = match (valid, &p.config.telescope.pupil) {
                 (DmValidRule::Corners, _) => ValidActuators::Corners,
                 (DmValidRule::Radius, PupilShape::Circle { obstruction }) => {
@@ -148,7 +152,14 @@ pub fn build_corrector(
                 rule,
             )?;
             let pupil = pupil_transmission(&p.config.telescope, p.resolved.pupil_px);
-            Box::new(DmCorrector::new(dm, &pupil)?)
+            let grid = &p.resolved.grid;
+            Box::new(DmCorrector::new(
+                dm,
+                &pupil,
+                projection,
+                grid.n(),
+                grid.window,
+            )?)
         }
     })
 }

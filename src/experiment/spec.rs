@@ -18,6 +18,7 @@
 
 use crate::atmosphere::AtmosphereSpec;
 use crate::control::LoopParams;
+use crate::correct::dm::DmProjection;
 use crate::optics::PupilShape;
 use crate::reconstruct::extension::DEFAULT_GERCHBERG_ITERATIONS;
 use crate::reconstruct::{
@@ -183,7 +184,14 @@ pub enum CorrectorSpec {
         coupling: f64,
         #[serde(default)]
         valid: DmValidRule,
+        /// `"least-squares"` (default), `"deconvolution"` or `"fourier-least-squares"`.
+        #[serde(default, skip_serializing_if = "is_default_projection")]
+        projection: DmProjection,
     },
+}
+
+fn is_default_projection(p: &DmProjection) -> bool {
+    *p == DmProjection::default()
 }
 
 /// Which DM actuators are driven.

@@ -15,17 +15,30 @@ use std::path::Path;
 const FILE: (&str, &str) = experiment_file!("ext-dm");
 
 const RECONSTRUCTORS: [&str; 2] = ["gerchberg 2", "hudgin"];
-const CASES: [&str; 4] = [
+/// The projections (§3.5 of the reference) as the case labels name them, with their legend.
+const PROJECTIONS: [(&str, &str); 3] = [
+    ("DM", "(d) least-squares fit of the pupil estimate"),
+    (
+        "DM fourier-ls",
+        "(c) least-squares fit in the Fourier domain",
+    ),
+    ("DM deconvolution", "(b) deconvolution by Hd(f)"),
+];
+const CASES: [&str; 8] = [
     "gerchberg 2 | no DM",
     "gerchberg 2 | DM",
+    "gerchberg 2 | DM deconvolution",
+    "gerchberg 2 | DM fourier-ls",
     "hudgin | no DM",
     "hudgin | DM",
+    "hudgin | DM deconvolution",
+    "hudgin | DM fourier-ls",
 ];
 
 pub const FIGURE: Figure = Figure {
     id: "ext-dm",
     title: "ext-dm — the closed loop with a deformable mirror, against the paper's ideal corrector",
-    what: "closed-loop K Strehl with a Gaussian-influence DM (least-squares fit) vs coupling, Gerchberg 2 it and Hudgin, against the no-DM loop",
+    what: "closed-loop K Strehl with a Gaussian-influence DM (projections (b), (c), (d)) vs coupling, Gerchberg 2 it and Hudgin, against the no-DM loop",
     file: FILE.0,
     text: FILE.1,
     source: Source::Experiment,
@@ -44,10 +57,14 @@ fn coupling(s: &PointSummary) -> Option<f64> {
     }
 }
 
-/// The DM points of a reconstructor by coupling.
-fn dm_points<'a>(r: &'a ExperimentResult, recon: &str) -> Vec<(f64, &'a PointSummary)> {
+/// The DM points of a reconstructor and projection by coupling.
+fn dm_points<'a>(
+    r: &'a ExperimentResult,
+    recon: &str,
+    projection: &str,
+) -> Vec<(f64, &'a PointSummary)> {
     let mut v: Vec<(f64, &PointSummary)> = r
-        .select(&format!("{recon} | DM"), None, None)
+        .select(&format!("{recon} | {projection}"), None, None)
         .into_iter()
         .filter_map(|s| Some((coupling(s)?, s)))
         .collect();
@@ -67,45 +84,50 @@ fn gain(r: &ExperimentResult, dm: &PointSummary, ideal: &PointSummary) -> Option
 }
 
 fn draw(r: &ExperimentResult, stem: &Path) -> anyhow::Result<()> {
-    let mut p = Panel {
-        title: format!(
-            "Closed loop, window 3 + periodic condition ({})",
-            seeds_note(r)
-        ),
-        x_label: "DM coupling c (influence at one pitch)".into(),
-        y_label: "K-band Strehl (long exposure)".into(),
-        ..Panel::default()
-    };
-    for (k, recon) in RECONSTRUCTORS.iter().enumerate() {
-        let mut c = Curve::new(format!("{recon}, DM (least-squares fit)"), PALETTE[k]);
-        for (x, s) in dm_points(r, recon) {
-            c.points.push((x, s.long_strehl.mean));
-            c.band.push((x, s.long_strehl.lo(), s.long_strehl.hi()));
+    let mut panels = Vec::new();
+    for recon in RECONSTRUCTORS {
+        let mut p = Panel {
+            title: format!("{recon}, window 3 + periodic condition ({})", seeds_note(r)),
+            x_label: "DM coupling c (influence at one pitch)".into(),
+            y_label: "K-band Strehl (long exposure)".into(),
+            ..Panel::default()
+        };
+        for (k, (projection, legend)) in PROJECTIONS.iter().enumerate() {
+            let mut c = Curve::new(*legend, PALETTE[k]);
+            for (x, s) in dm_points(r, recon, projection) {
+                c.points.push((x, s.long_strehl.mean));
+                c.band.push((x, s.long_strehl.lo(), s.long_strehl.hi()));
+            }
+            p.curves.push(c);
         }
-        let x_max = c.points.last().map_or(0.5, |q| q.0);
-        p.curves.push(c);
         if let Some(s) = no_dm(r, recon) {
             let st = s.long_strehl;
             let mut flat = Curve::new(
-                format!(
-                    "{recon}, no DM — the paper's loop ({:.3} ± {:.3})",
-                    st.mean, st.ci95
-                ),
-                PALETTE[k],
+                format!("no DM — the paper's loop ({:.3} ± {:.3})", st.mean, st.ci95),
+                PALETTE[6],
             );
-            flat.points = vec![(0.1, st.mean), (x_max + 0.05, st.mean)];
-            flat.band = vec![(0.1, st.lo(), st.hi()), (x_max + 0.05, st.lo(), st.hi())];
+            flat.points = vec![(0.1, st.mean), (0.55, st.mean)];
+            flat.band = vec![(0.1, st.lo(), st.hi()), (0.55, st.lo(), st.hi())];
             flat.dashed = true;
             flat.markers = false;
             p.curves.push(flat);
         }
+        // Zoom on the converged loops; a diverging one leaves the axis.
+        let lo = p
+            .curves
+            .iter()
+            .flat_map(|c| c.points.iter().map(|q| q.1))
+            .filter(|v| *v > 0.85)
+            .fold(1.0f64, f64::min);
+        p.y_range = Some(((lo - 0.01).max(0.0), 0.965));
+        p.x_range = Some((0.1, 0.55));
+        panels.push(p);
     }
-    p.x_range = Some((0.1, 0.55));
     line_figure(
         stem,
-        "A Gaussian-influence DM in the paper's closed loop (1345 actuators)",
-        &[p],
-        (900, 560),
+        "A Gaussian-influence DM in the paper's closed loop (1345 actuators), three projections",
+        &panels,
+        (760, 560),
     )
 }
 
@@ -120,15 +142,17 @@ fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
         let Some(ideal) = no_dm(r, recon) else {
             continue;
         };
-        let gains: Vec<String> = dm_points(r, recon)
-            .iter()
-            .filter_map(|(c, s)| {
-                let g = gain(r, s, ideal)?;
-                any_better |= g.lo() > 0.0;
-                Some(format!("c = {c}: {}", signed_points(&g)))
-            })
-            .collect();
-        text.push(format!("{recon}: {}", gains.join(", ")));
+        for (projection, _) in PROJECTIONS {
+            let gains: Vec<String> = dm_points(r, recon, projection)
+                .iter()
+                .filter_map(|(c, s)| {
+                    let g = gain(r, s, ideal)?;
+                    any_better |= g.lo() > 0.0;
+                    Some(format!("c = {c}: {}", signed_points(&g)))
+                })
+                .collect();
+            text.push(format!("{recon}, {projection}: {}", gains.join(", ")));
+        }
     }
     out.push((
         "Paper §4.1 (open loop): \"the DM will provide some additional correction at these high frequencies\" — a smooth DM filters the reconstruction's errors near the band edge, so a DM loop may beat the ideal no-DM corrector despite its fitting error (reference §3.5 expects about −0.2 K-Strehl point from the least-squares DM's own fitting at c = 0.35).".into(),
@@ -164,13 +188,17 @@ fn notes(o: &Outcome) -> String {
                 i.residual_rms_nm.ci95
             );
         }
-        for (c, p) in dm_points(r, recon) {
+        for (projection, (c, p)) in PROJECTIONS.iter().flat_map(|(proj, _)| {
+            dm_points(r, recon, proj)
+                .into_iter()
+                .map(move |x| (*proj, x))
+        }) {
             let g = ideal
                 .and_then(|i| gain(r, p, i))
                 .map_or("—".into(), |g| signed_points(&g));
             let _ = writeln!(
                 s,
-                "| {recon} | DM c = {c} | {:.3} | {:.4} | {:.2} ± {:.2} | {:.1} ± {:.1} | {g} |",
+                "| {recon} | {projection}, c = {c} | {:.3} | {:.4} | {:.2} ± {:.2} | {:.1} ± {:.1} | {g} |",
                 transfer(0.0, 0.0, c),
                 transfer(0.5, 0.5, c),
                 100.0 * p.long_strehl.mean,

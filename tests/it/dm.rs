@@ -147,7 +147,7 @@ fn the_least_squares_fitting_error_is_the_reference_a_f() {
 }
 
 #[test]
-fn a_closed_loop_on_the_dm_converges_near_the_ideal_corrector() {
+fn a_closed_loop_on_the_dm_converges_near_the_ideal_corrector_with_each_projection() {
     // 20 × 20 lenslets of 0.4 m, Gerchberg 2 it, diffractive SH with noise, 2 seeds: the ideal
     // (no-DM) corrector against the DM (c = 0.35, corner rule) on the same draws. The DM adds its
     // fitting error over the band-limited correction (reference §3.5: 0.249 − 0.227 of
@@ -175,6 +175,12 @@ label = "ideal"
 [[case]]
 label = "dm"
 set = { "corrector" = { kind = "dm", coupling = 0.35 } }
+[[case]]
+label = "dm deconvolution"
+set = { "corrector" = { kind = "dm", coupling = 0.35, projection = "deconvolution" } }
+[[case]]
+label = "dm fourier least squares"
+set = { "corrector" = { kind = "dm", coupling = 0.35, projection = "fourier-least-squares" } }
 "#;
     let plan = fourier_ao::experiment::Plan::from_toml(TOML, "dm-loop.toml", false, None).unwrap();
     let out = std::env::temp_dir().join(format!("fourier-ao-dm-{}", std::process::id()));
@@ -191,9 +197,16 @@ set = { "corrector" = { kind = "dm", coupling = 0.35 } }
             .collect();
         v.iter().sum::<f64>() / v.len() as f64
     };
-    let (ideal, dm) = (mean("ideal"), mean("dm"));
+    let ideal = mean("ideal");
     assert!(ideal > 0.8, "ideal {ideal}");
-    assert!((dm - ideal).abs() < 0.03, "DM {dm} against ideal {ideal}");
+    // The three projections of the reference's §3.5: (d), (b), (c).
+    for case in ["dm", "dm deconvolution", "dm fourier least squares"] {
+        let dm = mean(case);
+        assert!(
+            (dm - ideal).abs() < 0.03,
+            "{case}: {dm} against ideal {ideal}"
+        );
+    }
     // A coupling outside (0, 1) is a configuration error naming the field.
     let bad = TOML.replace("coupling = 0.35", "coupling = 1.5");
     let e = fourier_ao::experiment::Plan::from_toml(&bad, "dm-loop.toml", false, None).unwrap_err();

@@ -6,8 +6,11 @@
 //! Sign convention, stated once: transmissive, `OPD_dm = Σ aᵢ IFᵢ` in metres (OOPAO's).
 
 use super::{Corrector, Estimate};
+use crate::fft::{Fft2, Fft2Scratch, signed_index};
 use crate::param::{ParamError, require};
 use ndarray::{Array2, ArrayView2};
+use num_complex::Complex64;
+use rustfft::FftPlanner;
 
 /// Which actuators are driven.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -297,21 +300,143 @@ fn cholesky_solve(l: &[f64], n: usize, v: &mut [f64]) {
     }
 }
 
+/// How a phase estimate becomes DM commands (reference §3.5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum DmProjection {
+    /// (d) Least-squares fit of the pupil estimate by the influence functions, weighted by the
+    /// pupil transmission.
+    #[default]
+    LeastSquares,
+    /// (b) Fourier deconvolution of the grid phase by the DM transfer, `â = Φ̂/Hd` (OOMAO's
+    /// `dmFilter`): the mirror then passes through the estimate at the actuators; waffle gains
+    /// `Hd(0)/Hd(waffle)` (27.5 at c = 0.35).
+    Deconvolution,
+    /// (c) The least-squares fit in the Fourier domain of the band-limited grid phase,
+    /// `â = Φ̂ ĥ(u)/Σ_m |ĥ(u + m)|²` (`ĥ` the continuous influence spectrum, `u` in cycles per
+    /// pitch).
+    FourierLeastSquares,
+}
+
+/// Continuous spectrum of one axis of the influence function in pitch units,
+/// `ĥ(u) = √(2π) s e^{−2π² s² u²}`, `s = σ/d`.
+fn influence_spectrum_1d(u: f64, coupling: f64) -> f64 {
+    let s = sigma_over_pitch(coupling);
+    (2.0 * std::f64::consts::PI).sqrt()
+        * s
+        * (-2.0 * std::f64::consts::PI.powi(2) * s * s * u * u).exp()
+}
+
+/// One axis of the Fourier least-squares gain, `ĥ(u)/Σ_m ĥ(u + m)²`.
+fn fourier_ls_gain_1d(u: f64, coupling: f64) -> f64 {
+    let den: f64 = (-6..=6)
+        .map(|m| influence_spectrum_1d(u + m as f64, coupling).powi(2))
+        .sum();
+    influence_spectrum_1d(u, coupling) / den
+}
+
+/// The Fourier-domain projection on the reconstructor's `N × N` grid (window `w`: actuator
+/// `(k, l)` is grid point `(k + w, l + w)`).
+struct FourierProjector {
+    fft: Fft2<f64>,
+    scratch: Fft2Scratch<f64>,
+    /// Real gain per frequency in the spectrum's transposed layout.
+    gain_t: Vec<f64>,
+    buf: Vec<Complex64>,
+    out: Vec<Complex64>,
+    n: usize,
+    window: usize,
+}
+
+impl FourierProjector {
+    fn new(n: usize, window: usize, coupling: f64, projection: DmProjection) -> Self {
+        let fft = Fft2::new(n, &mut FftPlanner::new());
+        let gain_1d = |k: usize| {
+            let u = signed_index(k, n) as f64 / n as f64;
+            match projection {
+                DmProjection::Deconvolution => 1.0 / transfer_1d(u, coupling),
+                _ => fourier_ls_gain_1d(u, coupling),
+            }
+        };
+        // Transposed layout: position `q·n + p` holds frequency row `p`, column `q`.
+        let gain_t = (0..n * n)
+            .map(|kt| gain_1d(kt % n) * gain_1d(kt / n))
+            .collect();
+        Self {
+            scratch: fft.make_scratch(),
+            fft,
+            gain_t,
+            buf: vec![Complex64::new(0.0, 0.0); n * n],
+            out: vec![Complex64::new(0.0, 0.0); n * n],
+            n,
+            window,
+        }
+    }
+
+    /// Commands (radians of the estimate's phase) at the DM's valid actuators into `a`.
+    fn commands(
+        &mut self,
+        spectrum_t: &[Complex64],
+        valid: &Array2<bool>,
+        scale: f64,
+        a: &mut [f64],
+    ) {
+        for ((b, s), g) in self.buf.iter_mut().zip(spectrum_t).zip(&self.gain_t) {
+            *b = s * g;
+        }
+        self.fft
+            .inverse_transposed(&mut self.buf, &mut self.out, &mut self.scratch);
+        let side = valid.nrows();
+        for ((k, l), &v) in valid.indexed_iter() {
+            a[k * side + l] = if v {
+                self.out[(k + self.window) * self.n + l + self.window].re * scale
+            } else {
+                0.0
+            };
+        }
+    }
+}
+
 /// The DM as the loop's corrector: the commands are the `n_side²` actuator strokes (metres of
-/// OPD, row-major, zero at invalid actuators); an increment is the least-squares fit of the
-/// frame's pupil estimate; the residual is `turbulence − Σ aᵢ IFᵢ`.
+/// OPD, row-major, zero at invalid actuators); an increment is the frame's estimate projected on
+/// the actuators ([`DmProjection`]); the residual is `turbulence − Σ aᵢ IFᵢ`.
 pub struct DmCorrector {
     dm: Dm,
-    fit: DmFit,
+    fit: Option<DmFit>,
+    fourier: Option<FourierProjector>,
     scratch: Array2<f64>,
     surface_m: Array2<f64>,
     increment: Vec<f64>,
 }
 
 impl DmCorrector {
-    /// The corrector of `dm` fitting over the pupil transmission `pupil`.
-    pub fn new(dm: Dm, pupil: &Array2<f64>) -> Result<Self, ParamError> {
-        let fit = DmFit::new(&dm, pupil, 1e-6)?;
+    /// The corrector of `dm` fitting over the pupil transmission `pupil` (least squares), or
+    /// projecting on the reconstructor's grid of `grid_n` points and window `window` (Fourier).
+    pub fn new(
+        dm: Dm,
+        pupil: &Array2<f64>,
+        projection: DmProjection,
+        grid_n: usize,
+        window: usize,
+    ) -> Result<Self, ParamError> {
+        let (fit, fourier) = match projection {
+            DmProjection::LeastSquares => (Some(DmFit::new(&dm, pupil, 1e-6)?), None),
+            _ => {
+                require(grid_n >= dm.n_side + window, "projection", || {
+                    format!("the reconstruction grid ({grid_n}) does not hold the actuators")
+                })?;
+                (
+                    None,
+                    Some(FourierProjector::new(
+                        grid_n,
+                        window,
+                        dm.coupling,
+                        projection,
+                    )),
+                )
+            }
+        };
         let n = dm.pupil_px();
         Ok(Self {
             scratch: dm.make_scratch(),
@@ -319,6 +444,7 @@ impl DmCorrector {
             increment: vec![0.0; dm.n_side * dm.n_side],
             dm,
             fit,
+            fourier,
         })
     }
 
@@ -333,13 +459,21 @@ impl Corrector for DmCorrector {
     }
 
     fn increment<'e>(&'e mut self, estimate: &'e mut Estimate<'_>) -> &'e [f64] {
-        let a = self
-            .fit
-            .fit(&self.dm, estimate.pupil_opd_m(), &mut self.scratch);
-        self.increment
-            .iter_mut()
-            .zip(a.iter())
-            .for_each(|(d, s)| *d = *s);
+        if let Some(f) = &mut self.fourier {
+            let scale = estimate.opd_per_rad_m();
+            f.commands(
+                estimate.reconstructor().spectrum(),
+                &self.dm.valid,
+                scale,
+                &mut self.increment,
+            );
+        } else if let Some(fit) = &self.fit {
+            let a = fit.fit(&self.dm, estimate.pupil_opd_m(), &mut self.scratch);
+            self.increment
+                .iter_mut()
+                .zip(a.iter())
+                .for_each(|(d, s)| *d = *s);
+        }
         &self.increment
     }
 

@@ -51,6 +51,11 @@ impl<'a> Estimate<'a> {
         self.ready
     }
 
+    /// Metres of OPD per radian of the reconstructor's phase (`λ_WFS/2π`).
+    pub fn opd_per_rad_m(&self) -> f64 {
+        self.opd_per_rad_m
+    }
+
     /// The reconstructor (for correctors that work on its spectrum).
     pub fn reconstructor(&self) -> &dyn Reconstructor {
         &*self.recon
