@@ -4,7 +4,7 @@
 
 use super::common::seeds_note;
 use super::plot::{Curve, PALETTE, Panel, line_figure};
-use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment, no_notes};
+use super::{Claim, Figure, Judge, Source, expect_experiment, no_notes};
 use crate::experiment::JobRecord;
 use crate::experiment_file;
 use crate::results::{ExperimentResult, Stat};
@@ -31,8 +31,24 @@ pub const FIGURE: Figure = Figure {
     ],
     images: &["fig-cl-stability.png"],
     numbers: &[],
-    draw: |o, dir| draw(expect_experiment(o, "fig-cl-stability")?, dir),
-    claims,
+    draw: |o, dir| {
+        draw_stability(
+            expect_experiment(o, "fig-cl-stability")?,
+            &dir.join("fig-cl-stability"),
+            "Closed loop: stability over time (global and local waffle filtered)",
+        )
+    },
+    claims: |o, judge| {
+        o.experiment()
+            .map(|r| {
+                vec![stability_claim(
+                    r,
+                    judge,
+                    "Hudgin and edge correction drift towards instability over long runs; Gerchberg stays stable.",
+                )]
+            })
+            .unwrap_or_default()
+    },
     notes: no_notes,
 };
 
@@ -48,7 +64,9 @@ fn tail_mean(recs: &[&JobRecord], tail: usize) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
 
-fn draw(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
+/// Short-exposure Strehl against the loop step, one curve per point (20-step bins, 95 % CI over
+/// seeds), into `stem`.
+pub fn draw_stability(r: &ExperimentResult, stem: &Path, title: &str) -> anyhow::Result<()> {
     let mut p = Panel {
         title: seeds_note(r),
         x_label: "closed-loop step".into(),
@@ -77,18 +95,13 @@ fn draw(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
         c.markers = false;
         p.curves.push(c);
     }
-    line_figure(
-        &dir.join("fig-cl-stability"),
-        "Closed loop: stability over time (global and local waffle filtered)",
-        &[p],
-        (1200, 650),
-    )
+    line_figure(stem, title, &[p], (1200, 650))
 }
 
-fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
-    let Some(r) = o.experiment() else {
-        return Vec::new();
-    };
+/// The claim `text` that the Gerchberg points stay stable and the others drift: mean Strehl over
+/// the first and the last quarter of the run (after [`SETTLE_STEPS`]), a drift being a fall
+/// beyond the two CIs.
+pub fn stability_claim(r: &ExperimentResult, judge: &Judge, text: &str) -> Claim {
     let mut txt = Vec::new();
     let mut drift = BTreeMap::new();
     for s in &r.summary {
@@ -123,8 +136,8 @@ fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
         .iter()
         .filter(|(k, _)| !k.starts_with("gerchberg"))
         .all(|(_, d)| *d);
-    vec![(
-        "Hudgin and edge correction drift towards instability over long runs; Gerchberg stays stable.".into(),
+    (
+        text.into(),
         format!(
             "mean Strehl, first vs last quarter (after {SETTLE_STEPS} steps): {}",
             txt.join("; ")
@@ -135,5 +148,5 @@ fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
             others_drift,
             judge.verdict(g_stable && others_drift)
         ),
-    )]
+    )
 }

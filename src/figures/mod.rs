@@ -13,6 +13,7 @@ pub mod cl_strehl;
 pub mod common;
 pub mod conventions;
 pub mod dm;
+pub mod dm_stability;
 pub mod elt;
 pub mod extended_slopes;
 pub mod ol_noise;
@@ -46,6 +47,7 @@ pub const REGISTRY: &[&Figure] = &[
     &elt::FIGURE,
     &petals::FIGURE,
     &dm::FIGURE,
+    &dm_stability::FIGURE,
 ];
 
 /// The figure of an id.
