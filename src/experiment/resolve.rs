@@ -182,7 +182,7 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
     }
     let pupil = super::build::pupil_transmission(t, pupil_px);
     if let Some(pp) = t.petal_piston {
-        let n = t.pupil.aperture().map_or(0, |a| a.n_sectors());
+        let n = t.pupil.n_petals();
         if pp.sector >= n {
             return Err(FieldError::new(
                 "telescope.petal_piston.sector",

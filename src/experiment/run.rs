@@ -565,7 +565,7 @@ mod rec {
             contents: crate::record::JobContents {
                 psf: c.outputs.psf,
                 psd: c.outputs.psd,
-                petals: c.telescope.pupil.aperture().is_some(),
+                petals: c.telescope.pupil.n_petals() > 0,
             },
         };
         Ok(Some(Recorder(JobRecorder::create(&path, &meta)?)))

@@ -5,8 +5,7 @@
 //! 0.99·39.14634 m, and six spiders from the centre at 30° + 60°·i. Every length scales with
 //! `scale` ("ELT-mini": the same pupil at 8 m, `scale = 8 / 39.14634`).
 
-use super::pupil::Aperture;
-use std::ops::Not;
+use super::pupil::{Aperture, Rotation, Spider};
 
 /// Segment size, corner to corner, m.
 pub const ELT_SEGMENT_M: f64 = 1.45;
@@ -33,6 +32,12 @@ fn site_index(q: i32, r: i32) -> Option<usize> {
         .then(|| ((q + ELT_RINGS) * side + r + ELT_RINGS) as usize)
 }
 
+/// Centre of lattice site `(q, r)` for the lattice pitch `c`, m.
+fn site_centre(q: i32, r: i32, c: f64) -> (f64, f64) {
+    let (q, r) = (q as f64, r as f64);
+    ((q + r) * c * 3f64.sqrt() / 2.0, (r - q) * c / 2.0)
+}
+
 /// A segmented ELT-like pupil.
 #[derive(Debug, Clone)]
 pub struct EltPupil {
@@ -40,8 +45,9 @@ pub struct EltPupil {
     pitch_m: f64,
     /// Segment flat-to-flat width `c − gap`, m.
     flat_m: f64,
-    spider_half_width_m: f64,
-    rotation: (f64, f64),
+    /// Six semi-infinite spiders from the centre at 30° + 60°·i.
+    spiders: [Spider; 6],
+    rotation: Rotation,
     /// Whether lattice site `(q, r)` (axial coordinates, centre `((q+r)·c·√3/2, (r−q)·c/2)`)
     /// holds a segment, at `[(q + R)·(2R + 1) + r + R]` for `|q|, |r| ≤ R` rings.
     segments: Vec<bool>,
@@ -53,10 +59,6 @@ pub struct EltPupil {
 impl EltPupil {
     pub fn new(scale: f64, spider_width_m: f64, rotation_deg: f64, gap_as_fill: bool) -> Self {
         let c = elt_lattice_pitch_m() * scale;
-        let centre = |q: i32, r: i32| {
-            let (q, r) = (q as f64, r as f64);
-            ((q + r) * c * 3f64.sqrt() / 2.0, (r - q) * c / 2.0)
-        };
         let hole_half = ELT_HOLE_M * scale / 2.0;
         let outer_half = 0.99 * ELT_DIAMETER_M * scale / 2.0;
         let (c30, s30) = (30f64.to_radians().cos(), 0.5);
@@ -67,7 +69,7 @@ impl EltPupil {
                 if q.abs().max(r.abs()).max((q + r).abs()) > ELT_RINGS {
                     continue;
                 }
-                let (x, y) = centre(q, r);
+                let (x, y) = site_centre(q, r, c);
                 let in_hole = [0f64, 60.0, 120.0].iter().all(|t| {
                     let t = t.to_radians();
                     (x * t.cos() + y * t.sin()).abs() <= hole_half
@@ -80,12 +82,18 @@ impl EltPupil {
                 }
             }
         }
-        let t = rotation_deg.to_radians();
+        let spider = |i: usize| {
+            Spider::ray(
+                (0.0, 0.0),
+                (30.0 + 60.0 * i as f64).to_radians(),
+                spider_width_m,
+            )
+        };
         Self {
             pitch_m: c,
             flat_m: c - ELT_GAP_M * scale,
-            spider_half_width_m: spider_width_m / 2.0,
-            rotation: (t.cos(), t.sin()),
+            spiders: std::array::from_fn(spider),
+            rotation: Rotation::degrees(rotation_deg),
             segments,
             gap_as_fill,
         }
@@ -108,13 +116,7 @@ impl EltPupil {
 
     /// Centre of lattice site `(q, r)`, m.
     fn centre(&self, q: i32, r: i32) -> (f64, f64) {
-        let (q, r, c) = (q as f64, r as f64, self.pitch_m);
-        ((q + r) * c * 3f64.sqrt() / 2.0, (r - q) * c / 2.0)
-    }
-
-    fn unrotate(&self, x: f64, y: f64) -> (f64, f64) {
-        let (c, s) = self.rotation;
-        (c * x + s * y, -s * x + c * y)
+        site_centre(q, r, self.pitch_m)
     }
 
     /// The lattice site nearest to a point (cube rounding of the axial coordinates: the Voronoi
@@ -136,32 +138,13 @@ impl EltPupil {
         let (cx, cy) = self.centre(site.0, site.1);
         (site, (x - cx, y - cy))
     }
-
-    /// No point within `radius_m` is on a spider.
-    fn clear_of_spiders(&self, x: f64, y: f64, radius_m: f64) -> bool {
-        (0..6).all(|i| {
-            let t = (30.0 + 60.0 * i as f64).to_radians();
-            let (ux, uy) = (t.cos(), t.sin());
-            x * ux + y * uy < -radius_m
-                || (x * uy - y * ux).abs() > self.spider_half_width_m + radius_m
-        })
-    }
-
-    /// On one of the six spiders (semi-infinite strips from the centre at 30° + 60°·i).
-    fn on_spider(&self, x: f64, y: f64) -> bool {
-        (0..6).any(|i| {
-            let t = (30.0 + 60.0 * i as f64).to_radians();
-            let (ux, uy) = (t.cos(), t.sin());
-            x * ux + y * uy >= 0.0 && (x * uy - y * ux).abs() <= self.spider_half_width_m
-        })
-    }
 }
 
 impl Aperture for EltPupil {
     fn transmission_at(&self, x: f64, y: f64) -> f64 {
-        let (x, y) = self.unrotate(x, y);
+        let (x, y) = self.rotation.unrotate(x, y);
         let (site, (dx, dy)) = self.nearest_site(x, y);
-        if !self.has(site.0, site.1) || self.on_spider(x, y) {
+        if !self.has(site.0, site.1) || self.spiders.iter().any(|s| s.covers(x, y)) {
             return 0.0;
         }
         if self.gap_as_fill {
@@ -178,7 +161,7 @@ impl Aperture for EltPupil {
     }
 
     fn sector_at(&self, x: f64, y: f64) -> usize {
-        let (x, y) = self.unrotate(x, y);
+        let (x, y) = self.rotation.unrotate(x, y);
         let a = y.atan2(x).to_degrees() - 30.0;
         (a.rem_euclid(360.0) / 60.0).floor() as usize % 6
     }
@@ -191,20 +174,19 @@ impl Aperture for EltPupil {
         // Within the inradius of a cell, every point lies in the cell of the nearest site or of
         // one of its six neighbours: uniform when these are all segments or all empty (the gaps
         // are spread over the cells), and no spider is near.
-        if self.gap_as_fill.not() || radius_m >= self.pitch_m / 2.0 {
+        if !self.gap_as_fill || radius_m >= self.pitch_m / 2.0 {
             return false;
         }
-        let (x, y) = self.unrotate(x, y);
+        let (x, y) = self.rotation.unrotate(x, y);
         let ((q, r), _) = self.nearest_site(x, y);
         let here = self.has(q, r);
         let same = [(1, 0), (-1, 0), (0, 1), (0, -1), (1, -1), (-1, 1)]
             .iter()
             .all(|(dq, dr)| self.has(q + dq, r + dr) == here);
-        same && (!here || self.clear_of_spiders(x, y, radius_m))
+        same && (!here || self.spiders.iter().all(|s| s.clear_of(x, y, radius_m)))
     }
 
     fn extent_m(&self) -> f64 {
-        let (c, s) = self.rotation;
         let r = self.flat_m / 3f64.sqrt(); // vertex radius of a segment
         let mut half: f64 = 0.0;
         let sites =
@@ -213,8 +195,8 @@ impl Aperture for EltPupil {
             let (x0, y0) = self.centre(q, rr);
             for k in 0..6 {
                 let t = (60.0 * k as f64).to_radians();
-                let (x, y) = (x0 + r * t.cos(), y0 + r * t.sin());
-                half = half.max((c * x - s * y).abs()).max((s * x + c * y).abs());
+                let (x, y) = self.rotation.rotate(x0 + r * t.cos(), y0 + r * t.sin());
+                half = half.max(x.abs()).max(y.abs());
             }
         }
         2.0 * half

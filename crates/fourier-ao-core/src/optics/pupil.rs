@@ -169,7 +169,44 @@ pub struct Spider {
     pub half_width_m: f64,
 }
 
+/// A rotation of the pupil by an angle: points are taken back to the shape's own frame.
+#[derive(Debug, Clone, Copy)]
+pub struct Rotation {
+    cos: f64,
+    sin: f64,
+}
+
+impl Rotation {
+    pub fn degrees(angle_deg: f64) -> Self {
+        let t = angle_deg.to_radians();
+        Self {
+            cos: t.cos(),
+            sin: t.sin(),
+        }
+    }
+
+    /// A point of the rotated pupil in the shape's unrotated frame.
+    pub fn unrotate(&self, x: f64, y: f64) -> (f64, f64) {
+        (self.cos * x + self.sin * y, -self.sin * x + self.cos * y)
+    }
+
+    /// A point of the unrotated shape where the rotated pupil has it.
+    pub fn rotate(&self, x: f64, y: f64) -> (f64, f64) {
+        (self.cos * x - self.sin * y, self.sin * x + self.cos * y)
+    }
+}
+
 impl Spider {
+    /// A semi-infinite spider from `start` at `angle_rad` (HCIPy `make_spider_infinite`).
+    pub fn ray(start: (f64, f64), angle_rad: f64, width_m: f64) -> Self {
+        Self {
+            start,
+            direction: (angle_rad.cos(), angle_rad.sin()),
+            length_m: f64::INFINITY,
+            half_width_m: width_m / 2.0,
+        }
+    }
+
     pub fn new(start: (f64, f64), end: (f64, f64), width_m: f64) -> Self {
         let (dx, dy) = (end.0 - start.0, end.1 - start.1);
         let length_m = dx.hypot(dy);
@@ -355,6 +392,11 @@ impl PupilShape {
             (_, Some(a)) => rasterise(&*a, n_px, extent_m, self.supersample()),
             (_, None) => unreachable!("every shape but the circle has an aperture"),
         }
+    }
+
+    /// Number of petals (pupil fragments between spiders); 0 for pupils without spiders.
+    pub fn n_petals(&self) -> usize {
+        self.aperture().map_or(0, |a| a.n_sectors())
     }
 
     /// The petal (sector between spiders) of every pixel centre, when the pupil has more than

@@ -4,7 +4,7 @@
 //! centre line passes 0.4045 m from the centre; the two arms leaving one start point are 101°
 //! apart. Lengths in metres about the pupil centre, angles counter-clockwise from +x.
 
-use super::pupil::{Aperture, Spider};
+use super::pupil::{Aperture, Rotation, Spider};
 
 /// Pupil diameter (set by M2), m.
 pub const VLT_DIAMETER_M: f64 = 8.0;
@@ -23,7 +23,7 @@ const VLT_ARM_PAIR_DEG: f64 = 101.0;
 #[derive(Debug, Clone)]
 pub struct VltPupil {
     spiders: [Spider; 4],
-    rotation: (f64, f64),
+    rotation: Rotation,
 }
 
 /// Radius of the spiders' start points: `0.4045 / cos(45° − (101° − 90°)/2)` = 0.52424 m.
@@ -45,10 +45,9 @@ impl VltPupil {
             Spider::new(a, (-e, 0.0), spider_width_m),
             Spider::new(a, (0.0, -e), spider_width_m),
         ];
-        let t = rotation_deg.to_radians();
         Self {
             spiders,
-            rotation: (t.cos(), t.sin()),
+            rotation: Rotation::degrees(rotation_deg),
         }
     }
 
@@ -62,17 +61,11 @@ impl VltPupil {
                 .rem_euclid(360.0)
         })
     }
-
-    /// A point in the unrotated frame.
-    fn unrotate(&self, x: f64, y: f64) -> (f64, f64) {
-        let (c, s) = self.rotation;
-        (c * x + s * y, -s * x + c * y)
-    }
 }
 
 impl Aperture for VltPupil {
     fn transmission_at(&self, x: f64, y: f64) -> f64 {
-        let (x, y) = self.unrotate(x, y);
+        let (x, y) = self.rotation.unrotate(x, y);
         let r2 = x * x + y * y;
         let lit = r2 <= (VLT_DIAMETER_M / 2.0).powi(2)
             && r2 >= (VLT_OBSTRUCTION_M / 2.0).powi(2)
@@ -81,7 +74,7 @@ impl Aperture for VltPupil {
     }
 
     fn sector_at(&self, x: f64, y: f64) -> usize {
-        let (x, y) = self.unrotate(x, y);
+        let (x, y) = self.rotation.unrotate(x, y);
         // Sector k lies left of arm k and right of arm k + 1 (the arms do not meet at the centre).
         (0..4)
             .find(|&k| {
@@ -113,7 +106,7 @@ impl Aperture for VltPupil {
     }
 
     fn uniform_near(&self, x: f64, y: f64, radius_m: f64) -> bool {
-        let (x, y) = self.unrotate(x, y);
+        let (x, y) = self.rotation.unrotate(x, y);
         let r = x.hypot(y);
         (r - VLT_DIAMETER_M / 2.0).abs() > radius_m
             && (r - VLT_OBSTRUCTION_M / 2.0).abs() > radius_m

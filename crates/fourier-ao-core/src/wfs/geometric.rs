@@ -1,6 +1,6 @@
 //! Geometric Shack–Hartmann (OOMAO `geomGrad`): per lenslet, the mean over its pixel rows of the
-//! phase difference between the last and first illuminated pixel of each lit run, rescaled from the
-//! `(j_r − j_l)·d/P` span to one pitch `d`. For a fully illuminated lenslet this is the difference
+//! phase difference between the last and first illuminated pixel of each lit run, rescaled from
+//! the `(j_r − j_l)·d/P` span to one pitch `d`. For a fully illuminated lenslet this is the difference
 //! over `d − d/P` that the Rigaut filter models (paper §2).
 
 use super::lenslets::LensletGeometry;
@@ -14,8 +14,8 @@ use std::f64::consts::PI;
 use std::sync::Arc;
 
 /// Slopes (radians of phase difference across `d`) of `phase_rad` sampled `p` pixels per lenslet on
-/// an `nL·p` square grid, with pupil transmission `pupil` (≥ [`LIT_TRANSMISSION`] = illuminated). Lenslets with no row
-/// of two illuminated pixels get 0; the caller masks invalid lenslets.
+/// an `nL·p` square grid, with pupil transmission `pupil` (≥ [`LIT_TRANSMISSION`] = illuminated).
+/// Lenslets with no row of two illuminated pixels get 0; the caller masks invalid lenslets.
 pub fn geometric_slopes(
     phase_rad: &Array2<f64>,
     pupil: &Array2<f64>,
