@@ -111,18 +111,20 @@ impl PointSummary {
     }
 }
 
+/// Rms over the exposure frames (after `warmup`) of a per-frame series; `None` when it has none.
+fn exposure_rms(series: &[f64], warmup: usize) -> Option<f64> {
+    let v = series.get(warmup..).filter(|v| !v.is_empty())?;
+    Some((v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt())
+}
+
 /// Mean residual rms (nm) over a job's exposure frames.
 pub fn exposure_rms_nm(r: &JobRecord) -> f64 {
-    let w = r.config.loop_.warmup_frames;
-    let v = &r.output.residual_rms_nm[w.min(r.output.residual_rms_nm.len())..];
-    (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
+    exposure_rms(&r.output.residual_rms_nm, r.config.loop_.warmup_frames).unwrap_or(0.0)
 }
 
 /// Rms over a job's exposure frames of the residual's petal-piston rms, nm (pupils with spiders).
 pub fn exposure_petal_rms_nm(r: &JobRecord) -> Option<f64> {
-    let w = r.config.loop_.warmup_frames;
-    let v = r.output.petal_rms_nm.get(w..).filter(|v| !v.is_empty())?;
-    Some((v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt())
+    exposure_rms(&r.output.petal_rms_nm, r.config.loop_.warmup_frames)
 }
 
 /// Aggregates records (already in (point, seed) order) per point.

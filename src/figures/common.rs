@@ -3,17 +3,27 @@
 //! Figs. 4, 6, 7 and 8.
 
 use super::plot::{Curve, PALETTE, Panel, line_figure};
+use crate::experiment::JobRecord;
 use crate::metrics::budget::{Budget, ls_aliasing_variance};
 use crate::results::{ExperimentResult, PointSummary, Stat};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Long-exposure K Strehl of each seed of a point.
-pub fn strehl_by_seed(r: &ExperimentResult, p: &PointSummary) -> BTreeMap<u64, f64> {
+/// A quantity of each seed of a point (seeds where `f` gives none are left out).
+pub fn by_seed(
+    r: &ExperimentResult,
+    p: &PointSummary,
+    f: impl Fn(&JobRecord) -> Option<f64>,
+) -> BTreeMap<u64, f64> {
     r.records_of(p.point)
         .into_iter()
-        .map(|x| (x.seed, x.output.long_strehl))
+        .filter_map(|x| f(x).map(|v| (x.seed, v)))
         .collect()
+}
+
+/// Long-exposure K Strehl of each seed of a point.
+pub fn strehl_by_seed(r: &ExperimentResult, p: &PointSummary) -> BTreeMap<u64, f64> {
+    by_seed(r, p, |x| Some(x.output.long_strehl))
 }
 
 /// `a − b` over the seeds both have (paired: points of one stream share each seed's draws).

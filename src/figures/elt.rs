@@ -3,14 +3,15 @@
 //! (the ELT geometry at 8 m, 40×40) with spiders of 0, 0.1 and 0.2 m and on the 39 m ELT at
 //! 80×80; the residual's petal pistons over the loop, and the shadow-filling maps.
 
-use super::common::{flat_curve, paired_difference, seeds_note, stat_curve};
+use super::common::{
+    by_seed, flat_curve, paired_difference, seeds_note, stat_curve, strehl_by_seed,
+};
 use super::plot::{Curve, Heat, PALETTE, Panel, heat_figure, line_figure};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment};
 use crate::experiment::build::pupil_and_lenslets;
 use crate::experiment_file;
-use crate::results::{ExperimentResult, PointSummary, Stat};
+use crate::results::{ExperimentResult, PointSummary, Stat, exposure_petal_rms_nm};
 use ndarray::Array2;
-use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::path::Path;
 
@@ -259,21 +260,6 @@ fn draw_slopes(r: &ExperimentResult, stem: &Path) -> anyhow::Result<()> {
     )
 }
 
-fn per_seed(
-    r: &ExperimentResult,
-    p: &PointSummary,
-    f: impl Fn(&crate::experiment::JobRecord) -> Option<f64>,
-) -> BTreeMap<u64, f64> {
-    r.records_of(p.point)
-        .into_iter()
-        .filter_map(|x| f(x).map(|v| (x.seed, v)))
-        .collect()
-}
-
-fn strehl(x: &crate::experiment::JobRecord) -> Option<f64> {
-    Some(x.output.long_strehl)
-}
-
 fn pts(s: &Stat) -> String {
     format!("{:.2} ± {:.2}", 100.0 * s.mean, 100.0 * s.ci95)
 }
@@ -282,7 +268,7 @@ fn pts(s: &Stat) -> String {
 fn spider_loss(r: &ExperimentResult, pupil: &str, w: &str, mode: &str, its: usize) -> Option<Stat> {
     let a = gerchberg(r, &label(pupil, "0.0", mode, "gerchberg"), its)?;
     let b = gerchberg(r, &label(pupil, w, mode, "gerchberg"), its)?;
-    paired_difference(&per_seed(r, a, strehl), &per_seed(r, b, strehl))
+    paired_difference(&strehl_by_seed(r, a), &strehl_by_seed(r, b))
 }
 
 fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
@@ -324,8 +310,10 @@ fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
         ) else {
             continue;
         };
-        let petal = |x: &crate::experiment::JobRecord| crate::results::exposure_petal_rms_nm(x);
-        let Some(d) = paired_difference(&per_seed(r, a, petal), &per_seed(r, b, petal)) else {
+        let Some(d) = paired_difference(
+            &by_seed(r, a, exposure_petal_rms_nm),
+            &by_seed(r, b, exposure_petal_rms_nm),
+        ) else {
             continue;
         };
         drift &= d.lo() > 0.0;

@@ -3,7 +3,7 @@
 //! lenslet sees two petals) and on the VLT UT3 (40 mm spiders, 80 lenslets straddle them), with
 //! the diffractive and the geometric SH.
 
-use super::common::seeds_note;
+use super::common::{by_seed, paired_difference, seeds_note};
 use super::plot::{Curve, PALETTE, Panel, line_figure};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment};
 use crate::experiment::Point;
@@ -67,17 +67,24 @@ fn residual_by_seed(r: &ExperimentResult, s: &PointSummary) -> BTreeMap<u64, f64
     let Some((sector, _)) = injection(&r.plan.points[s.point]) else {
         return BTreeMap::new();
     };
-    r.records_of(s.point)
-        .iter()
-        .filter_map(|x| x.output.petal_piston_nm.get(sector).map(|v| (x.seed, *v)))
-        .collect()
+    by_seed(r, s, |x| x.output.petal_piston_nm.get(sector).copied())
 }
 
-/// `(injected relative piston, residual change, sensed fraction 1 − change/injected)` of each
-/// point of a case, by injection. The change is paired by seed against the case's point without
-/// injection (the same turbulence and noise), which takes out the turbulence's own petal
-/// residual and its drift.
-fn response(r: &ExperimentResult, case: &str) -> Vec<(f64, Stat, Option<Stat>)> {
+/// One point's response to its injection.
+struct Response<'a> {
+    point: &'a PointSummary,
+    /// The injection's own relative piston on its petal, nm.
+    injected_nm: f64,
+    /// Change of the residual piston on that petal against no injection, nm.
+    change_nm: Stat,
+    /// `1 − change/injected` (none without injection).
+    sensed: Option<Stat>,
+}
+
+/// The response of each point of a case, by injection. The change is paired by seed against the
+/// case's point without injection (the same turbulence and noise), which takes out the
+/// turbulence's own petal residual and its drift.
+fn response<'a>(r: &'a ExperimentResult, case: &str) -> Vec<Response<'a>> {
     let points: Vec<(f64, &PointSummary)> = r
         .summary
         .iter()
@@ -88,27 +95,25 @@ fn response(r: &ExperimentResult, case: &str) -> Vec<(f64, Stat, Option<Stat>)> 
         return Vec::new();
     };
     let base = residual_by_seed(r, base.1);
-    let mut v: Vec<(f64, Stat, Option<Stat>)> = points
+    let mut v: Vec<Response> = points
         .iter()
         .filter_map(|&(inj, s)| {
-            let d: Vec<f64> = residual_by_seed(r, s)
-                .iter()
-                .filter_map(|(k, v)| base.get(k).map(|b| v - b))
-                .collect();
-            if d.is_empty() {
-                return None;
-            }
-            let res = Stat::of(&d);
-            let frac = (inj.abs() > 1e-6).then(|| Stat {
-                mean: 1.0 - res.mean / inj,
-                std: res.std / inj.abs(),
-                ci95: res.ci95 / inj.abs(),
-                n: res.n,
+            let change = paired_difference(&residual_by_seed(r, s), &base)?;
+            let sensed = (inj.abs() > 1e-6).then(|| Stat {
+                mean: 1.0 - change.mean / inj,
+                std: change.std / inj.abs(),
+                ci95: change.ci95 / inj.abs(),
+                n: change.n,
             });
-            Some((inj, res, frac))
+            Some(Response {
+                point: s,
+                injected_nm: inj,
+                change_nm: change,
+                sensed,
+            })
         })
         .collect();
-    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    v.sort_by(|a, b| a.injected_nm.total_cmp(&b.injected_nm));
     v
 }
 
@@ -125,9 +130,10 @@ fn draw(r: &ExperimentResult, stem: &Path) -> anyhow::Result<()> {
         let mut max_x: f64 = 0.0;
         for (k, sensor) in SENSORS.iter().enumerate() {
             let mut c = Curve::new(format!("{sensor} SH"), PALETTE[k]);
-            for (x, res, _) in response(r, &format!("{pupil} | {sensor}")) {
-                c.points.push((x, res.mean));
-                c.band.push((x, res.lo(), res.hi()));
+            for p in response(r, &format!("{pupil} | {sensor}")) {
+                let (x, change) = (p.injected_nm, p.change_nm);
+                c.points.push((x, change.mean));
+                c.band.push((x, change.lo(), change.hi()));
                 max_x = max_x.max(x);
             }
             p.curves.push(c);
@@ -151,16 +157,22 @@ fn draw(r: &ExperimentResult, stem: &Path) -> anyhow::Result<()> {
     )
 }
 
-fn fractions(v: &[(f64, Stat, Option<Stat>)]) -> String {
+fn fractions(v: &[Response]) -> String {
     v.iter()
-        .filter_map(|(x, _, f)| f.map(|f| format!("{x:.0} nm: {:.2} ± {:.2}", f.mean, f.ci95)))
+        .filter_map(|p| {
+            let f = p.sensed?;
+            Some(format!(
+                "{:.0} nm: {:.2} ± {:.2}",
+                p.injected_nm, f.mean, f.ci95
+            ))
+        })
         .collect::<Vec<_>>()
         .join(", ")
 }
 
 /// The sensed fraction is within ±`tol` of 0 (beyond its CI) at every injection.
-fn unseen(v: &[(f64, Stat, Option<Stat>)], tol: f64) -> bool {
-    let f: Vec<Stat> = v.iter().filter_map(|x| x.2).collect();
+fn unseen(v: &[Response], tol: f64) -> bool {
+    let f: Vec<Stat> = v.iter().filter_map(|p| p.sensed).collect();
     !f.is_empty() && f.iter().all(|f| f.mean.abs() - f.ci95 < tol)
 }
 
@@ -193,12 +205,9 @@ fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
         judge.verdict(unseen(&elt, 0.1)),
     ));
     let vlt = response(r, "VLT UT3 | diffractive");
-    let f: Vec<(f64, Stat)> = vlt
-        .iter()
-        .filter_map(|(x, _, f)| f.map(|f| (*x, f)))
-        .collect();
+    let f: Vec<Stat> = vlt.iter().filter_map(|p| p.sensed).collect();
     if let (Some(first), Some(last)) = (f.first(), f.last()) {
-        let weak_periodic = first.1.lo() > 0.0 && last.1.mean < first.1.mean;
+        let weak_periodic = first.lo() > 0.0 && last.mean < first.mean;
         out.push((
             "Where lenslets straddle the spiders (VLT, 40 mm spiders), the diffractive SH's spots see the step: weakly, nonlinearly and 2π-ambiguously, so part of a small petal piston is removed and less of a λ/2 one (reference §1.6).".into(),
             format!("sensed fraction: {}", fractions(&vlt)),
@@ -223,29 +232,20 @@ fn notes(o: &Outcome) -> String {
         "| case | injected [nm] | residual change [nm] | sensed fraction | K Strehl [%] |\n|---|---|---|---|---|"
     );
     for case in CASES {
-        for (x, res, f) in response(r, case) {
-            let strehl = r
-                .summary
-                .iter()
-                .filter(|s| s.case == case)
-                .find(|s| {
-                    injected_relative_nm(&r.plan.points[s.point])
-                        .is_some_and(|v| (v - x).abs() < 1e-9)
-                })
-                .map_or("—".into(), |s| {
-                    format!(
-                        "{:.1} ± {:.1}",
-                        100.0 * s.long_strehl.mean,
-                        100.0 * s.long_strehl.ci95
-                    )
-                });
-            let frac = f.map_or("—".into(), |f| format!("{:.2} ± {:.2}", f.mean, f.ci95));
+        for p in response(r, case) {
+            let k = p.point.long_strehl;
+            let frac = p
+                .sensed
+                .map_or("—".into(), |f| format!("{:.2} ± {:.2}", f.mean, f.ci95));
             let _ = writeln!(
                 s,
-                "| {} | {x:.1} | {:.1} ± {:.1} | {frac} | {strehl} |",
+                "| {} | {:.1} | {:.1} ± {:.1} | {frac} | {:.1} ± {:.1} |",
                 case.replace(" | ", ", "),
-                res.mean,
-                res.ci95
+                p.injected_nm,
+                p.change_nm.mean,
+                p.change_nm.ci95,
+                100.0 * k.mean,
+                100.0 * k.ci95
             );
         }
     }

@@ -12,6 +12,22 @@ pub fn fresh_tmpdir(prefix: &str, name: &str) -> PathBuf {
     d
 }
 
+/// `fourier-ao run` on the experiment file `name` written with `text` in `dir` (tables and cache
+/// there too, no recordings): the exit code and standard error.
+pub fn run_experiment_text(dir: &Path, name: &str, text: &str) -> (Option<i32>, String) {
+    let file = dir.join(name);
+    std::fs::write(&file, text).unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_fourier-ao"))
+        .args(["run", file.to_str().unwrap(), "--no-rerun", "--out"])
+        .arg(dir)
+        .output()
+        .unwrap();
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).to_string(),
+    )
+}
+
 pub fn data_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data")
 }

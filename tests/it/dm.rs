@@ -183,7 +183,7 @@ label = "dm fourier least squares"
 set = { "corrector" = { kind = "dm", coupling = 0.35, projection = "fourier-least-squares" } }
 "#;
     let plan = fourier_ao::experiment::Plan::from_toml(TOML, "dm-loop.toml", false, None).unwrap();
-    let out = std::env::temp_dir().join(format!("fourier-ao-dm-{}", std::process::id()));
+    let out = crate::common::fresh_tmpdir("dm", "loop");
     let records = fourier_ao::experiment::run_plan(
         &plan,
         &fourier_ao::experiment::RunOptions::new(&out, false, Some(2)),

@@ -405,23 +405,7 @@ fn a_killed_run_resumes_without_recomputing_and_leaves_nothing_truncated() {
 }
 
 fn run_file(text: &str, name: &str) -> (Option<i32>, String) {
-    let dir = tmpdir("bad");
-    let file = dir.join(name);
-    std::fs::write(&file, text).unwrap();
-    let o = bin()
-        .args([
-            "run",
-            file.to_str().unwrap(),
-            "--no-rerun",
-            "--out",
-            dir.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    (
-        o.status.code(),
-        String::from_utf8_lossy(&o.stderr).to_string(),
-    )
+    crate::common::run_experiment_text(&tmpdir("bad"), name, text)
 }
 
 #[test]

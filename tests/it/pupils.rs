@@ -318,22 +318,6 @@ fn the_geometric_sh_does_not_see_a_step_hidden_under_a_spider() {
     assert!((sx[[0, 0]] - 0.6).abs() < 1e-12, "{}", sx[[0, 0]]);
 }
 
-fn run_text(text: &str, name: &str) -> (Option<i32>, String) {
-    let dir = std::env::temp_dir().join(format!("fourier-ao-pupils-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join(name);
-    std::fs::write(&file, text).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_fourier-ao"))
-        .args(["run", file.to_str().unwrap(), "--no-rerun", "--out"])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    (
-        o.status.code(),
-        String::from_utf8_lossy(&o.stderr).to_string(),
-    )
-}
-
 #[test]
 fn bad_pupil_parameters_exit_2_naming_the_field() {
     let cases: &[(&str, &str)] = &[
@@ -370,7 +354,8 @@ fn bad_pupil_parameters_exit_2_naming_the_field() {
     for (k, (telescope, needle)) in cases.iter().enumerate() {
         let name = format!("pupil{k}.toml");
         let text = format!("name = \"x\"\n[telescope]\n{telescope}\n");
-        let (code, err) = run_text(&text, &name);
+        let dir = crate::common::fresh_tmpdir("pupils", "bad");
+        let (code, err) = crate::common::run_experiment_text(&dir, &name, &text);
         assert_eq!(code, Some(2), "{telescope}: {err}");
         assert!(!err.contains("panicked"), "{telescope}: {err}");
         assert!(
@@ -457,8 +442,7 @@ fn a_gerchberg_mask_re_estimates_the_untrusted_lenslets() {
 
 #[test]
 fn a_pupil_read_from_npy_runs_like_the_shape_it_holds_and_bad_masks_exit_2() {
-    let dir = std::env::temp_dir().join(format!("fourier-ao-mask-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = crate::common::fresh_tmpdir("pupils", "mask");
     let (nl, p) = (12, 6);
     let vlt_map = vlt(30.0).transmission(nl * p, 8.0);
     std::fs::write(dir.join("vlt.npy"), fourier_ao::io::npy::to_bytes(&vlt_map)).unwrap();
