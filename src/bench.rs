@@ -426,7 +426,7 @@ fn e2e_once(point: &Point, label: &str, frames: usize) -> anyhow::Result<E2eRow>
     let (pupil, lenslets) = pupil_and_lenslets(&p)?;
     let mut sensor = build_sensor(&p, &pupil, &lenslets)?;
     let science = build_science(&p, &pupil);
-    let lane = build_lane(&p, sensor.as_ref())?;
+    let lane = build_lane(&p, sensor.as_ref(), None)?;
     let mut atm = build_atmosphere(&p, frames + 1, &mut ChaCha8Rng::seed_from_u64(4));
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let t = Instant::now();
@@ -451,5 +451,7 @@ fn e2e_once(point: &Point, label: &str, frames: usize) -> anyhow::Result<E2eRow>
         wfs_ms: ms(tm.wfs_s),
         reconstruction_ms: ms(tm.reconstruction_s),
         science_ms: ms(tm.science_s),
+        interaction_matrix_s: None,
+        svd_s: None,
     })
 }

@@ -350,6 +350,9 @@ pub struct E2eRow {
     pub wfs_ms: f64,
     pub reconstruction_ms: f64,
     pub science_ms: f64,
+    /// The calibrated MVM's push–pull interaction matrix and its SVD, seconds (MVM rows only).
+    pub interaction_matrix_s: Option<f64>,
+    pub svd_s: Option<f64>,
 }
 
 impl Tabular for E2eRow {
@@ -361,6 +364,8 @@ impl Tabular for E2eRow {
         "wfs_ms",
         "reconstruction_ms",
         "science_ms",
+        "interaction_matrix_s",
+        "svd_s",
     ];
     fn cells(&self) -> Vec<Cell> {
         vec![
@@ -371,6 +376,8 @@ impl Tabular for E2eRow {
             Cell::F(self.wfs_ms),
             Cell::F(self.reconstruction_ms),
             Cell::F(self.science_ms),
+            Cell::OptF(self.interaction_matrix_s),
+            Cell::OptF(self.svd_s),
         ]
     }
 }

@@ -125,12 +125,30 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
         let label = format!("ELT 39 m 80x80 closed loop gerchberg 2 ({sensor}; spiders 0.4 m)");
         rows.push(pool.install(|| bench_e2e(&point, &label, frames))?);
     }
+    // The OOPAO SPHERE-like loop of ext-dm-peer on its DM: the calibrated MVM (its interaction
+    // matrix and SVD timed when first built, on this thread) and the Fourier path.
+    let frames = if quick { 100 } else { 500 };
+    for case in ["calibrated MVM", "fourier gerchberg 2"] {
+        let point = bench_point("ext-dm-peer", &|p| p.case == case, None)?;
+        let label = format!("oopao sphere-like closed loop, DM c 0.35, {case}");
+        let mut row = pool.install(|| bench_e2e(&point, &label, frames))?;
+        if case == "calibrated MVM"
+            && let Some(t) = fourier_ao::experiment::calibrate::last_times()
+        {
+            row.interaction_matrix_s = Some(t.interaction_s);
+            row.svd_s = Some(t.svd_s);
+        }
+        rows.push(row);
+    }
     write_frame(&mut frame_of(&rows)?, &out.join("tables").join("bench_e2e"))?;
     for e in &rows {
         println!(
             "\nend-to-end {}: {:.0} frames/s (atmosphere {:.2} ms, WFS {:.2} ms, reconstruction {:.2} ms, science {:.2} ms per frame)",
             e.config, e.frames_per_s, e.atmosphere_ms, e.wfs_ms, e.reconstruction_ms, e.science_ms
         );
+        if let (Some(im), Some(svd)) = (e.interaction_matrix_s, e.svd_s) {
+            println!("  calibration: interaction matrix {im:.1} s, SVD {svd:.1} s (one core)");
+        }
     }
     Ok(())
 }

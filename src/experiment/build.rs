@@ -2,22 +2,28 @@
 //! lenslets, sensor, reconstructor, corrector, atmosphere and science path. One match arm per
 //! sensor, reconstructor and corrector kind.
 
+use super::calibrate::command_matrix;
 use super::plan::Point;
-use super::spec::{CorrectorSpec, DmValidRule, ReconKind, SensorKind};
+use super::spec::{
+    CorrectorSpec, DEFAULT_STROKE_M, DEFAULT_SVD_THRESHOLD, DmValidRule, ReconKind, SensorKind,
+};
 use crate::atmosphere::{FrozenFlow, Turbulence, WithStaticOpd};
 use crate::control::{Controller, Lane, SciencePath};
-use crate::correct::dm::{Dm, DmCorrector, ValidActuators};
+use crate::correct::calibration::{MvmDmCorrector, SvdTruncation};
+use crate::correct::dm::{Dm, DmCorrector, DmProjection, ValidActuators};
 use crate::correct::{Corrector, IdealCorrector, NoCorrector};
 use crate::metrics::{PetalMetric, PsdEstimator};
 use crate::optics::PupilSectors;
-use crate::optics::PupilShape;
 use crate::random::SimRng;
 use crate::reconstruct::mvm::{MvmReconstructor, MvmStage, PhasePoints};
 use crate::reconstruct::{FourierReconstructor, FourierStage, Mmse, Reconstructor};
 use crate::science::ScienceCamera;
 use crate::wfs::lenslets::valid_by_light_ratio;
-use crate::wfs::{DiffractiveSh, GeometricSh, LensletGeometry, ShackHartmann, WaveFrontSensor};
+use crate::wfs::{
+    DiffractiveSh, GeometricSh, LensletGeometry, ShSettings, ShackHartmann, WaveFrontSensor,
+};
 use ndarray::Array2;
+use std::path::Path;
 use std::sync::Arc;
 
 /// Pupil transmission on the `nL·P` grid and the lenslets over it.
@@ -121,10 +127,33 @@ pub fn build_reconstructor(
     })
 }
 
-/// The corrector of a point.
+/// The sensor of a point with its noise off (what the calibrated MVM is calibrated on).
+pub fn noise_free_sensor(p: &Point) -> anyhow::Result<Box<dyn WaveFrontSensor>> {
+    let (pupil, lenslets) = pupil_and_lenslets(p)?;
+    let lambda = p.resolved.wfs_wavelength_m();
+    Ok(match p.config.wfs.kind {
+        SensorKind::Diffractive => {
+            let settings = ShSettings {
+                noise: false,
+                ..p.resolved.sh
+            };
+            Box::new(ShackHartmann::new(
+                DiffractiveSh::new(&pupil, &lenslets, settings)?,
+                lambda,
+            ))
+        }
+        SensorKind::Geometric | SensorKind::GeometricNoisy => {
+            Box::new(GeometricSh::new(&pupil, &lenslets, lambda, 0.0))
+        }
+    })
+}
+
+/// The corrector of a point; the calibrated MVM's interaction matrix is cached in
+/// `calibration_dir` when one is given.
 pub fn build_corrector(
     p: &Point,
     sensor: &dyn WaveFrontSensor,
+    calibration_dir: Option<&Path>,
 ) -> anyhow::Result<Box<dyn Corrector>> {
     Ok(match p.config.corrector {
         CorrectorSpec::Ideal => Box::new(IdealCorrector::new(p.resolved.pupil_px)),
@@ -133,15 +162,16 @@ pub fn build_corrector(
             coupling,
             valid,
             projection,
+            stroke_m,
+            svd_threshold,
+            svd_drop,
         } => {
-            let rule = match (valid, &p.config.telescope.pupil) {
-                (DmValidRule::Corners, _) => ValidActuators::Corners,
-                (DmValidRule::Radius, PupilShape::Circle { obstruction }) => {
-                    ValidActuators::Radius {
-                        obstruction: *obstruction,
-                    }
-                }
-                (DmValidRule::Radius, _) => ValidActuators::Radius { obstruction: 0.0 },
+            let t = &p.config.telescope;
+            let rule = match valid {
+                DmValidRule::Corners => ValidActuators::Corners,
+                DmValidRule::Radius => ValidActuators::Radius {
+                    obstruction: t.pupil.obstruction_fraction(t.diameter_m),
+                },
             };
             let g = sensor.geometry();
             let dm = Dm::fried(
@@ -151,6 +181,21 @@ pub fn build_corrector(
                 coupling,
                 rule,
             )?;
+            if projection == DmProjection::CalibratedMvm {
+                let truncation = match (svd_drop, svd_threshold) {
+                    (Some(n), _) => SvdTruncation::Drop(n),
+                    (None, t) => SvdTruncation::MinRatio(t.unwrap_or(DEFAULT_SVD_THRESHOLD)),
+                };
+                let matrix = command_matrix(
+                    p,
+                    &dm,
+                    &mut || noise_free_sensor(p),
+                    stroke_m.unwrap_or(DEFAULT_STROKE_M),
+                    truncation,
+                    calibration_dir,
+                )?;
+                return Ok(Box::new(MvmDmCorrector::new(dm, matrix)?));
+            }
             let pupil = pupil_transmission(&p.config.telescope, p.resolved.pupil_px);
             let grid = &p.resolved.grid;
             Box::new(DmCorrector::new(
@@ -164,11 +209,15 @@ pub fn build_corrector(
     })
 }
 
-/// One lane of a point's loop.
-pub fn build_lane(p: &Point, sensor: &dyn WaveFrontSensor) -> anyhow::Result<Lane> {
+/// One lane of a point's loop (`calibration_dir`: see [`build_corrector`]).
+pub fn build_lane(
+    p: &Point,
+    sensor: &dyn WaveFrontSensor,
+    calibration_dir: Option<&Path>,
+) -> anyhow::Result<Lane> {
     Ok(Lane::new(
         build_reconstructor(p, sensor)?,
-        build_corrector(p, sensor)?,
+        build_corrector(p, sensor, calibration_dir)?,
         Controller::for_loop(&p.config.loop_),
         p.resolved.pupil_px,
     ))

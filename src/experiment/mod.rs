@@ -2,6 +2,7 @@
 //! This is the only module of the library that uses rayon.
 
 pub mod build;
+pub mod calibrate;
 pub mod describe;
 pub mod limits;
 pub mod plan;

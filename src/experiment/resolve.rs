@@ -231,6 +231,16 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
         read_noise_e: w.read_noise_e,
         noise: w.noise,
         threshold_e: w.threshold_e,
+        threshold_relative: w.threshold_relative,
+        binning: w.binning().ok_or_else(|| {
+            FieldError::new(
+                "wfs.pixel_scale_lambda_over_d",
+                format!(
+                    "must be a multiple of 0.5 λ/d (0.5 = Nyquist) up to 8, got {}",
+                    w.pixel_scale_lambda_over_d
+                ),
+            )
+        })?,
     };
     sh.validate().map_err(|e| FieldError::param("wfs", e))?;
     c.atmosphere
@@ -245,9 +255,18 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
             format!("must be in (0, 1], got {t}"),
         ));
     }
-    if let crate::experiment::spec::CorrectorSpec::Dm { coupling, .. } = c.corrector {
+    if let crate::experiment::spec::CorrectorSpec::Dm {
+        coupling,
+        projection,
+        stroke_m,
+        svd_threshold,
+        svd_drop,
+        ..
+    } = c.corrector
+    {
         crate::correct::dm::check_coupling(coupling)
             .map_err(|e| FieldError::param("corrector", e))?;
+        check_calibration(projection, stroke_m, svd_threshold, svd_drop)?;
     }
     let noisy = w.kind == SensorKind::Diffractive && w.noise;
     if r.gamma > 0.0 && !noisy {
@@ -298,4 +317,50 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
         sh,
         fourier,
     })
+}
+
+/// The calibrated MVM's inputs: only with `projection = "calibrated-mvm"`, one truncation rule,
+/// a positive stroke within the sensor's linear range, a threshold in [0, 1).
+fn check_calibration(
+    projection: crate::correct::dm::DmProjection,
+    stroke_m: Option<f64>,
+    svd_threshold: Option<f64>,
+    svd_drop: Option<usize>,
+) -> Result<(), FieldError> {
+    let calibrated = projection == crate::correct::dm::DmProjection::CalibratedMvm;
+    for (name, set) in [
+        ("corrector.stroke_m", stroke_m.is_some()),
+        ("corrector.svd_threshold", svd_threshold.is_some()),
+        ("corrector.svd_drop", svd_drop.is_some()),
+    ] {
+        if set && !calibrated {
+            return Err(FieldError::new(
+                name,
+                "only applies to projection = \"calibrated-mvm\"",
+            ));
+        }
+    }
+    if svd_threshold.is_some() && svd_drop.is_some() {
+        return Err(FieldError::new(
+            "corrector.svd_drop",
+            "give svd_threshold or svd_drop, not both",
+        ));
+    }
+    if let Some(s) = stroke_m
+        && !(s > 0.0 && s <= 1e-6)
+    {
+        return Err(FieldError::new(
+            "corrector.stroke_m",
+            format!("must be in (0, 1e-6] m (the sensor's linear range), got {s}"),
+        ));
+    }
+    if let Some(t) = svd_threshold
+        && !(0.0..1.0).contains(&t)
+    {
+        return Err(FieldError::new(
+            "corrector.svd_threshold",
+            format!("must be in [0, 1), got {t}"),
+        ));
+    }
+    Ok(())
 }

@@ -435,7 +435,8 @@ fn run_group(
     let mut loop_eta_recons = Vec::with_capacity(todo.len());
     for (p, _, _) in &todo {
         let pt = &plan.points[*p];
-        let lane = build_lane(pt, sensor.as_ref())?;
+        let calibration = super::calibrate::cache_dir(&opts.out_dir);
+        let lane = build_lane(pt, sensor.as_ref(), Some(&calibration))?;
         let wants = pt.config.outputs.loop_eta && pt.config.loop_.mode == LoopMode::Closed;
         loop_eta_recons.push(wants.then(|| lane.reconstructor.fresh()));
         lanes.push(lane);

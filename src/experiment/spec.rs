@@ -6,7 +6,8 @@
 //! [telescope]      # diameter_m, pupil = { shape = "circle" | "vlt" | "elt" | "elt-mini", … },
 //!                  # petal_piston = { sector, opd_m }
 //! [wfs]            # kind, n_lenslets, pixels_per_lenslet, min_illumination, band, detector_pixels,
-//!                  # read_noise_e, noise, threshold_e, throughput
+//!                  # read_noise_e, noise, threshold_e, threshold_relative,
+//!                  # pixel_scale_lambda_over_d, throughput
 //! [source]         # magnitude (in the WFS band)
 //! [science]        # band, psf_pad
 //! [atmosphere]     # r0_m, r0_wavelength_m, outer_scale_m, layers, subharmonics
@@ -111,8 +112,32 @@ pub struct WfsSpec {
     pub noise: bool,
     /// Centre-of-gravity threshold in electrons (0 = none).
     pub threshold_e: f64,
+    /// Centre-of-gravity threshold as a fraction of the frame's brightest pixel (OOPAO
+    /// `threshold_cog`; 0 = none).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub threshold_relative: f64,
+    /// Detector pixel in λ/d: 0.5 (Nyquist, the paper's) or a multiple of it (1.0 = OOPAO's
+    /// default non-Shannon SH: Nyquist spots binned 2 × 2).
+    #[serde(skip_serializing_if = "is_nyquist")]
+    pub pixel_scale_lambda_over_d: f64,
     /// Throughput × quantum efficiency to the WFS detector.
     pub throughput: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+fn is_nyquist(v: &f64) -> bool {
+    *v == 0.5
+}
+
+impl WfsSpec {
+    /// Nyquist samples per detector pixel, `2 × pixel_scale_lambda_over_d` (a positive integer).
+    pub fn binning(&self) -> Option<usize> {
+        let b = 2.0 * self.pixel_scale_lambda_over_d;
+        ((1.0..=16.0).contains(&b) && b.fract() == 0.0).then_some(b as usize)
+    }
 }
 
 impl Default for WfsSpec {
@@ -127,6 +152,8 @@ impl Default for WfsSpec {
             read_noise_e: 2.0,
             noise: true,
             threshold_e: 0.0,
+            threshold_relative: 0.0,
+            pixel_scale_lambda_over_d: 0.5,
             throughput: 1.0,
         }
     }
@@ -184,11 +211,28 @@ pub enum CorrectorSpec {
         coupling: f64,
         #[serde(default)]
         valid: DmValidRule,
-        /// `"least-squares"` (default), `"deconvolution"` or `"fourier-least-squares"`.
+        /// `"least-squares"` (default), `"deconvolution"`, `"fourier-least-squares"`, or
+        /// `"calibrated-mvm"` (push–pull interaction matrix on the noise-free sensor, truncated
+        /// SVD, slopes → commands; the reconstructor is not used for the commands).
         #[serde(default, skip_serializing_if = "is_default_projection")]
         projection: DmProjection,
+        /// Calibrated MVM: push–pull stroke, metres of OPD (default 1e-8).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        stroke_m: Option<f64>,
+        /// Calibrated MVM: keep singular values above this fraction of the largest (default
+        /// 1/30 when `svd_drop` is not given).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        svd_threshold: Option<f64>,
+        /// Calibrated MVM: drop this many of the smallest singular values instead.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        svd_drop: Option<usize>,
     },
 }
+
+/// The push–pull stroke when none is given, metres of OPD (λ/55 at 550 nm: linear for the SH).
+pub const DEFAULT_STROKE_M: f64 = 1e-8;
+/// The SVD threshold when neither `svd_threshold` nor `svd_drop` is given (OOPAO SPHERE-like).
+pub const DEFAULT_SVD_THRESHOLD: f64 = 1.0 / 30.0;
 
 fn is_default_projection(p: &DmProjection) -> bool {
     *p == DmProjection::default()

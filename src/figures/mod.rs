@@ -13,6 +13,7 @@ pub mod cl_strehl;
 pub mod common;
 pub mod conventions;
 pub mod dm;
+pub mod dm_peer;
 pub mod dm_stability;
 pub mod elt;
 pub mod extended_slopes;
@@ -48,6 +49,7 @@ pub const REGISTRY: &[&Figure] = &[
     &petals::FIGURE,
     &dm::FIGURE,
     &dm_stability::FIGURE,
+    &dm_peer::FIGURE,
 ];
 
 /// The figure of an id.

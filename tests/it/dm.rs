@@ -4,7 +4,9 @@
 //! error on von Kármán phase against `a_F (d/r0)^{5/3}`.
 
 use fourier_ao::atmosphere::PhaseScreen;
-use fourier_ao::correct::dm::{Dm, DmFit, ValidActuators, influence, sigma_over_pitch, transfer};
+use fourier_ao::correct::dm::{
+    Dm, DmFit, ValidActuators, fitting_residual_variance, influence, sigma_over_pitch, transfer,
+};
 use fourier_ao::optics::PupilShape;
 use fourier_ao::wfs::LensletGeometry;
 use ndarray::{Array2, s};
@@ -56,6 +58,13 @@ fn valid_actuator_counts_match_the_reference() {
     );
     assert_eq!(
         count(&circle, ValidActuators::Radius { obstruction: 0.14 }),
+        1332
+    );
+    // The radius rule takes the obstruction of the pupil it is given (the VLT's 1.116 m of 8 m).
+    let eps = vlt.obstruction_fraction(8.0);
+    assert!((eps - 0.1395).abs() < 1e-12, "{eps}");
+    assert_eq!(
+        count(&vlt, ValidActuators::Radius { obstruction: eps }),
         1332
     );
     // A bad coupling is an error naming it.
@@ -124,18 +133,11 @@ fn the_least_squares_fitting_error_is_the_reference_a_f() {
         )
         .unwrap();
         let fit = DmFit::new(&dm, &t, 1e-6).unwrap();
-        let mut scratch = dm.make_scratch();
         let mut var = Vec::new();
         for _ in 0..6 {
             let screen = PhaseScreen::von_karman(960, 8.0 / 240.0, r0, 30.0, false, &mut rng);
             let phase = screen.phase_rad.slice(s![360..600, 360..600]).to_owned();
-            let a = fit.fit(&dm, &phase, &mut scratch);
-            let mut surf = Array2::zeros((240, 240));
-            dm.opd_m(a.view(), &mut scratch, &mut surf);
-            let res = &phase - &surf;
-            let w = t.sum();
-            let mean = (&res * &t).sum() / w;
-            var.push(((&res - mean).mapv(|v| v * v) * &t).sum() / w);
+            var.push(fitting_residual_variance(&dm, &fit, &t, &phase));
         }
         let a_f = var.iter().sum::<f64>() / var.len() as f64 / (d / r0).powf(5.0 / 3.0);
         per_c.push((c, a_f));
@@ -181,6 +183,9 @@ set = { "corrector" = { kind = "dm", coupling = 0.35, projection = "deconvolutio
 [[case]]
 label = "dm fourier least squares"
 set = { "corrector" = { kind = "dm", coupling = 0.35, projection = "fourier-least-squares" } }
+[[case]]
+label = "dm calibrated mvm"
+set = { "corrector" = { kind = "dm", coupling = 0.35, projection = "calibrated-mvm" } }
 "#;
     let plan = fourier_ao::experiment::Plan::from_toml(TOML, "dm-loop.toml", false, None).unwrap();
     let out = crate::common::fresh_tmpdir("dm", "loop");
@@ -199,8 +204,14 @@ set = { "corrector" = { kind = "dm", coupling = 0.35, projection = "fourier-leas
     };
     let ideal = mean("ideal");
     assert!(ideal > 0.8, "ideal {ideal}");
-    // The three projections of the reference's §3.5: (d), (b), (c).
-    for case in ["dm", "dm deconvolution", "dm fourier least squares"] {
+    // The three projections of the reference's §3.5, (d), (b), (c), and the calibrated MVM
+    // (push–pull on the noise-free diffractive SH, σ > σ_max/30).
+    for case in [
+        "dm",
+        "dm deconvolution",
+        "dm fourier least squares",
+        "dm calibrated mvm",
+    ] {
         let dm = mean(case);
         assert!(
             (dm - ideal).abs() < 0.03,

@@ -755,3 +755,23 @@ fn each_budget_switch_off_makes_its_term_zero() {
         assert!(c.terms[4].mean > 0.0, "{}: temporal", c.reconstructor);
     }
 }
+
+#[test]
+fn the_readme_s_experiment_examples_are_valid_plans() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let blocks: Vec<&str> = readme
+        .split("```toml\n")
+        .skip(1)
+        .map(|b| b.split("```").next().unwrap())
+        .collect();
+    assert!(!blocks.is_empty());
+    for (k, text) in blocks.iter().enumerate() {
+        if !text.contains("name = ") {
+            continue; // a fragment, not a whole file
+        }
+        if let Err(e) = fourier_ao::experiment::Plan::from_toml(text, "README.md", false, None) {
+            panic!("README example {k}: {e}\n{text}");
+        }
+    }
+}

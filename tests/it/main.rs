@@ -1,5 +1,6 @@
 //! Integration tests, one binary (one link), one module per concept.
 
+mod calibration;
 mod cli;
 mod common;
 mod dm;

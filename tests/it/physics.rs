@@ -311,6 +311,8 @@ fn sh_case(noise: bool) -> (Array2<f64>, DiffractiveSh) {
         read_noise_e: 2.0,
         noise,
         threshold_e: 0.0,
+        threshold_relative: 0.0,
+        binning: 1,
     };
     (
         pupil.clone(),

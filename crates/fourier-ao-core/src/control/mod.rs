@@ -312,24 +312,30 @@ fn frame_step(
         sensor.measure(&lane.residual_m, rng, &mut f.slopes);
     }
     let wfs_s = lap(&mut t);
-    let (sx, sy) = f.slopes.as_slices();
-    lane.reconstructor.reconstruct(sx, sy);
     let mut estimate = Estimate::new(
         &mut *lane.reconstructor,
         &mut lane.estimate_m,
         f.opd_per_rad_m,
+        f.slopes.as_slices(),
     );
     let increment = lane.corrector.increment(&mut estimate);
     lane.controller.update(increment, &mut lane.commands);
-    let estimated = estimate.computed();
+    // The observer sees the reconstructor's pupil estimate, the snapshot its extended slopes,
+    // also where the corrector maps slopes to commands itself (the calibrated MVM).
+    let wants = observer.wants(f.step);
+    if wants {
+        estimate.pupil_opd_m();
+    } else if f.exposing && f.products.snapshot {
+        estimate.reconstructor();
+    }
     if !f.closed || f.no_delay {
         lane.corrector
             .residual(&lane.commands, &f.turbulence_m, &mut lane.residual_m);
     }
     let reconstruction_s = lap(&mut t);
     let strehl = observe(lane, f, science);
-    if observer.wants(f.step) {
-        show(lane, f, estimated, strehl, observer);
+    if wants {
+        show(lane, f, strehl, observer);
     }
     let times = &mut lane.out.times;
     times.wfs_s += wfs_s;
@@ -337,22 +343,8 @@ fn frame_step(
     times.science_s += lap(&mut t);
 }
 
-/// Hands the frame to an observer (computing the pupil estimate if the corrector did not).
-fn show(
-    lane: &mut Lane,
-    f: &Frame,
-    estimated: bool,
-    strehl: f64,
-    observer: &mut dyn FrameObserver,
-) {
-    if !estimated {
-        Estimate::new(
-            &mut *lane.reconstructor,
-            &mut lane.estimate_m,
-            f.opd_per_rad_m,
-        )
-        .pupil_opd_m();
-    }
+/// Hands the frame to an observer (the pupil estimate was computed in the frame step).
+fn show(lane: &mut Lane, f: &Frame, strehl: f64, observer: &mut dyn FrameObserver) {
     let (ex, ey) = lane.reconstructor.extended_slopes();
     observer.frame(&FrameView {
         step: f.step,

@@ -245,16 +245,78 @@ impl DmFit {
 
     /// The commands (`n_side × n_side`, zero at invalid actuators) that best fit `opd_m`.
     pub fn fit(&self, dm: &Dm, opd_m: &Array2<f64>, scratch: &mut Array2<f64>) -> Array2<f64> {
-        let mut rhs_grid = Array2::zeros((dm.n_side, dm.n_side));
-        dm.adjoint(&(opd_m * &self.weight), scratch, &mut rhs_grid);
-        let mut v: Vec<f64> = self.actuators.iter().map(|&k| rhs_grid[k]).collect();
-        cholesky_solve(&self.factor, self.actuators.len(), &mut v);
+        let mut work = self.make_work(dm);
         let mut a = Array2::zeros((dm.n_side, dm.n_side));
-        for (&k, x) in self.actuators.iter().zip(v) {
-            a[k] = x;
-        }
+        self.fit_into(
+            dm,
+            opd_m,
+            scratch,
+            &mut work,
+            a.as_slice_mut().expect("standard layout"),
+        );
         a
     }
+
+    /// Buffers of [`DmFit::fit_into`].
+    pub fn make_work(&self, dm: &Dm) -> FitWork {
+        FitWork {
+            weighted: Array2::zeros((dm.pupil_px(), dm.pupil_px())),
+            rhs: Array2::zeros((dm.n_side, dm.n_side)),
+            v: vec![0.0; self.actuators.len()],
+        }
+    }
+
+    /// [`DmFit::fit`] into `a` (row-major `n_side²`, zero at invalid actuators), without
+    /// allocating (the loop's per-frame path).
+    pub fn fit_into(
+        &self,
+        dm: &Dm,
+        opd_m: &Array2<f64>,
+        scratch: &mut Array2<f64>,
+        work: &mut FitWork,
+        a: &mut [f64],
+    ) {
+        ndarray::Zip::from(&mut work.weighted)
+            .and(opd_m)
+            .and(&self.weight)
+            .for_each(|o, &x, &w| *o = x * w);
+        dm.adjoint(&work.weighted, scratch, &mut work.rhs);
+        for (v, &k) in work.v.iter_mut().zip(&self.actuators) {
+            *v = work.rhs[k];
+        }
+        cholesky_solve(&self.factor, self.actuators.len(), &mut work.v);
+        a.fill(0.0);
+        for (&(k, l), x) in self.actuators.iter().zip(&work.v) {
+            a[k * dm.n_side + l] = *x;
+        }
+    }
+}
+
+/// Per-frame buffers of the least-squares fit.
+#[derive(Debug, Clone)]
+pub struct FitWork {
+    weighted: Array2<f64>,
+    rhs: Array2<f64>,
+    v: Vec<f64>,
+}
+
+/// The least-squares fitting residual of `phase` (any unit, on the DM's pupil grid) by `dm`
+/// through `fit`: the variance over `pupil` (weighted by its transmission, piston removed) of
+/// `phase − Σ aᵢ IFᵢ` (reference §3.5: `a_F (d/r0)^{5/3}` rad² for Kolmogorov phase in radians).
+pub fn fitting_residual_variance(
+    dm: &Dm,
+    fit: &DmFit,
+    pupil: &Array2<f64>,
+    phase: &Array2<f64>,
+) -> f64 {
+    let mut scratch = dm.make_scratch();
+    let a = fit.fit(dm, phase, &mut scratch);
+    let mut surface = Array2::zeros(phase.dim());
+    dm.opd_m(a.view(), &mut scratch, &mut surface);
+    let res = phase - &surface;
+    let w = pupil.sum();
+    let mean = (&res * pupil).sum() / w;
+    (res.mapv(|v| (v - mean) * (v - mean)) * pupil).sum() / w
 }
 
 fn overlap(a: std::ops::Range<usize>, b: std::ops::Range<usize>) -> std::ops::Range<usize> {
@@ -317,6 +379,10 @@ pub enum DmProjection {
     /// `â = Φ̂ ĥ(u)/Σ_m |ĥ(u + m)|²` (`ĥ` the continuous influence spectrum, `u` in cycles per
     /// pitch).
     FourierLeastSquares,
+    /// Not a projection of the Fourier estimate: the slopes → commands matrix calibrated on the
+    /// sensor by push–pull and inverted by a truncated SVD (`correct::calibration`, feature
+    /// `mvm`), what OOPAO and OOMAO users run.
+    CalibratedMvm,
 }
 
 /// Continuous spectrum of one axis of the influence function in pitch units,
@@ -402,12 +468,45 @@ impl FourierProjector {
 /// OPD, row-major, zero at invalid actuators); an increment is the frame's estimate projected on
 /// the actuators ([`DmProjection`]); the residual is `turbulence − Σ aᵢ IFᵢ`.
 pub struct DmCorrector {
-    dm: Dm,
-    fit: Option<DmFit>,
+    surface: DmSurface,
+    fit: Option<(DmFit, FitWork)>,
     fourier: Option<FourierProjector>,
-    scratch: Array2<f64>,
-    surface_m: Array2<f64>,
     increment: Vec<f64>,
+}
+
+/// A DM and the buffers of its surface: the residual `turbulence − Σ aᵢ IFᵢ` of commands, shared
+/// by every corrector that drives a DM.
+pub struct DmSurface {
+    pub dm: Dm,
+    pub scratch: Array2<f64>,
+    surface_m: Array2<f64>,
+}
+
+impl DmSurface {
+    pub fn new(dm: Dm) -> Self {
+        let n = dm.pupil_px();
+        Self {
+            scratch: dm.make_scratch(),
+            surface_m: Array2::zeros((n, n)),
+            dm,
+        }
+    }
+
+    /// `residual = turbulence − OPD_dm(commands)` (commands row-major `n_side²`, metres).
+    pub fn residual(
+        &mut self,
+        commands: &[f64],
+        turbulence_m: &Array2<f64>,
+        residual_m: &mut Array2<f64>,
+    ) {
+        let n = self.dm.n_side;
+        let a = ArrayView2::from_shape((n, n), commands).expect("n_side² commands");
+        self.dm.opd_m(a, &mut self.scratch, &mut self.surface_m);
+        ndarray::Zip::from(residual_m)
+            .and(turbulence_m)
+            .and(&self.surface_m)
+            .for_each(|r, &t, &s| *r = t - s);
+    }
 }
 
 impl DmCorrector {
@@ -421,7 +520,17 @@ impl DmCorrector {
         window: usize,
     ) -> Result<Self, ParamError> {
         let (fit, fourier) = match projection {
-            DmProjection::LeastSquares => (Some(DmFit::new(&dm, pupil, 1e-6)?), None),
+            DmProjection::LeastSquares => {
+                let fit = DmFit::new(&dm, pupil, 1e-6)?;
+                let work = fit.make_work(&dm);
+                (Some((fit, work)), None)
+            }
+            DmProjection::CalibratedMvm => {
+                return Err(ParamError {
+                    field: "projection",
+                    message: "the calibrated MVM is built by correct::calibration".into(),
+                });
+            }
             _ => {
                 require(grid_n >= dm.n_side + window, "projection", || {
                     format!("the reconstruction grid ({grid_n}) does not hold the actuators")
@@ -437,42 +546,37 @@ impl DmCorrector {
                 )
             }
         };
-        let n = dm.pupil_px();
         Ok(Self {
-            scratch: dm.make_scratch(),
-            surface_m: Array2::zeros((n, n)),
             increment: vec![0.0; dm.n_side * dm.n_side],
-            dm,
+            surface: DmSurface::new(dm),
             fit,
             fourier,
         })
     }
 
     pub fn dm(&self) -> &Dm {
-        &self.dm
+        &self.surface.dm
     }
 }
 
 impl Corrector for DmCorrector {
     fn n_commands(&self) -> usize {
-        self.dm.n_side * self.dm.n_side
+        self.increment.len()
     }
 
     fn increment<'e>(&'e mut self, estimate: &'e mut Estimate<'_>) -> &'e [f64] {
+        let s = &mut self.surface;
         if let Some(f) = &mut self.fourier {
             let scale = estimate.opd_per_rad_m();
             f.commands(
                 estimate.reconstructor().spectrum(),
-                &self.dm.valid,
+                &s.dm.valid,
                 scale,
                 &mut self.increment,
             );
-        } else if let Some(fit) = &self.fit {
-            let a = fit.fit(&self.dm, estimate.pupil_opd_m(), &mut self.scratch);
-            self.increment
-                .iter_mut()
-                .zip(a.iter())
-                .for_each(|(d, s)| *d = *s);
+        } else if let Some((fit, work)) = &mut self.fit {
+            let opd = estimate.pupil_opd_m();
+            fit.fit_into(&s.dm, opd, &mut s.scratch, work, &mut self.increment);
         }
         &self.increment
     }
@@ -483,12 +587,6 @@ impl Corrector for DmCorrector {
         turbulence_m: &Array2<f64>,
         residual_m: &mut Array2<f64>,
     ) {
-        let n = self.dm.n_side;
-        let a = ArrayView2::from_shape((n, n), commands).expect("n_side² commands");
-        self.dm.opd_m(a, &mut self.scratch, &mut self.surface_m);
-        ndarray::Zip::from(residual_m)
-            .and(turbulence_m)
-            .and(&self.surface_m)
-            .for_each(|r, &t, &s| *r = t - s);
+        self.surface.residual(commands, turbulence_m, residual_m);
     }
 }

@@ -4,6 +4,8 @@
 //! itself on the pupil grid ([`IdealCorrector`]). A DM is another implementation of
 //! [`Corrector`]; the loop does not change.
 
+#[cfg(feature = "mvm")]
+pub mod calibration;
 pub mod dm;
 
 use crate::reconstruct::Reconstructor;
@@ -16,26 +18,42 @@ pub struct Estimate<'a> {
     recon: &'a mut dyn Reconstructor,
     pupil_opd_m: &'a mut Array2<f64>,
     opd_per_rad_m: f64,
+    /// This frame's measured `nL × nL` slopes (row-major x, y; radians).
+    slopes: (&'a [f64], &'a [f64]),
+    reconstructed: bool,
     ready: bool,
 }
 
 impl<'a> Estimate<'a> {
-    /// `opd_per_rad_m` = `λ_WFS/2π`.
+    /// The estimate of `slopes` (`nL × nL` row-major x and y, radians) by `recon`, reconstructed
+    /// the first time a corrector asks for it; `opd_per_rad_m` = `λ_WFS/2π`.
     pub fn new(
         recon: &'a mut dyn Reconstructor,
         pupil_opd_m: &'a mut Array2<f64>,
         opd_per_rad_m: f64,
+        slopes: (&'a [f64], &'a [f64]),
     ) -> Self {
         Self {
             recon,
             pupil_opd_m,
             opd_per_rad_m,
+            slopes,
+            reconstructed: false,
             ready: false,
+        }
+    }
+
+    /// Runs the reconstructor on this frame's slopes (once).
+    fn reconstruct(&mut self) {
+        if !self.reconstructed {
+            self.recon.reconstruct(self.slopes.0, self.slopes.1);
+            self.reconstructed = true;
         }
     }
 
     /// The reconstructed OPD on the pupil pixel grid (metres, piston removed over valid lenslets).
     pub fn pupil_opd_m(&mut self) -> &Array2<f64> {
+        self.reconstruct();
         if !self.ready {
             let to_m = self.opd_per_rad_m;
             self.recon
@@ -56,9 +74,22 @@ impl<'a> Estimate<'a> {
         self.opd_per_rad_m
     }
 
-    /// The reconstructor (for correctors that work on its spectrum).
-    pub fn reconstructor(&self) -> &dyn Reconstructor {
+    /// Whether the reconstructor ran this frame.
+    pub fn reconstructed(&self) -> bool {
+        self.reconstructed
+    }
+
+    /// The reconstructor after this frame's reconstruction (for correctors that work on its
+    /// spectrum).
+    pub fn reconstructor(&mut self) -> &dyn Reconstructor {
+        self.reconstruct();
         &*self.recon
+    }
+
+    /// This frame's measured slopes, `nL × nL` row-major `(x, y)` in radians (for correctors that
+    /// map slopes to commands themselves: the calibrated MVM).
+    pub fn slopes(&self) -> (&[f64], &[f64]) {
+        self.slopes
     }
 }
 

@@ -12,7 +12,7 @@ pub const ELT_SEGMENT_M: f64 = 1.45;
 /// Gap between neighbouring segments, m.
 pub const ELT_GAP_M: f64 = 0.004;
 /// Central hole, flat to flat, m.
-const ELT_HOLE_M: f64 = 9.4136;
+pub const ELT_HOLE_M: f64 = 9.4136;
 /// Diameter bounding the segment centres, m.
 pub const ELT_DIAMETER_M: f64 = 39.14634;
 /// Default spider width, m (HCIPy; COMPASS uses 0.51 m, the literature "about 50 cm").

@@ -14,7 +14,7 @@ use super::elt::ELT_SPIDER_WIDTH_M;
 use super::elt::{ELT_DIAMETER_M, EltPupil};
 #[cfg(feature = "serde")]
 use super::vlt::VLT_SPIDER_WIDTH_M;
-use super::vlt::{VLT_DIAMETER_M, VltPupil};
+use super::vlt::{VLT_DIAMETER_M, VLT_OBSTRUCTION_M, VltPupil};
 use crate::param::{ParamError, require};
 use ndarray::Array2;
 
@@ -327,6 +327,19 @@ impl PupilShape {
     /// Smallest grid extent that holds the whole pupil, m (the circle spans any grid: 0).
     pub fn outer_diameter_m(&self) -> f64 {
         self.aperture().map_or(0.0, |a| a.extent_m())
+    }
+
+    /// The central obstruction's diameter as a fraction of a grid of `extent_m` (the ε of OOPAO's
+    /// radius rule for DM actuators): the circle's own, the VLT's 1.116 m, the ELT's hexagonal
+    /// hole across its flats; 0 for a mask.
+    pub fn obstruction_fraction(&self, extent_m: f64) -> f64 {
+        match self {
+            PupilShape::Circle { obstruction } => *obstruction,
+            PupilShape::Mask { .. } => 0.0,
+            PupilShape::Vlt { .. } => VLT_OBSTRUCTION_M / extent_m,
+            PupilShape::Elt { .. } => super::elt::ELT_HOLE_M / extent_m,
+            PupilShape::EltMini { .. } => super::elt::ELT_HOLE_M * ELT_MINI_SCALE / extent_m,
+        }
     }
 
     /// Largest size scale of the shape, m (bounds the spider width).

@@ -28,9 +28,17 @@ impl CentroidEstimator {
         }
     }
 
-    /// Slopes `(s_x, s_y)` of lenslet `(m, q)` from its `n × n` spot.
-    pub fn slopes(&self, spot: &[f64], n: usize, m: usize, q: usize) -> (f64, f64) {
-        let (x, y) = centre_of_gravity(spot, n, self.threshold_e);
+    /// Slopes `(s_x, s_y)` of lenslet `(m, q)` from its `n × n` spot; pixels below the larger of
+    /// `threshold_e` and this frame's relative level `frame_threshold` (0 = none) are zeroed.
+    pub fn slopes(
+        &self,
+        spot: &[f64],
+        n: usize,
+        m: usize,
+        q: usize,
+        frame_threshold: f64,
+    ) -> (f64, f64) {
+        let (x, y) = centre_of_gravity(spot, n, self.threshold_e.max(frame_threshold));
         (
             (x - self.ref_x[[m, q]]) * self.rad_per_px,
             (y - self.ref_y[[m, q]]) * self.rad_per_px,

@@ -24,6 +24,12 @@ pub struct ShSettings {
     pub noise: bool,
     /// Pixels below this many electrons are set to zero before the centre of gravity (0 = none).
     pub threshold_e: f64,
+    /// Pixels below this fraction of the frame's brightest pixel (over all lenslets, after the
+    /// read-out) are set to zero before the centre of gravity (OOPAO `threshold_cog`; 0 = none).
+    pub threshold_relative: f64,
+    /// Nyquist samples per detector pixel along each axis: 1 = pixels of `λ/2d` (the paper), 2 =
+    /// `λ/d` (OOPAO's default non-Shannon sampling).
+    pub binning: usize,
 }
 
 impl ShSettings {
@@ -33,6 +39,23 @@ impl ShSettings {
         require((2..=MAX_SPOT_SIDE).contains(&nd), "detector_pixels", || {
             format!("must be in 2..={MAX_SPOT_SIDE}, got {nd}")
         })?;
+        let b = self.binning;
+        require(
+            b >= 1 && nd * b <= MAX_SPOT_SIDE,
+            "pixel_scale_lambda_over_d",
+            || {
+                format!(
+                    "{} λ/d pixels need {} Nyquist samples across the field, at most {MAX_SPOT_SIDE}",
+                    b as f64 / 2.0,
+                    nd * b
+                )
+            },
+        )?;
+        require(
+            (0.0..1.0).contains(&self.threshold_relative),
+            "threshold_relative",
+            || format!("must be in [0, 1), got {}", self.threshold_relative),
+        )?;
         require(
             self.photons_per_lenslet >= 0.0 && self.photons_per_lenslet.is_finite(),
             "magnitude",
@@ -81,6 +104,8 @@ pub struct ShScratch {
     pub field: FieldScratch,
     /// `e^{−λ}` of every spot pixel (the Poisson search's first term).
     exp_neg: Vec<f64>,
+    /// Every valid lenslet's read-out spot (the relative threshold needs the frame's maximum).
+    spots: Vec<f64>,
 }
 
 impl DiffractiveSh {
@@ -101,12 +126,17 @@ impl DiffractiveSh {
                 nl,
                 settings.detector_pixels,
                 settings.photons_per_lenslet,
+                settings.binning,
             ),
             detector: Detector {
                 noise: settings.noise,
                 read_noise_e: settings.read_noise_e,
             },
-            estimator: CentroidEstimator::new(nl, settings.threshold_e, PI),
+            estimator: CentroidEstimator::new(
+                nl,
+                settings.threshold_e,
+                PI * settings.binning as f64,
+            ),
         };
         sh.calibrate();
         Ok(sh)
@@ -131,9 +161,15 @@ impl DiffractiveSh {
 
     pub fn make_scratch(&self) -> ShScratch {
         let nd = self.settings.detector_pixels;
+        let spots = if self.settings.threshold_relative > 0.0 {
+            self.geometry.valid.iter().filter(|&&v| v).count() * nd * nd
+        } else {
+            0
+        };
         ShScratch {
             field: self.optics.make_scratch(),
             exp_neg: vec![0.0; nd * nd],
+            spots: vec![0.0; spots],
         }
     }
 
@@ -166,24 +202,44 @@ impl DiffractiveSh {
         self.estimator.rad_per_px = den / num;
     }
 
+    /// Noise-free centroids (pixels) of every valid lenslet, with the relative threshold of the
+    /// frame applied as in [`DiffractiveSh::measure`] (the references and the gain are those of
+    /// the estimator the loop uses).
     fn centroids_noise_free(
         &self,
         phase: &Array2<f64>,
         s: &mut ShScratch,
     ) -> (Array2<f64>, Array2<f64>) {
         let nl = self.n_lenslets();
+        let nd = self.settings.detector_pixels;
         let mut cx = Array2::zeros((nl, nl));
         let mut cy = cx.clone();
         self.optics.fill_field(phase, &mut s.field);
+        let mut spots = Vec::new();
         for ((m, q), &v) in self.geometry.valid.indexed_iter() {
             if v {
                 self.optics.spot_from_field(m, q, &mut s.field);
-                let (x, y) = centre_of_gravity(&s.field.spot, self.settings.detector_pixels, 0.0);
-                cx[[m, q]] = x;
-                cy[[m, q]] = y;
+                spots.extend_from_slice(&s.field.spot);
             }
         }
+        let threshold = self.frame_threshold(&spots);
+        let valid = self.geometry.valid.indexed_iter().filter(|(_, v)| **v);
+        for (((m, q), _), spot) in valid.zip(spots.chunks_exact(nd * nd)) {
+            let (x, y) = centre_of_gravity(spot, nd, threshold);
+            cx[[m, q]] = x;
+            cy[[m, q]] = y;
+        }
         (cx, cy)
+    }
+
+    /// The relative threshold's level for a frame of `spots` (0 without it).
+    fn frame_threshold(&self, spots: &[f64]) -> f64 {
+        let r = self.settings.threshold_relative;
+        if r > 0.0 {
+            r * spots.iter().copied().fold(0.0, f64::max)
+        } else {
+            0.0
+        }
     }
 
     /// Noise-free spot of lenslet `(m, q)` into `s.field.spot` (photons per pixel).
@@ -204,6 +260,8 @@ impl DiffractiveSh {
     ) {
         let nd = self.settings.detector_pixels;
         self.optics.fill_field(phase_rad, &mut s.field);
+        let relative = self.settings.threshold_relative > 0.0;
+        let mut n = 0;
         for ((m, q), &v) in self.geometry.valid.indexed_iter() {
             if !v {
                 sx[[m, q]] = 0.0;
@@ -213,9 +271,24 @@ impl DiffractiveSh {
             self.optics.spot_from_field(m, q, &mut s.field);
             self.detector
                 .read_out(&mut s.field.spot, &mut s.exp_neg, rng);
-            let (x, y) = self.estimator.slopes(&s.field.spot, nd, m, q);
+            if relative {
+                // Centroided below, once the frame's maximum is known.
+                s.spots[n * nd * nd..(n + 1) * nd * nd].copy_from_slice(&s.field.spot);
+                n += 1;
+                continue;
+            }
+            let (x, y) = self.estimator.slopes(&s.field.spot, nd, m, q, 0.0);
             sx[[m, q]] = x;
             sy[[m, q]] = y;
+        }
+        if relative {
+            let threshold = self.frame_threshold(&s.spots);
+            let valid = self.geometry.valid.indexed_iter().filter(|(_, v)| **v);
+            for (((m, q), _), spot) in valid.zip(s.spots.chunks_exact(nd * nd)) {
+                let (x, y) = self.estimator.slopes(spot, nd, m, q, threshold);
+                sx[[m, q]] = x;
+                sy[[m, q]] = y;
+            }
         }
     }
 

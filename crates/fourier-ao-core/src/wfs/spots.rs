@@ -1,6 +1,8 @@
 //! Shack–Hartmann spot optics (OOMAO `lensletArray` defaults, paper Table 1): per lenslet a
 //! Nyquist-sampled spot, pixel `λ/2d`, `n_det × n_det` pixels (field of view `n_det·λ/2d`), centred
-//! between the four central pixels.
+//! between the four central pixels. Coarser detector pixels of `b·λ/2d` (OOPAO's default
+//! non-Shannon SH: `b = 2`, pixels of `λ/d`) integrate `b × b` Nyquist samples of a spot computed
+//! on `b·n_det` pixels (OOPAO bins the same way).
 //!
 //! `I[p][q] = |Σ_{j,k} E[j][k] e^{−2πi(ν_p j + ν_q k)}|²/M²` with `M = 2P` (a 2× zero-padded FFT
 //! of the lenslet's `P × P` field, photon conserving before the crop) and
@@ -20,7 +22,9 @@ pub struct SpotOptics {
     n_lenslets: usize,
     pupil_px: usize,
     detector_pixels: usize,
-    /// `n_det × P` DFT matrix `W[a][j] = e^{−2πi ν_a j}`, real and imaginary parts.
+    /// Nyquist samples binned into one detector pixel along each axis (1: pixel `λ/2d`).
+    binning: usize,
+    /// `b·n_det × P` DFT matrix `W[a][j] = e^{−2πi ν_a j}`, real and imaginary parts.
     dft_re: Vec<f64>,
     dft_im: Vec<f64>,
     /// Its transpose (`P × n_det`), for the second (column) stage.
@@ -36,20 +40,24 @@ pub struct FieldScratch {
     field_re: Vec<f64>,
     field_im: Vec<f64>,
     pub spot: Vec<f64>,
+    /// The Nyquist-sampled spot before binning (empty without binning).
+    fine: Vec<f64>,
 }
 
 impl SpotOptics {
-    /// `pupil` on the `nL·P` grid; `photons_per_lenslet` of a fully lit lenslet. Sizes must be in
-    /// `1..=MAX_SPOT_SIDE` (checked by the sensor).
+    /// `pupil` on the `nL·P` grid; `photons_per_lenslet` of a fully lit lenslet; detector pixels
+    /// of `binning·λ/2d`. Sizes `P` and `binning·n_det` must be in `1..=MAX_SPOT_SIDE` (checked by
+    /// the sensor).
     pub fn new(
         pupil: &Array2<f64>,
         n_lenslets: usize,
         detector_pixels: usize,
         photons_per_lenslet: f64,
+        binning: usize,
     ) -> Self {
         let npx = pupil.nrows();
         let p = npx / n_lenslets;
-        let nd = detector_pixels;
+        let nd = detector_pixels * binning;
         assert!(
             (1..=MAX_SPOT_SIDE).contains(&p) && (1..=MAX_SPOT_SIDE).contains(&nd),
             "SH sizes P = {p}, n_det = {nd} outside 1..={MAX_SPOT_SIDE} (validated by the caller)"
@@ -65,7 +73,8 @@ impl SpotOptics {
         Self {
             n_lenslets,
             pupil_px: npx,
-            detector_pixels: nd,
+            detector_pixels,
+            binning,
             dft_re: dft.iter().map(|z| z.re).collect(),
             dft_im: dft.iter().map(|z| z.im).collect(),
             dft_t_re: dft_t.iter().map(|z| z.re).collect(),
@@ -81,10 +90,16 @@ impl SpotOptics {
     pub fn make_scratch(&self) -> FieldScratch {
         let nd = self.detector_pixels;
         let npx2 = self.pupil_px * self.pupil_px;
+        let fine = if self.binning > 1 {
+            (nd * self.binning).pow(2)
+        } else {
+            0
+        };
         FieldScratch {
             field_re: vec![0.0; npx2],
             field_im: vec![0.0; npx2],
             spot: vec![0.0; nd * nd],
+            fine: vec![0.0; fine],
         }
     }
 
@@ -97,29 +112,64 @@ impl SpotOptics {
     }
 
     /// Spot of lenslet `(m, q)` (photons per pixel) from the field already in `s`, into `s.spot`.
-    /// The usual geometry (6 samples, 6 pixels) gets a copy of the kernel with constant sizes,
-    /// which the compiler unrolls.
+    /// The usual geometries (6 samples, 6 pixels of λ/2d or of λ/d) get copies of the kernel
+    /// with constant sizes, which the compiler unrolls.
     pub fn spot_from_field(&self, m: usize, q: usize, s: &mut FieldScratch) {
         let p = self.pupil_px / self.n_lenslets;
         let nd = self.detector_pixels;
+        let b = self.binning;
+        if b == 1 {
+            crate::simd::avx2(
+                #[inline(always)]
+                || self.spot_sized(p, nd, m, q, &s.field_re, &s.field_im, &mut s.spot),
+            );
+            return;
+        }
+        let nf = nd * b;
         crate::simd::avx2(
             #[inline(always)]
-            || self.spot_sized(p, nd, m, q, s),
+            || self.spot_sized(p, nf, m, q, &s.field_re, &s.field_im, &mut s.fine),
         );
+        // Each detector pixel integrates its b × b Nyquist samples: rows of the fine spot summed
+        // in groups of b, then columns.
+        for (a, row) in s.spot.chunks_exact_mut(nd).enumerate() {
+            row.fill(0.0);
+            for fine_row in s.fine[a * b * nf..(a + 1) * b * nf].chunks_exact(nf) {
+                for (v, cell) in row.iter_mut().zip(fine_row.chunks_exact(b)) {
+                    for x in cell {
+                        *v += x;
+                    }
+                }
+            }
+        }
     }
 
+    #[allow(clippy::too_many_arguments)] // the kernel's sizes, lenslet and buffers
     #[inline(always)]
-    fn spot_sized(&self, p: usize, nd: usize, m: usize, q: usize, s: &mut FieldScratch) {
+    fn spot_sized(
+        &self,
+        p: usize,
+        nd: usize,
+        m: usize,
+        q: usize,
+        field_re: &[f64],
+        field_im: &[f64],
+        spot: &mut [f64],
+    ) {
         if (p, nd) == (6, 6) {
-            self.spot_kernel::<6, 6>(p, nd, m, q, s);
+            self.spot_kernel::<6, 6>(p, nd, m, q, field_re, field_im, spot);
+        } else if (p, nd) == (6, 12) {
+            // 6 pixels of λ/d (OOPAO's default): the Nyquist spot before binning.
+            self.spot_kernel::<6, 12>(p, nd, m, q, field_re, field_im, spot);
         } else {
-            self.spot_kernel::<MAX_SPOT_SIDE, MAX_SPOT_SIDE>(p, nd, m, q, s);
+            self.spot_kernel::<MAX_SPOT_SIDE, MAX_SPOT_SIDE>(p, nd, m, q, field_re, field_im, spot);
         }
     }
 
     /// `S = W E Wᵀ` (separable 2-D DFT of the lenslet's `P × P` field), `spot = |S|²/(4P²)`, with
     /// `p ≤ MP`, `nd ≤ MD`. The intermediate lives in local arrays (no aliasing: the compiler keeps
     /// it in registers and vectorises when the sizes are constants).
+    #[allow(clippy::too_many_arguments)] // the kernel's sizes, lenslet and buffers
     #[inline(always)]
     fn spot_kernel<const MP: usize, const MD: usize>(
         &self,
@@ -127,7 +177,9 @@ impl SpotOptics {
         nd: usize,
         m: usize,
         q: usize,
-        s: &mut FieldScratch,
+        field_re: &[f64],
+        field_im: &[f64],
+        spot: &mut [f64],
     ) {
         let npx = self.pupil_px;
         let origin = m * p * npx + q * p;
@@ -136,7 +188,7 @@ impl SpotOptics {
         let mut ti = [[0.0; MP]; MD];
         for j in 0..p {
             let row = origin + j * npx;
-            let (er, ei) = (&s.field_re[row..row + p], &s.field_im[row..row + p]);
+            let (er, ei) = (&field_re[row..row + p], &field_im[row..row + p]);
             for a in 0..nd {
                 let (wr, wi) = (self.dft_re[a * p + j], self.dft_im[a * p + j]);
                 for k in 0..p {
@@ -160,7 +212,7 @@ impl SpotOptics {
                 }
             }
             for b in 0..nd {
-                s.spot[a * nd + b] = (sr[b] * sr[b] + si[b] * si[b]) * norm;
+                spot[a * nd + b] = (sr[b] * sr[b] + si[b] * si[b]) * norm;
             }
         }
     }

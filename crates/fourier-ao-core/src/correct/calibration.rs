@@ -1,0 +1,238 @@
+//! The calibrated matrix–vector reconstructor real systems run (reference `pupils-and-dm.md` §3.6;
+//! OOMAO `calibration`, OOPAO `InteractionMatrix` + `CalibrationVault`): the interaction matrix
+//! `D` measured by push–pull of every valid actuator on a noise-free sensor,
+//! `D_j = (s(+δ IF_j) − s(−δ IF_j))/2δ` (push–pull cancels the sensor's even-order
+//! non-linearity), inverted by a truncated SVD, `M = V Σ⁻¹ Uᵀ` over the kept modes, and applied
+//! to each frame's slopes as one dense product: the increment `Δa = M s`.
+//!
+//! Sign: the sensor sees the OPD `+Σ aᵢ IFᵢ` during calibration, so `D` is the response to the
+//! mirror's own shape; in the loop it sees `turbulence − Σ aᵢ IFᵢ` and `a ← a + g M s` drives the
+//! residual to zero (the same convention as every other corrector here).
+
+use super::dm::{Dm, DmSurface};
+use super::{Corrector, Estimate};
+use crate::param::{ParamError, require};
+use crate::random::SimRng;
+use crate::wfs::{Slopes, WaveFrontSensor};
+use faer::{Accum, Mat, Par};
+use ndarray::Array2;
+use rand::SeedableRng;
+
+/// Which singular values of `D` the inversion keeps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SvdTruncation {
+    /// Keep `σ > ratio · σ_max` (OOMAO `threshold`; the SPHERE-like setup: 1/30).
+    MinRatio(f64),
+    /// Drop the `n` smallest (OOPAO `nTrunc`, OOMAO `nThresholded`).
+    Drop(usize),
+}
+
+/// A measured interaction matrix: `2 N_s × N_a`, rows the x then y slopes of the valid lenslets
+/// (row-major lenslet order), columns the valid actuators (row-major), radians per metre of
+/// command.
+#[derive(Debug, Clone)]
+pub struct InteractionMatrix {
+    pub matrix: Mat<f64>,
+    /// Lenslet index `m·nL + q` of each slope row (x and y share them).
+    pub lenslets: Vec<usize>,
+    /// Actuator index `k·(nL+1) + l` of each column.
+    pub actuators: Vec<usize>,
+}
+
+impl InteractionMatrix {
+    /// Push–pull of each valid actuator of `dm` by `stroke_m` on `sensor`, which must be
+    /// noise-free (the caller builds it so; a noisy sensor gives a noisy matrix).
+    pub fn push_pull(
+        sensor: &mut dyn WaveFrontSensor,
+        dm: &Dm,
+        stroke_m: f64,
+    ) -> Result<Self, ParamError> {
+        require(stroke_m > 0.0 && stroke_m.is_finite(), "stroke_m", || {
+            format!("must be > 0, got {stroke_m}")
+        })?;
+        let g = sensor.geometry();
+        let nl = g.n_lenslets;
+        require(dm.n_side == nl + 1, "n_lenslets", || {
+            format!(
+                "the DM has {} actuators per side, the sensor {nl} lenslets",
+                dm.n_side
+            )
+        })?;
+        let lenslets: Vec<usize> = (0..nl * nl)
+            .filter(|&k| g.valid[[k / nl, k % nl]])
+            .collect();
+        let actuators: Vec<usize> = (0..dm.n_side * dm.n_side)
+            .filter(|&k| dm.valid[[k / dm.n_side, k % dm.n_side]])
+            .collect();
+        let ns = lenslets.len();
+        let mut matrix = Mat::<f64>::zeros(2 * ns, actuators.len());
+        let mut commands = Array2::<f64>::zeros((dm.n_side, dm.n_side));
+        let mut scratch = dm.make_scratch();
+        let mut opd = Array2::<f64>::zeros((dm.pupil_px(), dm.pupil_px()));
+        let (mut push, mut pull) = (Slopes::zeros(nl), Slopes::zeros(nl));
+        // The sensor is noise-free: the generator is never drawn from in a meaningful way.
+        let mut rng = SimRng::seed_from_u64(0);
+        for (j, &a) in actuators.iter().enumerate() {
+            commands[[a / dm.n_side, a % dm.n_side]] = stroke_m;
+            dm.opd_m(commands.view(), &mut scratch, &mut opd);
+            sensor.measure(&opd, &mut rng, &mut push);
+            opd.mapv_inplace(|v| -v);
+            sensor.measure(&opd, &mut rng, &mut pull);
+            commands[[a / dm.n_side, a % dm.n_side]] = 0.0;
+            let (px, py) = push.as_slices();
+            let (qx, qy) = pull.as_slices();
+            for (i, &k) in lenslets.iter().enumerate() {
+                matrix[(i, j)] = (px[k] - qx[k]) / (2.0 * stroke_m);
+                matrix[(ns + i, j)] = (py[k] - qy[k]) / (2.0 * stroke_m);
+            }
+        }
+        Ok(Self {
+            matrix,
+            lenslets,
+            actuators,
+        })
+    }
+
+    /// Whether `self` fits `dm` and a sensor of valid lenslets `valid` (a cached matrix of
+    /// another geometry must not be used).
+    pub fn fits(&self, dm: &Dm, valid: &Array2<bool>) -> bool {
+        let nl = valid.nrows();
+        let lenslets = (0..nl * nl).filter(|&k| valid[[k / nl, k % nl]]);
+        let actuators =
+            (0..dm.n_side * dm.n_side).filter(|&k| dm.valid[[k / dm.n_side, k % dm.n_side]]);
+        self.matrix.nrows() == 2 * self.lenslets.len()
+            && self.matrix.ncols() == self.actuators.len()
+            && lenslets.eq(self.lenslets.iter().copied())
+            && actuators.eq(self.actuators.iter().copied())
+    }
+}
+
+/// The command matrix `M` (`N_a × 2N_s`) of a truncated SVD of `D`, with the singular values.
+#[derive(Debug, Clone)]
+pub struct CommandMatrix {
+    pub matrix: Mat<f64>,
+    pub lenslets: Vec<usize>,
+    pub actuators: Vec<usize>,
+    /// Singular values of `D`, descending.
+    pub singular_values: Vec<f64>,
+    /// How many of them the inversion kept.
+    pub kept: usize,
+}
+
+impl CommandMatrix {
+    /// `M = V Σ⁻¹ Uᵀ` over the singular values `truncation` keeps.
+    pub fn truncated_svd(
+        d: &InteractionMatrix,
+        truncation: SvdTruncation,
+    ) -> Result<Self, ParamError> {
+        let svd = d.matrix.thin_svd().map_err(|e| ParamError {
+            field: "svd",
+            message: format!("the SVD of the interaction matrix failed: {e:?}"),
+        })?;
+        let (u, s, v) = (svd.U(), svd.S().column_vector(), svd.V());
+        let mut order: Vec<usize> = (0..s.nrows()).collect();
+        order.sort_by(|&a, &b| s[b].total_cmp(&s[a]));
+        let sigma: Vec<f64> = order.iter().map(|&i| s[i]).collect();
+        let smax = sigma.first().copied().unwrap_or(0.0);
+        let kept = match truncation {
+            SvdTruncation::MinRatio(r) => {
+                require((0.0..1.0).contains(&r), "svd_threshold", || {
+                    format!("must be in [0, 1), got {r}")
+                })?;
+                sigma.iter().filter(|&&x| x > r * smax).count()
+            }
+            SvdTruncation::Drop(n) => {
+                require(n < sigma.len(), "svd_drop", || {
+                    format!("drops {n} of {} modes", sigma.len())
+                })?;
+                sigma.len() - n
+            }
+        };
+        require(kept > 0 && smax > 0.0, "svd_threshold", || {
+            "keeps no mode of the interaction matrix".into()
+        })?;
+        let mut vs = Mat::<f64>::zeros(v.nrows(), kept);
+        let mut uk = Mat::<f64>::zeros(u.nrows(), kept);
+        for (c, &i) in order[..kept].iter().enumerate() {
+            let inv = 1.0 / s[i];
+            for r in 0..v.nrows() {
+                vs[(r, c)] = v[(r, i)] * inv;
+            }
+            for r in 0..u.nrows() {
+                uk[(r, c)] = u[(r, i)];
+            }
+        }
+        Ok(Self {
+            matrix: &vs * uk.transpose(),
+            lenslets: d.lenslets.clone(),
+            actuators: d.actuators.clone(),
+            singular_values: sigma,
+            kept,
+        })
+    }
+}
+
+/// The calibrated MVM as the loop's corrector: the increment is `M s` of the frame's measured
+/// slopes (the reconstructor is not run for it), the residual `turbulence − Σ aᵢ IFᵢ`.
+pub struct MvmDmCorrector {
+    surface: DmSurface,
+    matrix: std::sync::Arc<CommandMatrix>,
+    input: Mat<f64>,
+    output: Mat<f64>,
+    increment: Vec<f64>,
+}
+
+impl MvmDmCorrector {
+    pub fn new(dm: Dm, matrix: std::sync::Arc<CommandMatrix>) -> Result<Self, ParamError> {
+        require(
+            matrix.matrix.nrows() == matrix.actuators.len()
+                && matrix.actuators.iter().all(|&a| a < dm.n_side * dm.n_side),
+            "corrector",
+            || "the command matrix does not fit the DM".into(),
+        )?;
+        Ok(Self {
+            input: Mat::zeros(matrix.matrix.ncols(), 1),
+            output: Mat::zeros(matrix.matrix.nrows(), 1),
+            increment: vec![0.0; dm.n_side * dm.n_side],
+            surface: DmSurface::new(dm),
+            matrix,
+        })
+    }
+}
+
+impl Corrector for MvmDmCorrector {
+    fn n_commands(&self) -> usize {
+        self.increment.len()
+    }
+
+    fn increment<'e>(&'e mut self, estimate: &'e mut Estimate<'_>) -> &'e [f64] {
+        let (sx, sy) = estimate.slopes();
+        let m = &self.matrix;
+        let ns = m.lenslets.len();
+        for (i, &k) in m.lenslets.iter().enumerate() {
+            self.input[(i, 0)] = sx[k];
+            self.input[(ns + i, 0)] = sy[k];
+        }
+        faer::linalg::matmul::matmul(
+            self.output.as_mut(),
+            Accum::Replace,
+            m.matrix.as_ref(),
+            self.input.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        for (j, &a) in m.actuators.iter().enumerate() {
+            self.increment[a] = self.output[(j, 0)];
+        }
+        &self.increment
+    }
+
+    fn residual(
+        &mut self,
+        commands: &[f64],
+        turbulence_m: &Array2<f64>,
+        residual_m: &mut Array2<f64>,
+    ) {
+        self.surface.residual(commands, turbulence_m, residual_m);
+    }
+}

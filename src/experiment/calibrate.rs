@@ -1,0 +1,186 @@
+//! The calibrated MVM's matrices for a sweep point (issue 12): the push–pull interaction matrix
+//! on the point's sensor with its noise off, cached on disk under a hash of everything it
+//! depends on (`<out>/cache/calibration/<hash>.im.npy`: pupil, sensor, photometry, DM, stroke,
+//! model version), and its truncated-SVD command matrix, computed once per process for each
+//! (matrix, truncation) and shared by the seeds that run in parallel. A cached matrix that does
+//! not parse, has the wrong shape or holds a non-finite value is recomputed (with a warning on
+//! stderr) and rewritten, never used.
+
+use super::plan::Point;
+use super::run::MODEL_VERSION;
+use crate::correct::calibration::{CommandMatrix, InteractionMatrix, SvdTruncation};
+use crate::correct::dm::Dm;
+use crate::io::{npy, write_atomic};
+use crate::random::fnv1a;
+use crate::wfs::WaveFrontSensor;
+use ndarray::Array2;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, OnceLock};
+use std::time::Instant;
+
+/// How long the last calibration of this process took (for `bench`): interaction matrix
+/// (0 when loaded from the disk cache) and SVD, seconds.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CalibrationTimes {
+    pub interaction_s: f64,
+    pub svd_s: f64,
+    pub loaded: bool,
+}
+
+static LAST_TIMES: Mutex<Option<CalibrationTimes>> = Mutex::new(None);
+
+/// The times of the last calibration this process computed or loaded.
+pub fn last_times() -> Option<CalibrationTimes> {
+    LAST_TIMES.lock().ok().and_then(|t| *t)
+}
+
+type Memo = Mutex<HashMap<String, Arc<OnceLock<Result<Arc<CommandMatrix>, String>>>>>;
+
+/// The hash of what the interaction matrix depends on.
+fn interaction_key(p: &Point, stroke_m: f64) -> String {
+    let c = &p.config;
+    let (coupling, valid) = match &c.corrector {
+        super::spec::CorrectorSpec::Dm {
+            coupling, valid, ..
+        } => (*coupling, *valid),
+        _ => (0.0, Default::default()),
+    };
+    let text = serde_json::json!({
+        "telescope": c.telescope,
+        "wfs": c.wfs,
+        "source": c.source,
+        "frame_rate_hz": c.loop_.frame_rate_hz,
+        "coupling": coupling,
+        "valid": valid,
+        "stroke_m": stroke_m,
+    })
+    .to_string();
+    format!(
+        "{:016x}",
+        fnv1a(&[MODEL_VERSION.as_bytes(), b"push-pull", text.as_bytes()])
+    )
+}
+
+/// The command matrix of point `p`'s DM on a noise-free copy of its sensor (`sensor`), from the
+/// disk cache in `dir` when there is a valid one.
+pub fn command_matrix(
+    p: &Point,
+    dm: &Dm,
+    sensor: &mut dyn FnMut() -> anyhow::Result<Box<dyn WaveFrontSensor>>,
+    stroke_m: f64,
+    truncation: SvdTruncation,
+    dir: Option<&Path>,
+) -> anyhow::Result<Arc<CommandMatrix>> {
+    static MEMO: OnceLock<Memo> = OnceLock::new();
+    let im_key = interaction_key(p, stroke_m);
+    let key = format!("{im_key}|{truncation:?}");
+    let cell = {
+        let mut memo = MEMO
+            .get_or_init(Default::default)
+            .lock()
+            .map_err(|_| anyhow::anyhow!("calibration memo poisoned"))?;
+        if memo.len() >= 8 {
+            memo.retain(|_, v| v.get().is_none());
+        }
+        memo.entry(key).or_default().clone()
+    };
+    let made = cell.get_or_init(|| {
+        let path = dir.map(|d| d.join(format!("{im_key}.im.npy")));
+        let mut times = CalibrationTimes::default();
+        let t = Instant::now();
+        let im = interaction_matrix(dm, sensor, stroke_m, path.as_deref(), &mut times.loaded)
+            .map_err(|e| format!("{e:#}"))?;
+        times.interaction_s = if times.loaded {
+            0.0
+        } else {
+            t.elapsed().as_secs_f64()
+        };
+        let t = Instant::now();
+        let cm = CommandMatrix::truncated_svd(&im, truncation)
+            .map_err(|e| format!("corrector.{}: {}", e.field, e.message))?;
+        times.svd_s = t.elapsed().as_secs_f64();
+        if let Ok(mut last) = LAST_TIMES.lock() {
+            *last = Some(times);
+        }
+        Ok(Arc::new(cm))
+    });
+    made.clone().map_err(|e| anyhow::anyhow!(e))
+}
+
+/// The interaction matrix from `path` if it is there and sound, else measured (and written).
+fn interaction_matrix(
+    dm: &Dm,
+    sensor: &mut dyn FnMut() -> anyhow::Result<Box<dyn WaveFrontSensor>>,
+    stroke_m: f64,
+    path: Option<&Path>,
+    loaded: &mut bool,
+) -> anyhow::Result<InteractionMatrix> {
+    let mut sensor = sensor()?;
+    let valid = sensor.geometry().valid.clone();
+    if let Some(path) = path
+        && path.exists()
+    {
+        match load(path, dm, &valid) {
+            Ok(im) => {
+                *loaded = true;
+                return Ok(im);
+            }
+            Err(why) => eprintln!(
+                "warning: cached interaction matrix {} is unusable ({why}); recomputing",
+                path.display()
+            ),
+        }
+    }
+    let im = InteractionMatrix::push_pull(sensor.as_mut(), dm, stroke_m)
+        .map_err(|e| anyhow::anyhow!("corrector.{}: {}", e.field, e.message))?;
+    if let Some(path) = path {
+        store(path, &im)?;
+    }
+    Ok(im)
+}
+
+/// The lenslet and actuator indices of `dm` and `valid`, in the matrix's order.
+fn indices(dm: &Dm, valid: &Array2<bool>) -> (Vec<usize>, Vec<usize>) {
+    let nl = valid.nrows();
+    let lenslets = (0..nl * nl).filter(|&k| valid[[k / nl, k % nl]]).collect();
+    let n = dm.n_side;
+    let actuators = (0..n * n).filter(|&k| dm.valid[[k / n, k % n]]).collect();
+    (lenslets, actuators)
+}
+
+fn load(path: &Path, dm: &Dm, valid: &Array2<bool>) -> Result<InteractionMatrix, String> {
+    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
+    let a = npy::parse(&bytes).map_err(|e| e.to_string())?.data;
+    let (lenslets, actuators) = indices(dm, valid);
+    let want = (2 * lenslets.len(), actuators.len());
+    if a.dim() != want {
+        return Err(format!("shape {:?}, expected {want:?}", a.dim()));
+    }
+    if a.iter().any(|v| !v.is_finite()) {
+        return Err("non-finite entries".into());
+    }
+    let matrix = faer::Mat::from_fn(want.0, want.1, |i, j| a[[i, j]]);
+    let im = InteractionMatrix {
+        matrix,
+        lenslets,
+        actuators,
+    };
+    debug_assert!(im.fits(dm, valid));
+    Ok(im)
+}
+
+fn store(path: &Path, im: &InteractionMatrix) -> anyhow::Result<()> {
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d)?;
+    }
+    let m = &im.matrix;
+    let a = Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]);
+    write_atomic(path, &npy::to_bytes(&a))
+        .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))
+}
+
+/// The calibration cache folder under an output folder.
+pub fn cache_dir(out: &Path) -> PathBuf {
+    out.join("cache").join("calibration")
+}
