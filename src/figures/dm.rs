@@ -218,10 +218,13 @@ fn psd_curve(
     Some(c)
 }
 
-/// Residual PSDs of Gerchberg 2 it: the LS DM vs coupling, and the three projections at
+fn residual(x: &JobRecord) -> &Vec<(f64, f64)> {
+    &x.output.psd_residual
+}
+
+/// Residual PSDs of each reconstructor: the LS DM vs coupling, and the three projections at
 /// c = 0.35, against the no-DM loop and the turbulence.
 fn draw_psd(r: &ExperimentResult, stem: &Path) -> anyhow::Result<()> {
-    let recon = RECONSTRUCTORS[0];
     let d = r.plan.points[0].resolved.pitch_m;
     let lambda_um = r.plan.points[0].resolved.wfs_wavelength_m() * 1e6;
     let panel = |title: String| Panel {
@@ -236,55 +239,56 @@ fn draw_psd(r: &ExperimentResult, stem: &Path) -> anyhow::Result<()> {
         legend_upper_left: true,
         ..Panel::default()
     };
-    let mut by_c = panel(format!(
-        "{recon}, (d) least-squares DM vs coupling ({})",
-        seeds_note(r)
-    ));
-    let mut by_p = panel(format!("{recon}, c = 0.35: the projections"));
-    if let Some(ideal) = no_dm(r, recon) {
-        let turb = psd_curve(r, ideal, "turbulence".into(), PALETTE[7], |x| {
-            &x.output.psd_turbulence
-        });
-        let none = psd_curve(
-            r,
-            ideal,
-            "no DM (the paper's loop)".into(),
-            PALETTE[6],
-            |x| &x.output.psd_residual,
-        );
-        for p in [&mut by_c, &mut by_p] {
-            p.curves.extend(turb.clone());
-            p.curves.extend(none.clone().map(|mut c| {
+    let mut panels = Vec::new();
+    for recon in RECONSTRUCTORS {
+        let mut by_c = panel(format!("{recon}: (d) least-squares DM vs coupling"));
+        let mut by_p = panel(format!("{recon}, c = 0.35: the projections"));
+        if let Some(ideal) = no_dm(r, recon) {
+            let turb = psd_curve(r, ideal, "turbulence".into(), PALETTE[7], |x| {
+                &x.output.psd_turbulence
+            });
+            let none = psd_curve(
+                r,
+                ideal,
+                "no DM (the paper's loop)".into(),
+                PALETTE[6],
+                residual,
+            )
+            .map(|mut c| {
                 c.dashed = true;
                 c
-            }));
+            });
+            for p in [&mut by_c, &mut by_p] {
+                p.curves.extend(turb.clone());
+                p.curves.extend(none.clone());
+            }
         }
-    }
-    for (k, (c, s)) in dm_points(r, recon, PROJECTIONS[0].0)
-        .into_iter()
-        .enumerate()
-    {
-        by_c.curves
-            .extend(psd_curve(r, s, format!("DM c = {c}"), PALETTE[k], |x| {
-                &x.output.psd_residual
-            }));
-    }
-    for (k, (projection, legend)) in PROJECTIONS.iter().enumerate() {
-        if let Some((_, s)) = dm_points(r, recon, projection)
+        for (k, (c, s)) in dm_points(r, recon, PROJECTIONS[0].0)
             .into_iter()
-            .find(|(c, _)| *c == 0.35)
+            .enumerate()
         {
-            by_p.curves
-                .extend(psd_curve(r, s, (*legend).into(), PALETTE[k], |x| {
-                    &x.output.psd_residual
-                }));
+            by_c.curves
+                .extend(psd_curve(r, s, format!("DM c = {c}"), PALETTE[k], residual));
         }
+        for (k, (projection, legend)) in PROJECTIONS.iter().enumerate() {
+            if let Some((_, s)) = dm_points(r, recon, projection)
+                .into_iter()
+                .find(|(c, _)| *c == 0.35)
+            {
+                by_p.curves
+                    .extend(psd_curve(r, s, (*legend).into(), PALETTE[k], residual));
+            }
+        }
+        panels.extend([by_c, by_p]);
     }
     line_figure(
         stem,
-        "Closed-loop residual PSDs with a DM (Gerchberg 2 it, window 3 + periodic condition)",
-        &[by_c, by_p],
-        (760, 560),
+        &format!(
+            "Closed-loop residual PSDs with a DM (window 3 + periodic condition; {})",
+            seeds_note(r)
+        ),
+        &panels,
+        (640, 540),
     )
 }
 
