@@ -137,6 +137,10 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
         {
             row.interaction_matrix_s = Some(t.interaction_s);
             row.svd_s = Some(t.svd_s);
+            println!(
+                "calibrated MVM: the SVD kept {} of {} modes",
+                t.kept, t.modes
+            );
         }
         rows.push(row);
     }

@@ -26,6 +26,9 @@ pub struct CalibrationTimes {
     pub interaction_s: f64,
     pub svd_s: f64,
     pub loaded: bool,
+    /// Modes the truncated SVD kept, of how many.
+    pub kept: usize,
+    pub modes: usize,
 }
 
 static LAST_TIMES: Mutex<Option<CalibrationTimes>> = Mutex::new(None);
@@ -100,6 +103,7 @@ pub fn command_matrix(
         let cm = CommandMatrix::truncated_svd(&im, truncation)
             .map_err(|e| format!("corrector.{}: {}", e.field, e.message))?;
         times.svd_s = t.elapsed().as_secs_f64();
+        (times.kept, times.modes) = (cm.kept, cm.singular_values.len());
         if let Ok(mut last) = LAST_TIMES.lock() {
             *last = Some(times);
         }

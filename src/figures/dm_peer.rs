@@ -174,5 +174,9 @@ fn notes(o: &Outcome) -> String {
             );
         }
     }
+    let _ = writeln!(
+        s,
+        "\nOOPAO 1.0.0 run on the same configuration (its own screens and noise: `tools/versus-oopao/run.sh`, measured values in `results/tables/versus_oopao.csv`) is set beside these in the top README's \"Deformable mirror and calibrated MVM\" section."
+    );
     s
 }

@@ -1,0 +1,90 @@
+"""The OOPAO side of ext-dm-peer (issue 12): the same SPHERE-like configuration run in OOPAO, so
+fourier-ao's calibrated-MVM loop can be compared with the simulator it is set up like.
+
+D = 8 m, 240-px binary circular pupil, 40 × 40 SH with OOPAO's default non-Shannon sampling
+(6 pixels of λ/d per lenslet), lenslets valid at ≥ 50 % light, centre of gravity thresholded at
+1 % of the frame's maximum, magnitude 8 in V (550 nm), photon noise and 2 e⁻ read noise;
+r0 = 0.15 m at 500 nm, L0 = 30 m, three layers (0.5 / 0.3 / 0.2, 10 m/s towards 0° / 120° /
+240°); a DM of coupling 0.35 on OOPAO's default actuator selection; a zonal push–pull
+interaction matrix on the noise-free SH, inverted keeping σ > σ_max/30; integrator g = 0.4
+with the paper's one-frame delay (the slopes of frame k correct from frame k + 1); 300 frames to
+converge, then a 200-frame exposure. K Strehl (2.179 µm, fourier-ao's K band) on axis from the
+residual OPD each frame, |⟨e^{iφ}⟩|² over the pupil, averaged over the exposure (fourier-ao's
+long-exposure "OTF" Strehl).
+
+    python sphere_like.py SEEDS OUT.csv
+"""
+import csv
+import sys
+import time
+
+import numpy as np
+from OOPAO.Atmosphere import Atmosphere
+from OOPAO.calibration.CalibrationVault import CalibrationVault
+from OOPAO.calibration.InteractionMatrix import InteractionMatrix
+from OOPAO.DeformableMirror import DeformableMirror
+from OOPAO.ShackHartmann import ShackHartmann
+from OOPAO.Source import Source
+from OOPAO.Telescope import Telescope
+
+K_BAND_M = 2.179e-6
+WARMUP, EXPOSURE, GAIN = 300, 200, 0.4
+
+
+def strehl_on_axis(opd_m, pupil):
+    phasor = np.exp(1j * 2 * np.pi / K_BAND_M * opd_m[pupil > 0])
+    return abs(phasor.mean()) ** 2
+
+
+def main(seeds, out):
+    tel = Telescope(resolution=240, diameter=8.0, samplingTime=1e-3, centralObstruction=0.0)
+    ngs = Source(optBand="V", magnitude=8, display_properties=False)
+    ngs * tel
+    atm = Atmosphere(telescope=tel, r0=0.15, L0=30, windSpeed=[10, 10, 10],
+                     fractionalR0=[0.5, 0.3, 0.2], windDirection=[0, 120, 240],
+                     altitude=[0, 4000, 10000])
+    atm.initializeAtmosphere(tel)
+    dm = DeformableMirror(telescope=tel, nSubap=40, mechCoupling=0.35, print_dm_properties=False)
+    wfs = ShackHartmann(nSubap=40, telescope=tel, lightRatio=0.5, threshold_cog=0.01,
+                        shannon_sampling=False)
+    t0 = time.time()
+    calib = InteractionMatrix(ngs, tel, dm, wfs, M2C=np.eye(dm.nValidAct), stroke=1e-8,
+                              nMeasurements=50, noise="off", single_pass=False)
+    t_im = time.time() - t0
+    s = calib.eigenValues
+    n_trunc = int(np.sum(s <= s[0] / 30))
+    reconstructor = CalibrationVault(calib.D, nTrunc=n_trunc).Mtrunc
+    print(f"valid actuators {dm.nValidAct}, signals {calib.D.shape[0]}, "
+          f"interaction matrix {t_im:.1f} s, kept {len(s) - n_trunc} of {len(s)} modes")
+    wfs.cam.photonNoise = True
+    wfs.cam.readoutNoise = 2.0
+    rows = []
+    for seed in range(seeds):
+        atm.generateNewPhaseScreen(seed=1000 + seed)
+        tel + atm
+        dm.coefs = 0
+        tel.resetOPD()
+        strehl, rms = [], []
+        t0 = time.time()
+        for k in range(WARMUP + EXPOSURE):
+            atm.update()
+            atm * ngs * tel * dm * wfs
+            residual = tel.OPD.copy()
+            dm.coefs = dm.coefs - GAIN * reconstructor @ wfs.signal
+            if k >= WARMUP:
+                strehl.append(strehl_on_axis(residual, tel.pupil))
+                rms.append(np.std(residual[tel.pupil > 0]) * 1e9)
+        wall = (time.time() - t0) / (WARMUP + EXPOSURE)
+        rows.append((seed, float(np.mean(strehl)), float(np.mean(rms)), wall))
+        print(f"seed {seed}: K Strehl {rows[-1][1]:.4f}, residual {rows[-1][2]:.1f} nm, "
+              f"{wall * 1e3:.1f} ms/frame", flush=True)
+    with open(out, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["seed", "strehl_k", "residual_rms_nm", "wall_s_per_frame",
+                    "valid_actuators", "valid_lenslets", "interaction_matrix_s"])
+        for r in rows:
+            w.writerow([*r, dm.nValidAct, calib.D.shape[0] // 2, t_im])
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]), sys.argv[2])
