@@ -551,3 +551,83 @@ fn least_squares_aliasing_of_the_average_gradient_is_the_0073_line() {
     );
     assert!((a40 / 0.2240 - 1.0).abs() < 0.005 && (a80 / 0.2388 - 1.0).abs() < 0.005);
 }
+
+#[test]
+fn lambda_over_d_pixels_bin_the_nyquist_spot_and_the_relative_threshold_keeps_the_gain() {
+    // OOPAO's default SH (ext-dm-peer): 6 pixels of λ/d are the Nyquist spot on 12 × 12 pixels
+    // binned 2 × 2 (each coarse pixel the sum of its four Nyquist samples); the 1 % relative
+    // threshold leaves a small tilt
+    // measured at its true value once the gain is calibrated with it.
+    let (nl, p) = (10, 6);
+    let pupil = circular_pupil(nl * p, 0.0);
+    let lenslets = LensletGeometry::new(&pupil, nl, 0.5).unwrap();
+    let sh = |binning, detector_pixels, threshold_relative| {
+        let settings = ShSettings {
+            detector_pixels,
+            photons_per_lenslet: 226.0,
+            read_noise_e: 0.0,
+            noise: false,
+            threshold_e: 0.0,
+            threshold_relative,
+            binning,
+        };
+        DiffractiveSh::new(&pupil, &lenslets, settings).unwrap()
+    };
+    let flat = Array2::zeros((nl * p, nl * p));
+    let spot_of = |s: &DiffractiveSh| {
+        let mut scratch = s.make_scratch();
+        s.spot(&flat, 5, 5, &mut scratch);
+        scratch.field.spot.clone()
+    };
+    let (coarse, fine) = (spot_of(&sh(2, 6, 0.0)), spot_of(&sh(1, 12, 0.0)));
+    assert_eq!(coarse.len(), 36);
+    for a in 0..6 {
+        for b in 0..6 {
+            let sum: f64 = (0..2)
+                .flat_map(|i| (0..2).map(move |j| (2 * a + i) * 12 + 2 * b + j))
+                .map(|k| fine[k])
+                .sum();
+            assert!(
+                (coarse[a * 6 + b] - sum).abs() < 1e-9 * sum.max(1.0),
+                "({a}, {b})"
+            );
+        }
+    }
+    // 12 Nyquist samples span the whole period of the lenslet's 2P-point DFT: every photon lands
+    // on the detector (the light beyond 6 λ/d wraps, as in OOPAO's FFT spots).
+    let total: f64 = coarse.iter().sum();
+    assert!((total - 226.0).abs() < 1e-9, "{total} photons in 6 λ/d");
+    for threshold in [0.0, 0.01] {
+        let s = sh(2, 6, threshold);
+        let mut scratch = s.make_scratch();
+        let (mut sx, mut sy) = (Array2::zeros((nl, nl)), Array2::zeros((nl, nl)));
+        let tilt = Array2::from_shape_fn((nl * p, nl * p), |(_, j)| 0.3 * j as f64 / p as f64);
+        s.measure(
+            &tilt,
+            &mut ChaCha8Rng::seed_from_u64(1),
+            &mut scratch,
+            &mut sx,
+            &mut sy,
+        );
+        let centre = sx[[5, 5]];
+        assert!(
+            (centre / 0.3 - 1.0).abs() < 0.05,
+            "threshold {threshold}: {centre}"
+        );
+        assert!(
+            sy[[5, 5]].abs() < 1e-9,
+            "threshold {threshold}: {}",
+            sy[[5, 5]]
+        );
+    }
+    // The scale must be a multiple of λ/2d that fits the spot kernel.
+    let mut bad = sh(2, 6, 0.0).settings;
+    bad.binning = 6;
+    assert_eq!(
+        bad.validate().unwrap_err().field,
+        "pixel_scale_lambda_over_d"
+    );
+    bad.binning = 2;
+    bad.threshold_relative = 1.0;
+    assert_eq!(bad.validate().unwrap_err().field, "threshold_relative");
+}
