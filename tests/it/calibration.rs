@@ -335,3 +335,40 @@ fn a_corrupt_or_wrong_cached_interaction_matrix_is_recomputed_never_used() {
         assert!(err.contains(field), "{field}: {err}");
     }
 }
+
+#[test]
+fn a_dm_loop_on_a_pupil_with_spiders_reports_the_petal_metric() {
+    // Issue 12 item 4: the petal metric of the pupils issue wherever a DM runs on a pupil that
+    // spiders split (ELT-mini, 20 × 20 lenslets of 0.4 m, the radius rule taking its hole).
+    const TOML: &str = r#"
+name = "dm-petals"
+seeds = 1
+[telescope]
+pupil = { shape = "elt-mini", supersample = 4 }
+[wfs]
+n_lenslets = 20
+kind = "geometric"
+[corrector]
+kind = "dm"
+valid = "radius"
+[loop]
+mode = "closed"
+warmup_frames = 10
+exposure_frames = 10
+[outputs]
+rerun = false
+"#;
+    let plan =
+        fourier_ao::experiment::Plan::from_toml(TOML, "dm-petals.toml", false, None).unwrap();
+    let out = crate::common::fresh_tmpdir("calibration", "petals");
+    let records = fourier_ao::experiment::run_plan(
+        &plan,
+        &fourier_ao::experiment::RunOptions::new(&out, false, Some(1)),
+    )
+    .unwrap();
+    let o = &records[0].output;
+    assert_eq!(o.petal_rms_nm.len(), 20);
+    assert_eq!(o.petal_piston_nm.len(), 6);
+    assert!(o.petal_rms_nm.iter().all(|v| v.is_finite() && *v >= 0.0));
+    assert!(o.long_strehl > 0.5, "{}", o.long_strehl);
+}
