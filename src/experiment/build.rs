@@ -5,11 +5,11 @@
 use super::calibrate::command_matrix;
 use super::plan::Point;
 use super::spec::{
-    CorrectorSpec, DEFAULT_STROKE_M, DEFAULT_SVD_THRESHOLD, DmValidRule, ReconKind, SensorKind,
+    CorrectorSpec, DEFAULT_STROKE_M, DmValidRule, ReconKind, SensorKind, svd_truncation,
 };
 use crate::atmosphere::{FrozenFlow, Turbulence, WithStaticOpd};
 use crate::control::{Controller, Lane, SciencePath};
-use crate::correct::calibration::{MvmDmCorrector, SvdTruncation};
+use crate::correct::calibration::MvmDmCorrector;
 use crate::correct::dm::{Dm, DmCorrector, DmProjection, ValidActuators};
 use crate::correct::{Corrector, IdealCorrector, NoCorrector};
 use crate::metrics::{PetalMetric, PsdEstimator};
@@ -40,16 +40,36 @@ pub fn build_sensor(
     pupil: &Array2<f64>,
     lenslets: &LensletGeometry,
 ) -> anyhow::Result<Box<dyn WaveFrontSensor>> {
+    sensor_with(p, pupil, lenslets, p.resolved.sh)
+}
+
+/// The sensor of a point with its noise off (what the calibrated MVM is calibrated on).
+pub fn noise_free_sensor(p: &Point) -> anyhow::Result<Box<dyn WaveFrontSensor>> {
+    let (pupil, lenslets) = pupil_and_lenslets(p)?;
+    let sh = ShSettings {
+        noise: false,
+        ..p.resolved.sh
+    };
+    sensor_with(p, &pupil, &lenslets, sh)
+}
+
+/// The sensor of `p`'s kind with the detector settings `sh` (the geometric SH with white noise
+/// takes the diffractive SH's analytic slope noise under `sh`: none without noise).
+fn sensor_with(
+    p: &Point,
+    pupil: &Array2<f64>,
+    lenslets: &LensletGeometry,
+    sh: ShSettings,
+) -> anyhow::Result<Box<dyn WaveFrontSensor>> {
     let lambda = p.resolved.wfs_wavelength_m();
     Ok(match p.config.wfs.kind {
         SensorKind::Diffractive => Box::new(ShackHartmann::new(
-            DiffractiveSh::new(pupil, lenslets, p.resolved.sh)?,
+            DiffractiveSh::new(pupil, lenslets, sh)?,
             lambda,
         )),
         SensorKind::Geometric => Box::new(GeometricSh::new(pupil, lenslets, lambda, 0.0)),
         SensorKind::GeometricNoisy => {
-            let diffractive =
-                ShackHartmann::new(DiffractiveSh::new(pupil, lenslets, p.resolved.sh)?, lambda);
+            let diffractive = ShackHartmann::new(DiffractiveSh::new(pupil, lenslets, sh)?, lambda);
             let noise_rad = diffractive.slope_noise_var_rad2().sqrt();
             Box::new(GeometricSh::new(pupil, lenslets, lambda, noise_rad))
         }
@@ -127,27 +147,6 @@ pub fn build_reconstructor(
     })
 }
 
-/// The sensor of a point with its noise off (what the calibrated MVM is calibrated on).
-pub fn noise_free_sensor(p: &Point) -> anyhow::Result<Box<dyn WaveFrontSensor>> {
-    let (pupil, lenslets) = pupil_and_lenslets(p)?;
-    let lambda = p.resolved.wfs_wavelength_m();
-    Ok(match p.config.wfs.kind {
-        SensorKind::Diffractive => {
-            let settings = ShSettings {
-                noise: false,
-                ..p.resolved.sh
-            };
-            Box::new(ShackHartmann::new(
-                DiffractiveSh::new(&pupil, &lenslets, settings)?,
-                lambda,
-            ))
-        }
-        SensorKind::Geometric | SensorKind::GeometricNoisy => {
-            Box::new(GeometricSh::new(&pupil, &lenslets, lambda, 0.0))
-        }
-    })
-}
-
 /// The corrector of a point; the calibrated MVM's interaction matrix is cached in
 /// `calibration_dir` when one is given.
 pub fn build_corrector(
@@ -182,16 +181,13 @@ pub fn build_corrector(
                 rule,
             )?;
             if projection == DmProjection::CalibratedMvm {
-                let truncation = match (svd_drop, svd_threshold) {
-                    (Some(n), _) => SvdTruncation::Drop(n),
-                    (None, t) => SvdTruncation::MinRatio(t.unwrap_or(DEFAULT_SVD_THRESHOLD)),
-                };
                 let matrix = command_matrix(
                     p,
                     &dm,
-                    &mut || noise_free_sensor(p),
+                    &g.valid,
+                    &|| noise_free_sensor(p),
                     stroke_m.unwrap_or(DEFAULT_STROKE_M),
-                    truncation,
+                    svd_truncation(svd_threshold, svd_drop),
                     calibration_dir,
                 )?;
                 return Ok(Box::new(MvmDmCorrector::new(dm, matrix)?));

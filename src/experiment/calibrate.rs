@@ -11,6 +11,7 @@ use super::run::MODEL_VERSION;
 use crate::correct::calibration::{CommandMatrix, InteractionMatrix, SvdTruncation};
 use crate::correct::dm::Dm;
 use crate::io::{npy, write_atomic};
+use crate::param::ParamError;
 use crate::random::fnv1a;
 use crate::wfs::WaveFrontSensor;
 use ndarray::Array2;
@@ -65,12 +66,14 @@ fn interaction_key(p: &Point, stroke_m: f64) -> String {
     )
 }
 
-/// The command matrix of point `p`'s DM on a noise-free copy of its sensor (`sensor`), from the
-/// disk cache in `dir` when there is a valid one.
+/// The command matrix of point `p`'s DM for its sensor's valid lenslets `valid`, measured on a
+/// noise-free copy of the sensor (`sensor`, built only when the disk cache in `dir` has no sound
+/// matrix).
 pub fn command_matrix(
     p: &Point,
     dm: &Dm,
-    sensor: &mut dyn FnMut() -> anyhow::Result<Box<dyn WaveFrontSensor>>,
+    valid: &Array2<bool>,
+    sensor: &dyn Fn() -> anyhow::Result<Box<dyn WaveFrontSensor>>,
     stroke_m: f64,
     truncation: SvdTruncation,
     dir: Option<&Path>,
@@ -90,20 +93,23 @@ pub fn command_matrix(
     };
     let made = cell.get_or_init(|| {
         let path = dir.map(|d| d.join(format!("{im_key}.im.npy")));
-        let mut times = CalibrationTimes::default();
         let t = Instant::now();
-        let im = interaction_matrix(dm, sensor, stroke_m, path.as_deref(), &mut times.loaded)
+        let (im, loaded) = interaction_matrix(dm, valid, sensor, stroke_m, path.as_deref())
             .map_err(|e| format!("{e:#}"))?;
-        times.interaction_s = if times.loaded {
+        let interaction_s = if loaded {
             0.0
         } else {
             t.elapsed().as_secs_f64()
         };
         let t = Instant::now();
-        let cm = CommandMatrix::truncated_svd(&im, truncation)
-            .map_err(|e| format!("corrector.{}: {}", e.field, e.message))?;
-        times.svd_s = t.elapsed().as_secs_f64();
-        (times.kept, times.modes) = (cm.kept, cm.singular_values.len());
+        let cm = CommandMatrix::truncated_svd(&im, truncation).map_err(field_error)?;
+        let times = CalibrationTimes {
+            interaction_s,
+            svd_s: t.elapsed().as_secs_f64(),
+            loaded,
+            kept: cm.kept,
+            modes: cm.singular_values.len(),
+        };
         if let Ok(mut last) = LAST_TIMES.lock() {
             *last = Some(times);
         }
@@ -112,66 +118,44 @@ pub fn command_matrix(
     made.clone().map_err(|e| anyhow::anyhow!(e))
 }
 
-/// The interaction matrix from `path` if it is there and sound, else measured (and written).
+/// A numerics parameter error as the `[corrector]` field it came from.
+fn field_error(e: ParamError) -> String {
+    format!("corrector.{}: {}", e.field, e.message)
+}
+
+/// The interaction matrix from `path` if it is there and sound (then `true`), else measured
+/// (and written).
 fn interaction_matrix(
     dm: &Dm,
-    sensor: &mut dyn FnMut() -> anyhow::Result<Box<dyn WaveFrontSensor>>,
+    valid: &Array2<bool>,
+    sensor: &dyn Fn() -> anyhow::Result<Box<dyn WaveFrontSensor>>,
     stroke_m: f64,
     path: Option<&Path>,
-    loaded: &mut bool,
-) -> anyhow::Result<InteractionMatrix> {
-    let mut sensor = sensor()?;
-    let valid = sensor.geometry().valid.clone();
+) -> anyhow::Result<(InteractionMatrix, bool)> {
     if let Some(path) = path
         && path.exists()
     {
-        match load(path, dm, &valid) {
-            Ok(im) => {
-                *loaded = true;
-                return Ok(im);
-            }
+        match load(path, dm, valid) {
+            Ok(im) => return Ok((im, true)),
             Err(why) => eprintln!(
                 "warning: cached interaction matrix {} is unusable ({why}); recomputing",
                 path.display()
             ),
         }
     }
-    let im = InteractionMatrix::push_pull(sensor.as_mut(), dm, stroke_m)
-        .map_err(|e| anyhow::anyhow!("corrector.{}: {}", e.field, e.message))?;
+    let im = InteractionMatrix::push_pull(sensor()?.as_mut(), dm, stroke_m)
+        .map_err(|e| anyhow::anyhow!(field_error(e)))?;
     if let Some(path) = path {
         store(path, &im)?;
     }
-    Ok(im)
-}
-
-/// The lenslet and actuator indices of `dm` and `valid`, in the matrix's order.
-fn indices(dm: &Dm, valid: &Array2<bool>) -> (Vec<usize>, Vec<usize>) {
-    let nl = valid.nrows();
-    let lenslets = (0..nl * nl).filter(|&k| valid[[k / nl, k % nl]]).collect();
-    let n = dm.n_side;
-    let actuators = (0..n * n).filter(|&k| dm.valid[[k / n, k % n]]).collect();
-    (lenslets, actuators)
+    Ok((im, false))
 }
 
 fn load(path: &Path, dm: &Dm, valid: &Array2<bool>) -> Result<InteractionMatrix, String> {
     let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
     let a = npy::parse(&bytes).map_err(|e| e.to_string())?.data;
-    let (lenslets, actuators) = indices(dm, valid);
-    let want = (2 * lenslets.len(), actuators.len());
-    if a.dim() != want {
-        return Err(format!("shape {:?}, expected {want:?}", a.dim()));
-    }
-    if a.iter().any(|v| !v.is_finite()) {
-        return Err("non-finite entries".into());
-    }
-    let matrix = faer::Mat::from_fn(want.0, want.1, |i, j| a[[i, j]]);
-    let im = InteractionMatrix {
-        matrix,
-        lenslets,
-        actuators,
-    };
-    debug_assert!(im.fits(dm, valid));
-    Ok(im)
+    let matrix = faer::Mat::from_fn(a.nrows(), a.ncols(), |i, j| a[[i, j]]);
+    InteractionMatrix::from_matrix(matrix, dm, valid).map_err(|e| e.message)
 }
 
 fn store(path: &Path, im: &InteractionMatrix) -> anyhow::Result<()> {

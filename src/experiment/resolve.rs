@@ -354,13 +354,8 @@ fn check_calibration(
             format!("must be in (0, 1e-6] m (the sensor's linear range), got {s}"),
         ));
     }
-    if let Some(t) = svd_threshold
-        && !(0.0..1.0).contains(&t)
-    {
-        return Err(FieldError::new(
-            "corrector.svd_threshold",
-            format!("must be in [0, 1), got {t}"),
-        ));
-    }
-    Ok(())
+    // The threshold's range; a count to drop is checked against the modes once the DM is built.
+    crate::experiment::spec::svd_truncation(svd_threshold, svd_drop)
+        .check(usize::MAX)
+        .map_err(|e| FieldError::param("corrector", e))
 }

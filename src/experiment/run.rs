@@ -433,9 +433,9 @@ fn run_group(
     let science = build_science(p0, &pupil);
     let mut lanes = Vec::with_capacity(todo.len());
     let mut loop_eta_recons = Vec::with_capacity(todo.len());
+    let calibration = super::calibrate::cache_dir(&opts.out_dir);
     for (p, _, _) in &todo {
         let pt = &plan.points[*p];
-        let calibration = super::calibrate::cache_dir(&opts.out_dir);
         let lane = build_lane(pt, sensor.as_ref(), Some(&calibration))?;
         let wants = pt.config.outputs.loop_eta && pt.config.loop_.mode == LoopMode::Closed;
         loop_eta_recons.push(wants.then(|| lane.reconstructor.fresh()));

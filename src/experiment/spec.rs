@@ -19,6 +19,7 @@
 
 use crate::atmosphere::AtmosphereSpec;
 use crate::control::LoopParams;
+use crate::correct::calibration::SvdTruncation;
 use crate::correct::dm::DmProjection;
 use crate::optics::PupilShape;
 use crate::reconstruct::extension::DEFAULT_GERCHBERG_ITERATIONS;
@@ -233,6 +234,15 @@ pub enum CorrectorSpec {
 pub const DEFAULT_STROKE_M: f64 = 1e-8;
 /// The SVD threshold when neither `svd_threshold` nor `svd_drop` is given (OOPAO SPHERE-like).
 pub const DEFAULT_SVD_THRESHOLD: f64 = 1.0 / 30.0;
+
+/// The calibrated MVM's truncation from `[corrector]`: `svd_drop` when given, else
+/// `svd_threshold` (default [`DEFAULT_SVD_THRESHOLD`]).
+pub fn svd_truncation(svd_threshold: Option<f64>, svd_drop: Option<usize>) -> SvdTruncation {
+    match svd_drop {
+        Some(n) => SvdTruncation::Drop(n),
+        None => SvdTruncation::MinRatio(svd_threshold.unwrap_or(DEFAULT_SVD_THRESHOLD)),
+    }
+}
 
 fn is_default_projection(p: &DmProjection) -> bool {
     *p == DmProjection::default()

@@ -1,8 +1,8 @@
 //! Paper Fig. 10: closed-loop long-exposure K PSFs (Hudgin extension vs Gerchberg 2 iterations)
 //! over the corrected region, and their azimuthal contrast profiles.
 
-use super::common::{mean_band, seeds_note};
-use super::plot::{Curve, Heat, PALETTE, Panel, heat_figure, line_figure};
+use super::common::{mean_band_curve, seeds_note};
+use super::plot::{Heat, PALETTE, Panel, heat_figure, line_figure};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment, no_notes};
 use crate::experiment_file;
 use crate::results::ExperimentResult;
@@ -63,12 +63,8 @@ fn draw(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
         });
         let per_seed = r.contrast_profiles(s.point, CONTRAST_BAND.1);
         let refs: Vec<&Vec<(f64, f64)>> = per_seed.iter().collect();
-        let (pts, band) = mean_band(&refs);
-        let mut cv = Curve::new(s.case.clone(), PALETTE[i % 6]);
-        cv.points = pts;
-        cv.band = band;
-        cv.markers = false;
-        prof.curves.push(cv);
+        prof.curves
+            .push(mean_band_curve(s.case.clone(), PALETTE[i % 6], &refs));
     }
     heat_figure(
         &dir.join("fig-cl-psf"),

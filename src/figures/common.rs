@@ -277,6 +277,18 @@ pub fn noise_vs_iteration(r: &ExperimentResult, stem: &Path, title: &str) -> any
 /// Mean points and `(x, low, high)` band of a set of series.
 pub type MeanBand = (Vec<(f64, f64)>, Vec<(f64, f64, f64)>);
 
+/// The curve of [`mean_band`] of `series` (mean and 95 % band over seeds), without markers.
+pub fn mean_band_curve(
+    label: impl Into<String>,
+    color: plotters::style::RGBColor,
+    series: &[&Vec<(f64, f64)>],
+) -> Curve {
+    let mut c = Curve::new(label, color);
+    (c.points, c.band) = mean_band(series);
+    c.markers = false;
+    c
+}
+
 /// Mean and 95 % band over seeds of a per-frequency series.
 pub fn mean_band(series: &[&Vec<(f64, f64)>]) -> MeanBand {
     let n = series[0].len();

@@ -2,7 +2,9 @@
 //! influence deformable mirror fitted by least squares (`experiments/ext-dm.toml`) against its
 //! ideal (no-DM) corrector on the same seeds, versus the coupling.
 
-use super::common::{mean_band, paired_difference, seeds_note, signed_points, strehl_by_seed};
+use super::common::{
+    mean_band_curve, paired_difference, seeds_note, signed_points, strehl_by_seed,
+};
 use super::plot::{Curve, PALETTE, Panel, line_figure};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment};
 use crate::atmosphere::PhaseScreen;
@@ -207,15 +209,7 @@ fn psd_curve(
         .map(f)
         .filter(|v| !v.is_empty())
         .collect();
-    if recs.is_empty() {
-        return None;
-    }
-    let (pts, band) = mean_band(&recs);
-    let mut c = Curve::new(label, color);
-    c.points = pts;
-    c.band = band;
-    c.markers = false;
-    Some(c)
+    (!recs.is_empty()).then(|| mean_band_curve(label, color, &recs))
 }
 
 fn residual(x: &JobRecord) -> &Vec<(f64, f64)> {

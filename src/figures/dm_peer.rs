@@ -4,7 +4,7 @@
 //! projection) drive the same DM, on the same turbulence and noise draws.
 
 use super::common::{
-    by_seed, mean_band, paired_difference, seeds_note, signed_points, strehl_by_seed,
+    by_seed, mean_band_curve, paired_difference, seeds_note, signed_points, strehl_by_seed,
 };
 use super::plot::{Curve, PALETTE, Panel, line_figure};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment};
@@ -42,14 +42,15 @@ fn point<'a>(r: &'a ExperimentResult, case: &str) -> Option<&'a PointSummary> {
     r.select(case, None, None).into_iter().next()
 }
 
-/// Mean ± band over seeds of a per-frame series of a point, against the frame number.
+/// Mean ± band over seeds of a per-frame series of a point, against the frame number (`None`
+/// when no record has the series).
 fn series_curve(
     r: &ExperimentResult,
     s: &PointSummary,
     label: &str,
     color: plotters::style::RGBColor,
     f: impl Fn(&crate::experiment::JobRecord) -> &Vec<f64>,
-) -> Curve {
+) -> Option<Curve> {
     let series: Vec<Vec<(f64, f64)>> = r
         .records_of(s.point)
         .into_iter()
@@ -61,12 +62,7 @@ fn series_curve(
         })
         .collect();
     let refs: Vec<&Vec<(f64, f64)>> = series.iter().filter(|v| !v.is_empty()).collect();
-    let mut c = Curve::new(label, color);
-    if !refs.is_empty() {
-        (c.points, c.band) = mean_band(&refs);
-    }
-    c.markers = false;
-    c
+    (!refs.is_empty()).then(|| mean_band_curve(label, color, &refs))
 }
 
 fn draw(r: &ExperimentResult, stem: &Path) -> anyhow::Result<()> {
@@ -97,8 +93,8 @@ fn draw(r: &ExperimentResult, stem: &Path) -> anyhow::Result<()> {
         );
         strehl
             .curves
-            .push(series_curve(r, s, &label, PALETTE[k], |x| &x.output.strehl));
-        rms.curves.push(series_curve(r, s, case, PALETTE[k], |x| {
+            .extend(series_curve(r, s, &label, PALETTE[k], |x| &x.output.strehl));
+        rms.curves.extend(series_curve(r, s, case, PALETTE[k], |x| {
             &x.output.residual_rms_nm
         }));
     }

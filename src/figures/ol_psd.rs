@@ -1,7 +1,7 @@
 //! Paper Fig. 5: turbulent and residual phase PSDs in open loop — no extension, Hudgin, Gerchberg
 //! 3 iterations, Gerchberg 3 iterations + periodic condition (window 3 for the extensions).
 
-use super::common::{mean_band, seeds_note};
+use super::common::{mean_band, mean_band_curve, seeds_note};
 use super::plot::{Curve, PALETTE, Panel, line_figure};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment, no_notes};
 use crate::experiment_file;
@@ -59,15 +59,11 @@ fn draw(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
             .iter()
             .map(|x| &x.output.psd_residual)
             .collect();
-        let (pts, band) = mean_band(&recs);
-        let mut c = Curve::new(
+        p.curves.push(mean_band_curve(
             format!("residual: {} (SR {:.3})", s.case, s.long_strehl.mean),
             PALETTE[i % 6],
-        );
-        c.points = pts;
-        c.band = band;
-        c.markers = false;
-        p.curves.push(c);
+            &recs,
+        ));
     }
     p.vlines.push((
         format!("waffle frequency 1/2d = {:.1} m⁻¹", 0.5 / d),

@@ -30,12 +30,19 @@ fn setup(nl: usize, p: usize) -> (Array2<f64>, LensletGeometry, Dm) {
     (pupil, g, dm)
 }
 
-#[test]
-fn push_pull_of_the_geometric_sh_is_the_analytic_interaction_matrix() {
-    let (nl, p) = (10, 6);
+/// The push–pull interaction matrix (stroke 10 nm) of [`setup`]'s DM on the noise-free
+/// geometric SH, with the pupil and the DM.
+fn geometric_interaction(nl: usize, p: usize) -> (Array2<f64>, Dm, InteractionMatrix) {
     let (pupil, g, dm) = setup(nl, p);
     let mut sh = GeometricSh::new(&pupil, &g, WFS_M, 0.0);
     let im = InteractionMatrix::push_pull(&mut sh, &dm, 1e-8).unwrap();
+    (pupil, dm, im)
+}
+
+#[test]
+fn push_pull_of_the_geometric_sh_is_the_analytic_interaction_matrix() {
+    let (nl, p) = (10, 6);
+    let (pupil, dm, im) = geometric_interaction(nl, p);
     let ns = im.lenslets.len();
     assert_eq!(im.matrix.nrows(), 2 * ns);
     assert_eq!(im.matrix.ncols(), dm.n_valid());
@@ -82,10 +89,7 @@ fn push_pull_of_the_geometric_sh_is_the_analytic_interaction_matrix() {
 
 #[test]
 fn the_truncated_svd_keeps_what_it_is_told_and_inverts_the_kept_space() {
-    let (nl, p) = (10, 6);
-    let (pupil, g, dm) = setup(nl, p);
-    let mut sh = GeometricSh::new(&pupil, &g, WFS_M, 0.0);
-    let im = InteractionMatrix::push_pull(&mut sh, &dm, 1e-8).unwrap();
+    let (_, _, im) = geometric_interaction(10, 6);
     let n = im.matrix.ncols();
     let all = CommandMatrix::truncated_svd(&im, SvdTruncation::Drop(0)).unwrap();
     assert_eq!(all.kept, n);
@@ -358,14 +362,7 @@ exposure_frames = 10
 [outputs]
 rerun = false
 "#;
-    let plan =
-        fourier_ao::experiment::Plan::from_toml(TOML, "dm-petals.toml", false, None).unwrap();
-    let out = crate::common::fresh_tmpdir("calibration", "petals");
-    let records = fourier_ao::experiment::run_plan(
-        &plan,
-        &fourier_ao::experiment::RunOptions::new(&out, false, Some(1)),
-    )
-    .unwrap();
+    let records = crate::common::run_plan_text("dm-petals.toml", TOML, 1);
     let o = &records[0].output;
     assert_eq!(o.petal_rms_nm.len(), 20);
     assert_eq!(o.petal_piston_nm.len(), 6);

@@ -28,6 +28,22 @@ pub fn run_experiment_text(dir: &Path, name: &str, text: &str) -> (Option<i32>, 
     )
 }
 
+/// The job records of the experiment text `toml` (read as file `name`), run in a fresh folder on
+/// `threads` threads without recordings.
+pub fn run_plan_text(
+    name: &str,
+    toml: &str,
+    threads: usize,
+) -> Vec<fourier_ao::experiment::JobRecord> {
+    let plan = fourier_ao::experiment::Plan::from_toml(toml, name, false, None).unwrap();
+    let out = fresh_tmpdir("plan", name.trim_end_matches(".toml"));
+    fourier_ao::experiment::run_plan(
+        &plan,
+        &fourier_ao::experiment::RunOptions::new(&out, false, Some(threads)),
+    )
+    .unwrap()
+}
+
 pub fn data_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data")
 }

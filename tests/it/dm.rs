@@ -187,13 +187,7 @@ set = { "corrector" = { kind = "dm", coupling = 0.35, projection = "fourier-leas
 label = "dm calibrated mvm"
 set = { "corrector" = { kind = "dm", coupling = 0.35, projection = "calibrated-mvm" } }
 "#;
-    let plan = fourier_ao::experiment::Plan::from_toml(TOML, "dm-loop.toml", false, None).unwrap();
-    let out = crate::common::fresh_tmpdir("dm", "loop");
-    let records = fourier_ao::experiment::run_plan(
-        &plan,
-        &fourier_ao::experiment::RunOptions::new(&out, false, Some(2)),
-    )
-    .unwrap();
+    let records = crate::common::run_plan_text("dm-loop.toml", TOML, 2);
     let mean = |case: &str| {
         let v: Vec<f64> = records
             .iter()

@@ -13,6 +13,7 @@ use super::dm::{Dm, DmSurface};
 use super::{Corrector, Estimate};
 use crate::param::{ParamError, require};
 use crate::random::SimRng;
+use crate::reconstruct::mvm::truncated_pseudo_inverse;
 use crate::wfs::{Slopes, WaveFrontSensor};
 use faer::{Accum, Mat, Par};
 use ndarray::Array2;
@@ -25,6 +26,21 @@ pub enum SvdTruncation {
     MinRatio(f64),
     /// Drop the `n` smallest (OOPAO `nTrunc`, OOMAO `nThresholded`).
     Drop(usize),
+}
+
+impl SvdTruncation {
+    /// The rule's own range for a matrix of `modes` singular values: a ratio in [0, 1), fewer
+    /// modes dropped than there are.
+    pub fn check(&self, modes: usize) -> Result<(), ParamError> {
+        match *self {
+            SvdTruncation::MinRatio(r) => require((0.0..1.0).contains(&r), "svd_threshold", || {
+                format!("must be in [0, 1), got {r}")
+            }),
+            SvdTruncation::Drop(n) => require(n < modes, "svd_drop", || {
+                format!("drops {n} of {modes} modes")
+            }),
+        }
+    }
 }
 
 /// A measured interaction matrix: `2 N_s × N_a`, rows the x then y slopes of the valid lenslets
@@ -58,12 +74,7 @@ impl InteractionMatrix {
                 dm.n_side
             )
         })?;
-        let lenslets: Vec<usize> = (0..nl * nl)
-            .filter(|&k| g.valid[[k / nl, k % nl]])
-            .collect();
-        let actuators: Vec<usize> = (0..dm.n_side * dm.n_side)
-            .filter(|&k| dm.valid[[k / dm.n_side, k % dm.n_side]])
-            .collect();
+        let (lenslets, actuators) = indices(dm, &g.valid);
         let ns = lenslets.len();
         let mut matrix = Mat::<f64>::zeros(2 * ns, actuators.len());
         let mut commands = Array2::<f64>::zeros((dm.n_side, dm.n_side));
@@ -93,18 +104,39 @@ impl InteractionMatrix {
         })
     }
 
-    /// Whether `self` fits `dm` and a sensor of valid lenslets `valid` (a cached matrix of
-    /// another geometry must not be used).
-    pub fn fits(&self, dm: &Dm, valid: &Array2<bool>) -> bool {
-        let nl = valid.nrows();
-        let lenslets = (0..nl * nl).filter(|&k| valid[[k / nl, k % nl]]);
-        let actuators =
-            (0..dm.n_side * dm.n_side).filter(|&k| dm.valid[[k / dm.n_side, k % dm.n_side]]);
-        self.matrix.nrows() == 2 * self.lenslets.len()
-            && self.matrix.ncols() == self.actuators.len()
-            && lenslets.eq(self.lenslets.iter().copied())
-            && actuators.eq(self.actuators.iter().copied())
+    /// A matrix measured earlier (read from a cache) for `dm` and a sensor of valid lenslets
+    /// `valid`: an error unless it is `2 N_s × N_a` and finite, so that a matrix of another
+    /// geometry or a damaged one is never used.
+    pub fn from_matrix(
+        matrix: Mat<f64>,
+        dm: &Dm,
+        valid: &Array2<bool>,
+    ) -> Result<Self, ParamError> {
+        let (lenslets, actuators) = indices(dm, valid);
+        let want = (2 * lenslets.len(), actuators.len());
+        let got = (matrix.nrows(), matrix.ncols());
+        require(got == want, "interaction_matrix", || {
+            format!("shape {got:?}, expected {want:?}")
+        })?;
+        let finite = (0..got.1).all(|j| (0..got.0).all(|i| matrix[(i, j)].is_finite()));
+        require(finite, "interaction_matrix", || "non-finite entries".into())?;
+        Ok(Self {
+            matrix,
+            lenslets,
+            actuators,
+        })
     }
+}
+
+/// The valid lenslets of `valid` (`m·nL + q`) and the valid actuators of `dm` (`k·(nL+1) + l`),
+/// row-major: the rows and columns of an interaction matrix.
+fn indices(dm: &Dm, valid: &Array2<bool>) -> (Vec<usize>, Vec<usize>) {
+    let nl = valid.nrows();
+    let n = dm.n_side;
+    (
+        (0..nl * nl).filter(|&k| valid[[k / nl, k % nl]]).collect(),
+        (0..n * n).filter(|&k| dm.valid[[k / n, k % n]]).collect(),
+    )
 }
 
 /// The command matrix `M` (`N_a × 2N_s`) of a truncated SVD of `D`, with the singular values.
@@ -120,50 +152,32 @@ pub struct CommandMatrix {
 }
 
 impl CommandMatrix {
-    /// `M = V Σ⁻¹ Uᵀ` over the singular values `truncation` keeps.
+    /// `M = V Σ⁻¹ Uᵀ` over the singular values `truncation` keeps (the SVD pseudo-inverse the
+    /// slope-model MVM uses, [`truncated_pseudo_inverse`]).
     pub fn truncated_svd(
         d: &InteractionMatrix,
         truncation: SvdTruncation,
     ) -> Result<Self, ParamError> {
-        let svd = d.matrix.thin_svd().map_err(|e| ParamError {
-            field: "svd",
-            message: format!("the SVD of the interaction matrix failed: {e:?}"),
-        })?;
-        let (u, s, v) = (svd.U(), svd.S().column_vector(), svd.V());
-        let mut order: Vec<usize> = (0..s.nrows()).collect();
-        order.sort_by(|&a, &b| s[b].total_cmp(&s[a]));
-        let sigma: Vec<f64> = order.iter().map(|&i| s[i]).collect();
-        let smax = sigma.first().copied().unwrap_or(0.0);
-        let kept = match truncation {
-            SvdTruncation::MinRatio(r) => {
-                require((0.0..1.0).contains(&r), "svd_threshold", || {
-                    format!("must be in [0, 1), got {r}")
-                })?;
-                sigma.iter().filter(|&&x| x > r * smax).count()
-            }
-            SvdTruncation::Drop(n) => {
-                require(n < sigma.len(), "svd_drop", || {
-                    format!("drops {n} of {} modes", sigma.len())
-                })?;
-                sigma.len() - n
-            }
+        let modes = d.matrix.nrows().min(d.matrix.ncols());
+        truncation.check(modes)?;
+        let keep = |j: usize, s: f64, smax: f64| match truncation {
+            SvdTruncation::MinRatio(r) => s > r * smax,
+            SvdTruncation::Drop(n) => j + n < modes,
         };
+        let (matrix, sigma) =
+            truncated_pseudo_inverse(&d.matrix, keep).map_err(|e| ParamError {
+                field: "svd",
+                message: format!("the SVD of the interaction matrix failed: {e}"),
+            })?;
+        let smax = sigma.first().copied().unwrap_or(0.0);
+        let kept = (0..sigma.len())
+            .filter(|&j| keep(j, sigma[j], smax))
+            .count();
         require(kept > 0 && smax > 0.0, "svd_threshold", || {
             "keeps no mode of the interaction matrix".into()
         })?;
-        let mut vs = Mat::<f64>::zeros(v.nrows(), kept);
-        let mut uk = Mat::<f64>::zeros(u.nrows(), kept);
-        for (c, &i) in order[..kept].iter().enumerate() {
-            let inv = 1.0 / s[i];
-            for r in 0..v.nrows() {
-                vs[(r, c)] = v[(r, i)] * inv;
-            }
-            for r in 0..u.nrows() {
-                uk[(r, c)] = u[(r, i)];
-            }
-        }
         Ok(Self {
-            matrix: &vs * uk.transpose(),
+            matrix,
             lenslets: d.lenslets.clone(),
             actuators: d.actuators.clone(),
             singular_values: sigma,

@@ -64,19 +64,9 @@ impl<'a> Estimate<'a> {
         self.pupil_opd_m
     }
 
-    /// Whether the pupil estimate was computed this frame.
-    pub fn computed(&self) -> bool {
-        self.ready
-    }
-
     /// Metres of OPD per radian of the reconstructor's phase (`λ_WFS/2π`).
     pub fn opd_per_rad_m(&self) -> f64 {
         self.opd_per_rad_m
-    }
-
-    /// Whether the reconstructor ran this frame.
-    pub fn reconstructed(&self) -> bool {
-        self.reconstructed
     }
 
     /// The reconstructor after this frame's reconstruction (for correctors that work on its

@@ -143,19 +143,29 @@ impl MvmReconstructor {
 
 /// Moore–Penrose pseudo-inverse by thin SVD, singular values below `rcond·σ_max` dropped.
 pub fn pseudo_inverse(a: &Mat<f64>, rcond: f64) -> Result<Mat<f64>, ReconError> {
-    let svd = a
-        .thin_svd()
-        .map_err(|e| ReconError::Svd(format!("{e:?}")))?;
+    truncated_pseudo_inverse(a, |_, s, smax| s > rcond * smax)
+        .map(|t| t.0)
+        .map_err(ReconError::Svd)
+}
+
+/// `V Σ⁻¹ Uᵀ` of the thin SVD of `a` over the modes `keep(j, σ_j, σ_max)` selects (faer orders
+/// them by decreasing σ), the others' `1/σ` set to zero; with the singular values, largest first.
+/// Shared by the slope-model MVM ([`pseudo_inverse`]) and the calibrated one.
+pub fn truncated_pseudo_inverse(
+    a: &Mat<f64>,
+    keep: impl Fn(usize, f64, f64) -> bool,
+) -> Result<(Mat<f64>, Vec<f64>), String> {
+    let svd = a.thin_svd().map_err(|e| format!("{e:?}"))?;
     let (u, s, v) = (svd.U(), svd.S().column_vector(), svd.V());
     let smax = (0..s.nrows()).map(|i| s[i]).fold(0.0f64, f64::max);
     let mut vs = v.to_owned();
     for j in 0..s.nrows() {
-        let inv = if s[j] > rcond * smax { 1.0 / s[j] } else { 0.0 };
+        let inv = if keep(j, s[j], smax) { 1.0 / s[j] } else { 0.0 };
         for i in 0..vs.nrows() {
             vs[(i, j)] *= inv;
         }
     }
-    Ok(&vs * u.transpose())
+    Ok((&vs * u.transpose(), (0..s.nrows()).map(|i| s[i]).collect()))
 }
 
 /// The dense MVM as the loop's [`Reconstructor`]: slopes of the valid lenslets → phase at the

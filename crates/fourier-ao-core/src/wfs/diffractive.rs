@@ -223,13 +223,23 @@ impl DiffractiveSh {
             }
         }
         let threshold = self.frame_threshold(&spots);
-        let valid = self.geometry.valid.indexed_iter().filter(|(_, v)| **v);
-        for (((m, q), _), spot) in valid.zip(spots.chunks_exact(nd * nd)) {
+        for ((m, q), spot) in self.stored_spots(&spots) {
             let (x, y) = centre_of_gravity(spot, nd, threshold);
             cx[[m, q]] = x;
             cy[[m, q]] = y;
         }
         (cx, cy)
+    }
+
+    /// The valid lenslets `(m, q)`, row-major, beside their spots stored one after another in
+    /// `spots`.
+    fn stored_spots<'a>(
+        &'a self,
+        spots: &'a [f64],
+    ) -> impl Iterator<Item = ((usize, usize), &'a [f64])> + 'a {
+        let nd = self.settings.detector_pixels;
+        let valid = self.geometry.valid.indexed_iter().filter(|(_, v)| **v);
+        valid.map(|(k, _)| k).zip(spots.chunks_exact(nd * nd))
     }
 
     /// The relative threshold's level for a frame of `spots` (0 without it).
@@ -283,8 +293,7 @@ impl DiffractiveSh {
         }
         if relative {
             let threshold = self.frame_threshold(&s.spots);
-            let valid = self.geometry.valid.indexed_iter().filter(|(_, v)| **v);
-            for (((m, q), _), spot) in valid.zip(s.spots.chunks_exact(nd * nd)) {
+            for ((m, q), spot) in self.stored_spots(&s.spots) {
                 let (x, y) = self.estimator.slopes(spot, nd, m, q, threshold);
                 sx[[m, q]] = x;
                 sy[[m, q]] = y;
