@@ -732,6 +732,7 @@ fn real_iterate_and_f32_track_the_reference_path() {
     let mut fs = fft.make_scratch();
     let plan = gerchberg::GerchbergPlan {
         mask: &mask,
+        input_rows: 0..n,
         projector: &proj,
         fft: &fft,
     };
@@ -980,6 +981,55 @@ fn the_real_time_path_matches_the_spectrum_path() {
                 f32_err < 1e-5 * scale,
                 "{ext:?} {periodic}: f32 {f32_err:e}"
             );
+        }
+    }
+}
+
+/// The frame's shortcuts — the first pass of the forward transform skipping the rows the
+/// extension leaves at zero, the real Gerchberg iterate transformed as it is left packed (its
+/// periodic cells re-packed), the first Gerchberg transform on the pupil's rows — give exactly the
+/// spectrum of the plain path (`extend`, then `spectrum_from_extended`: every row packed and
+/// transformed), for every extension, with and without the periodic condition and a Gerchberg
+/// re-insertion mask smaller than the valid one.
+#[test]
+fn the_frame_shortcuts_give_the_plain_spectrum() {
+    let (sx, sy, valid, _, _) = test_vector_inputs();
+    let (sx, sy) = (sx.as_slice().unwrap(), sy.as_slice().unwrap());
+    let grid = ReconGrid::new(20, 3, 0.2).unwrap();
+    // The valid lenslets with all four neighbours valid.
+    let trusted = Array2::from_shape_fn(valid.dim(), |(i, j)| {
+        let at = |i: usize, j: usize| valid.get((i, j)).copied().unwrap_or(false);
+        at(i, j) && i > 0 && j > 0 && at(i - 1, j) && at(i + 1, j) && at(i, j - 1) && at(i, j + 1)
+    });
+    let real = |iterations| Extension::Gerchberg {
+        iterations,
+        iterate: GerchbergIterate::Real,
+    };
+    for ext in [
+        Extension::None,
+        Extension::Hudgin,
+        Extension::Edge,
+        gerch(1),
+        gerch(2),
+        real(2),
+        real(3),
+    ] {
+        for periodic in [false, true] {
+            for masked in [false, true] {
+                let mut r = recon(&grid, &valid, FilterKind::Rigaut, &config(ext, periodic));
+                if masked {
+                    r = r.with_gerchberg_mask(&trusted).unwrap();
+                }
+                let (mut fast, mut plain) = (r.make_scratch(), r.make_scratch());
+                // A scratch used before, by another frame, as in a loop.
+                r.reconstruct(sy, sx, &mut fast);
+                r.reconstruct(sx, sy, &mut fast);
+                r.extend(sx, sy, &mut plain);
+                r.spectrum_from_extended(&mut plain);
+                let case = format!("{ext:?} periodic {periodic} masked {masked}");
+                assert!(fast.sx == plain.sx && fast.sy == plain.sy, "{case}: slopes");
+                assert!(fast.spectrum == plain.spectrum, "{case}: spectrum");
+            }
         }
     }
 }

@@ -12,7 +12,7 @@ use std::sync::Arc;
 
 /// Floating-point precision of the reconstructor's transforms: `f64` (the simulation) or `f32`
 /// (the real-time path; rustfft's AVX kernels run twice the lanes).
-pub trait Real: FftNum + Float + Default {}
+pub trait Real: FftNum + Float + Default + crate::simd::Kernels {}
 impl Real for f32 {}
 impl Real for f64 {}
 
@@ -93,6 +93,29 @@ impl<T: Real> Fft2<T> {
         s: &mut Fft2Scratch<T>,
     ) {
         self.process_to(self.forward.as_ref(), data, out, s);
+    }
+
+    /// [`Self::forward_transposed`] of data whose rows outside `rows` (ascending ranges) are zero:
+    /// the first pass transforms only `rows` (a zero row's transform is zero; the others of
+    /// `data` are left as they are).
+    pub fn forward_transposed_rows(
+        &self,
+        data: &mut [Complex<T>],
+        out: &mut [Complex<T>],
+        s: &mut Fft2Scratch<T>,
+        rows: &[std::ops::Range<usize>],
+    ) {
+        let n = self.n;
+        assert!(
+            data.len() == n * n && out.len() == n * n,
+            "Fft2: buffer is not n×n"
+        );
+        for r in rows {
+            self.forward
+                .process_with_scratch(&mut data[r.start * n..r.end * n], &mut s.fft);
+        }
+        transpose_square(data, out, n);
+        self.forward.process_with_scratch(out, &mut s.fft);
     }
 
     /// Inverse 2-D DFT of a spectrum in transposed layout into `out` in normal layout, one
@@ -298,8 +321,30 @@ impl<T: Real> HalfInverse<T> {
         out: &mut [T],
         s: &mut HalfInverseScratch<T>,
     ) {
-        let (n, h) = (self.n, self.n / 2 + 1);
+        let n = self.n;
         assert!(out.len() == n * n && rows.end <= n, "HalfInverse: not n×n");
+        let r = rows.clone();
+        self.idft_row_pairs_of_half(fill_half, rows, s, |pairs| {
+            crate::simd::avx2(
+                #[inline(always)]
+                || unpack_row_pairs(pairs, n, r, out),
+            )
+        });
+    }
+
+    /// [`Self::idft_rows_of_half`] up to the transformed row pairs, which `take` reads: pair `j`
+    /// (`pairs[j·n..(j + 1)·n]`) holds output row `rows.start + 2j` in its real parts and row
+    /// `rows.start + 2j + 1` in its imaginary parts (for the picks of a few cells per row, without
+    /// writing the rows out).
+    pub fn idft_row_pairs_of_half(
+        &self,
+        fill_half: impl FnOnce(&mut [Complex<T>]),
+        rows: std::ops::Range<usize>,
+        s: &mut HalfInverseScratch<T>,
+        take: impl FnOnce(&[Complex<T>]),
+    ) {
+        let (n, h) = (self.n, self.n / 2 + 1);
+        assert!(rows.end <= n, "HalfInverse: rows beyond n");
         if rows.is_empty() {
             return;
         }
@@ -316,10 +361,7 @@ impl<T: Real> HalfInverse<T> {
             || pack_row_pairs(half_t, h, rows.start, pairs),
         );
         self.plan.process_with_scratch(pairs, &mut s.fft);
-        crate::simd::avx2(
-            #[inline(always)]
-            || unpack_row_pairs(pairs, n, rows, out),
-        );
+        take(pairs);
     }
 }
 

@@ -4,7 +4,7 @@
 //! round times every implementation on 40 frames (median) in turn; the report gives, per
 //! implementation, the median and minimum of the round medians and the median of its per-round
 //! ratio to the first. "rustfft rows only" is the row transforms alone of fourier-ao's frame (the
-//! floor of its FFT work). `profile edge|g2f32` runs one frame for 4 s (for `perf record`).
+//! floor of its FFT work). `profile edge|g2f32|g2c64` runs one frame for 4 s (for `perf record`).
 //! Built and run by `run.sh` (not part of the workspace or CI).
 use ndarray::Array2;
 use std::time::Instant;
@@ -51,10 +51,8 @@ macro_rules! frame {
             as Box<dyn FnMut()>
     };
     (old, $r:ident, $sx:ident, $sy:ident, $s:ident, $out:ident) => {
-        Box::new(move || {
-            $r.reconstruct(&$sx, &$sy, &mut $s);
-            $r.phase_valid_points(&mut $s, &mut $out);
-        }) as Box<dyn FnMut()>
+        Box::new(move || $r.reconstruct_valid_points(&$sx, &$sy, &mut $s, &mut $out))
+            as Box<dyn FnMut()>
     };
 }
 macro_rules! ours {
@@ -197,6 +195,17 @@ fn main() {
                 new::reconstruct::Extension::Gerchberg {
                     iterations: 2,
                     iterate: new::reconstruct::GerchbergIterate::Real
+                },
+                false
+            ),
+            "g2c64" => ours!(
+                new,
+                f64,
+                40,
+                4,
+                new::reconstruct::Extension::Gerchberg {
+                    iterations: 2,
+                    iterate: new::reconstruct::GerchbergIterate::Complex
                 },
                 false
             ),

@@ -150,6 +150,36 @@ pub struct MaskLines {
     n: usize,
     rows: Vec<Line>,
     cols: Vec<Line>,
+    /// The bounding box of the mask's cells.
+    bounds: Support,
+}
+
+/// A rectangle of an `N × N` grid outside which the slopes are zero: the sums over rows and
+/// columns skip the rest (adding zeros changes no value; only the sign of a zero sum can differ).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Support {
+    pub rows: std::ops::Range<usize>,
+    pub cols: std::ops::Range<usize>,
+}
+
+impl Support {
+    /// The whole grid.
+    pub fn full(n: usize) -> Self {
+        Self {
+            rows: 0..n,
+            cols: 0..n,
+        }
+    }
+
+    /// This rectangle grown by `margin` cells on each side, within an `n × n` grid.
+    pub fn grown(&self, margin: usize, n: usize) -> Self {
+        let grow =
+            |r: &std::ops::Range<usize>| r.start.saturating_sub(margin)..(r.end + margin).min(n);
+        Self {
+            rows: grow(&self.rows),
+            cols: grow(&self.cols),
+        }
+    }
 }
 
 impl MaskLines {
@@ -165,11 +195,25 @@ impl MaskLines {
                 })
                 .collect()
         };
+        let (rows, cols) = (lines(true), lines(false));
+        let span = |ls: &[Line]| match (ls.first(), ls.last()) {
+            (Some(a), Some(b)) => a.at..b.at + 1,
+            _ => 0..0,
+        };
         Self {
             n,
-            rows: lines(true),
-            cols: lines(false),
+            bounds: Support {
+                rows: span(&rows),
+                cols: span(&cols),
+            },
+            rows,
+            cols,
         }
+    }
+
+    /// The bounding box of the mask's cells (where scattered slopes can be non-zero).
+    pub fn bounds(&self) -> &Support {
+        &self.bounds
     }
 }
 
@@ -207,7 +251,7 @@ pub fn edge_correction<T: Real>(sx: &mut [T], sy: &mut [T], mask: &[bool], n: us
 
 /// [`edge_correction`] on the lines of a mask found beforehand, with `2N` sums of scratch. The
 /// slopes outside the mask are zero on entry, so each sum over a line's valid cells is the sum
-/// over the whole row (or column) in the same order: rows eight at a time, columns as a vector
+/// over the mask's bounding box in the same order: rows eight at a time, columns as a vector
 /// loop, and the same values as one fold per line.
 pub fn edge_correction_lines<T: Real>(
     sx: &mut [T],
@@ -217,8 +261,9 @@ pub fn edge_correction_lines<T: Real>(
 ) {
     let n = lines.n;
     let (rows, cols) = sums[..2 * n].split_at_mut(n);
-    row_sums(sx, n, n, |_, r, v| rows[r] = v);
-    column_sums(sy, n, n, cols);
+    let b = &lines.bounds;
+    row_sums(sx, n, b.rows.clone(), b.cols.clone(), |_, r, v| rows[r] = v);
+    column_sums(sy, n, b.rows.clone(), cols);
     let half = real::<T>(0.5);
     for r in &lines.rows {
         let t = -half * rows[r.at];
@@ -232,17 +277,24 @@ pub fn edge_correction_lines<T: Real>(
     }
 }
 
-/// `put(v, row, Σ_{q < cols} v[row][q])` for every row of an `n`-wide array (`put` gets the
-/// array back to write into), each sum in ascending order from zero; eight rows at a time (eight
-/// independent chains of additions instead of one), which changes the speed, not the result.
-fn row_sums<T: Real>(v: &mut [T], n: usize, cols: usize, mut put: impl FnMut(&mut [T], usize, T)) {
+/// `put(v, row, Σ_{q ∈ cols} v[row][q])` for every row in `rows` of an `n`-wide array (`put` gets
+/// the array back to write into), each sum in ascending order from zero; eight rows at a time
+/// (eight independent chains of additions instead of one), which changes the speed, not the
+/// result.
+fn row_sums<T: Real>(
+    v: &mut [T],
+    n: usize,
+    rows: std::ops::Range<usize>,
+    cols: std::ops::Range<usize>,
+    mut put: impl FnMut(&mut [T], usize, T),
+) {
     const R: usize = 8;
-    let rows = v.len() / n;
-    let mut row = 0;
-    while row + R <= rows {
+    let mut row = rows.start;
+    while row + R <= rows.end {
         let mut acc = [T::zero(); R];
-        let block: [&[T]; R] = std::array::from_fn(|a| &v[(row + a) * n..(row + a) * n + cols]);
-        for q in 0..cols {
+        let block: [&[T]; R] =
+            std::array::from_fn(|a| &v[(row + a) * n + cols.start..(row + a) * n + cols.end]);
+        for q in 0..cols.len() {
             for (a, b) in acc.iter_mut().zip(&block) {
                 *a = *a + b[q];
             }
@@ -252,19 +304,19 @@ fn row_sums<T: Real>(v: &mut [T], n: usize, cols: usize, mut put: impl FnMut(&mu
         }
         row += R;
     }
-    for row in row..rows {
-        let s = v[row * n..row * n + cols]
+    for row in row..rows.end {
+        let s = v[row * n + cols.start..row * n + cols.end]
             .iter()
             .fold(T::zero(), |acc, &x| acc + x);
         put(v, row, s);
     }
 }
 
-/// `acc[col] = Σ_{m < rows} v[m][col]`, each sum in ascending `m` from zero (a vector loop over
-/// the columns).
-fn column_sums<T: Real>(v: &[T], n: usize, rows: usize, acc: &mut [T]) {
+/// `acc[col] = Σ_{m ∈ rows} v[m][col]` (`acc` is `n` long), each sum in ascending `m` from zero
+/// (a vector loop over the columns).
+fn column_sums<T: Real>(v: &[T], n: usize, rows: std::ops::Range<usize>, acc: &mut [T]) {
     acc.fill(T::zero());
-    for r in v[..rows * n].chunks_exact(n) {
+    for r in v[rows.start * n..rows.end * n].chunks_exact(n) {
         for (a, &x) in acc.iter_mut().zip(r) {
             *a = *a + x;
         }
@@ -276,9 +328,17 @@ fn column_sums<T: Real>(v: &[T], n: usize, rows: usize, acc: &mut [T]) {
 /// sums to zero. With a window ≥ 1 these cells are padding. Each sum runs in ascending order from
 /// zero, as written ([`row_sums`], [`column_sums`]).
 pub fn periodic_condition<T: Real>(sx: &mut [T], sy: &mut [T], n: usize) {
+    periodic_condition_within(sx, sy, n, &Support::full(n));
+}
+
+/// [`periodic_condition`] for slopes that are zero outside `support`: the sums run over it only
+/// (the same values), and the last column of the rows outside it stays zero.
+pub fn periodic_condition_within<T: Real>(sx: &mut [T], sy: &mut [T], n: usize, support: &Support) {
     assert!(sx.len() == n * n && sy.len() == n * n, "slopes are not n×n");
-    row_sums(sx, n, n - 1, |v, row, s| v[row * n + n - 1] = -s);
+    let below_last = |r: &std::ops::Range<usize>| r.start.min(n - 1)..r.end.min(n - 1);
+    let (rows, cols) = (support.rows.clone(), below_last(&support.cols));
+    row_sums(sx, n, rows, cols, |v, row, s| v[row * n + n - 1] = -s);
     let (body, last) = sy.split_at_mut((n - 1) * n);
-    column_sums(body, n, n - 1, last);
+    column_sums(body, n, below_last(&support.rows), last);
     last.iter_mut().for_each(|l| *l = -*l);
 }

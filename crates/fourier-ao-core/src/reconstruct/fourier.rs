@@ -6,7 +6,8 @@
 
 use super::ReconError;
 use super::extension::{
-    Extension, MaskLines, edge_correction_lines, hudgin_extension_lines, periodic_condition,
+    Extension, MaskLines, Support, edge_correction_lines, hudgin_extension_lines,
+    periodic_condition_within,
 };
 use super::filters::{Mmse, ReconFilter};
 use super::gerchberg::{
@@ -127,6 +128,11 @@ pub struct FourierReconstructor<T: Real = f64> {
     gerchberg_index: Option<MaskIndex>,
     /// Rows and columns of `mask` with valid cells (for the Hudgin and edge extensions).
     lines: MaskLines,
+    /// Where the extension's output can be non-zero (the periodic condition sums over it).
+    extended_support: Support,
+    /// Rows of the grid where the extended slopes (periodic condition included) can be non-zero:
+    /// the forward transform's first pass skips the others, whose transform is zero.
+    forward_rows: Vec<std::ops::Range<usize>>,
     /// `(slope index in nL × nL, grid index in N × N)` of every valid lenslet.
     scatter: Vec<(usize, usize)>,
     /// `scatter` as runs `(slope index, grid index, length)` of consecutive cells (a row of the
@@ -134,6 +140,8 @@ pub struct FourierReconstructor<T: Real = f64> {
     scatter_runs: Vec<(usize, usize, usize)>,
     /// `mask_index.inside` as runs `(grid index, point index, length)`.
     gather_runs: Vec<(usize, usize, usize)>,
+    /// The same runs within one grid row each, as `(row, column, point index, length)`.
+    gather_row_runs: Vec<(usize, usize, usize, usize)>,
     fft: Fft2<T>,
     /// `Re(IDFT)` of the spectrum on the half plane, for the phase on the grid.
     half_inverse: HalfInverse<T>,
@@ -207,7 +215,25 @@ impl<T: Real> FourierReconstructor<T> {
         let mask: Vec<bool> = padded.iter().copied().collect();
         let mask_index = MaskIndex::new(&mask);
         let lines = MaskLines::new(&mask, n);
+        let extended_support = match config.extension {
+            Extension::None => lines.bounds().clone(),
+            // One pseudo-slope beyond each end of each row and column.
+            Extension::Edge => lines.bounds().grown(1, n),
+            Extension::Hudgin | Extension::Gerchberg { .. } => Support::full(n),
+        };
+        let forward_rows = forward_rows(&extended_support.rows, config.periodic, n);
         let gather_runs = runs(mask_index.inside.iter().copied().zip(0..));
+        let mut gather_row_runs = Vec::new();
+        for &(g, k, len) in &gather_runs {
+            // A run split where it crosses into the next grid row.
+            let mut at = 0;
+            while at < len {
+                let (row, col) = ((g + at) / n, (g + at) % n);
+                let take = (n - col).min(len - at);
+                gather_row_runs.push((row, col, k + at, take));
+                at += take;
+            }
+        }
         let valid_rows = match (mask_index.inside.first(), mask_index.inside.last()) {
             (Some(&a), Some(&b)) => a / n..b / n + 1,
             _ => 0..0,
@@ -224,8 +250,11 @@ impl<T: Real> FourierReconstructor<T> {
             mask_index,
             gerchberg_index: None,
             lines,
+            extended_support,
+            forward_rows,
             scatter_runs: runs(scatter.iter().copied()),
             gather_runs,
+            gather_row_runs,
             scatter,
             fft,
             half_inverse,
@@ -327,6 +356,7 @@ impl<T: Real> FourierReconstructor<T> {
             sx.len() == nl * nl && sy.len() == nl * nl,
             "slopes must be nL×nL"
         );
+        s.gerchberg.take_packed();
         // The loops of the extensions compiled for AVX2 where the CPU has it (same results).
         crate::simd::avx2(
             #[inline(always)]
@@ -334,8 +364,8 @@ impl<T: Real> FourierReconstructor<T> {
                 s.sx.fill(T::zero());
                 s.sy.fill(T::zero());
                 for &(k, g, len) in &self.scatter_runs {
-                    s.sx[g..g + len].copy_from_slice(&sx[k..k + len]);
-                    s.sy[g..g + len].copy_from_slice(&sy[k..k + len]);
+                    copy_run(&mut s.sx[g..g + len], &sx[k..k + len]);
+                    copy_run(&mut s.sy[g..g + len], &sy[k..k + len]);
                 }
                 let done = match self.config.extension {
                     Extension::None => 0,
@@ -357,6 +387,7 @@ impl<T: Real> FourierReconstructor<T> {
                         iterate,
                         &GerchbergPlan {
                             mask: self.gerchberg_index.as_ref().unwrap_or(&self.mask_index),
+                            input_rows: self.lines.bounds().rows.clone(),
                             projector: &self.projector,
                             fft: &self.fft,
                         },
@@ -365,7 +396,7 @@ impl<T: Real> FourierReconstructor<T> {
                     ),
                 };
                 if self.config.periodic {
-                    periodic_condition(&mut s.sx, &mut s.sy, n);
+                    periodic_condition_within(&mut s.sx, &mut s.sy, n, &self.extended_support);
                 }
                 done
             },
@@ -376,7 +407,8 @@ impl<T: Real> FourierReconstructor<T> {
     /// (one packed complex FFT of `s_x + i s_y`).
     pub fn reconstruct(&self, sx: &[T], sy: &[T], s: &mut FourierScratch<T>) {
         self.extend(sx, sy, s);
-        self.spectrum_from_extended(s);
+        self.forward_extended(s);
+        self.filter.apply(&s.grid_out, &mut s.spectrum);
     }
 
     /// [`Self::reconstruct`] with the Gerchberg iterations stopped by `stop` (for example at
@@ -389,7 +421,8 @@ impl<T: Real> FourierReconstructor<T> {
         stop: Stop,
     ) -> usize {
         let done = self.extend_until(sx, sy, s, Some(stop));
-        self.spectrum_from_extended(s);
+        self.forward_extended(s);
+        self.filter.apply(&s.grid_out, &mut s.spectrum);
         done
     }
 
@@ -401,6 +434,32 @@ impl<T: Real> FourierReconstructor<T> {
         );
         self.fft
             .forward_transposed(&mut s.work, &mut s.grid_out, &mut s.fft);
+    }
+
+    /// [`Self::forward_packed`] right after [`Self::extend`]: the rows that the extension leaves
+    /// at zero skip the first pass, and the real Gerchberg iterate, which already holds
+    /// `s_x + i s_y` packed, is transformed as it is (its periodic cells re-packed).
+    fn forward_extended(&self, s: &mut FourierScratch<T>) {
+        let n = self.grid.n();
+        let packed = s.gerchberg.take_packed();
+        let data = if packed {
+            if self.config.periodic {
+                // The periodic condition wrote s_x's last column and s_y's last row.
+                let z = &mut s.gerchberg.ex;
+                for k in (n - 1..n * n).step_by(n).chain((n - 1) * n..n * n) {
+                    z[k] = Complex::new(s.sx[k], s.sy[k]);
+                }
+            }
+            &mut s.gerchberg.ex
+        } else {
+            crate::simd::avx2(
+                #[inline(always)]
+                || pack(&s.sx, &s.sy, &mut s.work),
+            );
+            &mut s.work
+        };
+        self.fft
+            .forward_transposed_rows(data, &mut s.grid_out, &mut s.fft, &self.forward_rows);
     }
 
     /// Phase spectrum from the extended slopes already in `s.sx`, `s.sy`.
@@ -433,7 +492,7 @@ impl<T: Real> FourierReconstructor<T> {
     /// The grid phase at the valid corners, piston removed over them.
     fn gather_valid(&self, grid: &[T], out: &mut [T]) {
         for &(g, k, len) in &self.gather_runs {
-            out[k..k + len].copy_from_slice(&grid[g..g + len]);
+            copy_run(&mut out[k..k + len], &grid[g..g + len]);
         }
         remove_mean(out);
     }
@@ -452,15 +511,29 @@ impl<T: Real> FourierReconstructor<T> {
         out: &mut [T],
     ) {
         self.extend(sx, sy, s);
-        self.forward_packed(s);
+        self.forward_extended(s);
         let (z, filter) = (&s.grid_out, &self.half_filter);
-        self.half_inverse.idft_rows_of_half(
+        let (n, first) = (self.grid.n(), self.valid_rows.start);
+        assert!(out.len() == self.n_valid(), "one output per valid point");
+        self.half_inverse.idft_row_pairs_of_half(
             |half| filter.apply(z, half),
             self.valid_rows.clone(),
-            &mut s.grid_real,
             &mut s.half_inverse,
+            // The valid corners straight from the transformed row pairs (the rows not written out).
+            |pairs| {
+                for &(row, col, k, len) in &self.gather_row_runs {
+                    let (j, odd) = ((row - first) / 2, (row - first) % 2 == 1);
+                    let w = &pairs[j * n + col..j * n + col + len];
+                    let o = &mut out[k..k + len];
+                    if odd {
+                        o.iter_mut().zip(w).for_each(|(o, w)| *o = w.im);
+                    } else {
+                        o.iter_mut().zip(w).for_each(|(o, w)| *o = w.re);
+                    }
+                }
+            },
         );
-        self.gather_valid(&s.grid_real, out);
+        remove_mean(out);
     }
 
     /// The transforms alone of one [`Self::reconstruct_valid_points`] frame — the Gerchberg
@@ -473,10 +546,21 @@ impl<T: Real> FourierReconstructor<T> {
             iterate,
         } = self.config.extension
         {
-            gerchberg_transforms(iterations, iterate, &self.fft, &mut s.gerchberg, &mut s.fft);
+            gerchberg_transforms(
+                iterations,
+                iterate,
+                self.lines.bounds().rows.clone(),
+                &self.fft,
+                &mut s.gerchberg,
+                &mut s.fft,
+            );
         }
-        self.fft
-            .forward_transposed(&mut s.work, &mut s.grid_out, &mut s.fft);
+        self.fft.forward_transposed_rows(
+            &mut s.work,
+            &mut s.grid_out,
+            &mut s.fft,
+            &self.forward_rows,
+        );
         self.half_inverse
             .transforms_only(self.valid_rows.len(), &mut s.half_inverse);
     }
@@ -536,6 +620,41 @@ impl<T: Real> FourierReconstructor<T> {
         let mut out = Array2::from_elem((side, side), T::zero());
         self.phase_pupil(&mut s, out.as_slice_mut().unwrap());
         out
+    }
+}
+
+/// The rows of the extended slopes that can be non-zero: those of the extension's support and,
+/// with the periodic condition, the last row (`s_y`'s closing row; `s_x`'s closing column lies in
+/// the support's rows), as ascending disjoint ranges.
+fn forward_rows(
+    support: &std::ops::Range<usize>,
+    periodic: bool,
+    n: usize,
+) -> Vec<std::ops::Range<usize>> {
+    let mut rows = vec![support.clone()];
+    if periodic && support.end < n {
+        if support.end == n - 1 {
+            rows[0].end = n;
+        } else {
+            rows.push(n - 1..n);
+        }
+    }
+    rows
+}
+
+/// `dst.copy_from_slice(src)` for the short runs of a pupil row (tens of elements), in blocks of
+/// eight moved inline: `copy_from_slice` calls `memmove` for every run, whose call costs more than
+/// the copy here (80 runs per 40 × 40 frame).
+#[inline(always)]
+fn copy_run<T: Copy>(dst: &mut [T], src: &[T]) {
+    assert!(dst.len() == src.len(), "copy_run: lengths");
+    let (mut d, mut s) = (dst.chunks_exact_mut(8), src.chunks_exact(8));
+    for (d, s) in (&mut d).zip(&mut s) {
+        let s: &[T; 8] = s.try_into().expect("a chunk of eight");
+        d.copy_from_slice(s);
+    }
+    for (d, s) in d.into_remainder().iter_mut().zip(s.remainder()) {
+        *d = *s;
     }
 }
 

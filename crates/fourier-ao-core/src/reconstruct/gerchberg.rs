@@ -88,6 +88,9 @@ pub struct GerchbergScratch<T: Real = f64> {
     /// The extrapolated slopes of the previous iteration (outside cells, x then y), for
     /// [`Stop::Converged`].
     previous: Vec<f64>,
+    /// Whether `ex` holds the routine's result `s_x + i s_y` (the real iterate leaves it packed,
+    /// so the reconstructor's forward transform need not pack it again).
+    packed: bool,
 }
 
 impl<T: Real> GerchbergScratch<T> {
@@ -99,7 +102,14 @@ impl<T: Real> GerchbergScratch<T> {
             tx: z.clone(),
             ty: z,
             previous: Vec::new(),
+            packed: false,
         }
+    }
+
+    /// Whether `ex` holds the last routine's result packed (then forgotten: the next change of the
+    /// slopes would make it stale).
+    pub(crate) fn take_packed(&mut self) -> bool {
+        std::mem::take(&mut self.packed)
     }
 }
 
@@ -239,6 +249,9 @@ impl<T: Real> GerchbergProjector<T> {
 /// slopes, the projector and the transform plan, all built once per reconstructor.
 pub struct GerchbergPlan<'a, T: Real = f64> {
     pub mask: &'a MaskIndex,
+    /// Grid rows outside which the slopes are zero on entry (`0..N` if unknown): the first
+    /// forward transform skips the others.
+    pub input_rows: std::ops::Range<usize>,
     pub projector: &'a GerchbergProjector<T>,
     pub fft: &'a Fft2<T>,
 }
@@ -274,6 +287,7 @@ pub fn gerchberg_extend_until<T: Real>(
     g: &mut GerchbergScratch<T>,
     fs: &mut Fft2Scratch<T>,
 ) -> usize {
+    g.packed = false;
     match (stop, iterate) {
         (Stop::After(0), _) => 0,
         (Stop::After(1), _) | (_, GerchbergIterate::Real) => {
@@ -313,8 +327,14 @@ pub fn gerchberg_complex<T: Real>(
                 }
             }
         }
-        fft.forward_transposed(&mut g.ex, &mut g.tx, fs);
-        fft.forward_transposed(&mut g.ey, &mut g.ty, fs);
+        if it == 0 {
+            let rows = [plan.input_rows.clone()];
+            fft.forward_transposed_rows(&mut g.ex, &mut g.tx, fs, &rows);
+            fft.forward_transposed_rows(&mut g.ey, &mut g.ty, fs, &rows);
+        } else {
+            fft.forward_transposed(&mut g.ex, &mut g.tx, fs);
+            fft.forward_transposed(&mut g.ey, &mut g.ty, fs);
+        }
         crate::simd::avx2(
             #[inline(always)]
             || plan.projector.project(&mut g.tx, &mut g.ty),
@@ -360,7 +380,13 @@ pub fn gerchberg_real<T: Real>(
         if it > 0 {
             pack_runs(&plan.mask.inside_runs, sx, sy, &mut g.ex);
         }
-        plan.fft.forward_transposed(&mut g.ex, &mut g.tx, fs);
+        if it == 0 {
+            let rows = [plan.input_rows.clone()];
+            plan.fft
+                .forward_transposed_rows(&mut g.ex, &mut g.tx, fs, &rows);
+        } else {
+            plan.fft.forward_transposed(&mut g.ex, &mut g.tx, fs);
+        }
         plan.projector.packed.apply(&g.tx, &mut g.ty);
         plan.fft.inverse_transposed(&mut g.ty, &mut g.ex, fs);
         let ex = &g.ex;
@@ -381,24 +407,31 @@ pub fn gerchberg_real<T: Real>(
             *y = e.im;
         }
     }
+    // Leave ex = s_x + i s_y, as the next iteration would start.
+    pack_runs(&plan.mask.inside_runs, sx, sy, &mut g.ex);
+    g.packed = true;
     done
 }
 
 /// The transforms alone of [`gerchberg_extend`] with `iterations` and `iterate` (row FFTs and the
-/// transposes between them, on whatever the buffers hold; nothing else): the bench's split of a
-/// frame into transforms and the rest.
+/// transposes between them, the first forward transform on `input_rows` as in
+/// [`GerchbergPlan::input_rows`], on whatever the buffers hold; nothing else): the bench's split
+/// of a frame into transforms and the rest.
 pub fn gerchberg_transforms<T: Real>(
     iterations: usize,
     iterate: GerchbergIterate,
+    input_rows: std::ops::Range<usize>,
     fft: &Fft2<T>,
     g: &mut GerchbergScratch<T>,
     fs: &mut Fft2Scratch<T>,
 ) {
     let complex = iterate == GerchbergIterate::Complex && iterations >= 2;
-    for _ in 0..iterations {
-        fft.forward_transposed(&mut g.ex, &mut g.tx, fs);
+    let n = fft.n();
+    for it in 0..iterations {
+        let rows = [if it == 0 { input_rows.clone() } else { 0..n }];
+        fft.forward_transposed_rows(&mut g.ex, &mut g.tx, fs, &rows);
         if complex {
-            fft.forward_transposed(&mut g.ey, &mut g.ty, fs);
+            fft.forward_transposed_rows(&mut g.ey, &mut g.ty, fs, &rows);
             fft.inverse_transposed(&mut g.tx, &mut g.ex, fs);
             fft.inverse_transposed(&mut g.ty, &mut g.ey, fs);
         } else {
