@@ -6,4 +6,11 @@ fn main() {
     println!("cargo:rustc-link-lib=static=ftr");
     println!("cargo:rustc-link-lib=dylib=fftw3");
     println!("cargo:rustc-link-lib=dylib=fftw3_threads");
+    // Whether the old core has `reconstruct_valid_points` (run.sh looks): else its frame is
+    // `reconstruct` + `phase_valid_points`.
+    println!("cargo:rustc-check-cfg=cfg(old_valid_points)");
+    println!("cargo:rerun-if-env-changed=OLD_VALID_POINTS");
+    if std::env::var("OLD_VALID_POINTS").is_ok_and(|v| v == "1") {
+        println!("cargo:rustc-cfg=old_valid_points");
+    }
 }

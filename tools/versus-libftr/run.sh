@@ -15,6 +15,8 @@ work=$(mktemp -d); trap 'rm -rf "$work"' EXIT
 mkdir -p "$work/lib" "$work/old" "$work/harness/src"
 (cd "$work/lib" && gcc -O3 -march=native -c -I"$src/src" "$src/src/ftr.c" "$src/src/slopemanage.c" && ar rcs libftr.a ftr.o slopemanage.o)
 git -C "$repo" archive "$old_rev" crates/fourier-ao-core | tar -x -C "$work/old"
+old_valid_points=0
+grep -q "fn reconstruct_valid_points" "$work/old/crates/fourier-ao-core/src/reconstruct/fourier.rs" && old_valid_points=1
 sed -i 's/^name = "fourier-ao-core"/name = "fourier-ao-core-old"/; s/^name = "fourier_ao_core"/name = "fourier_ao_core_old"/' \
   "$work/old/crates/fourier-ao-core/Cargo.toml"
 cp "$here/src/main.rs" "$work/harness/src/"; cp "$here/build.rs" "$work/harness/"
@@ -32,5 +34,5 @@ rustfft = "6.4"
 [workspace]
 TOML
 cd "$work/harness"
-LIBFTR_LIB="$work/lib" CARGO_TARGET_DIR="${VERSUS_TARGET:-$HOME/.cache/fourier-ao/versus-target}" \
+OLD_VALID_POINTS=$old_valid_points LIBFTR_LIB="$work/lib" CARGO_TARGET_DIR="${VERSUS_TARGET:-$HOME/.cache/fourier-ao/versus-target}" \
   cargo run --release -q -- "$rounds"

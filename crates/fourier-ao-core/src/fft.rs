@@ -172,41 +172,14 @@ pub fn transposed_index(kt: usize, n: usize) -> usize {
 }
 
 /// Out-of-place transpose of a square row-major matrix: the `transpose` crate's (rustfft's own),
-/// measured 1.2× faster here than [`transpose`] on 48² and 88² complex arrays.
+/// measured 1.2× faster here than an eight-row blocked loop on 48² and 88² complex arrays (and as fast in the
+/// frame as an AVX 4 × 4-block transpose, tried and not kept).
 pub fn transpose_square<T: Copy>(src: &[T], dst: &mut [T], n: usize) {
     assert!(
         src.len() == n * n && dst.len() == n * n,
         "transpose: not n×n"
     );
     ::transpose::transpose(src, dst, n, n);
-}
-
-/// Out-of-place transpose of a row-major `rows × cols` matrix into `cols × rows`: eight source rows
-/// at a time, so every destination write is a run of eight contiguous elements (3–5× faster here
-/// than a blocked element-by-element loop, whose scattered single stores dominate; 1.2× faster
-/// than the `transpose` crate on the 25 × 48 half plane).
-pub fn transpose<T: Copy>(src: &[T], rows: usize, cols: usize, dst: &mut [T]) {
-    const R: usize = 8;
-    assert!(
-        src.len() == rows * cols && dst.len() == rows * cols,
-        "transpose: not rows×cols"
-    );
-    let mut i = 0;
-    while i + R <= rows {
-        let block: [&[T]; R] = std::array::from_fn(|a| &src[(i + a) * cols..(i + a + 1) * cols]);
-        for j in 0..cols {
-            let d = &mut dst[j * rows + i..j * rows + i + R];
-            for a in 0..R {
-                d[a] = block[a][j];
-            }
-        }
-        i += R;
-    }
-    for ii in i..rows {
-        for j in 0..cols {
-            dst[j * rows + ii] = src[ii * cols + j];
-        }
-    }
 }
 
 /// `Re(IDFT(X))` of an `n × n` spectrum `X` given in the transposed layout of
@@ -229,8 +202,6 @@ pub struct HalfInverse<T: Real = f64> {
 pub struct HalfInverseScratch<T: Real = f64> {
     /// `H` on the columns `q ≤ n/2`, transformed along `p` in place (`(n/2 + 1) × n`).
     half: Vec<Complex<T>>,
-    /// `half` transposed (`n × (n/2 + 1)`).
-    half_t: Vec<Complex<T>>,
     /// The packed output row pairs (`⌈n/2⌉ × n`).
     pairs: Vec<Complex<T>>,
     fft: Vec<Complex<T>>,
@@ -255,18 +226,16 @@ impl<T: Real> HalfInverse<T> {
         let n = self.n;
         HalfInverseScratch {
             half: vec![z; (n / 2 + 1) * n],
-            half_t: vec![z; (n / 2 + 1) * n],
             pairs: vec![z; n.div_ceil(2) * n],
             fft: vec![z; self.scratch_len],
         }
     }
 
     /// The transforms alone of [`Self::idft_rows_of_half`] for `n_rows` output rows (the column
-    /// pass, the transpose, the pair pass; on whatever the buffers hold), for the bench's split.
+    /// pass and the pair pass; on whatever the buffers hold), for the bench's split.
     pub fn transforms_only(&self, n_rows: usize, s: &mut HalfInverseScratch<T>) {
-        let (n, h) = (self.n, self.n / 2 + 1);
+        let n = self.n;
         self.plan.process_with_scratch(&mut s.half, &mut s.fft);
-        transpose(&s.half, h, n, &mut s.half_t);
         let pairs = &mut s.pairs[..n_rows.div_ceil(2) * n];
         self.plan.process_with_scratch(pairs, &mut s.fft);
     }
@@ -350,15 +319,13 @@ impl<T: Real> HalfInverse<T> {
         }
         fill_half(&mut s.half);
         self.plan.process_with_scratch(&mut s.half, &mut s.fft);
-        // s.half[q·n + m] is now output row m's spectrum at column frequency q ≤ n/2; transposed,
-        // row m is contiguous.
-        transpose(&s.half, h, n, &mut s.half_t);
+        // s.half[q·n + m] is now output row m's spectrum at column frequency q ≤ n/2.
         let n_pairs = rows.len().div_ceil(2);
         let pairs = &mut s.pairs[..n_pairs * n];
-        let half_t = &s.half_t;
+        let half = &s.half;
         crate::simd::avx2(
             #[inline(always)]
-            || pack_row_pairs(half_t, h, rows.start, pairs),
+            || pack_row_pairs(half, h, rows.start, pairs),
         );
         self.plan.process_with_scratch(pairs, &mut s.fft);
         take(pairs);
@@ -366,30 +333,27 @@ impl<T: Real> HalfInverse<T> {
 }
 
 /// Output rows `start + 2j` and `start + 2j + 1` packed as `W = Y₁ + iY₂` (full length `n`) from
-/// their half spectra (rows of `half_t`, `h = n/2 + 1` long): `Y` on `q < n/2`, its Hermitian
-/// extension `conj(Y₁) + i conj(Y₂)` on `q > n/2`; `q = 0` and `n/2` are real by symmetry up to
-/// rounding, and their real parts are the exact projection.
+/// their half spectra (column `m` of `half`, `h = n/2 + 1` rows of `n`): `Y` on `q < n/2`, its
+/// Hermitian extension `conj(Y₁) + i conj(Y₂)` on `q > n/2`; `q = 0` and `n/2` are real by
+/// symmetry up to rounding, and their real parts are the exact projection. Read row by row of
+/// `half` (the two cells of a pair are neighbours), so no transpose is needed.
 #[inline(always)]
-fn pack_row_pairs<T: Real>(
-    half_t: &[Complex<T>],
-    h: usize,
-    start: usize,
-    pairs: &mut [Complex<T>],
-) {
+fn pack_row_pairs<T: Real>(half: &[Complex<T>], h: usize, start: usize, pairs: &mut [Complex<T>]) {
     let hn = h - 1;
     let n = 2 * hn;
-    for (j, w) in pairs.chunks_exact_mut(n).enumerate() {
-        let m1 = start + 2 * j;
-        let m2 = (m1 + 1).min(n - 1);
-        let (y1, y2) = (&half_t[m1 * h..(m1 + 1) * h], &half_t[m2 * h..(m2 + 1) * h]);
-        let (lo, hi) = w.split_at_mut(hn);
-        lo[0] = Complex::new(y1[0].re, y2[0].re);
-        hi[0] = Complex::new(y1[hn].re, y2[hn].re);
-        for ((o, a), b) in lo[1..].iter_mut().zip(&y1[1..hn]).zip(&y2[1..hn]) {
-            *o = Complex::new(a.re - b.im, a.im + b.re);
-        }
-        for ((o, a), b) in hi[1..].iter_mut().rev().zip(&y1[1..hn]).zip(&y2[1..hn]) {
-            *o = Complex::new(a.re + b.im, b.re - a.im);
+    let n_pairs = pairs.len() / n;
+    for q in 0..h {
+        let col = &half[q * n..(q + 1) * n];
+        for j in 0..n_pairs {
+            let m1 = start + 2 * j;
+            let (a, b) = (col[m1], col[(m1 + 1).min(n - 1)]);
+            let w = &mut pairs[j * n..(j + 1) * n];
+            if q == 0 || q == hn {
+                w[q] = Complex::new(a.re, b.re);
+            } else {
+                w[q] = Complex::new(a.re - b.im, a.im + b.re);
+                w[n - q] = Complex::new(a.re + b.im, b.re - a.im);
+            }
         }
     }
 }

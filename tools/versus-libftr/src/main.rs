@@ -3,8 +3,9 @@
 //! management, edge correction, periodic condition, forward transforms, filter, inverse. Each
 //! round times every implementation on 40 frames (median) in turn; the report gives, per
 //! implementation, the median and minimum of the round medians and the median of its per-round
-//! ratio to the first. "rustfft rows only" is the row transforms alone of fourier-ao's frame (the
-//! floor of its FFT work). `profile edge|g2f32|g2c64` runs one frame for 4 s (for `perf record`).
+//! ratio to the first. "transforms only" is the current frame's row FFTs and transposes alone (the
+//! bench's `transform_us`), "rustfft rows only" the row transforms alone of the edge frame's
+//! unpruned passes (the floor of its FFT work). `profile edge|g2f32|g2c64` runs one frame for 4 s (for `perf record`).
 //! Built and run by `run.sh` (not part of the workspace or CI).
 use ndarray::Array2;
 use std::time::Instant;
@@ -50,10 +51,16 @@ macro_rules! frame {
         Box::new(move || $r.reconstruct_valid_points(&$sx, &$sy, &mut $s, &mut $out))
             as Box<dyn FnMut()>
     };
-    (old, $r:ident, $sx:ident, $sy:ident, $s:ident, $out:ident) => {
-        Box::new(move || $r.reconstruct_valid_points(&$sx, &$sy, &mut $s, &mut $out))
-            as Box<dyn FnMut()>
-    };
+    (old, $r:ident, $sx:ident, $sy:ident, $s:ident, $out:ident) => {{
+        #[cfg(old_valid_points)]
+        let f = Box::new(move || $r.reconstruct_valid_points(&$sx, &$sy, &mut $s, &mut $out));
+        #[cfg(not(old_valid_points))]
+        let f = Box::new(move || {
+            $r.reconstruct(&$sx, &$sy, &mut $s);
+            $r.phase_valid_points(&mut $s, &mut $out);
+        });
+        f as Box<dyn FnMut()>
+    }};
 }
 macro_rules! ours {
     ($krate:ident, $T:ty, $nl:expr, $w:expr, $ext:expr, $periodic:expr) => {{
@@ -132,6 +139,24 @@ fn libftr(nl: usize, w: usize) -> Box<dyn FnMut()> {
         slope_management_execute(m, sy.as_mut_ptr(), sx.as_mut_ptr());
         ftr_reconstruct_with_callback(p, std::ptr::null(), std::ptr::null_mut());
     })
+}
+
+/// The transforms alone (row FFTs and transposes) of the current core's frame, on a scratch of
+/// zeros (`FourierReconstructor::frame_transforms`, the bench's `transform_us`).
+fn transforms_only<T: new::fft::Real>(nl: usize, w: usize, ext: new::reconstruct::Extension, periodic: bool) -> Box<dyn FnMut()> {
+    use new::reconstruct::*;
+    let grid = ReconGrid::new(nl, w, 0.2).unwrap();
+    let model = ShackHartmannModel {
+        samples_per_lenslet: 6,
+    };
+    let config = FourierConfig {
+        extension: ext,
+        periodic,
+        ..Default::default()
+    };
+    let r = FourierReconstructor::<T>::new(&grid, &mask(nl), &model, &config).unwrap();
+    let mut s = r.make_scratch();
+    Box::new(move || r.frame_transforms(&mut s))
 }
 
 /// The row transforms alone of our edge frame: 2n forward (the packed 2-D transform) and
@@ -229,6 +254,7 @@ fn main() {
                 ("libFTR", libftr(nl, w)),
                 ("old", ours!(old, f64, nl, w, edge_old(), true)),
                 ("new", ours!(new, f64, nl, w, edge_new(), true)),
+                ("new, transforms only", transforms_only::<f64>(nl, w, edge_new(), true)),
                 ("rustfft rows only", fft_floor(nl, w)),
             ],
             rounds,
@@ -248,6 +274,7 @@ fn main() {
         vec![
             ("old", ours!(old, f32, 40, 4, g_old(), false)),
             ("new", ours!(new, f32, 40, 4, g_new(), false)),
+            ("new, transforms only", transforms_only::<f32>(40, 4, g_new(), false)),
         ],
         rounds,
         40,
