@@ -84,41 +84,31 @@ fn mirror_cells<T: Float>(
     }
 }
 
-impl Kernels for f32 {
-    fn mirror_filter(
-        a: &[Complex<f32>],
-        b: &[Complex<f32>],
-        src: &[Complex<f32>],
-        dst: &mut [Complex<f32>],
-        n: usize,
-    ) {
-        check_mirror_shapes(a, b, src, dst, n);
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the CPU has AVX (checked just above); the shapes are checked.
-            return unsafe { x86::mirror_filter_f32(a, b, src, dst, n) };
+/// `Kernels` for one precision: the AVX kernel where the CPU has AVX, else the scalar reference.
+macro_rules! impl_kernels {
+    ($t:ty, $avx:ident) => {
+        impl Kernels for $t {
+            fn mirror_filter(
+                a: &[Complex<$t>],
+                b: &[Complex<$t>],
+                src: &[Complex<$t>],
+                dst: &mut [Complex<$t>],
+                n: usize,
+            ) {
+                check_mirror_shapes(a, b, src, dst, n);
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx") {
+                    // SAFETY: the CPU has AVX (checked just above); the shapes are checked.
+                    return unsafe { x86::$avx(a, b, src, dst, n) };
+                }
+                mirror_filter_scalar(a, b, src, dst, n);
+            }
         }
-        mirror_filter_scalar(a, b, src, dst, n);
-    }
+    };
 }
 
-impl Kernels for f64 {
-    fn mirror_filter(
-        a: &[Complex<f64>],
-        b: &[Complex<f64>],
-        src: &[Complex<f64>],
-        dst: &mut [Complex<f64>],
-        n: usize,
-    ) {
-        check_mirror_shapes(a, b, src, dst, n);
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: as for f32.
-            return unsafe { x86::mirror_filter_f64(a, b, src, dst, n) };
-        }
-        mirror_filter_scalar(a, b, src, dst, n);
-    }
-}
+impl_kernels!(f32, mirror_filter_f32);
+impl_kernels!(f64, mirror_filter_f64);
 
 /// The AVX mirror filter: `L` complex numbers per 256-bit vector (4 in f32, 2 in f64); column 0
 /// and the columns past the last full vector go through [`mirror_cells`]. Per vector of columns

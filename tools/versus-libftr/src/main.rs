@@ -210,31 +210,15 @@ fn compare(title: &str, mut impls: Vec<(&str, Box<dyn FnMut()>)>, rounds: usize,
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.get(1).map(|s| s.as_str()) == Some("profile") {
-        let which = args[2].as_str();
-        let mut f = match which {
-            "g2f32" => ours!(
-                new,
-                f32,
-                40,
-                4,
-                new::reconstruct::Extension::Gerchberg {
-                    iterations: 2,
-                    iterate: new::reconstruct::GerchbergIterate::Real
-                },
-                false
-            ),
-            "g2c64" => ours!(
-                new,
-                f64,
-                40,
-                4,
-                new::reconstruct::Extension::Gerchberg {
-                    iterations: 2,
-                    iterate: new::reconstruct::GerchbergIterate::Complex
-                },
-                false
-            ),
-            _ => ours!(new, f64, 40, 4, new::reconstruct::Extension::Edge, true),
+        use new::reconstruct::{Extension, GerchbergIterate};
+        let g2 = |iterate| Extension::Gerchberg {
+            iterations: 2,
+            iterate,
+        };
+        let mut f = match args[2].as_str() {
+            "g2f32" => ours!(new, f32, 40, 4, g2(GerchbergIterate::Real), false),
+            "g2c64" => ours!(new, f64, 40, 4, g2(GerchbergIterate::Complex), false),
+            _ => ours!(new, f64, 40, 4, Extension::Edge, true),
         };
         let t = Instant::now();
         while t.elapsed().as_secs_f64() < 4.0 {
