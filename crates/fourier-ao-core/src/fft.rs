@@ -105,17 +105,7 @@ impl<T: Real> Fft2<T> {
         s: &mut Fft2Scratch<T>,
         rows: &[std::ops::Range<usize>],
     ) {
-        let n = self.n;
-        assert!(
-            data.len() == n * n && out.len() == n * n,
-            "Fft2: buffer is not n×n"
-        );
-        for r in rows {
-            self.forward
-                .process_with_scratch(&mut data[r.start * n..r.end * n], &mut s.fft);
-        }
-        transpose_square(data, out, n);
-        self.forward.process_with_scratch(out, &mut s.fft);
+        Self::rows_transpose_rows(self.n, self.forward.as_ref(), data, out, &mut s.fft, rows);
     }
 
     /// Inverse 2-D DFT of a spectrum in transposed layout into `out` in normal layout, one
@@ -131,8 +121,16 @@ impl<T: Real> Fft2<T> {
 
     /// The 2-D transform in place: [`Self::rows_transpose_rows`] into the scratch, transposed back.
     fn process(&self, plan: &dyn Fft<T>, data: &mut [Complex<T>], s: &mut Fft2Scratch<T>) {
-        Self::rows_transpose_rows(self.n, plan, data, &mut s.transposed, &mut s.fft);
-        transpose_square(&s.transposed, data, self.n);
+        let n = self.n;
+        Self::rows_transpose_rows(
+            n,
+            plan,
+            data,
+            &mut s.transposed,
+            &mut s.fft,
+            std::slice::from_ref(&(0..n)),
+        );
+        transpose_square(&s.transposed, data, n);
     }
 
     fn process_to(
@@ -142,23 +140,34 @@ impl<T: Real> Fft2<T> {
         out: &mut [Complex<T>],
         s: &mut Fft2Scratch<T>,
     ) {
-        Self::rows_transpose_rows(self.n, plan, data, out, &mut s.fft);
+        let n = self.n;
+        Self::rows_transpose_rows(
+            n,
+            plan,
+            data,
+            out,
+            &mut s.fft,
+            std::slice::from_ref(&(0..n)),
+        );
     }
 
-    /// Row transforms of `data`, transpose into `out`, row transforms of `out`: the 2-D transform,
-    /// transposed (`data` is overwritten).
+    /// Row transforms of `data` (of its `rows`, the others being zero), transpose into `out`, row
+    /// transforms of `out`: the 2-D transform, transposed (`data` is overwritten).
     fn rows_transpose_rows(
         n: usize,
         plan: &dyn Fft<T>,
         data: &mut [Complex<T>],
         out: &mut [Complex<T>],
         fft_scratch: &mut [Complex<T>],
+        rows: &[std::ops::Range<usize>],
     ) {
         assert!(
             data.len() == n * n && out.len() == n * n,
             "Fft2: buffer is not n×n"
         );
-        plan.process_with_scratch(data, fft_scratch);
+        for r in rows {
+            plan.process_with_scratch(&mut data[r.start * n..r.end * n], fft_scratch);
+        }
         transpose_square(data, out, n);
         plan.process_with_scratch(out, fft_scratch);
     }

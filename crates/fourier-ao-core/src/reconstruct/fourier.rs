@@ -138,15 +138,11 @@ pub struct FourierReconstructor<T: Real = f64> {
     /// `scatter` as runs `(slope index, grid index, length)` of consecutive cells (a row of the
     /// pupil is one or a few runs), copied as slices.
     scatter_runs: Vec<(usize, usize, usize)>,
-    /// `mask_index.inside` as runs `(grid index, point index, length)`.
-    gather_runs: Vec<(usize, usize, usize)>,
-    /// The same runs within one grid row each, as `(row, column, point index, length)`.
+    /// `mask_index.inside` as runs within one grid row each, `(row, column, point index, length)`.
     gather_row_runs: Vec<(usize, usize, usize, usize)>,
     fft: Fft2<T>,
     /// `Re(IDFT)` of the spectrum on the half plane, for the phase on the grid.
     half_inverse: HalfInverse<T>,
-    /// Grid rows from the first to the last that holds phase points of valid lenslets.
-    valid_rows: std::ops::Range<usize>,
     projector: GerchbergProjector<T>,
     /// Packed filter: `φ̃(k) = a(k)·Z(k) + b(k)·conj(Z(−k))` with `Z = DFT(s_x + i s_y)`, which equals
     /// `H(k)(R̃_x s̃_x + R̃_y s̃_y)/N²` (transposed layout).
@@ -222,9 +218,8 @@ impl<T: Real> FourierReconstructor<T> {
             Extension::Hudgin | Extension::Gerchberg { .. } => Support::full(n),
         };
         let forward_rows = forward_rows(&extended_support.rows, config.periodic, n);
-        let gather_runs = runs(mask_index.inside.iter().copied().zip(0..));
         let mut gather_row_runs = Vec::new();
-        for &(g, k, len) in &gather_runs {
+        for (g, k, len) in runs(mask_index.inside.iter().copied().zip(0..)) {
             // A run split where it crosses into the next grid row.
             let mut at = 0;
             while at < len {
@@ -234,10 +229,6 @@ impl<T: Real> FourierReconstructor<T> {
                 at += take;
             }
         }
-        let valid_rows = match (mask_index.inside.first(), mask_index.inside.last()) {
-            (Some(&a), Some(&b)) => a / n..b / n + 1,
-            _ => 0..0,
-        };
         let scatter: Vec<(usize, usize)> = (0..nl * nl)
             .filter(|&k| valid[[k / nl, k % nl]])
             .map(|k| (k, (k / nl + w) * n + k % nl + w))
@@ -253,12 +244,10 @@ impl<T: Real> FourierReconstructor<T> {
             extended_support,
             forward_rows,
             scatter_runs: runs(scatter.iter().copied()),
-            gather_runs,
             gather_row_runs,
             scatter,
             fft,
             half_inverse,
-            valid_rows,
             projector: GerchbergProjector::new(&g),
             filter: MirrorFilter::new(&a, &b, n),
             half_filter: MirrorFilter::new(&a_half, &b_half, n),
@@ -268,6 +257,12 @@ impl<T: Real> FourierReconstructor<T> {
 
     pub fn grid(&self) -> &ReconGrid {
         &self.grid
+    }
+
+    /// Grid rows from the first to the last that holds phase points of valid lenslets (where the
+    /// scattered slopes can be non-zero).
+    fn valid_rows(&self) -> std::ops::Range<usize> {
+        self.lines.bounds().rows.clone()
     }
 
     /// The reconstructor with a Gerchberg re-insertion mask `trusted` (`nL × nL`, a non-empty
@@ -387,7 +382,7 @@ impl<T: Real> FourierReconstructor<T> {
                         iterate,
                         &GerchbergPlan {
                             mask: self.gerchberg_index.as_ref().unwrap_or(&self.mask_index),
-                            input_rows: self.lines.bounds().rows.clone(),
+                            input_rows: self.valid_rows(),
                             projector: &self.projector,
                             fft: &self.fft,
                         },
@@ -407,8 +402,7 @@ impl<T: Real> FourierReconstructor<T> {
     /// (one packed complex FFT of `s_x + i s_y`).
     pub fn reconstruct(&self, sx: &[T], sy: &[T], s: &mut FourierScratch<T>) {
         self.extend(sx, sy, s);
-        self.forward_extended(s);
-        self.filter.apply(&s.grid_out, &mut s.spectrum);
+        self.spectrum_after_extend(s);
     }
 
     /// [`Self::reconstruct`] with the Gerchberg iterations stopped by `stop` (for example at
@@ -421,50 +415,48 @@ impl<T: Real> FourierReconstructor<T> {
         stop: Stop,
     ) -> usize {
         let done = self.extend_until(sx, sy, s, Some(stop));
-        self.forward_extended(s);
-        self.filter.apply(&s.grid_out, &mut s.spectrum);
+        self.spectrum_after_extend(s);
         done
     }
 
-    /// `s.grid_out = DFT(s_x + i s_y)` of the extended slopes (transposed layout).
-    fn forward_packed(&self, s: &mut FourierScratch<T>) {
+    /// `s.grid_out = DFT(s_x + i s_y)` of the extended slopes (transposed layout), the rows outside
+    /// `rows` being zero.
+    fn forward_packed(&self, s: &mut FourierScratch<T>, rows: &[std::ops::Range<usize>]) {
         crate::simd::avx2(
             #[inline(always)]
             || pack(&s.sx, &s.sy, &mut s.work),
         );
         self.fft
-            .forward_transposed(&mut s.work, &mut s.grid_out, &mut s.fft);
+            .forward_transposed_rows(&mut s.work, &mut s.grid_out, &mut s.fft, rows);
     }
 
     /// [`Self::forward_packed`] right after [`Self::extend`]: the rows that the extension leaves
     /// at zero skip the first pass, and the real Gerchberg iterate, which already holds
     /// `s_x + i s_y` packed, is transformed as it is (its periodic cells re-packed).
     fn forward_extended(&self, s: &mut FourierScratch<T>) {
-        let n = self.grid.n();
-        let packed = s.gerchberg.take_packed();
-        let data = if packed {
-            if self.config.periodic {
-                // The periodic condition wrote s_x's last column and s_y's last row.
-                let z = &mut s.gerchberg.ex;
-                for k in (n - 1..n * n).step_by(n).chain((n - 1) * n..n * n) {
-                    z[k] = Complex::new(s.sx[k], s.sy[k]);
-                }
+        if !s.gerchberg.take_packed() {
+            return self.forward_packed(s, &self.forward_rows);
+        }
+        let (n, z) = (self.grid.n(), &mut s.gerchberg.ex);
+        if self.config.periodic {
+            // The periodic condition wrote s_x's last column and s_y's last row.
+            for k in (n - 1..n * n).step_by(n).chain((n - 1) * n..n * n) {
+                z[k] = Complex::new(s.sx[k], s.sy[k]);
             }
-            &mut s.gerchberg.ex
-        } else {
-            crate::simd::avx2(
-                #[inline(always)]
-                || pack(&s.sx, &s.sy, &mut s.work),
-            );
-            &mut s.work
-        };
+        }
         self.fft
-            .forward_transposed_rows(data, &mut s.grid_out, &mut s.fft, &self.forward_rows);
+            .forward_transposed_rows(z, &mut s.grid_out, &mut s.fft, &self.forward_rows);
+    }
+
+    /// [`Self::spectrum_from_extended`] right after [`Self::extend`] ([`Self::forward_extended`]).
+    fn spectrum_after_extend(&self, s: &mut FourierScratch<T>) {
+        self.forward_extended(s);
+        self.filter.apply(&s.grid_out, &mut s.spectrum);
     }
 
     /// Phase spectrum from the extended slopes already in `s.sx`, `s.sy`.
     pub fn spectrum_from_extended(&self, s: &mut FourierScratch<T>) {
-        self.forward_packed(s);
+        self.forward_packed(s, std::slice::from_ref(&(0..self.grid.n())));
         self.filter.apply(&s.grid_out, &mut s.spectrum);
     }
 
@@ -482,7 +474,7 @@ impl<T: Real> FourierReconstructor<T> {
     pub fn phase_valid_points(&self, s: &mut FourierScratch<T>, out: &mut [T]) {
         self.half_inverse.re_idft_rows(
             &s.spectrum,
-            self.valid_rows.clone(),
+            self.valid_rows(),
             &mut s.grid_real,
             &mut s.half_inverse,
         );
@@ -491,8 +483,12 @@ impl<T: Real> FourierReconstructor<T> {
 
     /// The grid phase at the valid corners, piston removed over them.
     fn gather_valid(&self, grid: &[T], out: &mut [T]) {
-        for &(g, k, len) in &self.gather_runs {
-            copy_run(&mut out[k..k + len], &grid[g..g + len]);
+        let n = self.grid.n();
+        for &(row, col, k, len) in &self.gather_row_runs {
+            copy_run(
+                &mut out[k..k + len],
+                &grid[row * n + col..row * n + col + len],
+            );
         }
         remove_mean(out);
     }
@@ -513,11 +509,11 @@ impl<T: Real> FourierReconstructor<T> {
         self.extend(sx, sy, s);
         self.forward_extended(s);
         let (z, filter) = (&s.grid_out, &self.half_filter);
-        let (n, first) = (self.grid.n(), self.valid_rows.start);
+        let (n, first) = (self.grid.n(), self.valid_rows().start);
         assert!(out.len() == self.n_valid(), "one output per valid point");
         self.half_inverse.idft_row_pairs_of_half(
             |half| filter.apply(z, half),
-            self.valid_rows.clone(),
+            self.valid_rows(),
             &mut s.half_inverse,
             // The valid corners straight from the transformed row pairs (the rows not written out).
             |pairs| {
@@ -549,7 +545,7 @@ impl<T: Real> FourierReconstructor<T> {
             gerchberg_transforms(
                 iterations,
                 iterate,
-                self.lines.bounds().rows.clone(),
+                self.valid_rows(),
                 &self.fft,
                 &mut s.gerchberg,
                 &mut s.fft,
@@ -562,7 +558,7 @@ impl<T: Real> FourierReconstructor<T> {
             &self.forward_rows,
         );
         self.half_inverse
-            .transforms_only(self.valid_rows.len(), &mut s.half_inverse);
+            .transforms_only(self.valid_rows().len(), &mut s.half_inverse);
     }
 
     /// Fourier-interpolated phase on the `nL·P × nL·P` pupil pixel grid, pixel centres at

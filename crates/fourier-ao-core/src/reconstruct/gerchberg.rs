@@ -287,7 +287,6 @@ pub fn gerchberg_extend_until<T: Real>(
     g: &mut GerchbergScratch<T>,
     fs: &mut Fft2Scratch<T>,
 ) -> usize {
-    g.packed = false;
     match (stop, iterate) {
         (Stop::After(0), _) => 0,
         (Stop::After(1), _) | (_, GerchbergIterate::Real) => {
@@ -327,14 +326,9 @@ pub fn gerchberg_complex<T: Real>(
                 }
             }
         }
-        if it == 0 {
-            let rows = [plan.input_rows.clone()];
-            fft.forward_transposed_rows(&mut g.ex, &mut g.tx, fs, &rows);
-            fft.forward_transposed_rows(&mut g.ey, &mut g.ty, fs, &rows);
-        } else {
-            fft.forward_transposed(&mut g.ex, &mut g.tx, fs);
-            fft.forward_transposed(&mut g.ey, &mut g.ty, fs);
-        }
+        let rows = nonzero_rows(it, &plan.input_rows, fft.n());
+        fft.forward_transposed_rows(&mut g.ex, &mut g.tx, fs, &rows);
+        fft.forward_transposed_rows(&mut g.ey, &mut g.ty, fs, &rows);
         crate::simd::avx2(
             #[inline(always)]
             || plan.projector.project(&mut g.tx, &mut g.ty),
@@ -380,13 +374,9 @@ pub fn gerchberg_real<T: Real>(
         if it > 0 {
             pack_runs(&plan.mask.inside_runs, sx, sy, &mut g.ex);
         }
-        if it == 0 {
-            let rows = [plan.input_rows.clone()];
-            plan.fft
-                .forward_transposed_rows(&mut g.ex, &mut g.tx, fs, &rows);
-        } else {
-            plan.fft.forward_transposed(&mut g.ex, &mut g.tx, fs);
-        }
+        let rows = nonzero_rows(it, &plan.input_rows, plan.fft.n());
+        plan.fft
+            .forward_transposed_rows(&mut g.ex, &mut g.tx, fs, &rows);
         plan.projector.packed.apply(&g.tx, &mut g.ty);
         plan.fft.inverse_transposed(&mut g.ty, &mut g.ex, fs);
         let ex = &g.ex;
@@ -413,6 +403,16 @@ pub fn gerchberg_real<T: Real>(
     done
 }
 
+/// The rows of the iterate that can be non-zero before iteration `it`'s forward transform: the
+/// input's rows at first, every row once the extension has filled the grid.
+fn nonzero_rows(
+    it: usize,
+    input_rows: &std::ops::Range<usize>,
+    n: usize,
+) -> [std::ops::Range<usize>; 1] {
+    [if it == 0 { input_rows.clone() } else { 0..n }]
+}
+
 /// The transforms alone of [`gerchberg_extend`] with `iterations` and `iterate` (row FFTs and the
 /// transposes between them, the first forward transform on `input_rows` as in
 /// [`GerchbergPlan::input_rows`], on whatever the buffers hold; nothing else): the bench's split
@@ -428,7 +428,7 @@ pub fn gerchberg_transforms<T: Real>(
     let complex = iterate == GerchbergIterate::Complex && iterations >= 2;
     let n = fft.n();
     for it in 0..iterations {
-        let rows = [if it == 0 { input_rows.clone() } else { 0..n }];
+        let rows = nonzero_rows(it, &input_rows, n);
         fft.forward_transposed_rows(&mut g.ex, &mut g.tx, fs, &rows);
         if complex {
             fft.forward_transposed_rows(&mut g.ey, &mut g.ty, fs, &rows);
