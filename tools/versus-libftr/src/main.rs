@@ -5,7 +5,8 @@
 //! implementation, the median and minimum of the round medians and the median of its per-round
 //! ratio to the first. "transforms only" is the current frame's row FFTs and transposes alone (the
 //! bench's `transform_us`), "rustfft rows only" the row transforms alone of the edge frame's
-//! unpruned passes (the floor of its FFT work). `profile edge|g2f32|g2c64` runs one frame for 4 s (for `perf record`).
+//! unpruned passes (the floor of its FFT work). `profile edge|g2f32|g2c64` runs one frame for 4 s (for `perf record`);
+//! `ab g2f32|edge [PAIRS]` times old and new frame by frame (an A/B of a change).
 //! Built and run by `run.sh` (not part of the workspace or CI).
 use ndarray::Array2;
 use std::time::Instant;
@@ -143,7 +144,12 @@ fn libftr(nl: usize, w: usize) -> Box<dyn FnMut()> {
 
 /// The transforms alone (row FFTs and transposes) of the current core's frame, on a scratch of
 /// zeros (`FourierReconstructor::frame_transforms`, the bench's `transform_us`).
-fn transforms_only<T: new::fft::Real>(nl: usize, w: usize, ext: new::reconstruct::Extension, periodic: bool) -> Box<dyn FnMut()> {
+fn transforms_only<T: new::fft::Real>(
+    nl: usize,
+    w: usize,
+    ext: new::reconstruct::Extension,
+    periodic: bool,
+) -> Box<dyn FnMut()> {
     use new::reconstruct::*;
     let grid = ReconGrid::new(nl, w, 0.2).unwrap();
     let model = ShackHartmannModel {
@@ -207,8 +213,66 @@ fn compare(title: &str, mut impls: Vec<(&str, Box<dyn FnMut()>)>, rounds: usize,
     }
 }
 
+/// Old against new frame by frame: pair `i` times one frame of each (the order alternating), so a
+/// drift of the machine's speed on any time scale longer than a frame hits both alike; reports the
+/// median of each and the median of the per-pair ratio new ÷ old.
+fn frame_by_frame(which: &str, pairs: usize) {
+    let g2 = (
+        old::reconstruct::Extension::Gerchberg {
+            iterations: 2,
+            iterate: old::reconstruct::GerchbergIterate::Real,
+        },
+        new::reconstruct::Extension::Gerchberg {
+            iterations: 2,
+            iterate: new::reconstruct::GerchbergIterate::Real,
+        },
+    );
+    let (mut a, mut b): (Box<dyn FnMut()>, Box<dyn FnMut()>) = match which {
+        "g2f32" => (
+            ours!(old, f32, 40, 4, g2.0, false),
+            ours!(new, f32, 40, 4, g2.1, false),
+        ),
+        _ => (
+            ours!(old, f64, 40, 4, old::reconstruct::Extension::Edge, true),
+            ours!(new, f64, 40, 4, new::reconstruct::Extension::Edge, true),
+        ),
+    };
+    for _ in 0..200 {
+        a();
+        b();
+    }
+    let (mut ta, mut tb, mut ratio) = (Vec::new(), Vec::new(), Vec::new());
+    let timed = |f: &mut Box<dyn FnMut()>| {
+        let t = Instant::now();
+        f();
+        t.elapsed().as_secs_f64() * 1e6
+    };
+    for i in 0..pairs {
+        let (x, y) = if i % 2 == 0 {
+            let x = timed(&mut a);
+            (x, timed(&mut b))
+        } else {
+            let y = timed(&mut b);
+            (timed(&mut a), y)
+        };
+        ta.push(x);
+        tb.push(y);
+        ratio.push(y / x);
+    }
+    println!(
+        "{which}, {pairs} pairs: old median {:.2} µs, new median {:.2} µs, median ratio new/old {:.3}",
+        med(&mut ta),
+        med(&mut tb),
+        med(&mut ratio)
+    );
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if args.get(1).map(|s| s.as_str()) == Some("ab") {
+        let pairs = args.get(3).map_or(20000, |s| s.parse().unwrap());
+        return frame_by_frame(args.get(2).map_or("g2f32", |s| s.as_str()), pairs);
+    }
     if args.get(1).map(|s| s.as_str()) == Some("profile") {
         use new::reconstruct::{Extension, GerchbergIterate};
         let g2 = |iterate| Extension::Gerchberg {
@@ -238,7 +302,10 @@ fn main() {
                 ("libFTR", libftr(nl, w)),
                 ("old", ours!(old, f64, nl, w, edge_old(), true)),
                 ("new", ours!(new, f64, nl, w, edge_new(), true)),
-                ("new, transforms only", transforms_only::<f64>(nl, w, edge_new(), true)),
+                (
+                    "new, transforms only",
+                    transforms_only::<f64>(nl, w, edge_new(), true),
+                ),
                 ("rustfft rows only", fft_floor(nl, w)),
             ],
             rounds,
@@ -258,7 +325,10 @@ fn main() {
         vec![
             ("old", ours!(old, f32, 40, 4, g_old(), false)),
             ("new", ours!(new, f32, 40, 4, g_new(), false)),
-            ("new, transforms only", transforms_only::<f32>(40, 4, g_new(), false)),
+            (
+                "new, transforms only",
+                transforms_only::<f32>(40, 4, g_new(), false),
+            ),
         ],
         rounds,
         40,
