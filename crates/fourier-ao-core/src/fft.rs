@@ -180,15 +180,15 @@ pub fn transposed_index(kt: usize, n: usize) -> usize {
     (kt % n) * n + kt / n
 }
 
-/// Out-of-place transpose of a square row-major matrix: the `transpose` crate's (rustfft's own),
-/// measured 1.2× faster here than an eight-row blocked loop on 48² and 88² complex arrays (and as fast in the
-/// frame as an AVX 4 × 4-block transpose, tried and not kept).
-pub fn transpose_square<T: Copy>(src: &[T], dst: &mut [T], n: usize) {
+/// Out-of-place transpose of a square row-major complex matrix ([`crate::simd::Kernels::transpose`]:
+/// the `transpose` crate's (rustfft's own) in f64, measured 1.2× faster here than an eight-row
+/// blocked loop on 48² and 88² arrays; 4 × 4 blocks in AVX registers in f32).
+pub fn transpose_square<T: Real>(src: &[Complex<T>], dst: &mut [Complex<T>], n: usize) {
     assert!(
         src.len() == n * n && dst.len() == n * n,
         "transpose: not n×n"
     );
-    ::transpose::transpose(src, dst, n, n);
+    T::transpose(src, dst, n);
 }
 
 /// `Re(IDFT(X))` of an `n × n` spectrum `X` given in the transposed layout of
@@ -332,38 +332,9 @@ impl<T: Real> HalfInverse<T> {
         let n_pairs = rows.len().div_ceil(2);
         let pairs = &mut s.pairs[..n_pairs * n];
         let half = &s.half;
-        crate::simd::avx2(
-            #[inline(always)]
-            || pack_row_pairs(half, h, rows.start, pairs),
-        );
+        T::pack_row_pairs(half, h, rows.start, pairs);
         self.plan.process_with_scratch(pairs, &mut s.fft);
         take(pairs);
-    }
-}
-
-/// Output rows `start + 2j` and `start + 2j + 1` packed as `W = Y₁ + iY₂` (full length `n`) from
-/// their half spectra (column `m` of `half`, `h = n/2 + 1` rows of `n`): `Y` on `q < n/2`, its
-/// Hermitian extension `conj(Y₁) + i conj(Y₂)` on `q > n/2`; `q = 0` and `n/2` are real by
-/// symmetry up to rounding, and their real parts are the exact projection. Read row by row of
-/// `half` (the two cells of a pair are neighbours), so no transpose is needed.
-#[inline(always)]
-fn pack_row_pairs<T: Real>(half: &[Complex<T>], h: usize, start: usize, pairs: &mut [Complex<T>]) {
-    let hn = h - 1;
-    let n = 2 * hn;
-    let n_pairs = pairs.len() / n;
-    for q in 0..h {
-        let col = &half[q * n..(q + 1) * n];
-        for j in 0..n_pairs {
-            let m1 = start + 2 * j;
-            let (a, b) = (col[m1], col[(m1 + 1).min(n - 1)]);
-            let w = &mut pairs[j * n..(j + 1) * n];
-            if q == 0 || q == hn {
-                w[q] = Complex::new(a.re, b.re);
-            } else {
-                w[q] = Complex::new(a.re - b.im, a.im + b.re);
-                w[n - q] = Complex::new(a.re + b.im, b.re - a.im);
-            }
-        }
     }
 }
 

@@ -35,6 +35,80 @@ pub trait Kernels: Float {
         dst: &mut [Complex<Self>],
         n: usize,
     );
+
+    /// `dst = srcᵀ` for square `n × n` row-major arrays (lengths checked by the caller): the
+    /// `transpose` crate's.
+    fn transpose(src: &[Complex<Self>], dst: &mut [Complex<Self>], n: usize) {
+        ::transpose::transpose(src, dst, n, n);
+    }
+
+    /// The half-plane inverse's output row pairs packed from their half spectra
+    /// ([`pack_row_pairs_scalar`]).
+    fn pack_row_pairs(half: &[Complex<Self>], h: usize, start: usize, pairs: &mut [Complex<Self>]) {
+        avx2(
+            #[inline(always)]
+            || pack_row_pairs_scalar(half, h, start, pairs),
+        );
+    }
+}
+
+/// Output rows `start + 2j` and `start + 2j + 1` packed as `W = Y₁ + iY₂` (full length `n`) from
+/// their half spectra (column `m` of `half`, `h = n/2 + 1` rows of `n`): `Y` on `q < n/2`, its
+/// Hermitian extension `conj(Y₁) + i conj(Y₂)` on `q > n/2`; `q = 0` and `n/2` are real by
+/// symmetry up to rounding, and their real parts are the exact projection. Read row by row of
+/// `half` (the two cells of a pair are neighbours), so no transpose is needed.
+#[inline(always)]
+pub fn pack_row_pairs_scalar<T: Float>(
+    half: &[Complex<T>],
+    h: usize,
+    start: usize,
+    pairs: &mut [Complex<T>],
+) {
+    let n = 2 * (h - 1);
+    check_pair_shapes(half.len(), h, start, pairs.len());
+    for q in 0..h {
+        pair_cells(
+            &half[q * n..(q + 1) * n],
+            q,
+            start,
+            0..pairs.len() / n,
+            pairs,
+        );
+    }
+}
+
+fn check_pair_shapes(half_len: usize, h: usize, start: usize, pairs_len: usize) {
+    let n = 2 * (h - 1);
+    assert!(
+        h >= 2
+            && half_len == h * n
+            && pairs_len.is_multiple_of(n)
+            && start + 2 * (pairs_len / n) <= n + 1,
+        "row pairs: shapes"
+    );
+}
+
+/// Column `q` of the pairs `js` from `col`, the half spectra at column frequency `q`.
+#[inline(always)]
+fn pair_cells<T: Float>(
+    col: &[Complex<T>],
+    q: usize,
+    start: usize,
+    js: std::ops::Range<usize>,
+    pairs: &mut [Complex<T>],
+) {
+    let n = col.len();
+    for j in js {
+        let m1 = start + 2 * j;
+        let (a, b) = (col[m1], col[(m1 + 1).min(n - 1)]);
+        let w = &mut pairs[j * n..(j + 1) * n];
+        if q == 0 || q == n / 2 {
+            w[q] = Complex::new(a.re, b.re);
+        } else {
+            w[q] = Complex::new(a.re - b.im, a.im + b.re);
+            w[n - q] = Complex::new(a.re + b.im, b.re - a.im);
+        }
+    }
 }
 
 /// The scalar reference of [`Kernels::mirror_filter`]: row `p` of `dst` from rows `p` and
@@ -86,8 +160,10 @@ fn mirror_cells<T: Float>(
 
 /// `Kernels` for one precision: the AVX kernel where the CPU has AVX, else the scalar reference.
 macro_rules! impl_kernels {
-    ($t:ty, $avx:ident) => {
+    ($t:ty, $avx:ident $(, $extra:item)*) => {
         impl Kernels for $t {
+            $($extra)*
+
             fn mirror_filter(
                 a: &[Complex<$t>],
                 b: &[Complex<$t>],
@@ -107,19 +183,185 @@ macro_rules! impl_kernels {
     };
 }
 
-impl_kernels!(f32, mirror_filter_f32);
-impl_kernels!(f64, mirror_filter_f64);
+impl_kernels!(
+    f32,
+    mirror_filter_f32,
+    fn transpose(src: &[Complex<f32>], dst: &mut [Complex<f32>], n: usize) {
+        assert!(
+            src.len() == n * n && dst.len() == n * n,
+            "transpose: not n×n"
+        );
+        #[cfg(target_arch = "x86_64")]
+        if n.is_multiple_of(4) && std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX (checked just above); n × n arrays, n a multiple of 4.
+            return unsafe { x86::transpose_f32(src, dst, n) };
+        }
+        ::transpose::transpose(src, dst, n, n);
+    },
+    fn pack_row_pairs(half: &[Complex<f32>], h: usize, start: usize, pairs: &mut [Complex<f32>]) {
+        check_pair_shapes(half.len(), h, start, pairs.len());
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX (checked just above); the shapes are checked.
+            return unsafe { x86::pack_row_pairs_f32(half, h, start, pairs) };
+        }
+        avx2(
+            #[inline(always)]
+            || pack_row_pairs_scalar(half, h, start, pairs),
+        );
+    }
+);
+impl_kernels!(
+    f64,
+    mirror_filter_f64,
+    fn pack_row_pairs(half: &[Complex<f64>], h: usize, start: usize, pairs: &mut [Complex<f64>]) {
+        check_pair_shapes(half.len(), h, start, pairs.len());
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above); the shapes are checked.
+            return unsafe { x86::pack_row_pairs_f64(half, h, start, pairs) };
+        }
+        avx2(
+            #[inline(always)]
+            || pack_row_pairs_scalar(half, h, start, pairs),
+        );
+    }
+);
 
 /// The AVX mirror filter: `L` complex numbers per 256-bit vector (4 in f32, 2 in f64); column 0
-/// and the columns past the last full vector go through [`mirror_cells`]. Per vector of columns
+/// (and rows shorter than a vector) go through [`mirror_cells`], and the last vector of a row
+/// overlaps the one before it instead of leaving a scalar tail (measured 2–3 % of the f32
+/// Gerchberg-2 frame). Per vector of columns
 /// `q..q+L`: `z·a = addsub(z·re(a), swap(z)·im(a))`, `w` the mirror columns `n−q−L+1..=n−q`
 /// loaded and reversed, `conj(w)·b` likewise, then one sum — the scalar order of operations.
 /// Rows `p` and `n − p` are filtered together when both are wanted (each block read serves both).
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    use super::mirror_cells;
+    use super::{mirror_cells, pair_cells};
     use num_complex::Complex;
     use std::arch::x86_64::*;
+
+    /// The row pairs of [`super::pack_row_pairs_scalar`] in f32, two pairs per vector on the
+    /// columns `0 < q < n/2`: the four cells `a_j, b_j, a_{j+1}, b_{j+1}` of a column are
+    /// neighbours; per pair `(a.re − b.im, a.im + b.re, a.re + b.im, b.re − a.im)` is one sum of two
+    /// shuffles of them, a sign flipped (`x + (−y)` is `x − y` bit for bit), its halves stored
+    /// at `q` and `n − q`. Columns `0`, `n/2` and a last pair past the vectors are scalar.
+    ///
+    /// # Safety
+    /// The CPU must have AVX; shapes as checked by `check_pair_shapes`.
+    #[target_feature(enable = "avx")]
+    pub(super) unsafe fn pack_row_pairs_f32(
+        half: &[Complex<f32>],
+        h: usize,
+        start: usize,
+        pairs: &mut [Complex<f32>],
+    ) {
+        let n = 2 * (h - 1);
+        let n_pairs = pairs.len() / n;
+        // Pairs j, j + 1 in one vector need cells m1 .. m1 + 4 ≤ n.
+        let full = (0..n_pairs.div_ceil(2))
+            .take_while(|&jj| start + 4 * jj + 4 <= n && 2 * jj + 2 <= n_pairs)
+            .count();
+        // Signs of y per pair: −bi, +br, +bi, −ai.
+        let signs = _mm256_setr_ps(-0.0, 0.0, 0.0, -0.0, -0.0, 0.0, 0.0, -0.0);
+        for q in 0..h {
+            let col = &half[q * n..(q + 1) * n];
+            if q == 0 || q == h - 1 {
+                pair_cells(col, q, start, 0..n_pairs, pairs);
+                continue;
+            }
+            let (c, w) = (col.as_ptr() as *const f32, pairs.as_mut_ptr() as *mut f32);
+            for jj in 0..full {
+                let j = 2 * jj;
+                // SAFETY: cells start + 2j .. +4 ≤ n of the column; pairs j, j + 1 < n_pairs,
+                // columns q and n − q < n of their rows.
+                unsafe {
+                    let v = _mm256_loadu_ps(c.add(2 * (start + 2 * j)));
+                    // Per pair [ar ai br bi] → x = [ar ai ar br], y = [bi br bi ai].
+                    let x = _mm256_permute_ps::<0b10_00_01_00>(v);
+                    let y = _mm256_permute_ps::<0b01_11_10_11>(v);
+                    let o = _mm256_castps_pd(_mm256_add_ps(x, _mm256_xor_ps(y, signs)));
+                    let (lo, hi) = (_mm256_castpd256_pd128(o), _mm256_extractf128_pd::<1>(o));
+                    // One complex f32 stored as the 64 bits of one f64.
+                    let cell = |j: usize, col: usize| w.add(2 * (j * n + col)) as *mut f64;
+                    _mm_storel_pd(cell(j, q), lo);
+                    _mm_storeh_pd(cell(j, n - q), lo);
+                    _mm_storel_pd(cell(j + 1, q), hi);
+                    _mm_storeh_pd(cell(j + 1, n - q), hi);
+                }
+            }
+            pair_cells(col, q, start, 2 * full..n_pairs, pairs);
+        }
+    }
+
+    /// [`pack_row_pairs_f32`] in f64: one pair per vector (`[ar ai br bi]`, its two shuffles across
+    /// the halves, AVX2), its halves stored at `q` and `n − q`.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2; shapes as checked by `check_pair_shapes`.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn pack_row_pairs_f64(
+        half: &[Complex<f64>],
+        h: usize,
+        start: usize,
+        pairs: &mut [Complex<f64>],
+    ) {
+        let n = 2 * (h - 1);
+        let n_pairs = pairs.len() / n;
+        // Pair j in one vector needs cells m1, m1 + 1 ≤ n − 1.
+        let full = (0..n_pairs).take_while(|&j| start + 2 * j + 2 <= n).count();
+        let signs = _mm256_setr_pd(-0.0, 0.0, 0.0, -0.0);
+        for q in 0..h {
+            let col = &half[q * n..(q + 1) * n];
+            if q == 0 || q == h - 1 {
+                pair_cells(col, q, start, 0..n_pairs, pairs);
+                continue;
+            }
+            let (c, w) = (col.as_ptr() as *const f64, pairs.as_mut_ptr() as *mut f64);
+            for j in 0..full {
+                // SAFETY: cells start + 2j, +1 ≤ n − 1 of the column; pair j < n_pairs, columns
+                // q and n − q < n of its row.
+                unsafe {
+                    let v = _mm256_loadu_pd(c.add(2 * (start + 2 * j)));
+                    let x = _mm256_permute4x64_pd::<0b10_00_01_00>(v);
+                    let y = _mm256_permute4x64_pd::<0b01_11_10_11>(v);
+                    let o = _mm256_add_pd(x, _mm256_xor_pd(y, signs));
+                    _mm_storeu_pd(w.add(2 * (j * n + q)), _mm256_castpd256_pd128(o));
+                    _mm_storeu_pd(w.add(2 * (j * n + n - q)), _mm256_extractf128_pd::<1>(o));
+                }
+            }
+            pair_cells(col, q, start, full..n_pairs, pairs);
+        }
+    }
+
+    /// The transpose of square complex f32 arrays in 4 × 4 blocks: a complex f32 moved as the 64
+    /// bits of an f64 (no arithmetic, so the same bits), four rows of a block loaded, exchanged
+    /// in registers and stored as four rows of the transposed block; for the 48² spectra of the
+    /// 40 × 40 frame (measured faster in the frame than the `transpose` crate's loop, in f32 only).
+    ///
+    /// # Safety
+    /// The CPU must have AVX; `src` and `dst` `n × n` with `n` a multiple of 4.
+    #[target_feature(enable = "avx")]
+    pub(super) unsafe fn transpose_f32(src: &[Complex<f32>], dst: &mut [Complex<f32>], n: usize) {
+        let (s, d) = (src.as_ptr() as *const f64, dst.as_mut_ptr() as *mut f64);
+        for bi in (0..n).step_by(4) {
+            for bj in (0..n).step_by(4) {
+                // SAFETY: rows bi..bi + 4 and bj..bj + 4, columns bj..bj + 4 and bi..bi + 4 of
+                // n × n arrays (n a multiple of 4).
+                unsafe {
+                    let r = |i: usize| _mm256_loadu_pd(s.add((bi + i) * n + bj));
+                    let (r0, r1, r2, r3) = (r(0), r(1), r(2), r(3));
+                    let (t0, t1) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1));
+                    let (t2, t3) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
+                    let w = |j: usize, v: __m256d| _mm256_storeu_pd(d.add((bj + j) * n + bi), v);
+                    w(0, _mm256_permute2f128_pd::<0x20>(t0, t2));
+                    w(1, _mm256_permute2f128_pd::<0x20>(t1, t3));
+                    w(2, _mm256_permute2f128_pd::<0x31>(t0, t2));
+                    w(3, _mm256_permute2f128_pd::<0x31>(t1, t3));
+                }
+            }
+        }
+    }
 
     macro_rules! mirror_filter_avx {
         ($name:ident, $t:ty, $lanes:expr, $v:ty, $load:ident, $store:ident, $mul:ident,
@@ -166,11 +408,15 @@ mod x86 {
                             dst[p * n..].as_mut_ptr() as *mut $t,
                             dst[pm * n..].as_mut_ptr() as *mut $t,
                         );
-                        let mut q = 1;
-                        while q + L <= n {
+                        let mut next = 1;
+                        while next < n && n > L {
+                            // The last block overlaps the one before it (cells computed twice,
+                            // alike) rather than leaving a scalar tail.
+                            let q = next.min(n - L);
+                            next = q + L;
                             let r = n - q - L + 1;
-                            // SAFETY: q + L ≤ n and r ≥ 1 keep every block inside its row of n
-                            // complex (2 scalars each); rows p ≠ pm of dst do not overlap.
+                            // SAFETY: 1 ≤ q ≤ n − L and r ≥ 1 keep every block inside its row of
+                            // n complex (2 scalars each); rows p ≠ pm of dst do not overlap.
                             unsafe {
                                 let (x, y) = ($load(zp.add(2 * q)), $load(zm.add(2 * r)));
                                 let fp = cells($load(ap.add(2 * q)), $load(bp.add(2 * q)), x, y);
@@ -178,8 +424,8 @@ mod x86 {
                                 $store(dp.add(2 * q), fp);
                                 $store(dm.add(2 * r), fm);
                             }
-                            q += L;
                         }
+                        let q = next;
                         mirror_cells(&a[p * n..], &b[p * n..], &src[p * n..p * n + n],
                             &src[pm * n..pm * n + n], &mut dst[p * n..p * n + n], q..n);
                         mirror_cells(&a[pm * n..], &b[pm * n..], &src[pm * n..pm * n + n],
@@ -187,18 +433,20 @@ mod x86 {
                         continue;
                     }
                     let dp = dst[p * n..].as_mut_ptr() as *mut $t;
-                    let mut q = 1;
-                    while q + L <= n {
-                        // SAFETY: q + L ≤ n and n − q − L + 1 ≥ 1 keep every load and the store
-                        // inside rows of n complex; unaligned loads and stores.
+                    let mut next = 1;
+                    while next < n && n > L {
+                        let q = next.min(n - L);
+                        next = q + L;
+                        // SAFETY: 1 ≤ q ≤ n − L and n − q − L + 1 ≥ 1 keep every load and the
+                        // store inside rows of n complex; unaligned loads and stores.
                         unsafe {
                             let w = $load(zm.add(2 * (n - q - L + 1)));
                             let f = cells($load(ap.add(2 * q)), $load(bp.add(2 * q)),
                                 $load(zp.add(2 * q)), w);
                             $store(dp.add(2 * q), f);
                         }
-                        q += L;
                     }
+                    let q = next;
                     mirror_cells(&a[p * n..], &b[p * n..], &src[p * n..p * n + n],
                         &src[pm * n..pm * n + n], &mut dst[p * n..p * n + n], q..n);
                 }
@@ -289,6 +537,60 @@ mod tests {
             for rows in [n, n / 2 + 1] {
                 same_bits::<f32>(n, rows);
                 same_bits::<f64>(n, rows);
+            }
+        }
+    }
+
+    #[test]
+    fn the_vector_row_pairs_give_the_scalar_bits() {
+        fn same<T: Kernels>(n: usize, start: usize, rows: usize) {
+            let h = n / 2 + 1;
+            let half = filled::<T>(h * n, 5);
+            let n_pairs = rows.div_ceil(2);
+            let z = Complex::new(T::zero(), T::zero());
+            let (mut fast, mut reference) = (vec![z; n_pairs * n], vec![z; n_pairs * n]);
+            T::pack_row_pairs(&half, h, start, &mut fast);
+            pack_row_pairs_scalar(&half, h, start, &mut reference);
+            let bits = |v: &[Complex<T>]| -> Vec<(u64, u64)> {
+                v.iter()
+                    .map(|c| {
+                        (
+                            c.re.to_f64().unwrap().to_bits(),
+                            c.im.to_f64().unwrap().to_bits(),
+                        )
+                    })
+                    .collect()
+            };
+            assert_eq!(
+                bits(&fast),
+                bits(&reference),
+                "n {n} start {start} rows {rows}"
+            );
+        }
+        // Even and odd row counts (the last pair of an odd count has one row), any start.
+        for n in [2usize, 4, 6, 10, 48, 88] {
+            for start in [0, 1, 3] {
+                for rows in 1..=n.saturating_sub(start) {
+                    same::<f32>(n, start, rows);
+                    same::<f64>(n, start, rows);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_vector_transpose_moves_every_bit() {
+        for n in [4usize, 8, 48, 6, 10] {
+            let src = filled::<f32>(n * n, 7);
+            let z = Complex::new(0.0f32, 0.0);
+            let mut dst = vec![z; n * n];
+            f32::transpose(&src, &mut dst, n);
+            for (i, j) in (0..n).flat_map(|i| (0..n).map(move |j| (i, j))) {
+                let (a, b) = (src[i * n + j], dst[j * n + i]);
+                assert_eq!(
+                    (a.re.to_bits(), a.im.to_bits()),
+                    (b.re.to_bits(), b.im.to_bits())
+                );
             }
         }
     }
