@@ -160,9 +160,28 @@ fn mirror_cells<T: Float>(
 
 /// `Kernels` for one precision: the AVX kernel where the CPU has AVX, else the scalar reference.
 macro_rules! impl_kernels {
-    ($t:ty, $avx:ident $(, $extra:item)*) => {
+    ($t:ty, $avx:ident, $pairs:ident, $pairs_feature:tt $(, $extra:item)*) => {
         impl Kernels for $t {
             $($extra)*
+
+            fn pack_row_pairs(
+                half: &[Complex<$t>],
+                h: usize,
+                start: usize,
+                pairs: &mut [Complex<$t>],
+            ) {
+                check_pair_shapes(half.len(), h, start, pairs.len());
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!($pairs_feature) {
+                    // SAFETY: the CPU has the kernel's feature (checked just above); the shapes
+                    // are checked.
+                    return unsafe { x86::$pairs(half, h, start, pairs) };
+                }
+                avx2(
+                    #[inline(always)]
+                    || pack_row_pairs_scalar(half, h, start, pairs),
+                );
+            }
 
             fn mirror_filter(
                 a: &[Complex<$t>],
@@ -186,6 +205,8 @@ macro_rules! impl_kernels {
 impl_kernels!(
     f32,
     mirror_filter_f32,
+    pack_row_pairs_f32,
+    "avx",
     fn transpose(src: &[Complex<f32>], dst: &mut [Complex<f32>], n: usize) {
         assert!(
             src.len() == n * n && dst.len() == n * n,
@@ -197,36 +218,9 @@ impl_kernels!(
             return unsafe { x86::transpose_f32(src, dst, n) };
         }
         ::transpose::transpose(src, dst, n, n);
-    },
-    fn pack_row_pairs(half: &[Complex<f32>], h: usize, start: usize, pairs: &mut [Complex<f32>]) {
-        check_pair_shapes(half.len(), h, start, pairs.len());
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the CPU has AVX (checked just above); the shapes are checked.
-            return unsafe { x86::pack_row_pairs_f32(half, h, start, pairs) };
-        }
-        avx2(
-            #[inline(always)]
-            || pack_row_pairs_scalar(half, h, start, pairs),
-        );
     }
 );
-impl_kernels!(
-    f64,
-    mirror_filter_f64,
-    fn pack_row_pairs(half: &[Complex<f64>], h: usize, start: usize, pairs: &mut [Complex<f64>]) {
-        check_pair_shapes(half.len(), h, start, pairs.len());
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked just above); the shapes are checked.
-            return unsafe { x86::pack_row_pairs_f64(half, h, start, pairs) };
-        }
-        avx2(
-            #[inline(always)]
-            || pack_row_pairs_scalar(half, h, start, pairs),
-        );
-    }
-);
+impl_kernels!(f64, mirror_filter_f64, pack_row_pairs_f64, "avx2");
 
 /// The AVX mirror filter: `L` complex numbers per 256-bit vector (4 in f32, 2 in f64); column 0
 /// (and rows shorter than a vector) go through [`mirror_cells`], and the last vector of a row
