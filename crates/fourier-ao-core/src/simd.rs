@@ -36,20 +36,15 @@ pub trait Kernels: Float {
         n: usize,
     );
 
-    /// `dst = srcᵀ` for square `n × n` row-major arrays (lengths checked by the caller): the
-    /// `transpose` crate's.
+    /// `dst = srcᵀ` for square `n × n` row-major arrays (panics unless both are `n × n`): the
+    /// `transpose` crate's unless a precision has its own.
     fn transpose(src: &[Complex<Self>], dst: &mut [Complex<Self>], n: usize) {
         ::transpose::transpose(src, dst, n, n);
     }
 
     /// The half-plane inverse's output row pairs packed from their half spectra
     /// ([`pack_row_pairs_scalar`]).
-    fn pack_row_pairs(half: &[Complex<Self>], h: usize, start: usize, pairs: &mut [Complex<Self>]) {
-        avx2(
-            #[inline(always)]
-            || pack_row_pairs_scalar(half, h, start, pairs),
-        );
-    }
+    fn pack_row_pairs(half: &[Complex<Self>], h: usize, start: usize, pairs: &mut [Complex<Self>]);
 }
 
 /// Output rows `start + 2j` and `start + 2j + 1` packed as `W = Y₁ + iY₂` (full length `n`) from
