@@ -213,24 +213,28 @@ fn compare(title: &str, mut impls: Vec<(&str, Box<dyn FnMut()>)>, rounds: usize,
     }
 }
 
+/// The Gerchberg-2 real-iterate extension, in the old core and in the new.
+fn g2_real_old() -> old::reconstruct::Extension {
+    old::reconstruct::Extension::Gerchberg {
+        iterations: 2,
+        iterate: old::reconstruct::GerchbergIterate::Real,
+    }
+}
+fn g2_real_new() -> new::reconstruct::Extension {
+    new::reconstruct::Extension::Gerchberg {
+        iterations: 2,
+        iterate: new::reconstruct::GerchbergIterate::Real,
+    }
+}
+
 /// Old against new frame by frame: pair `i` times one frame of each (the order alternating), so a
 /// drift of the machine's speed on any time scale longer than a frame hits both alike; reports the
 /// median of each and the median of the per-pair ratio new ÷ old.
 fn frame_by_frame(which: &str, pairs: usize) {
-    let g2 = (
-        old::reconstruct::Extension::Gerchberg {
-            iterations: 2,
-            iterate: old::reconstruct::GerchbergIterate::Real,
-        },
-        new::reconstruct::Extension::Gerchberg {
-            iterations: 2,
-            iterate: new::reconstruct::GerchbergIterate::Real,
-        },
-    );
     let (mut a, mut b): (Box<dyn FnMut()>, Box<dyn FnMut()>) = match which {
         "g2f32" => (
-            ours!(old, f32, 40, 4, g2.0, false),
-            ours!(new, f32, 40, 4, g2.1, false),
+            ours!(old, f32, 40, 4, g2_real_old(), false),
+            ours!(new, f32, 40, 4, g2_real_new(), false),
         ),
         _ => (
             ours!(old, f64, 40, 4, old::reconstruct::Extension::Edge, true),
@@ -275,14 +279,18 @@ fn main() {
     }
     if args.get(1).map(|s| s.as_str()) == Some("profile") {
         use new::reconstruct::{Extension, GerchbergIterate};
-        let g2 = |iterate| Extension::Gerchberg {
-            iterations: 2,
-            iterate,
-        };
+        // Built here, outside the macro (whose glob import would shadow these names).
+        let (g2_complex, edge) = (
+            Extension::Gerchberg {
+                iterations: 2,
+                iterate: GerchbergIterate::Complex,
+            },
+            Extension::Edge,
+        );
         let mut f = match args[2].as_str() {
-            "g2f32" => ours!(new, f32, 40, 4, g2(GerchbergIterate::Real), false),
-            "g2c64" => ours!(new, f64, 40, 4, g2(GerchbergIterate::Complex), false),
-            _ => ours!(new, f64, 40, 4, Extension::Edge, true),
+            "g2f32" => ours!(new, f32, 40, 4, g2_real_new(), false),
+            "g2c64" => ours!(new, f64, 40, 4, g2_complex, false),
+            _ => ours!(new, f64, 40, 4, edge, true),
         };
         let t = Instant::now();
         while t.elapsed().as_secs_f64() < 4.0 {
@@ -312,22 +320,14 @@ fn main() {
             40,
         );
     }
-    let g_new = || new::reconstruct::Extension::Gerchberg {
-        iterations: 2,
-        iterate: new::reconstruct::GerchbergIterate::Real,
-    };
-    let g_old = || old::reconstruct::Extension::Gerchberg {
-        iterations: 2,
-        iterate: old::reconstruct::GerchbergIterate::Real,
-    };
     compare(
         "40x40 gerchberg-2 real f32 (N=48)",
         vec![
-            ("old", ours!(old, f32, 40, 4, g_old(), false)),
-            ("new", ours!(new, f32, 40, 4, g_new(), false)),
+            ("old", ours!(old, f32, 40, 4, g2_real_old(), false)),
+            ("new", ours!(new, f32, 40, 4, g2_real_new(), false)),
             (
                 "new, transforms only",
-                transforms_only::<f32>(40, 4, g_new(), false),
+                transforms_only::<f32>(40, 4, g2_real_new(), false),
             ),
         ],
         rounds,
