@@ -8,7 +8,7 @@ use crate::experiment::build::{
 use crate::experiment::plan::{ConfigError, Point};
 use crate::experiment::resolve::resolve;
 use crate::experiment::spec::{PointConfig, TelescopeSpec, WfsSpec};
-use crate::fft::{Real, real};
+use crate::fft::{Fft2, Real, real};
 use crate::reconstruct::mvm::{MvmReconstructor, PhasePoints};
 use crate::reconstruct::{
     Extension, FilterKind, FourierConfig, FourierReconstructor, GerchbergIterate, ReconGrid,
@@ -237,6 +237,44 @@ pub fn run_timers(mut timers: Vec<Timer>, passes: usize) -> Vec<BenchRow> {
     timers.into_iter().map(|t| t.row).collect()
 }
 
+/// Grid size of the machine-speed row: the 48 × 48 of the 40×40 frame.
+const ANCHOR_N: usize = 48;
+
+/// The machine-speed row (`fft-anchor`): six in-place 2-D forward transforms of a 48 × 48 complex
+/// array of zeros ([`Fft2::forward`]: row FFTs, two transposes each), no reconstructor work.
+/// Timed in every pass like the other rows, it tells how fast this shared machine ran while the
+/// table was taken, so tables of different runs can be compared through it.
+pub fn prepare_anchor<T: Real>(frames: usize) -> Timer {
+    let n = ANCHOR_N;
+    let fft = Fft2::<T>::new(n, &mut rustfft::FftPlanner::new());
+    let mut s = fft.make_scratch();
+    let z = num_complex::Complex::new(T::zero(), T::zero());
+    let mut data = vec![z; n * n];
+    Timer {
+        row: BenchRow {
+            n_lenslets: 40,
+            reconstructor: "fft-anchor".into(),
+            iterations: 0,
+            precision: std::any::type_name::<T>().into(),
+            us_per_frame: f64::NAN,
+            transform_us: f64::NAN,
+            iterate: String::new(),
+            window: 4,
+            n_modes: n * n,
+            n_slopes: 0,
+            exact_matrix: true,
+        },
+        frame: Box::new(move || {
+            for _ in 0..6 {
+                fft.forward(&mut data, &mut s);
+            }
+        }),
+        transforms: None,
+        frames,
+        scale: 1.0,
+    }
+}
+
 /// Largest matrix timed whole (entries); larger ones are timed on a row block and scaled.
 const MVM_MAX_ENTRIES: usize = 40_000_000;
 
@@ -357,7 +395,7 @@ pub fn fastest_window<T: Real>(nl: usize) -> usize {
 /// whole table.
 pub fn bench_all(spec: &OpsSpec) -> anyhow::Result<Vec<BenchRow>> {
     let frames = spec.frames;
-    let mut timers = Vec::new();
+    let mut timers = vec![prepare_anchor::<f64>(frames), prepare_anchor::<f32>(frames)];
     for &nl in &spec.n_lenslets {
         let (w64, w32) = (fastest_window::<f64>(nl), fastest_window::<f32>(nl));
         let (p64, p32) = (spec.point(nl, w64)?, spec.point(nl, w32)?);
@@ -395,16 +433,21 @@ pub fn bench_all(spec: &OpsSpec) -> anyhow::Result<Vec<BenchRow>> {
     Ok(run_timers(timers, BENCH_PASSES))
 }
 
-/// Passes over the whole table (and runs of the end-to-end loop); each row reports its fastest pass
-/// median: on a shared machine interference only ever adds time.
-pub const BENCH_PASSES: usize = 3;
+/// Passes over the whole table; each row reports its fastest pass median: on a shared machine
+/// interference only ever adds time, and this VM's slow spells last seconds to minutes, so the
+/// passes are many and spread over the whole run (3 passes let two runs of the same code an hour
+/// apart differ by up to 50 % on a row).
+pub const BENCH_PASSES: usize = 7;
 
-/// Runs `frames` closed-loop frames of `point` on this thread [`BENCH_PASSES`] times (the same
+/// Runs of the end-to-end loop (each seconds long); the fastest is reported.
+pub const E2E_RUNS: usize = 3;
+
+/// Runs `frames` closed-loop frames of `point` on this thread [`E2E_RUNS`] times (the same
 /// seeds) and reports the fastest run with its split: on a shared machine interference only ever
 /// adds time, so the fastest run is the best estimate of the code's speed.
 pub fn bench_e2e(point: &Point, label: &str, frames: usize) -> anyhow::Result<E2eRow> {
     let mut best: Option<E2eRow> = None;
-    for _ in 0..BENCH_PASSES {
+    for _ in 0..E2E_RUNS {
         let row = e2e_once(point, label, frames)?;
         if best
             .as_ref()

@@ -159,8 +159,8 @@ fn notes(o: &Outcome) -> String {
     let find = |nl: usize, name: &str, it: usize, iterate: &str, prec: &str| {
         row(nl, name, it, iterate, prec).map(|r| r.us_per_frame)
     };
-    let mut md = String::from(
-        "Measured on this machine, one core: medians over repeated frames, the fastest of 3 passes \
+    let mut md = format!(
+        "Measured on this machine, one core: medians over repeated frames, the fastest of {} passes \
          over the whole table (`results/tables/bench.csv`; the window of each precision is the \
          fastest FFT size for N = nL + 2n, n ∈ [3, 10]). \
          \"complex\" is the reference Gerchberg iterate (4 FFTs per iteration), \"real\" the packed \
@@ -169,8 +169,18 @@ fn notes(o: &Outcome) -> String {
          and transposes timed alone (`transform_us`). libFTR timed beside fourier-ao on the same \
          machine: README, Speed (`tools/versus-libftr`).\n\n\
          | quantity | target | measured |\n|---|---|---|\n",
+        crate::bench::BENCH_PASSES
     );
     let fmt = |v: Option<f64>| v.map_or("–".into(), |v| format!("{v:.1} µs"));
+    if let (Some(a64), Some(a32)) = (
+        find(40, "fft-anchor", 0, "", "f64"),
+        find(40, "fft-anchor", 0, "", "f32"),
+    ) {
+        let _ = writeln!(
+            md,
+            "| machine speed during the run: six 48² complex 2-D transforms (`fft-anchor`), f64 / f32 | – | {a64:.1} / {a32:.1} µs |"
+        );
+    }
     // Issue 15's targets: libFTR's edge-corrected frame (C, FFTW) measured on the reference machine
     // at 23.9 µs (40×40) and 92.5 µs (80×80), f64; the target is 0.8× of it.
     for (nl, target) in [
@@ -208,6 +218,7 @@ fn notes(o: &Outcome) -> String {
         );
     }
     let mut sizes: Vec<usize> = rows.iter().map(|r| r.n_lenslets).collect();
+    sizes.sort_unstable();
     sizes.dedup();
     for nl in sizes {
         for prec in ["f64", "f32"] {
