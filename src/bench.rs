@@ -237,8 +237,15 @@ pub fn run_timers(mut timers: Vec<Timer>, passes: usize) -> Vec<BenchRow> {
     timers.into_iter().map(|t| t.row).collect()
 }
 
-/// Grid size of the machine-speed row: the 48 × 48 of the 40×40 frame.
-const ANCHOR_N: usize = 48;
+/// Name of the machine-speed rows in `bench.csv`.
+pub const ANCHOR: &str = "fft-anchor";
+
+/// Lenslets and window of the machine-speed rows: the grid of the 40×40 frame.
+const ANCHOR_LENSLETS: usize = 40;
+const ANCHOR_WINDOW: usize = 4;
+
+/// Grid size of the machine-speed rows, `N = nL + 2n` = 48.
+pub const ANCHOR_N: usize = ANCHOR_LENSLETS + 2 * ANCHOR_WINDOW;
 
 /// The machine-speed row (`fft-anchor`): six in-place 2-D forward transforms of a 48 × 48 complex
 /// array of zeros ([`Fft2::forward`]: row FFTs, two transposes each), no reconstructor work.
@@ -252,14 +259,14 @@ pub fn prepare_anchor<T: Real>(frames: usize) -> Timer {
     let mut data = vec![z; n * n];
     Timer {
         row: BenchRow {
-            n_lenslets: 40,
-            reconstructor: "fft-anchor".into(),
+            n_lenslets: ANCHOR_LENSLETS,
+            reconstructor: ANCHOR.into(),
             iterations: 0,
             precision: std::any::type_name::<T>().into(),
             us_per_frame: f64::NAN,
             transform_us: f64::NAN,
             iterate: String::new(),
-            window: 4,
+            window: ANCHOR_WINDOW,
             n_modes: n * n,
             n_slopes: 0,
             exact_matrix: true,

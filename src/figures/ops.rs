@@ -172,13 +172,16 @@ fn notes(o: &Outcome) -> String {
         crate::bench::BENCH_PASSES
     );
     let fmt = |v: Option<f64>| v.map_or("–".into(), |v| format!("{v:.1} µs"));
-    if let (Some(a64), Some(a32)) = (
-        find(40, "fft-anchor", 0, "", "f64"),
-        find(40, "fft-anchor", 0, "", "f32"),
-    ) {
+    use crate::bench::{ANCHOR, ANCHOR_N};
+    let anchor = |prec: &str| {
+        rows.iter()
+            .find(|r| r.reconstructor == ANCHOR && r.precision == prec)
+            .map(|r| r.us_per_frame)
+    };
+    if let (Some(a64), Some(a32)) = (anchor("f64"), anchor("f32")) {
         let _ = writeln!(
             md,
-            "| machine speed during the run: six 48² complex 2-D transforms (`fft-anchor`), f64 / f32 | – | {a64:.1} / {a32:.1} µs |"
+            "| machine speed during the run: six {ANCHOR_N}² complex 2-D transforms (`{ANCHOR}`), f64 / f32 | – | {a64:.1} / {a32:.1} µs |"
         );
     }
     // Issue 15's targets: libFTR's edge-corrected frame (C, FFTW) measured on the reference machine
