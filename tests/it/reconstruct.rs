@@ -735,6 +735,7 @@ fn real_iterate_and_f32_track_the_reference_path() {
         input_rows: 0..n,
         projector: &proj,
         fft: &fft,
+        write_back: true,
     };
     let (mut cx, mut cy) = (s.sx.clone(), s.sy.clone());
     gerchberg::gerchberg_complex(

@@ -5,6 +5,7 @@
 //! Arrays are row-major `[row = y][col = x]`; frequency index `k` in FFT order stands for the signed
 //! index `k` for `k < N/2` and `k − N` otherwise, so the Nyquist bin is `−N/2`.
 
+use crate::aligned::AlignedVec;
 use num_complex::Complex;
 use num_traits::Float;
 use rustfft::{Fft, FftNum, FftPlanner};
@@ -40,8 +41,8 @@ pub struct Fft2<T: Real = f64> {
 /// Caller-owned work space for [`Fft2`]: one transpose buffer and the FFT scratch.
 #[derive(Clone)]
 pub struct Fft2Scratch<T: Real = f64> {
-    transposed: Vec<Complex<T>>,
-    fft: Vec<Complex<T>>,
+    transposed: AlignedVec<Complex<T>>,
+    fft: AlignedVec<Complex<T>>,
 }
 
 impl<T: Real> Fft2<T> {
@@ -66,8 +67,8 @@ impl<T: Real> Fft2<T> {
     pub fn make_scratch(&self) -> Fft2Scratch<T> {
         let z = Complex::new(T::zero(), T::zero());
         Fft2Scratch {
-            transposed: vec![z; self.n * self.n],
-            fft: vec![z; self.scratch_len],
+            transposed: AlignedVec::filled(z, self.n * self.n),
+            fft: AlignedVec::filled(z, self.scratch_len),
         }
     }
 
@@ -117,6 +118,34 @@ impl<T: Real> Fft2<T> {
         s: &mut Fft2Scratch<T>,
     ) {
         self.process_to(self.inverse.as_ref(), spectrum_t, out, s);
+    }
+
+    /// [`Self::forward_transposed_rows`] in place: `data` ends as the spectrum in transposed
+    /// layout (one plane, the transpose in place).
+    pub fn forward_transposed_rows_in_place(
+        &self,
+        data: &mut [Complex<T>],
+        s: &mut Fft2Scratch<T>,
+        rows: &[std::ops::Range<usize>],
+    ) {
+        let n = self.n;
+        assert!(data.len() == n * n, "Fft2: buffer is not n×n");
+        for r in rows {
+            self.forward
+                .process_with_scratch(&mut data[r.start * n..r.end * n], &mut s.fft);
+        }
+        T::transpose_in_place(data, n);
+        self.forward.process_with_scratch(data, &mut s.fft);
+    }
+
+    /// [`Self::inverse_transposed`] in place: a spectrum in transposed layout becomes the inverse
+    /// in normal layout.
+    pub fn inverse_transposed_in_place(&self, data: &mut [Complex<T>], s: &mut Fft2Scratch<T>) {
+        let n = self.n;
+        assert!(data.len() == n * n, "Fft2: buffer is not n×n");
+        self.inverse.process_with_scratch(data, &mut s.fft);
+        T::transpose_in_place(data, n);
+        self.inverse.process_with_scratch(data, &mut s.fft);
     }
 
     /// The 2-D transform in place: [`Self::rows_transpose_rows`] into the scratch, transposed back.
@@ -210,10 +239,10 @@ pub struct HalfInverse<T: Real = f64> {
 #[derive(Clone)]
 pub struct HalfInverseScratch<T: Real = f64> {
     /// `H` on the columns `q ≤ n/2`, transformed along `p` in place (`(n/2 + 1) × n`).
-    half: Vec<Complex<T>>,
+    half: AlignedVec<Complex<T>>,
     /// The packed output row pairs (`⌈n/2⌉ × n`).
-    pairs: Vec<Complex<T>>,
-    fft: Vec<Complex<T>>,
+    pairs: AlignedVec<Complex<T>>,
+    fft: AlignedVec<Complex<T>>,
 }
 
 impl<T: Real> HalfInverse<T> {
@@ -234,9 +263,9 @@ impl<T: Real> HalfInverse<T> {
         let z = Complex::new(T::zero(), T::zero());
         let n = self.n;
         HalfInverseScratch {
-            half: vec![z; (n / 2 + 1) * n],
-            pairs: vec![z; n.div_ceil(2) * n],
-            fft: vec![z; self.scratch_len],
+            half: AlignedVec::filled(z, (n / 2 + 1) * n),
+            pairs: AlignedVec::filled(z, n.div_ceil(2) * n),
+            fft: AlignedVec::filled(z, self.scratch_len),
         }
     }
 

@@ -26,6 +26,7 @@
 //! Modules follow the optical path: `atmosphere` → `correct` → `wfs` → `reconstruct` →
 //! `control`, and `science` / `metrics` on the residual.
 
+pub mod aligned;
 pub mod atmosphere;
 pub mod control;
 pub mod correct;

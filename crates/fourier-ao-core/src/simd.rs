@@ -36,11 +36,28 @@ pub trait Kernels: Float {
         n: usize,
     );
 
+    /// [`Self::mirror_filter`] of a whole `n × n` spectrum in place (`z ← a·z + b·conj z(−k)`,
+    /// each cell from the values before the call): no second plane streamed
+    /// ([`mirror_filter_in_place_scalar`]). `a_real`, when given, holds `(Re a, Re a)` per cell
+    /// and `a` must be real (`Im a = 0`) off the Nyquist row and column: `a·z` is then one
+    /// product per vector there (the same values, up to the sign of a zero).
+    fn mirror_filter_in_place(
+        a: &[Complex<Self>],
+        b: &[Complex<Self>],
+        z: &mut [Complex<Self>],
+        n: usize,
+        a_real: Option<&[Complex<Self>]>,
+    );
+
     /// `dst = srcᵀ` for square `n × n` row-major arrays (panics unless both are `n × n`): the
     /// `transpose` crate's unless a precision has its own.
     fn transpose(src: &[Complex<Self>], dst: &mut [Complex<Self>], n: usize) {
         ::transpose::transpose(src, dst, n, n);
     }
+
+    /// `z ← zᵀ` for a square `n × n` row-major array, in place (AVX blocks of 4 × 4 complex in
+    /// f32 and 2 × 2 in f64 when `n` is a multiple of the block; [`transpose_in_place_scalar`]).
+    fn transpose_in_place(z: &mut [Complex<Self>], n: usize);
 
     /// The half-plane inverse's output row pairs packed from their half spectra
     /// ([`pack_row_pairs_scalar`]).
@@ -123,6 +140,82 @@ pub fn mirror_filter_scalar<T: Float>(
     }
 }
 
+/// The scalar reference of [`Kernels::transpose_in_place`]: swaps across the diagonal.
+pub fn transpose_in_place_scalar<T>(z: &mut [Complex<T>], n: usize) {
+    assert!(z.len() == n * n, "transpose: not n×n");
+    for i in 0..n {
+        for j in i + 1..n {
+            z.swap(i * n + j, j * n + i);
+        }
+    }
+}
+
+/// The scalar reference of [`Kernels::mirror_filter_in_place`]: each cell with its mirror
+/// ([`in_place_pair`]), every pair once.
+pub fn mirror_filter_in_place_scalar<T: Float>(
+    a: &[Complex<T>],
+    b: &[Complex<T>],
+    z: &mut [Complex<T>],
+    n: usize,
+) {
+    check_in_place_shapes(a, b, z, n);
+    for p in 0..=n / 2 {
+        let pm = (n - p) % n;
+        let columns = if p == pm { 0..n / 2 + 1 } else { 0..n };
+        for q in columns {
+            in_place_pair(a, b, z, n, p, q);
+        }
+    }
+}
+
+/// Cell `(p, q)` of the in-place mirror filter and its mirror `((n − p) mod n, (n − q) mod n)`,
+/// both from the values before (the cell of [`mirror_cells`], the same operations).
+#[inline(always)]
+fn in_place_pair<T: Float>(
+    a: &[Complex<T>],
+    b: &[Complex<T>],
+    z: &mut [Complex<T>],
+    n: usize,
+    p: usize,
+    q: usize,
+) {
+    let (k, km) = (p * n + q, ((n - p) % n) * n + (n - q) % n);
+    let (x, y) = (z[k], z[km]);
+    let (at_k, at_km) = pair_values(a, b, k, km, x, y);
+    z[k] = at_k;
+    if km != k {
+        z[km] = at_km;
+    }
+}
+
+/// The filtered values at `k` (value `x`) and at its mirror `km` (value `y`).
+#[inline(always)]
+fn pair_values<T: Float>(
+    a: &[Complex<T>],
+    b: &[Complex<T>],
+    k: usize,
+    km: usize,
+    x: Complex<T>,
+    y: Complex<T>,
+) -> (Complex<T>, Complex<T>) {
+    let cell = |k: usize, w: Complex<T>, z: Complex<T>| {
+        let (a, b) = (a[k], b[k]);
+        let (wr, wi) = (w.re, -w.im);
+        Complex::new(
+            (a.re * z.re - a.im * z.im) + (b.re * wr - b.im * wi),
+            (a.re * z.im + a.im * z.re) + (b.re * wi + b.im * wr),
+        )
+    };
+    (cell(k, y, x), cell(km, x, y))
+}
+
+fn check_in_place_shapes<T>(a: &[T], b: &[T], z: &[T], n: usize) {
+    assert!(
+        z.len() == n * n && a.len() == n * n && b.len() == n * n,
+        "mirror filter in place: shapes"
+    );
+}
+
 fn check_mirror_shapes<T>(a: &[T], b: &[T], src: &[T], dst: &[T], n: usize) {
     assert!(
         src.len() == n * n && dst.len() == a.len() && a.len() == b.len() && a.len() <= n * n,
@@ -155,9 +248,21 @@ fn mirror_cells<T: Float>(
 
 /// `Kernels` for one precision: the AVX kernel where the CPU has AVX, else the scalar reference.
 macro_rules! impl_kernels {
-    ($t:ty, $avx:ident, $pairs:ident, $pairs_feature:tt $(, $extra:item)*) => {
+    ($t:ty, $avx:ident, $in_place:ident, $pairs:ident, $pairs_feature:tt, $transpose_in_place:ident,
+     $transpose_block:expr $(, $extra:item)*) => {
         impl Kernels for $t {
             $($extra)*
+
+            fn transpose_in_place(z: &mut [Complex<$t>], n: usize) {
+                assert!(z.len() == n * n, "transpose: not n×n");
+                #[cfg(target_arch = "x86_64")]
+                if n.is_multiple_of($transpose_block) && std::arch::is_x86_feature_detected!("avx") {
+                    // SAFETY: the CPU has AVX (checked just above); n × n, n a multiple of the
+                    // kernel's block.
+                    return unsafe { x86::$transpose_in_place(z, n) };
+                }
+                transpose_in_place_scalar(z, n);
+            }
 
             fn pack_row_pairs(
                 half: &[Complex<$t>],
@@ -193,6 +298,23 @@ macro_rules! impl_kernels {
                 }
                 mirror_filter_scalar(a, b, src, dst, n);
             }
+
+            fn mirror_filter_in_place(
+                a: &[Complex<$t>],
+                b: &[Complex<$t>],
+                z: &mut [Complex<$t>],
+                n: usize,
+                a_real: Option<&[Complex<$t>]>,
+            ) {
+                check_in_place_shapes(a, b, z, n);
+                assert!(a_real.is_none_or(|d| d.len() == n * n), "mirror filter: a_real shape");
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx") {
+                    // SAFETY: the CPU has AVX (checked just above); the shapes are checked.
+                    return unsafe { x86::$in_place(a, b, z, n, a_real) };
+                }
+                mirror_filter_in_place_scalar(a, b, z, n);
+            }
         }
     };
 }
@@ -200,8 +322,11 @@ macro_rules! impl_kernels {
 impl_kernels!(
     f32,
     mirror_filter_f32,
+    mirror_filter_in_place_f32,
     pack_row_pairs_f32,
     "avx",
+    transpose_in_place_f32,
+    4,
     fn transpose(src: &[Complex<f32>], dst: &mut [Complex<f32>], n: usize) {
         assert!(
             src.len() == n * n && dst.len() == n * n,
@@ -215,7 +340,15 @@ impl_kernels!(
         ::transpose::transpose(src, dst, n, n);
     }
 );
-impl_kernels!(f64, mirror_filter_f64, pack_row_pairs_f64, "avx2");
+impl_kernels!(
+    f64,
+    mirror_filter_f64,
+    mirror_filter_in_place_f64,
+    pack_row_pairs_f64,
+    "avx2",
+    transpose_in_place_f64,
+    2
+);
 
 /// The AVX mirror filter: `L` complex numbers per 256-bit vector (4 in f32, 2 in f64); column 0
 /// (and rows shorter than a vector) go through [`mirror_cells`], and the last vector of a row
@@ -352,10 +485,103 @@ mod x86 {
         }
     }
 
+    /// [`transpose_f32`] in place: blocks `(i, j)` and `(j, i)` loaded, each transposed in
+    /// registers, stored in each other's place (the diagonal blocks onto themselves).
+    ///
+    /// # Safety
+    /// The CPU must have AVX; `z` `n × n` with `n` a multiple of 4.
+    #[target_feature(enable = "avx")]
+    pub(super) unsafe fn transpose_in_place_f32(z: &mut [Complex<f32>], n: usize) {
+        let p = z.as_mut_ptr() as *mut f64;
+        // SAFETY (whole body): rows bi..bi + 4 and bj..bj + 4, columns bj..bj + 4 and bi..bi + 4
+        // of an n × n array (n a multiple of 4); both blocks are loaded before either is stored.
+        unsafe {
+            let block = |bi: usize, bj: usize| {
+                let r = |i: usize| _mm256_loadu_pd(p.add((bi + i) * n + bj));
+                let (r0, r1, r2, r3) = (r(0), r(1), r(2), r(3));
+                let (t0, t1) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1));
+                let (t2, t3) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
+                [
+                    _mm256_permute2f128_pd::<0x20>(t0, t2),
+                    _mm256_permute2f128_pd::<0x20>(t1, t3),
+                    _mm256_permute2f128_pd::<0x31>(t0, t2),
+                    _mm256_permute2f128_pd::<0x31>(t1, t3),
+                ]
+            };
+            let put = |bi: usize, bj: usize, v: [__m256d; 4]| {
+                for (j, v) in v.into_iter().enumerate() {
+                    _mm256_storeu_pd(p.add((bi + j) * n + bj), v);
+                }
+            };
+            swap_across_diagonal(n, 4, block, put);
+        }
+    }
+
+    /// Blocks `(i, j)` and `(j, i)` of an `n × n` array (`step × step` each, `n` a multiple of
+    /// `step`) read by `block`, written back transposed by `put` in each other's place; the
+    /// diagonal blocks onto themselves.
+    #[inline(always)]
+    fn swap_across_diagonal<V>(
+        n: usize,
+        step: usize,
+        block: impl Fn(usize, usize) -> V,
+        put: impl Fn(usize, usize, V),
+    ) {
+        for bi in (0..n).step_by(step) {
+            put(bi, bi, block(bi, bi));
+            for bj in (bi + step..n).step_by(step) {
+                let (upper, lower) = (block(bi, bj), block(bj, bi));
+                put(bj, bi, upper);
+                put(bi, bj, lower);
+            }
+        }
+    }
+
+    /// The in-place transpose in f64: 2 × 2 blocks of complex (one vector per block row), blocks
+    /// `(i, j)` and `(j, i)` loaded, transposed by two lane shuffles each, stored in each other's
+    /// place.
+    ///
+    /// # Safety
+    /// The CPU must have AVX; `z` `n × n` with `n` even.
+    #[target_feature(enable = "avx")]
+    pub(super) unsafe fn transpose_in_place_f64(z: &mut [Complex<f64>], n: usize) {
+        let p = z.as_mut_ptr() as *mut f64;
+        // SAFETY (whole body): rows bi, bi + 1 and bj, bj + 1, columns bj, bj + 1 and bi, bi + 1
+        // of an n × n array of complex (2 f64 each; n even); both blocks loaded before storing.
+        unsafe {
+            let block = |bi: usize, bj: usize| {
+                let r0 = _mm256_loadu_pd(p.add(2 * (bi * n + bj)));
+                let r1 = _mm256_loadu_pd(p.add(2 * ((bi + 1) * n + bj)));
+                [
+                    _mm256_permute2f128_pd::<0x20>(r0, r1),
+                    _mm256_permute2f128_pd::<0x31>(r0, r1),
+                ]
+            };
+            let put = |bi: usize, bj: usize, v: [__m256d; 2]| {
+                _mm256_storeu_pd(p.add(2 * (bi * n + bj)), v[0]);
+                _mm256_storeu_pd(p.add(2 * ((bi + 1) * n + bj)), v[1]);
+            };
+            swap_across_diagonal(n, 2, block, put);
+        }
+    }
+
     macro_rules! mirror_filter_avx {
-        ($name:ident, $t:ty, $lanes:expr, $v:ty, $load:ident, $store:ident, $mul:ident,
+        ($name:ident, $in_place:ident, $t:ty, $lanes:expr, $v:ty, $load:ident, $store:ident, $mul:ident,
          $addsub:ident, $add:ident, $xor:ident, $dup_re:expr, $dup_im:expr, $swap:expr,
          $reverse:expr, $conj_mask:expr) => {
+            // a·z + b·conj(w) for L columns, w given in ascending mirror order (reversed here):
+            // the one cell formula of both kernels below.
+            macro_rules! vector_cells {
+                () => {
+                    |av: $v, bv: $v, zv: $v, w_ascending: $v| {
+                        let u = $xor($reverse(w_ascending), $conj_mask);
+                        let za = $addsub($mul(zv, $dup_re(av)), $mul($swap(zv), $dup_im(av)));
+                        let ub = $addsub($mul(u, $dup_re(bv)), $mul($swap(u), $dup_im(bv)));
+                        $add(za, ub)
+                    }
+                };
+            }
+
             /// # Safety
             /// The CPU must have AVX; shapes as checked by `check_mirror_shapes`.
             #[target_feature(enable = "avx")]
@@ -367,14 +593,7 @@ mod x86 {
                 n: usize,
             ) {
                 const L: usize = $lanes;
-                let conj: $v = $conj_mask;
-                // a·z + b·conj(w) for L columns, w given in ascending mirror order (reversed here).
-                let cells = |av: $v, bv: $v, zv: $v, w_ascending: $v| {
-                    let u = $xor($reverse(w_ascending), conj);
-                    let za = $addsub($mul(zv, $dup_re(av)), $mul($swap(zv), $dup_im(av)));
-                    let ub = $addsub($mul(u, $dup_re(bv)), $mul($swap(u), $dup_im(bv)));
-                    $add(za, ub)
-                };
+                let cells = vector_cells!();
                 let rows = dst.len() / n;
                 for p in 0..rows {
                     let pm = (n - p) % n;
@@ -440,11 +659,106 @@ mod x86 {
                         &src[pm * n..pm * n + n], &mut dst[p * n..p * n + n], q..n);
                 }
             }
+
+            /// [`super::Kernels::mirror_filter_in_place`]: rows `p ≤ n − p` in pairs, each block
+            /// of row `p` with its mirror block of row `n − p`, both computed from the loaded
+            /// values before either is stored; the overlapping last block computed first and
+            /// stored last (its overlap rewritten with the same values); column 0 and, on the rows
+            /// that are their own mirror, the cells where the blocks would meet, in scalar pairs.
+            /// With `a_real` (`(Re a, Re a)` per cell, `a` real off the Nyquist row and column)
+            /// `a·z` is one product per vector off the Nyquist row; the two Nyquist-column cells
+            /// of a row pair are then filtered again afterwards, from their saved values, by the
+            /// general formula.
+            ///
+            /// # Safety
+            /// The CPU must have AVX; shapes as checked by `check_in_place_shapes`.
+            #[target_feature(enable = "avx")]
+            pub(super) unsafe fn $in_place(
+                a: &[Complex<$t>],
+                b: &[Complex<$t>],
+                z: &mut [Complex<$t>],
+                n: usize,
+                a_real: Option<&[Complex<$t>]>,
+            ) {
+                const L: usize = $lanes;
+                let cells = vector_cells!();
+                // a·z + b·conj(w) with a real: z·(Re a, Re a), then the same b term.
+                let cells_real = |ad: $v, bv: $v, zv: $v, w_ascending: $v| {
+                    let u = $xor($reverse(w_ascending), $conj_mask);
+                    let ub = $addsub($mul(u, $dup_re(bv)), $mul($swap(u), $dup_im(bv)));
+                    $add($mul(zv, ad), ub)
+                };
+                if n <= 2 * L {
+                    return super::mirror_filter_in_place_scalar(a, b, z, n);
+                }
+                let (ap, bp) = (a.as_ptr() as *const $t, b.as_ptr() as *const $t);
+                let adp = a_real.map_or(ap, |d| d.as_ptr() as *const $t);
+                for p in 0..=n / 2 {
+                    let pm = (n - p) % n;
+                    let real = a_real.is_some() && 2 * p != n;
+                    super::in_place_pair(a, b, z, n, p, 0);
+                    let nyquist = (z[p * n + n / 2], z[pm * n + n / 2]);
+                    let zp = z.as_mut_ptr() as *mut $t;
+                    // SAFETY (block): every offset below is a cell (row·n + column, 2 scalars)
+                    // of the n × n arrays, blocks of L inside one row (1 ≤ q, r and q, r ≤ n − L).
+                    unsafe {
+                        let at = |r: usize, q: usize| 2 * (r * n + q);
+                        let one = |r: usize, q: usize, x: $v, y: $v| {
+                            if real {
+                                cells_real($load(adp.add(at(r, q))), $load(bp.add(at(r, q))), x, y)
+                            } else {
+                                cells($load(ap.add(at(r, q))), $load(bp.add(at(r, q))), x, y)
+                            }
+                        };
+                        let block = |q: usize, r: usize| {
+                            let (x, y) = ($load(zp.add(at(p, q))), $load(zp.add(at(pm, r))));
+                            (one(p, q, x, y), one(pm, r, y, x))
+                        };
+                        if p != pm {
+                            let (qt, rt) = (n - L, 1);
+                            let tail = block(qt, rt);
+                            let mut q = 1;
+                            while q + L <= n - L {
+                                let r = n - q - L + 1;
+                                let (fp, fm) = block(q, r);
+                                $store(zp.add(at(p, q)), fp);
+                                $store(zp.add(at(pm, r)), fm);
+                                q += L;
+                            }
+                            if q < n - L {
+                                let r = n - q - L + 1;
+                                let (fp, fm) = block(q, r);
+                                $store(zp.add(at(p, q)), fp);
+                                $store(zp.add(at(pm, r)), fm);
+                            }
+                            $store(zp.add(at(p, qt)), tail.0);
+                            $store(zp.add(at(pm, rt)), tail.1);
+                        } else {
+                            let mut q = 1;
+                            while q + L <= n - q - L + 1 {
+                                let r = n - q - L + 1;
+                                let (fp, fm) = block(q, r);
+                                $store(zp.add(at(p, q)), fp);
+                                $store(zp.add(at(pm, r)), fm);
+                                q += L;
+                            }
+                            for c in q..=n / 2 {
+                                super::in_place_pair(a, b, z, n, p, c);
+                            }
+                        }
+                    }
+                    if real && p != pm {
+                        let (k, km) = (p * n + n / 2, pm * n + n / 2);
+                        (z[k], z[km]) = super::pair_values(a, b, k, km, nyquist.0, nyquist.1);
+                    }
+                }
+            }
         };
     }
 
     mirror_filter_avx!(
         mirror_filter_f32,
+        mirror_filter_in_place_f32,
         f32,
         4,
         __m256,
@@ -464,6 +778,7 @@ mod x86 {
 
     mirror_filter_avx!(
         mirror_filter_f64,
+        mirror_filter_in_place_f64,
         f64,
         2,
         __m256d,
@@ -496,6 +811,18 @@ mod tests {
             .collect()
     }
 
+    /// Every number's bits (the f32 ones widened exactly).
+    fn bits<T: Float>(v: &[Complex<T>]) -> Vec<(u64, u64)> {
+        v.iter()
+            .map(|c| {
+                (
+                    c.re.to_f64().unwrap().to_bits(),
+                    c.im.to_f64().unwrap().to_bits(),
+                )
+            })
+            .collect()
+    }
+
     fn same_bits<T: Kernels>(n: usize, rows: usize) {
         let (a, b, src) = (
             filled::<T>(rows * n, 1),
@@ -506,17 +833,44 @@ mod tests {
         let (mut fast, mut reference) = (vec![z; rows * n], vec![z; rows * n]);
         T::mirror_filter(&a, &b, &src, &mut fast, n);
         mirror_filter_scalar(&a, &b, &src, &mut reference, n);
-        let bits = |v: &[Complex<T>]| -> Vec<(u64, u64)> {
-            v.iter()
-                .map(|c| {
-                    (
-                        c.re.to_f64().unwrap().to_bits(),
-                        c.im.to_f64().unwrap().to_bits(),
-                    )
-                })
-                .collect()
-        };
         assert_eq!(bits(&fast), bits(&reference), "n = {n}, rows = {rows}");
+    }
+
+    #[test]
+    fn the_mirror_filter_in_place_gives_the_out_of_place_bits() {
+        fn same<T: Kernels>(n: usize, real: bool) {
+            let mut a = filled::<T>(n * n, 4);
+            let (b, src) = (filled::<T>(n * n, 5), filled::<T>(n * n, 6));
+            let nyquist = |k: usize| 2 * (k / n) == n || 2 * (k % n) == n;
+            if real {
+                // Real off the Nyquist lines, as the real Gerchberg projector's A.
+                for (k, a) in a.iter_mut().enumerate() {
+                    if !nyquist(k) {
+                        a.im = T::zero();
+                    }
+                }
+            }
+            let dup: Vec<_> = a.iter().map(|a| Complex::new(a.re, a.re)).collect();
+            let a_real = real.then_some(&dup[..]);
+            let mut reference = vec![Complex::new(T::zero(), T::zero()); n * n];
+            mirror_filter_scalar(&a, &b, &src, &mut reference, n);
+            let (mut fast, mut scalar) = (src.clone(), src.clone());
+            T::mirror_filter_in_place(&a, &b, &mut fast, n, a_real);
+            mirror_filter_in_place_scalar(&a, &b, &mut scalar, n);
+            assert_eq!(
+                bits(&fast),
+                bits(&reference),
+                "vector, n = {n}, real {real}"
+            );
+            assert_eq!(bits(&scalar), bits(&reference), "scalar, n = {n}");
+        }
+        // Below, at and above the vector threshold (2L), tails of every length, the bench sizes.
+        for n in [2, 4, 6, 8, 10, 12, 14, 16, 18, 22, 46, 48, 50, 86, 88] {
+            for real in [false, true] {
+                same::<f32>(n, real);
+                same::<f64>(n, real);
+            }
+        }
     }
 
     #[test]
@@ -540,16 +894,6 @@ mod tests {
             let (mut fast, mut reference) = (vec![z; n_pairs * n], vec![z; n_pairs * n]);
             T::pack_row_pairs(&half, h, start, &mut fast);
             pack_row_pairs_scalar(&half, h, start, &mut reference);
-            let bits = |v: &[Complex<T>]| -> Vec<(u64, u64)> {
-                v.iter()
-                    .map(|c| {
-                        (
-                            c.re.to_f64().unwrap().to_bits(),
-                            c.im.to_f64().unwrap().to_bits(),
-                        )
-                    })
-                    .collect()
-            };
             assert_eq!(
                 bits(&fast),
                 bits(&reference),
@@ -564,6 +908,26 @@ mod tests {
                     same::<f64>(n, start, rows);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn the_transpose_in_place_equals_the_out_of_place_one() {
+        fn same<T: Kernels>(n: usize) {
+            let src = filled::<T>(n * n, 7);
+            let mut reference = vec![Complex::new(T::zero(), T::zero()); n * n];
+            for i in 0..n {
+                for j in 0..n {
+                    reference[j * n + i] = src[i * n + j];
+                }
+            }
+            let mut z = src.clone();
+            T::transpose_in_place(&mut z, n);
+            assert!(z == reference, "n = {n}");
+        }
+        for n in [1, 2, 3, 4, 6, 8, 10, 46, 48, 86, 88, 90] {
+            same::<f32>(n);
+            same::<f64>(n);
         }
     }
 

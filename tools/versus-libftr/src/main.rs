@@ -6,7 +6,9 @@
 //! ratio to the first. "transforms only" is the current frame's row FFTs and transposes alone (the
 //! bench's `transform_us`), "rustfft rows only" the row transforms alone of the edge frame's
 //! unpruned passes (the floor of its FFT work). `profile edge|g2f32|g2c64` runs one frame for 4 s (for `perf record`);
-//! `ab g2f32|edge [PAIRS]` times old and new frame by frame (an A/B of a change).
+//! `ab g2f32|edge|g2c64 [PAIRS]` times old and new frame by frame (an A/B of a change); `ab null-old|null-new`
+//! times two reconstructors of the same core against each other (what placement in memory alone
+//! does: an A/B between two instances is only as good as this).
 //! Built and run by `run.sh` (not part of the workspace or CI).
 use ndarray::Array2;
 use std::time::Instant;
@@ -165,6 +167,104 @@ fn transforms_only<T: new::fft::Real>(
     Box::new(move || r.frame_transforms(&mut s))
 }
 
+/// A floor under the f32 Gerchberg-2 real-iterate frame at 40×40: the frame's own transforms
+/// (the same row FFTs, in-place transposes and half-plane inverse, on the same row counts) with
+/// every other pass replaced by the least a correct pass must do — the slopes written into the
+/// packed plane once; per projector and for the final filter two complex additions per cell
+/// reading the two coefficient planes, no product (a correct mirror filter needs two complex
+/// products and the mirror cell besides); the measured slopes re-inserted; the half plane's row pairs copied; the valid corners
+/// read — each one streaming loop compiled for AVX2. With `transforms_only` it times only the
+/// transforms of the same sequence. (Not the frame's results: a measure of what the rest costs
+/// at the least.)
+fn floor_frame(transforms_only: bool) -> Box<dyn FnMut()> {
+    use num_complex::Complex;
+    let (nl, w) = (40usize, 4usize);
+    let n = nl + 2 * w;
+    let (h, valid) = (n / 2 + 1, mask(nl));
+    // Grid cells of the valid lenslets (the slopes' cells) and the rows holding them.
+    let cells: Vec<(usize, usize)> = valid
+        .indexed_iter()
+        .filter(|(_, v)| **v)
+        .map(|((i, j), _)| (i * nl + j, (i + w) * n + j + w))
+        .collect();
+    // As runs (slope index, grid index, length), the way the reconstructor copies them.
+    let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+    for &(k, g) in &cells {
+        match runs.last_mut() {
+            Some((k0, g0, len)) if *k0 + *len == k && *g0 + *len == g => *len += 1,
+            _ => runs.push((k, g, 1)),
+        }
+    }
+    let rows = [w..w + nl];
+    let n_pairs = (nl + 1).div_ceil(2);
+    let fft = new::fft::Fft2::<f32>::new(n, &mut rustfft::FftPlanner::new());
+    let inverse = rustfft::FftPlanner::<f32>::new().plan_fft_inverse(n);
+    let mut fs = fft.make_scratch();
+    let zero = Complex::new(0.0f32, 0.0);
+    let coefficient = |k: usize| Complex::new(1e-3 * (k % 7) as f32, 1e-3 * (k % 5) as f32);
+    let (a, b): (Vec<_>, Vec<_>) = (0..n * n).map(|k| (coefficient(k), coefficient(k + 3))).unzip();
+    let (mut z, mut half, mut pairs) = (vec![zero; n * n], vec![zero; h * n], vec![zero; n_pairs * n]);
+    let sx: Vec<f32> = (0..nl * nl).map(|k| ((k * 7919) % 1000) as f32 / 1000.0 - 0.5).collect();
+    let sy: Vec<f32> = (0..nl * nl).map(|k| ((k * 104729) % 1000) as f32 / 1000.0 - 0.5).collect();
+    let mut out = vec![0.0f32; cells.len()];
+    Box::new(move || {
+        new::simd::avx2(
+            #[inline(always)]
+            || {
+                let rest = !transforms_only;
+                let insert = |z: &mut [Complex<f32>]| {
+                    for &(k, g, len) in &runs {
+                        let (x, y) = (&sx[k..k + len], &sy[k..k + len]);
+                        for ((z, &x), &y) in z[g..g + len].iter_mut().zip(x).zip(y) {
+                            *z = Complex::new(x, y);
+                        }
+                    }
+                };
+                if rest {
+                    z.fill(zero);
+                    insert(&mut z);
+                }
+                for it in 0..2 {
+                    let all = [0..n];
+                    fft.forward_transposed_rows_in_place(&mut z, &mut fs, if it == 0 { &rows } else { &all });
+                    if rest {
+                        for ((z, a), b) in z.iter_mut().zip(&a).zip(&b) {
+                            *z = *z + *a + *b;
+                        }
+                    }
+                    fft.inverse_transposed_in_place(&mut z, &mut fs);
+                    if rest {
+                        insert(&mut z);
+                    }
+                }
+                fft.forward_transposed_rows_in_place(&mut z, &mut fs, &[0..n]);
+                if rest {
+                    for (((d, z), a), b) in half.iter_mut().zip(&z).zip(&a).zip(&b) {
+                        *d = *z + *a + *b;
+                    }
+                }
+                inverse.process(&mut half);
+                if rest {
+                    for (j, pair) in pairs.chunks_exact_mut(n).enumerate() {
+                        pair.copy_from_slice(&half[(j % h) * n..(j % h) * n + n]);
+                    }
+                }
+                inverse.process(&mut pairs);
+                if rest {
+                    let mut o = 0;
+                    for &(_, g, len) in &runs {
+                        let g = g % (n_pairs * n - len);
+                        for (o, z) in out[o..o + len].iter_mut().zip(&pairs[g..g + len]) {
+                            *o = z.re;
+                        }
+                        o += len;
+                    }
+                }
+            },
+        )
+    })
+}
+
 /// The row transforms alone of our edge frame: 2n forward (the packed 2-D transform) and
 /// (n/2 + 1) + ⌈rows/2⌉ inverse (the half-plane inverse), no other work.
 fn fft_floor(nl: usize, w: usize) -> Box<dyn FnMut()> {
@@ -213,18 +313,15 @@ fn compare(title: &str, mut impls: Vec<(&str, Box<dyn FnMut()>)>, rounds: usize,
     }
 }
 
-/// The Gerchberg-2 real-iterate extension, in the old core and in the new.
-fn g2_real_old() -> old::reconstruct::Extension {
-    old::reconstruct::Extension::Gerchberg {
-        iterations: 2,
-        iterate: old::reconstruct::GerchbergIterate::Real,
-    }
-}
-fn g2_real_new() -> new::reconstruct::Extension {
-    new::reconstruct::Extension::Gerchberg {
-        iterations: 2,
-        iterate: new::reconstruct::GerchbergIterate::Real,
-    }
+/// The Gerchberg-2 extension with iterate `$iterate` (`Real`, or `Complex`: the simulations'
+/// default) in core `$krate` (`old` or `new`).
+macro_rules! g2 {
+    ($krate:ident, $iterate:ident) => {
+        $krate::reconstruct::Extension::Gerchberg {
+            iterations: 2,
+            iterate: $krate::reconstruct::GerchbergIterate::$iterate,
+        }
+    };
 }
 
 /// Old against new frame by frame: pair `i` times one frame of each (the order alternating), so a
@@ -232,9 +329,21 @@ fn g2_real_new() -> new::reconstruct::Extension {
 /// median of each and the median of the per-pair ratio new ÷ old.
 fn frame_by_frame(which: &str, pairs: usize) {
     let (mut a, mut b): (Box<dyn FnMut()>, Box<dyn FnMut()>) = match which {
+        "g2c64" => (
+            ours!(old, f64, 40, 4, g2!(old, Complex), false),
+            ours!(new, f64, 40, 4, g2!(new, Complex), false),
+        ),
+        "null-old" => (
+            ours!(old, f32, 40, 4, g2!(old, Real), false),
+            ours!(old, f32, 40, 4, g2!(old, Real), false),
+        ),
+        "null-new" => (
+            ours!(new, f32, 40, 4, g2!(new, Real), false),
+            ours!(new, f32, 40, 4, g2!(new, Real), false),
+        ),
         "g2f32" => (
-            ours!(old, f32, 40, 4, g2_real_old(), false),
-            ours!(new, f32, 40, 4, g2_real_new(), false),
+            ours!(old, f32, 40, 4, g2!(old, Real), false),
+            ours!(new, f32, 40, 4, g2!(new, Real), false),
         ),
         _ => (
             ours!(old, f64, 40, 4, old::reconstruct::Extension::Edge, true),
@@ -278,18 +387,11 @@ fn main() {
         return frame_by_frame(args.get(2).map_or("g2f32", |s| s.as_str()), pairs);
     }
     if args.get(1).map(|s| s.as_str()) == Some("profile") {
-        use new::reconstruct::{Extension, GerchbergIterate};
-        // Built here, outside the macro (whose glob import would shadow these names).
-        let (g2_complex, edge) = (
-            Extension::Gerchberg {
-                iterations: 2,
-                iterate: GerchbergIterate::Complex,
-            },
-            Extension::Edge,
-        );
+        // Built here, outside the macro (whose glob import would shadow the name).
+        let edge = new::reconstruct::Extension::Edge;
         let mut f = match args[2].as_str() {
-            "g2f32" => ours!(new, f32, 40, 4, g2_real_new(), false),
-            "g2c64" => ours!(new, f64, 40, 4, g2_complex, false),
+            "g2f32" => ours!(new, f32, 40, 4, g2!(new, Real), false),
+            "g2c64" => ours!(new, f64, 40, 4, g2!(new, Complex), false),
             _ => ours!(new, f64, 40, 4, edge, true),
         };
         let t = Instant::now();
@@ -323,29 +425,23 @@ fn main() {
     compare(
         "40x40 gerchberg-2 real f32 (N=48)",
         vec![
-            ("old", ours!(old, f32, 40, 4, g2_real_old(), false)),
-            ("new", ours!(new, f32, 40, 4, g2_real_new(), false)),
+            ("old", ours!(old, f32, 40, 4, g2!(old, Real), false)),
+            ("new", ours!(new, f32, 40, 4, g2!(new, Real), false)),
             (
                 "new, transforms only",
-                transforms_only::<f32>(40, 4, g2_real_new(), false),
+                transforms_only::<f32>(40, 4, g2!(new, Real), false),
             ),
+            ("floor", floor_frame(false)),
+            ("floor, transforms only", floor_frame(true)),
         ],
         rounds,
         40,
     );
-    let gc_new = || new::reconstruct::Extension::Gerchberg {
-        iterations: 2,
-        iterate: new::reconstruct::GerchbergIterate::Complex,
-    };
-    let gc_old = || old::reconstruct::Extension::Gerchberg {
-        iterations: 2,
-        iterate: old::reconstruct::GerchbergIterate::Complex,
-    };
     compare(
         "40x40 gerchberg-2 complex f64 (N=48)",
         vec![
-            ("old", ours!(old, f64, 40, 4, gc_old(), false)),
-            ("new", ours!(new, f64, 40, 4, gc_new(), false)),
+            ("old", ours!(old, f64, 40, 4, g2!(old, Complex), false)),
+            ("new", ours!(new, f64, 40, 4, g2!(new, Complex), false)),
         ],
         rounds,
         40,

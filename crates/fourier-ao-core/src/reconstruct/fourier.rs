@@ -19,6 +19,7 @@ use super::interpolate::{InterpolationScratch, PupilInterpolator};
 use super::model::{ForwardModel, SampledModel};
 use super::modes::{ModeRemoval, mode_filter};
 use super::spectral::{MirrorFilter, pack};
+use crate::aligned::AlignedVec;
 use crate::fft::{
     Fft2, Fft2Scratch, HalfInverse, HalfInverseScratch, Real, complex, real, transposed_index,
 };
@@ -98,9 +99,9 @@ impl FourierConfig {
 pub struct FourierScratch<T: Real = f64> {
     pub sx: Vec<T>,
     pub sy: Vec<T>,
-    pub spectrum: Vec<Complex<T>>,
-    work: Vec<Complex<T>>,
-    grid_out: Vec<Complex<T>>,
+    pub spectrum: AlignedVec<Complex<T>>,
+    work: AlignedVec<Complex<T>>,
+    grid_out: AlignedVec<Complex<T>>,
     gerchberg: GerchbergScratch<T>,
     fft: Fft2Scratch<T>,
     half_inverse: HalfInverseScratch<T>,
@@ -315,9 +316,9 @@ impl<T: Real> FourierReconstructor<T> {
         FourierScratch {
             sx: vec![T::zero(); n * n],
             sy: vec![T::zero(); n * n],
-            spectrum: vec![z; n * n],
-            work: vec![z; n * n],
-            grid_out: vec![z; n * n],
+            spectrum: AlignedVec::filled(z, n * n),
+            work: AlignedVec::filled(z, n * n),
+            grid_out: AlignedVec::filled(z, n * n),
             gerchberg: GerchbergScratch::new(n),
             fft: self.fft.make_scratch(),
             half_inverse: self.half_inverse.make_scratch(),
@@ -345,6 +346,19 @@ impl<T: Real> FourierReconstructor<T> {
         sy: &[T],
         s: &mut FourierScratch<T>,
         stop: Option<Stop>,
+    ) -> usize {
+        self.extend_with(sx, sy, s, stop, true)
+    }
+
+    /// [`Self::extend_until`]; `write_back = false` lets the real Gerchberg iterate leave its
+    /// extrapolation in the packed iterate only (`s.sx`, `s.sy` outside the mask not written).
+    fn extend_with(
+        &self,
+        sx: &[T],
+        sy: &[T],
+        s: &mut FourierScratch<T>,
+        stop: Option<Stop>,
+        write_back: bool,
     ) -> usize {
         let (nl, n) = (self.grid.n_lenslets, self.grid.n());
         assert!(
@@ -385,6 +399,7 @@ impl<T: Real> FourierReconstructor<T> {
                             input_rows: self.valid_rows(),
                             projector: &self.projector,
                             fft: &self.fft,
+                            write_back,
                         },
                         &mut s.gerchberg,
                         &mut s.fft,
@@ -426,8 +441,10 @@ impl<T: Real> FourierReconstructor<T> {
             #[inline(always)]
             || pack(&s.sx, &s.sy, &mut s.work),
         );
+        // In place, then swapped in (one plane streamed instead of two).
         self.fft
-            .forward_transposed_rows(&mut s.work, &mut s.grid_out, &mut s.fft, rows);
+            .forward_transposed_rows_in_place(&mut s.work, &mut s.fft, rows);
+        std::mem::swap(&mut s.work, &mut s.grid_out);
     }
 
     /// [`Self::forward_packed`] right after [`Self::extend`]: the rows that the extension leaves
@@ -444,8 +461,10 @@ impl<T: Real> FourierReconstructor<T> {
                 z[k] = Complex::new(s.sx[k], s.sy[k]);
             }
         }
+        // The iterate is consumed (take_packed): transformed in place and swapped in.
         self.fft
-            .forward_transposed_rows(z, &mut s.grid_out, &mut s.fft, &self.forward_rows);
+            .forward_transposed_rows_in_place(z, &mut s.fft, &self.forward_rows);
+        std::mem::swap(&mut s.gerchberg.ex, &mut s.grid_out);
     }
 
     /// [`Self::spectrum_from_extended`] right after [`Self::extend`] ([`Self::forward_extended`]).
@@ -498,7 +517,10 @@ impl<T: Real> FourierReconstructor<T> {
     /// transform, the filter evaluated only on the half plane of the (Hermitian) real phase, and
     /// the half-plane inverse of the rows that hold valid corners. The same values as
     /// [`Self::reconstruct`] then [`Self::phase_valid_points`] up to rounding; `s.spectrum` is not
-    /// written (the pupil-grid and spectrum outputs need [`Self::reconstruct`]).
+    /// written (the pupil-grid and spectrum outputs need [`Self::reconstruct`]), nor, with the
+    /// real Gerchberg iterate and no periodic condition, the extended slopes outside the mask in
+    /// `s.sx`, `s.sy` (the packed iterate is transformed as it is; measured 2–3 % of the f32
+    /// Gerchberg-2 frame).
     pub fn reconstruct_valid_points(
         &self,
         sx: &[T],
@@ -506,7 +528,8 @@ impl<T: Real> FourierReconstructor<T> {
         s: &mut FourierScratch<T>,
         out: &mut [T],
     ) {
-        self.extend(sx, sy, s);
+        // The periodic condition reads the extended slopes back from s.sx, s.sy.
+        self.extend_with(sx, sy, s, None, self.config.periodic);
         self.forward_extended(s);
         let (z, filter) = (&s.grid_out, &self.half_filter);
         let (n, first) = (self.grid.n(), self.valid_rows().start);
@@ -551,12 +574,8 @@ impl<T: Real> FourierReconstructor<T> {
                 &mut s.fft,
             );
         }
-        self.fft.forward_transposed_rows(
-            &mut s.work,
-            &mut s.grid_out,
-            &mut s.fft,
-            &self.forward_rows,
-        );
+        self.fft
+            .forward_transposed_rows_in_place(&mut s.work, &mut s.fft, &self.forward_rows);
         self.half_inverse
             .transforms_only(self.valid_rows().len(), &mut s.half_inverse);
     }

@@ -5,6 +5,7 @@
 
 use super::model::SampledModel;
 use super::spectral::{MirrorFilter, pack};
+use crate::aligned::AlignedVec;
 use crate::fft::{Fft2, Fft2Scratch, Real, transposed_index};
 use num_complex::Complex;
 
@@ -81,10 +82,10 @@ fn pack_runs<T: Real>(runs: &[std::ops::Range<usize>], x: &[T], y: &[T], z: &mut
 /// (transposed layout).
 #[derive(Clone)]
 pub struct GerchbergScratch<T: Real = f64> {
-    pub ex: Vec<Complex<T>>,
-    pub ey: Vec<Complex<T>>,
-    tx: Vec<Complex<T>>,
-    ty: Vec<Complex<T>>,
+    pub ex: AlignedVec<Complex<T>>,
+    pub ey: AlignedVec<Complex<T>>,
+    tx: AlignedVec<Complex<T>>,
+    ty: AlignedVec<Complex<T>>,
     /// The extrapolated slopes of the previous iteration (outside cells, x then y), for
     /// [`Stop::Converged`].
     previous: Vec<f64>,
@@ -95,7 +96,7 @@ pub struct GerchbergScratch<T: Real = f64> {
 
 impl<T: Real> GerchbergScratch<T> {
     pub fn new(n: usize) -> Self {
-        let z = vec![Complex::new(T::zero(), T::zero()); n * n];
+        let z = AlignedVec::filled(Complex::new(T::zero(), T::zero()), n * n);
         Self {
             ex: z.clone(),
             ey: z.clone(),
@@ -192,10 +193,10 @@ fn measured_rms<T: Real>(stop: Stop, sx: &[T], sy: &[T], plan: &GerchbergPlan<T>
 /// `A = u α + v̄(−k) β̄(−k)`, `B = u β + v̄(−k) ᾱ(−k)`.
 #[derive(Clone)]
 pub struct GerchbergProjector<T: Real = f64> {
-    gx: Vec<Complex<T>>,
-    gy: Vec<Complex<T>>,
-    cx: Vec<Complex<T>>,
-    cy: Vec<Complex<T>>,
+    gx: AlignedVec<Complex<T>>,
+    gy: AlignedVec<Complex<T>>,
+    cx: AlignedVec<Complex<T>>,
+    cy: AlignedVec<Complex<T>>,
     packed: MirrorFilter<T>,
 }
 
@@ -220,13 +221,17 @@ impl<T: Real> GerchbergProjector<T> {
         let beta = |k: usize| (cx(k) + i * cy(k)) * 0.5;
         let u = |k: usize| (g.gx[k] + i * g.gy[k]) * 0.5;
         let v_mirror_conj = |k: usize| ((g.gx[mirror(k)] - i * g.gy[mirror(k)]) * 0.5).conj();
+        let a: Vec<Complex64> = (0..n2)
+            .map(|k| u(k) * alpha(k) + v_mirror_conj(k) * beta(mirror(k)).conj())
+            .collect();
+        let a = real_off_nyquist(a, n);
         Self {
-            gx: make(&|k| g.gx[k]),
-            gy: make(&|k| g.gy[k]),
-            cx: make(&cx),
-            cy: make(&cy),
+            gx: AlignedVec::from_slice(&make(&|k| g.gx[k])),
+            gy: AlignedVec::from_slice(&make(&|k| g.gy[k])),
+            cx: AlignedVec::from_slice(&make(&cx)),
+            cy: AlignedVec::from_slice(&make(&cy)),
             packed: MirrorFilter::new(
-                &make(&|k| u(k) * alpha(k) + v_mirror_conj(k) * beta(mirror(k)).conj()),
+                &make(&|k| a[k]),
                 &make(&|k| u(k) * beta(k) + v_mirror_conj(k) * alpha(mirror(k)).conj()),
                 n,
             ),
@@ -245,6 +250,25 @@ impl<T: Real> GerchbergProjector<T> {
     }
 }
 
+/// `A` of the packed projector with its imaginary part set to zero off the Nyquist row and column
+/// when it is zero there up to rounding (`≤ 10⁻⁹` of the largest `|A|`): for a Hermitian forward
+/// model `A = ½w|G̃_x + iG̃_y|²` is real off those lines (every model the reconstructor offers;
+/// README, Speed), and a real `A` lets the in-place kernel use one product for `A·Z`
+/// ([`crate::simd::Kernels::mirror_filter_in_place`]). Left as it is otherwise.
+fn real_off_nyquist(mut a: Vec<num_complex::Complex64>, n: usize) -> Vec<num_complex::Complex64> {
+    let nyquist = |k: usize| 2 * (k / n) == n || 2 * (k % n) == n;
+    let largest = a.iter().map(|a| a.norm()).fold(0.0, f64::max);
+    let off = a.iter().enumerate().filter(|&(k, _)| !nyquist(k));
+    if off.clone().all(|(_, a)| a.im.abs() <= 1e-9 * largest) {
+        for (k, a) in a.iter_mut().enumerate() {
+            if !nyquist(k) {
+                a.im = 0.0;
+            }
+        }
+    }
+    a
+}
+
 /// What the Gerchberg routine needs besides the slopes and its buffers: the mask of measured
 /// slopes, the projector and the transform plan, all built once per reconstructor.
 pub struct GerchbergPlan<'a, T: Real = f64> {
@@ -254,6 +278,10 @@ pub struct GerchbergPlan<'a, T: Real = f64> {
     pub input_rows: std::ops::Range<usize>,
     pub projector: &'a GerchbergProjector<T>,
     pub fft: &'a Fft2<T>,
+    /// Whether the real iterate writes its extrapolation back into `sx, sy` outside the mask
+    /// (`false`: only the packed iterate holds it, for a caller that transforms that and reads
+    /// nothing else; the complex iterate always writes back).
+    pub write_back: bool,
 }
 
 /// The modified Gerchberg extension (Algorithm 1; OOMAO `GerchbergMethod`). Each iteration:
@@ -355,7 +383,8 @@ pub fn gerchberg_complex<T: Real>(
 }
 
 /// The real-iterate (packed) routine: per iteration one forward and one inverse FFT of
-/// `s_x + i s_y` and one mirror filter.
+/// `s_x + i s_y` and one mirror filter, all in place on one plane (`ex`: the transposes in place,
+/// the projector in place), so the iteration streams one plane and the projector's coefficients.
 pub fn gerchberg_real<T: Real>(
     sx: &mut [T],
     sy: &mut [T],
@@ -375,10 +404,11 @@ pub fn gerchberg_real<T: Real>(
             pack_runs(&plan.mask.inside_runs, sx, sy, &mut g.ex);
         }
         let rows = nonzero_rows(it, &plan.input_rows, plan.fft.n());
+        // One plane: the transforms' transposes and the projector in place.
         plan.fft
-            .forward_transposed_rows(&mut g.ex, &mut g.tx, fs, &rows);
-        plan.projector.packed.apply(&g.tx, &mut g.ty);
-        plan.fft.inverse_transposed(&mut g.ty, &mut g.ex, fs);
+            .forward_transposed_rows_in_place(&mut g.ex, fs, &rows);
+        plan.projector.packed.apply_in_place(&mut g.ex);
+        plan.fft.inverse_transposed_in_place(&mut g.ex, fs);
         let ex = &g.ex;
         if converged(stop, it, plan, scale, &mut g.previous, |k| {
             (ex[k].re, ex[k].im)
@@ -387,7 +417,7 @@ pub fn gerchberg_real<T: Real>(
             break;
         }
     }
-    for r in &plan.mask.outside_runs {
+    for r in plan.mask.outside_runs.iter().filter(|_| plan.write_back) {
         for ((x, y), e) in sx[r.clone()]
             .iter_mut()
             .zip(&mut sy[r.clone()])
@@ -429,13 +459,44 @@ pub fn gerchberg_transforms<T: Real>(
     let n = fft.n();
     for it in 0..iterations {
         let rows = nonzero_rows(it, &input_rows, n);
-        fft.forward_transposed_rows(&mut g.ex, &mut g.tx, fs, &rows);
         if complex {
+            fft.forward_transposed_rows(&mut g.ex, &mut g.tx, fs, &rows);
             fft.forward_transposed_rows(&mut g.ey, &mut g.ty, fs, &rows);
             fft.inverse_transposed(&mut g.tx, &mut g.ex, fs);
             fft.inverse_transposed(&mut g.ty, &mut g.ey, fs);
         } else {
-            fft.inverse_transposed(&mut g.tx, &mut g.ex, fs);
+            fft.forward_transposed_rows_in_place(&mut g.ex, fs, &rows);
+            fft.inverse_transposed_in_place(&mut g.ex, fs);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reconstruct::grid::ReconGrid;
+    use crate::reconstruct::model::{
+        FriedModel, HudginModel, ModifiedHudginModel, SampledModel, ShackHartmannModel,
+    };
+
+    #[test]
+    fn the_packed_projector_is_real_off_the_nyquist_lines_for_every_model() {
+        let grid = ReconGrid::new(40, 4, 0.2).unwrap();
+        let models: [&dyn crate::reconstruct::model::ForwardModel; 5] = [
+            &ShackHartmannModel {
+                samples_per_lenslet: 4,
+            },
+            &ShackHartmannModel {
+                samples_per_lenslet: 7,
+            },
+            &HudginModel,
+            &ModifiedHudginModel,
+            &FriedModel,
+        ];
+        for model in models {
+            let g = SampledModel::new(model, &grid);
+            let p = GerchbergProjector::<f32>::new(&g);
+            assert!(p.packed.has_real_a(), "the one-product path is taken");
         }
     }
 }

@@ -2,6 +2,7 @@
 //! mirror filter `z[k] ← a[k]·z[k] + b[k]·conj(z[−k])` that acts on both at once (the final filter
 //! and the real Gerchberg iterate use it).
 
+use crate::aligned::AlignedVec;
 use crate::fft::Real;
 use num_complex::Complex;
 
@@ -12,18 +13,32 @@ use num_complex::Complex;
 #[derive(Clone)]
 pub struct MirrorFilter<T: Real = f64> {
     n: usize,
-    a: Vec<Complex<T>>,
-    b: Vec<Complex<T>>,
+    a: AlignedVec<Complex<T>>,
+    b: AlignedVec<Complex<T>>,
+    /// `(Re a, Re a)` per cell when the filter is the whole plane and `a` is real off the Nyquist
+    /// row and column (the real Gerchberg projector): the in-place kernel's one-product path.
+    a_real: Option<AlignedVec<Complex<T>>>,
 }
 
 impl<T: Real> MirrorFilter<T> {
     /// `a` and `b` hold the coefficients of the first `a.len() / n` rows (`n` rows: the whole plane).
     pub fn new(a: &[Complex<T>], b: &[Complex<T>], n: usize) -> Self {
         assert!(a.len() == b.len() && a.len().is_multiple_of(n) && a.len() <= n * n);
+        let nyquist = |k: usize| 2 * (k / n) == n || 2 * (k % n) == n;
+        let real_off_nyquist = a.len() == n * n
+            && n.is_multiple_of(2)
+            && a.iter()
+                .enumerate()
+                .all(|(k, a)| nyquist(k) || a.im == T::zero());
+        let a_real = real_off_nyquist.then(|| {
+            let dup: Vec<_> = a.iter().map(|a| Complex::new(a.re, a.re)).collect();
+            AlignedVec::from_slice(&dup)
+        });
         Self {
             n,
-            a: a.to_vec(),
-            b: b.to_vec(),
+            a: AlignedVec::from_slice(a),
+            b: AlignedVec::from_slice(b),
+            a_real,
         }
     }
 
@@ -31,6 +46,16 @@ impl<T: Real> MirrorFilter<T> {
     /// rows needed); `src` is the whole `n × n` spectrum, `dst` the filter's rows.
     pub fn apply(&self, src: &[Complex<T>], dst: &mut [Complex<T>]) {
         T::mirror_filter(&self.a, &self.b, src, dst, self.n);
+    }
+
+    /// Whether `a` is real off the Nyquist lines (the in-place kernel's one-product path).
+    pub fn has_real_a(&self) -> bool {
+        self.a_real.is_some()
+    }
+
+    /// [`Self::apply`] of a whole-plane filter in place.
+    pub fn apply_in_place(&self, z: &mut [Complex<T>]) {
+        T::mirror_filter_in_place(&self.a, &self.b, z, self.n, self.a_real.as_deref());
     }
 }
 
