@@ -203,7 +203,10 @@ fn floor_frame(transforms_only: bool) -> Box<dyn FnMut()> {
     let zero = Complex::new(0.0f32, 0.0);
     let coefficient = |k: usize| Complex::new(1e-3 * (k % 7) as f32, 1e-3 * (k % 5) as f32);
     let (a, b): (Vec<_>, Vec<_>) = (0..n * n).map(|k| (coefficient(k), coefficient(k + 3))).unzip();
-    let (mut z, mut half, mut pairs) = (vec![zero; n * n], vec![zero; h * n], vec![zero; n_pairs * n]);
+    let (a, b) = (new::aligned::AlignedVec::from_slice(&a), new::aligned::AlignedVec::from_slice(&b));
+    // Cache-line aligned, as the reconstructor's planes.
+    let plane = |len: usize| new::aligned::AlignedVec::filled(zero, len);
+    let (mut z, mut half, mut pairs) = (plane(n * n), plane(h * n), plane(n_pairs * n));
     let sx: Vec<f32> = (0..nl * nl).map(|k| ((k * 7919) % 1000) as f32 / 1000.0 - 0.5).collect();
     let sy: Vec<f32> = (0..nl * nl).map(|k| ((k * 104729) % 1000) as f32 / 1000.0 - 0.5).collect();
     let mut out = vec![0.0f32; cells.len()];
@@ -228,7 +231,7 @@ fn floor_frame(transforms_only: bool) -> Box<dyn FnMut()> {
                     let all = [0..n];
                     fft.forward_transposed_rows_in_place(&mut z, &mut fs, if it == 0 { &rows } else { &all });
                     if rest {
-                        for ((z, a), b) in z.iter_mut().zip(&a).zip(&b) {
+                        for ((z, a), b) in z.iter_mut().zip(a.iter()).zip(b.iter()) {
                             *z = *z + *a + *b;
                         }
                     }
@@ -239,7 +242,7 @@ fn floor_frame(transforms_only: bool) -> Box<dyn FnMut()> {
                 }
                 fft.forward_transposed_rows_in_place(&mut z, &mut fs, &[0..n]);
                 if rest {
-                    for (((d, z), a), b) in half.iter_mut().zip(&z).zip(&a).zip(&b) {
+                    for (((d, z), a), b) in half.iter_mut().zip(z.iter()).zip(a.iter()).zip(b.iter()) {
                         *d = *z + *a + *b;
                     }
                 }
