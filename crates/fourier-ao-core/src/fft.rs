@@ -128,24 +128,32 @@ impl<T: Real> Fft2<T> {
         s: &mut Fft2Scratch<T>,
         rows: &[std::ops::Range<usize>],
     ) {
-        let n = self.n;
-        assert!(data.len() == n * n, "Fft2: buffer is not n×n");
-        for r in rows {
-            self.forward
-                .process_with_scratch(&mut data[r.start * n..r.end * n], &mut s.fft);
-        }
-        T::transpose_in_place(data, n);
-        self.forward.process_with_scratch(data, &mut s.fft);
+        Self::rows_transpose_rows_in_place(self.n, self.forward.as_ref(), data, &mut s.fft, rows);
     }
 
     /// [`Self::inverse_transposed`] in place: a spectrum in transposed layout becomes the inverse
     /// in normal layout.
     pub fn inverse_transposed_in_place(&self, data: &mut [Complex<T>], s: &mut Fft2Scratch<T>) {
-        let n = self.n;
+        let all = 0..self.n;
+        let rows = std::slice::from_ref(&all);
+        Self::rows_transpose_rows_in_place(self.n, self.inverse.as_ref(), data, &mut s.fft, rows);
+    }
+
+    /// [`Self::rows_transpose_rows`] on one plane: row transforms of `rows` (the others being
+    /// zero), the transpose in place, row transforms of every row.
+    fn rows_transpose_rows_in_place(
+        n: usize,
+        plan: &dyn Fft<T>,
+        data: &mut [Complex<T>],
+        fft_scratch: &mut [Complex<T>],
+        rows: &[std::ops::Range<usize>],
+    ) {
         assert!(data.len() == n * n, "Fft2: buffer is not n×n");
-        self.inverse.process_with_scratch(data, &mut s.fft);
+        for r in rows {
+            plan.process_with_scratch(&mut data[r.start * n..r.end * n], fft_scratch);
+        }
         T::transpose_in_place(data, n);
-        self.inverse.process_with_scratch(data, &mut s.fft);
+        plan.process_with_scratch(data, fft_scratch);
     }
 
     /// The 2-D transform in place: [`Self::rows_transpose_rows`] into the scratch, transposed back.
@@ -387,6 +395,13 @@ fn unpack_row_pairs<T: Real>(
             }
         }
     }
+}
+
+/// Whether cell `k` of an `n × n` spectrum (either layout) lies on the Nyquist row or column
+/// (position `n/2` of an even axis).
+#[inline]
+pub fn on_nyquist_line(k: usize, n: usize) -> bool {
+    2 * (k / n) == n || 2 * (k % n) == n
 }
 
 /// Signed frequency index of FFT-order position `k` on an `n`-point axis (Nyquist → `−n/2`).

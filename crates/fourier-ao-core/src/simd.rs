@@ -198,15 +198,10 @@ fn pair_values<T: Float>(
     x: Complex<T>,
     y: Complex<T>,
 ) -> (Complex<T>, Complex<T>) {
-    let cell = |k: usize, w: Complex<T>, z: Complex<T>| {
-        let (a, b) = (a[k], b[k]);
-        let (wr, wi) = (w.re, -w.im);
-        Complex::new(
-            (a.re * z.re - a.im * z.im) + (b.re * wr - b.im * wi),
-            (a.re * z.im + a.im * z.re) + (b.re * wi + b.im * wr),
-        )
-    };
-    (cell(k, y, x), cell(km, x, y))
+    (
+        mirror_cell(a[k], b[k], x, y),
+        mirror_cell(a[km], b[km], y, x),
+    )
 }
 
 fn check_in_place_shapes<T>(a: &[T], b: &[T], z: &[T], n: usize) {
@@ -237,13 +232,19 @@ fn mirror_cells<T: Float>(
 ) {
     let n = z.len();
     for q in qs {
-        let (a, b, z, w) = (a[q], b[q], z[q], m[(n - q) % n]);
-        let (wr, wi) = (w.re, -w.im);
-        d[q] = Complex::new(
-            (a.re * z.re - a.im * z.im) + (b.re * wr - b.im * wi),
-            (a.re * z.im + a.im * z.re) + (b.re * wi + b.im * wr),
-        );
+        d[q] = mirror_cell(a[q], b[q], z[q], m[(n - q) % n]);
     }
+}
+
+/// One cell of the mirror filter, `a·z + b·conj(w)` with `w` the mirror cell's value (the scalar
+/// order of operations every kernel reproduces).
+#[inline(always)]
+fn mirror_cell<T: Float>(a: Complex<T>, b: Complex<T>, z: Complex<T>, w: Complex<T>) -> Complex<T> {
+    let (wr, wi) = (w.re, -w.im);
+    Complex::new(
+        (a.re * z.re - a.im * z.im) + (b.re * wr - b.im * wi),
+        (a.re * z.im + a.im * z.re) + (b.re * wi + b.im * wr),
+    )
 }
 
 /// `Kernels` for one precision: the AVX kernel where the CPU has AVX, else the scalar reference.
@@ -710,36 +711,31 @@ mod x86 {
                                 cells($load(ap.add(at(r, q))), $load(bp.add(at(r, q))), x, y)
                             }
                         };
-                        let block = |q: usize, r: usize| {
+                        // Block q of row p and its mirror block r = n − q − L + 1 of row pm.
+                        let block = |q: usize| {
+                            let r = n - q - L + 1;
                             let (x, y) = ($load(zp.add(at(p, q))), $load(zp.add(at(pm, r))));
                             (one(p, q, x, y), one(pm, r, y, x))
                         };
+                        let store = |q: usize, (fp, fm): ($v, $v)| {
+                            $store(zp.add(at(p, q)), fp);
+                            $store(zp.add(at(pm, n - q - L + 1)), fm);
+                        };
                         if p != pm {
-                            let (qt, rt) = (n - L, 1);
-                            let tail = block(qt, rt);
+                            let tail = block(n - L);
                             let mut q = 1;
                             while q + L <= n - L {
-                                let r = n - q - L + 1;
-                                let (fp, fm) = block(q, r);
-                                $store(zp.add(at(p, q)), fp);
-                                $store(zp.add(at(pm, r)), fm);
+                                store(q, block(q));
                                 q += L;
                             }
                             if q < n - L {
-                                let r = n - q - L + 1;
-                                let (fp, fm) = block(q, r);
-                                $store(zp.add(at(p, q)), fp);
-                                $store(zp.add(at(pm, r)), fm);
+                                store(q, block(q));
                             }
-                            $store(zp.add(at(p, qt)), tail.0);
-                            $store(zp.add(at(pm, rt)), tail.1);
+                            store(n - L, tail);
                         } else {
                             let mut q = 1;
                             while q + L <= n - q - L + 1 {
-                                let r = n - q - L + 1;
-                                let (fp, fm) = block(q, r);
-                                $store(zp.add(at(p, q)), fp);
-                                $store(zp.add(at(pm, r)), fm);
+                                store(q, block(q));
                                 q += L;
                             }
                             for c in q..=n / 2 {
@@ -841,11 +837,10 @@ mod tests {
         fn same<T: Kernels>(n: usize, real: bool) {
             let mut a = filled::<T>(n * n, 4);
             let (b, src) = (filled::<T>(n * n, 5), filled::<T>(n * n, 6));
-            let nyquist = |k: usize| 2 * (k / n) == n || 2 * (k % n) == n;
             if real {
                 // Real off the Nyquist lines, as the real Gerchberg projector's A.
                 for (k, a) in a.iter_mut().enumerate() {
-                    if !nyquist(k) {
+                    if !crate::fft::on_nyquist_line(k, n) {
                         a.im = T::zero();
                     }
                 }

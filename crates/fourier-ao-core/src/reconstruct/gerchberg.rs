@@ -6,7 +6,7 @@
 use super::model::SampledModel;
 use super::spectral::{MirrorFilter, pack};
 use crate::aligned::AlignedVec;
-use crate::fft::{Fft2, Fft2Scratch, Real, transposed_index};
+use crate::fft::{Fft2, Fft2Scratch, Real, on_nyquist_line, transposed_index};
 use num_complex::Complex;
 
 /// How the Gerchberg iterate is carried from one iteration to the next.
@@ -256,12 +256,14 @@ impl<T: Real> GerchbergProjector<T> {
 /// README, Speed), and a real `A` lets the in-place kernel use one product for `A·Z`
 /// ([`crate::simd::Kernels::mirror_filter_in_place`]). Left as it is otherwise.
 fn real_off_nyquist(mut a: Vec<num_complex::Complex64>, n: usize) -> Vec<num_complex::Complex64> {
-    let nyquist = |k: usize| 2 * (k / n) == n || 2 * (k % n) == n;
     let largest = a.iter().map(|a| a.norm()).fold(0.0, f64::max);
-    let off = a.iter().enumerate().filter(|&(k, _)| !nyquist(k));
-    if off.clone().all(|(_, a)| a.im.abs() <= 1e-9 * largest) {
+    let real_up_to_rounding = a
+        .iter()
+        .enumerate()
+        .all(|(k, a)| on_nyquist_line(k, n) || a.im.abs() <= 1e-9 * largest);
+    if real_up_to_rounding {
         for (k, a) in a.iter_mut().enumerate() {
-            if !nyquist(k) {
+            if !on_nyquist_line(k, n) {
                 a.im = 0.0;
             }
         }
@@ -417,14 +419,16 @@ pub fn gerchberg_real<T: Real>(
             break;
         }
     }
-    for r in plan.mask.outside_runs.iter().filter(|_| plan.write_back) {
-        for ((x, y), e) in sx[r.clone()]
-            .iter_mut()
-            .zip(&mut sy[r.clone()])
-            .zip(&g.ex[r.clone()])
-        {
-            *x = e.re;
-            *y = e.im;
+    if plan.write_back {
+        for r in &plan.mask.outside_runs {
+            for ((x, y), e) in sx[r.clone()]
+                .iter_mut()
+                .zip(&mut sy[r.clone()])
+                .zip(&g.ex[r.clone()])
+            {
+                *x = e.re;
+                *y = e.im;
+            }
         }
     }
     // Leave ex = s_x + i s_y, as the next iteration would start.

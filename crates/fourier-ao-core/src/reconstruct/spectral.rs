@@ -3,7 +3,7 @@
 //! and the real Gerchberg iterate use it).
 
 use crate::aligned::AlignedVec;
-use crate::fft::Real;
+use crate::fft::{Real, on_nyquist_line};
 use num_complex::Complex;
 
 /// A mirror filter `z[k] ← a[k]·z[k] + b[k]·conj(z[−k])` on an `n × n` spectrum (either layout:
@@ -24,12 +24,11 @@ impl<T: Real> MirrorFilter<T> {
     /// `a` and `b` hold the coefficients of the first `a.len() / n` rows (`n` rows: the whole plane).
     pub fn new(a: &[Complex<T>], b: &[Complex<T>], n: usize) -> Self {
         assert!(a.len() == b.len() && a.len().is_multiple_of(n) && a.len() <= n * n);
-        let nyquist = |k: usize| 2 * (k / n) == n || 2 * (k % n) == n;
         let real_off_nyquist = a.len() == n * n
             && n.is_multiple_of(2)
             && a.iter()
                 .enumerate()
-                .all(|(k, a)| nyquist(k) || a.im == T::zero());
+                .all(|(k, a)| on_nyquist_line(k, n) || a.im == T::zero());
         let a_real = real_off_nyquist.then(|| {
             let dup: Vec<_> = a.iter().map(|a| Complex::new(a.re, a.re)).collect();
             AlignedVec::from_slice(&dup)
