@@ -735,7 +735,6 @@ fn real_iterate_and_f32_track_the_reference_path() {
         input_rows: 0..n,
         projector: &proj,
         fft: &fft,
-        write_back: true,
     };
     let (mut cx, mut cy) = (s.sx.clone(), s.sy.clone());
     gerchberg::gerchberg_complex(
@@ -912,12 +911,16 @@ fn half_plane_inverse_is_the_real_part_of_the_complex_one() {
 
 /// The real-time path (`reconstruct_valid_points`: half-plane filter and inverse) gives the phase
 /// of `reconstruct` + `phase_valid_points` up to rounding, for every extension, in f64 and f32,
-/// and `phase_grid` matches the complex inverse of the spectrum.
+/// with and without a Gerchberg re-insertion mask, and `phase_grid` matches the complex inverse
+/// of the spectrum.
 #[test]
 fn the_real_time_path_matches_the_spectrum_path() {
     let (sx, sy, valid, _, _) = test_vector_inputs();
     let (sx, sy) = (sx.as_slice().unwrap(), sy.as_slice().unwrap());
     let grid = ReconGrid::new(20, 3, 0.2).unwrap();
+    let trusted = Array2::from_shape_fn(valid.dim(), |(i, j)| {
+        valid[[i, j]] && !(i + 2 * j).is_multiple_of(5)
+    });
     let n = grid.n();
     let real2 = Extension::Gerchberg {
         iterations: 2,
@@ -930,8 +933,19 @@ fn the_real_time_path_matches_the_spectrum_path() {
         gerch(2),
         real2,
     ] {
-        for periodic in [false, true] {
-            let r = recon(&grid, &valid, FilterKind::Rigaut, &config(ext, periodic));
+        for (periodic, masked) in [(false, false), (true, false), (false, true), (true, true)] {
+            let mut r = recon(&grid, &valid, FilterKind::Rigaut, &config(ext, periodic));
+            let mut r32 = FourierReconstructor::<f32>::new(
+                &grid,
+                &valid,
+                model(FilterKind::Rigaut).as_ref(),
+                &config(ext, periodic),
+            )
+            .unwrap();
+            if masked {
+                r = r.with_gerchberg_mask(&trusted).unwrap();
+                r32 = r32.with_gerchberg_mask(&trusted).unwrap();
+            }
             let mut s = r.make_scratch();
             r.reconstruct(sx, sy, &mut s);
             let mut slow = vec![0.0; r.n_valid()];
@@ -954,19 +968,10 @@ fn the_real_time_path_matches_the_spectrum_path() {
                     .map(|(x, y)| (x - y).abs())
                     .fold(0.0, f64::max)
             };
-            assert!(err(&fast, &slow) < 1e-12 * scale, "{ext:?} {periodic}");
+            let case = format!("{ext:?} periodic {periodic} masked {masked}");
+            assert!(err(&fast, &slow) < 1e-12 * scale, "{case}");
             let re: Vec<f64> = spectrum_inverse.iter().map(|z| z.re).collect();
-            assert!(
-                err(&g, &re) < 1e-12 * scale,
-                "{ext:?} {periodic}: phase_grid"
-            );
-            let r32 = FourierReconstructor::<f32>::new(
-                &grid,
-                &valid,
-                model(FilterKind::Rigaut).as_ref(),
-                &config(ext, periodic),
-            )
-            .unwrap();
+            assert!(err(&g, &re) < 1e-12 * scale, "{case}: phase_grid");
             let (x32, y32): (Vec<f32>, Vec<f32>) = (
                 sx.iter().map(|&v| v as f32).collect(),
                 sy.iter().map(|&v| v as f32).collect(),
@@ -978,10 +983,7 @@ fn the_real_time_path_matches_the_spectrum_path() {
                 .zip(&slow)
                 .map(|(&a, b)| (a as f64 - b).abs())
                 .fold(0.0, f64::max);
-            assert!(
-                f32_err < 1e-5 * scale,
-                "{ext:?} {periodic}: f32 {f32_err:e}"
-            );
+            assert!(f32_err < 1e-5 * scale, "{case}: f32 {f32_err:e}");
         }
     }
 }

@@ -11,8 +11,8 @@ use super::extension::{
 };
 use super::filters::{Mmse, ReconFilter};
 use super::gerchberg::{
-    GerchbergPlan, GerchbergProjector, GerchbergScratch, MaskIndex, Stop, gerchberg_extend_until,
-    gerchberg_transforms, runs,
+    GerchbergIterate, GerchbergPlan, GerchbergProjector, GerchbergScratch, MaskIndex, Scattered,
+    Stop, gerchberg_extend_until, gerchberg_real_scattered, gerchberg_transforms, runs,
 };
 use super::grid::ReconGrid;
 use super::interpolate::{InterpolationScratch, PupilInterpolator};
@@ -139,6 +139,9 @@ pub struct FourierReconstructor<T: Real = f64> {
     /// `scatter` as runs `(slope index, grid index, length)` of consecutive cells (a row of the
     /// pupil is one or a few runs), copied as slices.
     scatter_runs: Vec<(usize, usize, usize)>,
+    /// The runs of `scatter_runs` that the Gerchberg routine re-inserts each iteration (all, or
+    /// the trusted lenslets of [`Self::with_gerchberg_mask`]).
+    reinserted_runs: Vec<(usize, usize, usize)>,
     /// `mask_index.inside` as runs within one grid row each, `(row, column, point index, length)`.
     gather_row_runs: Vec<(usize, usize, usize, usize)>,
     fft: Fft2<T>,
@@ -245,6 +248,7 @@ impl<T: Real> FourierReconstructor<T> {
             extended_support,
             forward_rows,
             scatter_runs: runs(scatter.iter().copied()),
+            reinserted_runs: runs(scatter.iter().copied()),
             gather_row_runs,
             scatter,
             fft,
@@ -279,6 +283,7 @@ impl<T: Real> FourierReconstructor<T> {
         }
         let padded: Vec<bool> = self.grid.pad(trusted).iter().copied().collect();
         self.gerchberg_index = (padded != self.mask).then(|| MaskIndex::new(&padded));
+        self.reinserted_runs = runs(self.scatter.iter().copied().filter(|&(_, g)| padded[g]));
         Ok(self)
     }
 
@@ -350,15 +355,17 @@ impl<T: Real> FourierReconstructor<T> {
         self.extend_with(sx, sy, s, stop, true)
     }
 
-    /// [`Self::extend_until`]; `write_back = false` lets the real Gerchberg iterate leave its
-    /// extrapolation in the packed iterate only (`s.sx`, `s.sy` outside the mask not written).
+    /// [`Self::extend_until`]; `slopes_read = false` says that nothing will read the extended
+    /// slopes in `s.sx`, `s.sy` (only the packed iterate, by [`Self::forward_extended`]): the real
+    /// Gerchberg iterate without the periodic condition then works from `sx, sy` directly
+    /// ([`gerchberg_real_scattered`]) and leaves `s.sx`, `s.sy` as they were.
     fn extend_with(
         &self,
         sx: &[T],
         sy: &[T],
         s: &mut FourierScratch<T>,
         stop: Option<Stop>,
-        write_back: bool,
+        slopes_read: bool,
     ) -> usize {
         let (nl, n) = (self.grid.n_lenslets, self.grid.n());
         assert!(
@@ -366,6 +373,24 @@ impl<T: Real> FourierReconstructor<T> {
             "slopes must be nL×nL"
         );
         s.gerchberg.take_packed();
+        if let Extension::Gerchberg {
+            iterations,
+            iterate: GerchbergIterate::Real,
+        } = self.config.extension
+            && !slopes_read
+            && !self.config.periodic
+        {
+            let src = Scattered {
+                x: sx,
+                y: sy,
+                all: &self.scatter_runs,
+                zero_runs: &self.mask_index.outside_runs,
+                reinserted: &self.reinserted_runs,
+            };
+            let stop = stop.unwrap_or(Stop::After(iterations));
+            let plan = self.gerchberg_plan();
+            return gerchberg_real_scattered(&src, stop, &plan, &mut s.gerchberg, &mut s.fft);
+        }
         // The loops of the extensions compiled for AVX2 where the CPU has it (same results).
         crate::simd::avx2(
             #[inline(always)]
@@ -394,13 +419,7 @@ impl<T: Real> FourierReconstructor<T> {
                         &mut s.sy,
                         stop.unwrap_or(Stop::After(iterations)),
                         iterate,
-                        &GerchbergPlan {
-                            mask: self.gerchberg_index.as_ref().unwrap_or(&self.mask_index),
-                            input_rows: self.valid_rows(),
-                            projector: &self.projector,
-                            fft: &self.fft,
-                            write_back,
-                        },
+                        &self.gerchberg_plan(),
                         &mut s.gerchberg,
                         &mut s.fft,
                     ),
@@ -411,6 +430,16 @@ impl<T: Real> FourierReconstructor<T> {
                 done
             },
         )
+    }
+
+    /// What the Gerchberg routine needs of this reconstructor.
+    fn gerchberg_plan(&self) -> GerchbergPlan<'_, T> {
+        GerchbergPlan {
+            mask: self.gerchberg_index.as_ref().unwrap_or(&self.mask_index),
+            input_rows: self.valid_rows(),
+            projector: &self.projector,
+            fft: &self.fft,
+        }
     }
 
     /// Full reconstruction of one frame: extension, then the phase spectrum in `s.spectrum`
@@ -518,9 +547,8 @@ impl<T: Real> FourierReconstructor<T> {
     /// the half-plane inverse of the rows that hold valid corners. The same values as
     /// [`Self::reconstruct`] then [`Self::phase_valid_points`] up to rounding; `s.spectrum` is not
     /// written (the pupil-grid and spectrum outputs need [`Self::reconstruct`]), nor, with the
-    /// real Gerchberg iterate and no periodic condition, the extended slopes outside the mask in
-    /// `s.sx`, `s.sy` (the packed iterate is transformed as it is; measured 2–3 % of the f32
-    /// Gerchberg-2 frame).
+    /// real Gerchberg iterate and no periodic condition, the extended slopes `s.sx`, `s.sy` (the
+    /// iterate is packed straight from `sx, sy` and transformed as it is).
     pub fn reconstruct_valid_points(
         &self,
         sx: &[T],
@@ -540,19 +568,24 @@ impl<T: Real> FourierReconstructor<T> {
             &mut s.half_inverse,
             // The valid corners straight from the transformed row pairs (the rows not written out).
             |pairs| {
-                for &(row, col, k, len) in &self.gather_row_runs {
-                    let (j, odd) = ((row - first) / 2, (row - first) % 2 == 1);
-                    let w = &pairs[j * n + col..j * n + col + len];
-                    let o = &mut out[k..k + len];
-                    if odd {
-                        o.iter_mut().zip(w).for_each(|(o, w)| *o = w.im);
-                    } else {
-                        o.iter_mut().zip(w).for_each(|(o, w)| *o = w.re);
-                    }
-                }
+                crate::simd::avx2(
+                    #[inline(always)]
+                    || {
+                        for &(row, col, k, len) in &self.gather_row_runs {
+                            let (j, odd) = ((row - first) / 2, (row - first) % 2 == 1);
+                            let w = &pairs[j * n + col..j * n + col + len];
+                            let o = &mut out[k..k + len];
+                            if odd {
+                                o.iter_mut().zip(w).for_each(|(o, w)| *o = w.im);
+                            } else {
+                                o.iter_mut().zip(w).for_each(|(o, w)| *o = w.re);
+                            }
+                        }
+                        remove_mean(out);
+                    },
+                )
             },
         );
-        remove_mean(out);
     }
 
     /// The transforms alone of one [`Self::reconstruct_valid_points`] frame — the Gerchberg
@@ -675,6 +708,7 @@ fn copy_run<T: Copy>(dst: &mut [T], src: &[T]) {
 
 /// Subtracts the mean of a slice in place (the sum in eight interleaved partial sums: a vector
 /// loop instead of one chain of dependent additions).
+#[inline(always)]
 pub fn remove_mean<T: Real>(v: &mut [T]) {
     if v.is_empty() {
         return;

@@ -165,7 +165,11 @@ fn converged<T: Real>(
 
 /// The rms of the measured slopes (inside the mask), the scale of [`Stop::Converged`] (not
 /// computed for a fixed count).
-fn measured_rms<T: Real>(stop: Stop, sx: &[T], sy: &[T], plan: &GerchbergPlan<T>) -> f64 {
+fn measured_rms<T: Real>(
+    stop: Stop,
+    slope: impl Fn(usize) -> (T, T),
+    plan: &GerchbergPlan<T>,
+) -> f64 {
     if let Stop::After(_) = stop {
         return 0.0;
     }
@@ -173,7 +177,8 @@ fn measured_rms<T: Real>(stop: Stop, sx: &[T], sy: &[T], plan: &GerchbergPlan<T>
     let sum: f64 = inside
         .iter()
         .map(|&k| {
-            let (x, y) = (sx[k].to_f64().unwrap_or(0.0), sy[k].to_f64().unwrap_or(0.0));
+            let (x, y) = slope(k);
+            let (x, y) = (x.to_f64().unwrap_or(0.0), y.to_f64().unwrap_or(0.0));
             x * x + y * y
         })
         .sum();
@@ -280,10 +285,6 @@ pub struct GerchbergPlan<'a, T: Real = f64> {
     pub input_rows: std::ops::Range<usize>,
     pub projector: &'a GerchbergProjector<T>,
     pub fft: &'a Fft2<T>,
-    /// Whether the real iterate writes its extrapolation back into `sx, sy` outside the mask
-    /// (`false`: only the packed iterate holds it, for a caller that transforms that and reads
-    /// nothing else; the complex iterate always writes back).
-    pub write_back: bool,
 }
 
 /// The modified Gerchberg extension (Algorithm 1; OOMAO `GerchbergMethod`). Each iteration:
@@ -341,7 +342,7 @@ pub fn gerchberg_complex<T: Real>(
         g.ex[k] = Complex::new(sx[k], zero);
         g.ey[k] = Complex::new(sy[k], zero);
     }
-    let scale = measured_rms(stop, sx, sy, plan);
+    let scale = measured_rms(stop, |k| (sx[k], sy[k]), plan);
     let mut done = stop.cap();
     for it in 0..stop.cap() {
         if it > 0 {
@@ -384,9 +385,9 @@ pub fn gerchberg_complex<T: Real>(
     done
 }
 
-/// The real-iterate (packed) routine: per iteration one forward and one inverse FFT of
-/// `s_x + i s_y` and one mirror filter, all in place on one plane (`ex`: the transposes in place,
-/// the projector in place), so the iteration streams one plane and the projector's coefficients.
+/// The real-iterate (packed) routine on slopes already on the grid: the iterate starts as
+/// `s_x + i s_y` on every cell, the measured slopes are re-inserted from `sx, sy` inside the mask,
+/// and the extrapolation is written back outside it ([`real_iterations`]).
 pub fn gerchberg_real<T: Real>(
     sx: &mut [T],
     sy: &mut [T],
@@ -399,14 +400,107 @@ pub fn gerchberg_real<T: Real>(
         #[inline(always)]
         || pack(sx, sy, &mut g.ex),
     );
-    let scale = measured_rms(stop, sx, sy, plan);
-    let mut done = stop.cap();
+    let inside = &plan.mask.inside_runs;
+    let done = real_iterations(stop, plan, g, fs, |ex| {
+        crate::simd::avx2(
+            #[inline(always)]
+            || pack_runs(inside, sx, sy, ex),
+        )
+    });
+    for r in &plan.mask.outside_runs {
+        for ((x, y), e) in sx[r.clone()]
+            .iter_mut()
+            .zip(&mut sy[r.clone()])
+            .zip(&g.ex[r.clone()])
+        {
+            *x = e.re;
+            *y = e.im;
+        }
+    }
+    // Leave ex = s_x + i s_y, as the next iteration would start.
+    crate::simd::avx2(
+        #[inline(always)]
+        || pack_runs(inside, sx, sy, &mut g.ex),
+    );
+    g.packed = true;
+    done
+}
+
+/// Measured slopes not yet on the grid (for example the `nL × nL` lenslets of a frame), with
+/// where they go: runs `(source index, grid index, length)`.
+pub struct Scattered<'a, T> {
+    pub x: &'a [T],
+    pub y: &'a [T],
+    /// Every measured slope: the iterate starts from these, zero on `zero_runs` (the other cells).
+    pub all: &'a [(usize, usize, usize)],
+    pub zero_runs: &'a [std::ops::Range<usize>],
+    /// The slopes re-inserted each iteration: `all`, or the trusted ones of a Gerchberg mask (the
+    /// cells of `plan.mask.inside`).
+    pub reinserted: &'a [(usize, usize, usize)],
+}
+
+/// [`gerchberg_real`] straight from slopes off the grid: the same iterate, packed from `src` on
+/// the cells it fills (zeros elsewhere) and re-inserted from it, with no grid copy of the slopes
+/// made, read or written back; the result is left only in the packed iterate (`g.ex`, for the
+/// reconstructor's forward transform). The same bits as scattering onto zeroed grids first.
+pub fn gerchberg_real_scattered<T: Real>(
+    src: &Scattered<'_, T>,
+    stop: Stop,
+    plan: &GerchbergPlan<T>,
+    g: &mut GerchbergScratch<T>,
+    fs: &mut Fft2Scratch<T>,
+) -> usize {
+    let scatter = |runs: &[(usize, usize, usize)], ex: &mut [Complex<T>]| {
+        for &(k, to, len) in runs {
+            pack(
+                &src.x[k..k + len],
+                &src.y[k..k + len],
+                &mut ex[to..to + len],
+            );
+        }
+    };
+    crate::simd::avx2(
+        #[inline(always)]
+        || {
+            for r in src.zero_runs {
+                g.ex[r.clone()].fill(Complex::new(T::zero(), T::zero()));
+            }
+            scatter(src.all, &mut g.ex);
+        },
+    );
+    let done = real_iterations(stop, plan, g, fs, |ex| {
+        crate::simd::avx2(
+            #[inline(always)]
+            || scatter(src.reinserted, ex),
+        )
+    });
+    crate::simd::avx2(
+        #[inline(always)]
+        || scatter(src.reinserted, &mut g.ex),
+    );
+    g.packed = true;
+    done
+}
+
+/// The iterations of the real iterate on `g.ex` (holding the starting iterate): per iteration the
+/// measured slopes re-inserted (`reinsert`, from the second on), one forward and one inverse FFT
+/// of `s_x + i s_y` and one mirror filter, all in place on one plane (the transposes in place, the
+/// projector in place), so the iteration streams one plane and the projector's coefficients.
+/// Returns the iterations done; `g.ex` holds the last inverse transform.
+fn real_iterations<T: Real>(
+    stop: Stop,
+    plan: &GerchbergPlan<T>,
+    g: &mut GerchbergScratch<T>,
+    fs: &mut Fft2Scratch<T>,
+    reinsert: impl Fn(&mut [Complex<T>]),
+) -> usize {
+    let ex = &g.ex;
+    let scale = measured_rms(stop, |k| (ex[k].re, ex[k].im), plan);
     for it in 0..stop.cap() {
         if it > 0 {
-            pack_runs(&plan.mask.inside_runs, sx, sy, &mut g.ex);
+            reinsert(&mut g.ex);
         }
         let rows = nonzero_rows(it, &plan.input_rows, plan.fft.n());
-        // One plane: the transforms' transposes and the projector in place.
         plan.fft
             .forward_transposed_rows_in_place(&mut g.ex, fs, &rows);
         plan.projector.packed.apply_in_place(&mut g.ex);
@@ -415,26 +509,10 @@ pub fn gerchberg_real<T: Real>(
         if converged(stop, it, plan, scale, &mut g.previous, |k| {
             (ex[k].re, ex[k].im)
         }) {
-            done = it + 1;
-            break;
+            return it + 1;
         }
     }
-    if plan.write_back {
-        for r in &plan.mask.outside_runs {
-            for ((x, y), e) in sx[r.clone()]
-                .iter_mut()
-                .zip(&mut sy[r.clone()])
-                .zip(&g.ex[r.clone()])
-            {
-                *x = e.re;
-                *y = e.im;
-            }
-        }
-    }
-    // Leave ex = s_x + i s_y, as the next iteration would start.
-    pack_runs(&plan.mask.inside_runs, sx, sy, &mut g.ex);
-    g.packed = true;
-    done
+    stop.cap()
 }
 
 /// The rows of the iterate that can be non-zero before iteration `it`'s forward transform: the
@@ -482,6 +560,88 @@ mod tests {
     use crate::reconstruct::model::{
         FriedModel, HudginModel, ModifiedHudginModel, SampledModel, ShackHartmannModel,
     };
+
+    /// The real iterate from slopes off the grid gives the bits of the grid routine run on those
+    /// slopes scattered onto zeroed grids, with every slope re-inserted or a trusted subset, for a
+    /// fixed count and at convergence.
+    #[test]
+    fn the_scattered_real_iterate_gives_the_grid_bits() {
+        let (nl, w) = (12, 2);
+        let grid = ReconGrid::new(nl, w, 0.2).unwrap();
+        let n = grid.n();
+        let valid = |i: usize, j: usize| {
+            let (y, x) = (i as f64 - 5.5, j as f64 - 5.5);
+            (1.5..6.2).contains(&(x * x + y * y).sqrt())
+        };
+        let trusted = |i: usize, j: usize| valid(i, j) && !(i + 2 * j).is_multiple_of(5);
+        let (x, y): (Vec<f32>, Vec<f32>) = (0..nl * nl)
+            .map(|k| (((k * 37) % 11) as f32 - 5.0, ((k * 53) % 13) as f32 - 6.0))
+            .unzip();
+        let to_grid = |k: usize| (k / nl + w) * n + k % nl + w;
+        let cells = |keep: &dyn Fn(usize, usize) -> bool| -> Vec<(usize, usize)> {
+            (0..nl * nl)
+                .filter(|&k| keep(k / nl, k % nl))
+                .map(|k| (k, to_grid(k)))
+                .collect()
+        };
+        let model = ShackHartmannModel {
+            samples_per_lenslet: 4,
+        };
+        let projector = GerchbergProjector::<f32>::new(&SampledModel::new(&model, &grid));
+        let fft = Fft2::new(n, &mut rustfft::FftPlanner::new());
+        let all = cells(&valid);
+        let mut zero_cells = vec![true; n * n];
+        all.iter().for_each(|&(_, g)| zero_cells[g] = false);
+        let zero_runs: Vec<_> = MaskIndex::new(&zero_cells).inside_runs;
+        for subset in [false, true] {
+            let reinserted = if subset { cells(&trusted) } else { all.clone() };
+            let mut mask = vec![false; n * n];
+            reinserted.iter().for_each(|&(_, g)| mask[g] = true);
+            let plan = GerchbergPlan {
+                mask: &MaskIndex::new(&mask),
+                input_rows: w..w + nl,
+                projector: &projector,
+                fft: &fft,
+            };
+            for stop in [
+                Stop::After(3),
+                Stop::Converged {
+                    tolerance: 1e-3,
+                    max_iterations: 40,
+                },
+            ] {
+                let (mut sx, mut sy) = (vec![0.0f32; n * n], vec![0.0f32; n * n]);
+                for &(k, g) in &all {
+                    (sx[g], sy[g]) = (x[k], y[k]);
+                }
+                let mut on_grid = GerchbergScratch::new(n);
+                let mut fs = fft.make_scratch();
+                let done = gerchberg_real(&mut sx, &mut sy, stop, &plan, &mut on_grid, &mut fs);
+                let mut off_grid = GerchbergScratch::new(n);
+                // A scratch holding another frame's values, as in a loop.
+                off_grid.ex.fill(Complex::new(1.0, -2.0));
+                let src = Scattered {
+                    x: &x,
+                    y: &y,
+                    all: &runs(all.iter().copied()),
+                    zero_runs: &zero_runs,
+                    reinserted: &runs(reinserted.iter().copied()),
+                };
+                let done_off = gerchberg_real_scattered(&src, stop, &plan, &mut off_grid, &mut fs);
+                assert_eq!(done, done_off, "{stop:?} subset {subset}: iterations");
+                let bits = |g: &GerchbergScratch<f32>| -> Vec<(u32, u32)> {
+                    g.ex.iter()
+                        .map(|z| (z.re.to_bits(), z.im.to_bits()))
+                        .collect()
+                };
+                assert!(
+                    bits(&on_grid) == bits(&off_grid),
+                    "{stop:?} subset {subset}"
+                );
+                assert!(on_grid.packed && off_grid.packed);
+            }
+        }
+    }
 
     #[test]
     fn the_packed_projector_is_real_off_the_nyquist_lines_for_every_model() {
