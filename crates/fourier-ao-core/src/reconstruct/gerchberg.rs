@@ -407,6 +407,7 @@ pub fn gerchberg_real<T: Real>(
             || pack_runs(inside, sx, sy, ex),
         )
     });
+    // The extrapolation back into sx, sy (the final re-insertion wrote only the inside cells).
     for r in &plan.mask.outside_runs {
         for ((x, y), e) in sx[r.clone()]
             .iter_mut()
@@ -417,12 +418,6 @@ pub fn gerchberg_real<T: Real>(
             *y = e.im;
         }
     }
-    // Leave ex = s_x + i s_y, as the next iteration would start.
-    crate::simd::avx2(
-        #[inline(always)]
-        || pack_runs(inside, sx, sy, &mut g.ex),
-    );
-    g.packed = true;
     done
 }
 
@@ -468,25 +463,20 @@ pub fn gerchberg_real_scattered<T: Real>(
             scatter(src.all, &mut g.ex);
         },
     );
-    let done = real_iterations(stop, plan, g, fs, |ex| {
+    real_iterations(stop, plan, g, fs, |ex| {
         crate::simd::avx2(
             #[inline(always)]
             || scatter(src.reinserted, ex),
         )
-    });
-    crate::simd::avx2(
-        #[inline(always)]
-        || scatter(src.reinserted, &mut g.ex),
-    );
-    g.packed = true;
-    done
+    })
 }
 
 /// The iterations of the real iterate on `g.ex` (holding the starting iterate): per iteration the
 /// measured slopes re-inserted (`reinsert`, from the second on), one forward and one inverse FFT
 /// of `s_x + i s_y` and one mirror filter, all in place on one plane (the transposes in place, the
 /// projector in place), so the iteration streams one plane and the projector's coefficients.
-/// Returns the iterations done; `g.ex` holds the last inverse transform.
+/// Returns the iterations done; `g.ex` is left as the next iteration would start (the last
+/// inverse transform with the measured slopes re-inserted) and marked packed.
 fn real_iterations<T: Real>(
     stop: Stop,
     plan: &GerchbergPlan<T>,
@@ -496,6 +486,7 @@ fn real_iterations<T: Real>(
 ) -> usize {
     let ex = &g.ex;
     let scale = measured_rms(stop, |k| (ex[k].re, ex[k].im), plan);
+    let mut done = stop.cap();
     for it in 0..stop.cap() {
         if it > 0 {
             reinsert(&mut g.ex);
@@ -509,10 +500,13 @@ fn real_iterations<T: Real>(
         if converged(stop, it, plan, scale, &mut g.previous, |k| {
             (ex[k].re, ex[k].im)
         }) {
-            return it + 1;
+            done = it + 1;
+            break;
         }
     }
-    stop.cap()
+    reinsert(&mut g.ex);
+    g.packed = true;
+    done
 }
 
 /// The rows of the iterate that can be non-zero before iteration `it`'s forward transform: the
