@@ -8,7 +8,8 @@
 //! unpruned passes (the floor of its FFT work). `profile edge|g2f32|g2c64` runs one frame for 4 s (for `perf record`);
 //! `ab g2f32|edge|g2c64 [PAIRS]` times old and new frame by frame (an A/B of a change); `ab null-old|null-new`
 //! times two reconstructors of the same core against each other (what placement in memory alone
-//! does: an A/B between two instances is only as good as this).
+//! does: an A/B between two instances is only as good as this); `place [STEP] [COUNT]` times
+//! COUNT reconstructors built after heap pads of 0, STEP, 2·STEP… bytes, each alone.
 //! Built and run by `run.sh` (not part of the workspace or CI).
 use ndarray::Array2;
 use std::time::Instant;
@@ -202,13 +203,22 @@ fn floor_frame(transforms_only: bool) -> Box<dyn FnMut()> {
     let mut fs = fft.make_scratch();
     let zero = Complex::new(0.0f32, 0.0);
     let coefficient = |k: usize| Complex::new(1e-3 * (k % 7) as f32, 1e-3 * (k % 5) as f32);
-    let (a, b): (Vec<_>, Vec<_>) = (0..n * n).map(|k| (coefficient(k), coefficient(k + 3))).unzip();
-    let (a, b) = (new::aligned::AlignedVec::from_slice(&a), new::aligned::AlignedVec::from_slice(&b));
+    let (a, b): (Vec<_>, Vec<_>) = (0..n * n)
+        .map(|k| (coefficient(k), coefficient(k + 3)))
+        .unzip();
+    let (a, b) = (
+        new::aligned::AlignedVec::from_slice(&a),
+        new::aligned::AlignedVec::from_slice(&b),
+    );
     // Cache-line aligned, as the reconstructor's planes.
     let plane = |len: usize| new::aligned::AlignedVec::filled(zero, len);
     let (mut z, mut half, mut pairs) = (plane(n * n), plane(h * n), plane(n_pairs * n));
-    let sx: Vec<f32> = (0..nl * nl).map(|k| ((k * 7919) % 1000) as f32 / 1000.0 - 0.5).collect();
-    let sy: Vec<f32> = (0..nl * nl).map(|k| ((k * 104729) % 1000) as f32 / 1000.0 - 0.5).collect();
+    let sx: Vec<f32> = (0..nl * nl)
+        .map(|k| ((k * 7919) % 1000) as f32 / 1000.0 - 0.5)
+        .collect();
+    let sy: Vec<f32> = (0..nl * nl)
+        .map(|k| ((k * 104729) % 1000) as f32 / 1000.0 - 0.5)
+        .collect();
     let mut out = vec![0.0f32; cells.len()];
     Box::new(move || {
         new::simd::avx2(
@@ -229,7 +239,11 @@ fn floor_frame(transforms_only: bool) -> Box<dyn FnMut()> {
                 }
                 for it in 0..2 {
                     let all = [0..n];
-                    fft.forward_transposed_rows_in_place(&mut z, &mut fs, if it == 0 { &rows } else { &all });
+                    fft.forward_transposed_rows_in_place(
+                        &mut z,
+                        &mut fs,
+                        if it == 0 { &rows } else { &all },
+                    );
                     if rest {
                         for ((z, a), b) in z.iter_mut().zip(a.iter()).zip(b.iter()) {
                             *z = *z + *a + *b;
@@ -242,7 +256,9 @@ fn floor_frame(transforms_only: bool) -> Box<dyn FnMut()> {
                 }
                 fft.forward_transposed_rows_in_place(&mut z, &mut fs, &[0..n]);
                 if rest {
-                    for (((d, z), a), b) in half.iter_mut().zip(z.iter()).zip(a.iter()).zip(b.iter()) {
+                    for (((d, z), a), b) in
+                        half.iter_mut().zip(z.iter()).zip(a.iter()).zip(b.iter())
+                    {
                         *d = *z + *a + *b;
                     }
                 }
@@ -385,6 +401,30 @@ fn frame_by_frame(which: &str, pairs: usize) {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if args.get(1).map(|s| s.as_str()) == Some("place") {
+        // COUNT reconstructors of the f32 Gerchberg-2 frame, each built after a heap pad STEP
+        // bytes longer than the last, each timed alone (500 frames after 50, six rounds): what
+        // placement in memory alone does to one code.
+        let step: usize = args.get(2).map_or(256, |s| s.parse().unwrap());
+        let count: usize = args.get(3).map_or(17, |s| s.parse().unwrap());
+        let mut pads = Vec::new();
+        let mut frames = Vec::new();
+        for d in 0..count {
+            pads.push(vec![1u8; d * step + 16]);
+            frames.push(ours!(new, f32, 40, 4, g2!(new, Real), false));
+        }
+        let mut t: Vec<Vec<f64>> = vec![Vec::new(); count];
+        for _ in 0..6 {
+            for (i, f) in frames.iter_mut().enumerate() {
+                t[i].push(time(500, f.as_mut()));
+            }
+        }
+        for (d, t) in t.iter_mut().enumerate() {
+            println!("pad {:6} B: median {:.2} µs", d * step, med(t));
+        }
+        drop(pads);
+        return;
+    }
     if args.get(1).map(|s| s.as_str()) == Some("ab") {
         let pairs = args.get(3).map_or(20000, |s| s.parse().unwrap());
         return frame_by_frame(args.get(2).map_or("g2f32", |s| s.as_str()), pairs);
