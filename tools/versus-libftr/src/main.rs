@@ -403,7 +403,7 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.get(1).map(|s| s.as_str()) == Some("place") {
         // COUNT reconstructors of the f32 Gerchberg-2 frame, each built after a heap pad STEP
-        // bytes longer than the last, each timed alone (500 frames after 50, six rounds): what
+        // bytes longer than the last, each timed alone (the median of 500 frames after 5, six rounds): what
         // placement in memory alone does to one code.
         let step: usize = args.get(2).map_or(256, |s| s.parse().unwrap());
         let count: usize = args.get(3).map_or(17, |s| s.parse().unwrap());

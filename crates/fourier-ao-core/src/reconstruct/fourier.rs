@@ -237,6 +237,7 @@ impl<T: Real> FourierReconstructor<T> {
             .filter(|&k| valid[[k / nl, k % nl]])
             .map(|k| (k, (k / nl + w) * n + k % nl + w))
             .collect();
+        let scatter_runs = runs(scatter.iter().copied());
         Ok(Self {
             grid: grid.clone(),
             config: config.clone(),
@@ -247,8 +248,9 @@ impl<T: Real> FourierReconstructor<T> {
             lines,
             extended_support,
             forward_rows,
-            scatter_runs: runs(scatter.iter().copied()),
-            reinserted_runs: runs(scatter.iter().copied()),
+            // Every measured slope is re-inserted until a Gerchberg mask says otherwise.
+            reinserted_runs: scatter_runs.clone(),
+            scatter_runs,
             gather_row_runs,
             scatter,
             fft,
