@@ -29,6 +29,18 @@ pub fn complex<T: Real>(z: num_complex::Complex64) -> Complex<T> {
     Complex::new(real(z.re), real(z.im))
 }
 
+/// How the rows `q > n/2` of a spectrum in transposed layout hold their cells. `Mirror`: position
+/// `p` of such a row holds row frequency `(n − p) mod n` (its second pass runs the other transform
+/// direction: `Σ x e^{+2πijp/n}` is the forward transform at `−p`), so the mirror `(−q, −p)` of a
+/// cell `(q, p)` with `0 < q < n/2` sits at the same position `p` of row `n − q` — a mirror filter
+/// then reads both rows in step, with no reversal and the same alignment. Rows `q ≤ n/2` (and so
+/// the self-mirror rows `0` and `n/2`) are in natural order in both.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RowOrder {
+    Natural,
+    Mirror,
+}
+
 /// A planned square `n × n` transform pair. Cheap to share (`Arc` plans); buffers belong to the caller.
 #[derive(Clone)]
 pub struct Fft2<T: Real = f64> {
@@ -121,39 +133,67 @@ impl<T: Real> Fft2<T> {
     }
 
     /// [`Self::forward_transposed_rows`] in place: `data` ends as the spectrum in transposed
-    /// layout (one plane, the transpose in place).
+    /// layout (one plane, the transpose in place), its rows past `n/2` in `order`.
     pub fn forward_transposed_rows_in_place(
         &self,
         data: &mut [Complex<T>],
         s: &mut Fft2Scratch<T>,
         rows: &[std::ops::Range<usize>],
+        order: RowOrder,
     ) {
-        Self::rows_transpose_rows_in_place(self.n, self.forward.as_ref(), data, &mut s.fft, rows);
-    }
-
-    /// [`Self::inverse_transposed`] in place: a spectrum in transposed layout becomes the inverse
-    /// in normal layout.
-    pub fn inverse_transposed_in_place(&self, data: &mut [Complex<T>], s: &mut Fft2Scratch<T>) {
-        let all = 0..self.n;
-        let rows = std::slice::from_ref(&all);
-        Self::rows_transpose_rows_in_place(self.n, self.inverse.as_ref(), data, &mut s.fft, rows);
-    }
-
-    /// [`Self::rows_transpose_rows`] on one plane: row transforms of `rows` (the others being
-    /// zero), the transpose in place, row transforms of every row.
-    fn rows_transpose_rows_in_place(
-        n: usize,
-        plan: &dyn Fft<T>,
-        data: &mut [Complex<T>],
-        fft_scratch: &mut [Complex<T>],
-        rows: &[std::ops::Range<usize>],
-    ) {
+        let (n, forward) = (self.n, self.forward.as_ref());
         assert!(data.len() == n * n, "Fft2: buffer is not n×n");
         for r in rows {
-            plan.process_with_scratch(&mut data[r.start * n..r.end * n], fft_scratch);
+            Self::row_pass(n, [forward, forward], data, &mut s.fft, r.clone());
         }
         T::transpose_in_place(data, n);
-        plan.process_with_scratch(data, fft_scratch);
+        let past_half = self.plan_past_half(order, false);
+        Self::row_pass(n, [forward, past_half], data, &mut s.fft, 0..n);
+    }
+
+    /// [`Self::inverse_transposed`] in place: a spectrum in transposed layout, its rows past `n/2`
+    /// in `order`, becomes the inverse in normal layout.
+    pub fn inverse_transposed_in_place(
+        &self,
+        data: &mut [Complex<T>],
+        s: &mut Fft2Scratch<T>,
+        order: RowOrder,
+    ) {
+        let (n, inverse) = (self.n, self.inverse.as_ref());
+        assert!(data.len() == n * n, "Fft2: buffer is not n×n");
+        let past_half = self.plan_past_half(order, true);
+        Self::row_pass(n, [inverse, past_half], data, &mut s.fft, 0..n);
+        T::transpose_in_place(data, n);
+        Self::row_pass(n, [inverse, inverse], data, &mut s.fft, 0..n);
+    }
+
+    /// The plan of the spectrum's rows past `n/2` in `order` (the other direction in mirror order).
+    fn plan_past_half(&self, order: RowOrder, inverse: bool) -> &dyn Fft<T> {
+        match (order == RowOrder::Mirror) != inverse {
+            false => self.forward.as_ref(),
+            true => self.inverse.as_ref(),
+        }
+    }
+
+    /// Row transforms of the rows `rows` of `data`: rows up to `n/2` by `plans[0]`, the others by
+    /// `plans[1]` (one call when they are the same plan).
+    fn row_pass(
+        n: usize,
+        plans: [&dyn Fft<T>; 2],
+        data: &mut [Complex<T>],
+        fft_scratch: &mut [Complex<T>],
+        rows: std::ops::Range<usize>,
+    ) {
+        let split = if std::ptr::addr_eq(plans[0], plans[1]) {
+            rows.end
+        } else {
+            (n / 2 + 1).clamp(rows.start, rows.end)
+        };
+        for (plan, r) in plans.into_iter().zip([rows.start..split, split..rows.end]) {
+            if !r.is_empty() {
+                plan.process_with_scratch(&mut data[r.start * n..r.end * n], fft_scratch);
+            }
+        }
     }
 
     /// The 2-D transform in place: [`Self::rows_transpose_rows`] into the scratch, transposed back.

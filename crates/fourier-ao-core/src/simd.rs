@@ -36,8 +36,9 @@ pub trait Kernels: Float {
         n: usize,
     );
 
-    /// [`Self::mirror_filter`] of a whole `n × n` spectrum in place (`z ← a·z + b·conj z(−k)`,
-    /// each cell from the values before the call): no second plane streamed
+    /// The mirror filter of a whole `n × n` transposed spectrum in place, its rows past `n/2` and
+    /// the coefficients' in mirror order ([`crate::fft::RowOrder::Mirror`]): `z ← a·z + b·conj z(−k)`,
+    /// each cell from the values before the call, with no second plane streamed
     /// ([`mirror_filter_in_place_scalar`]). `a_real`, when given, holds `(Re a, Re a)` per cell
     /// and `a` must be real (`Im a = 0`) off the Nyquist row and column: `a·z` is then one
     /// product per vector there (the same values, up to the sign of a zero).
@@ -47,6 +48,17 @@ pub trait Kernels: Float {
         z: &mut [Complex<Self>],
         n: usize,
         a_real: Option<&[Complex<Self>]>,
+    );
+
+    /// [`Self::mirror_filter`] on the first `dst.len() / n` rows (at most `n/2 + 1`: the half
+    /// plane) of a transposed spectrum `src` whose rows past `n/2` are in mirror order
+    /// ([`mirror_filter_half_scalar`]).
+    fn mirror_filter_half(
+        a: &[Complex<Self>],
+        b: &[Complex<Self>],
+        src: &[Complex<Self>],
+        dst: &mut [Complex<Self>],
+        n: usize,
     );
 
     /// `dst = srcᵀ` for square `n × n` row-major arrays (panics unless both are `n × n`): the
@@ -150,6 +162,19 @@ pub fn transpose_in_place_scalar<T>(z: &mut [Complex<T>], n: usize) {
     }
 }
 
+/// Where the mirror of cell `(p, q)` (row `p ≤ n/2`) of an `n × n` spectrum in mirror order is
+/// stored ([`crate::fft::RowOrder::Mirror`]): position `(n − q) mod n` of the same row for the
+/// self-mirror rows `0` and `n/2`, position `q` of row `n − p` for the others.
+#[inline(always)]
+fn mirror_in_mirror_order(p: usize, q: usize, n: usize) -> usize {
+    let pm = (n - p) % n;
+    if pm == p {
+        p * n + (n - q) % n
+    } else {
+        pm * n + q
+    }
+}
+
 /// The scalar reference of [`Kernels::mirror_filter_in_place`]: each cell with its mirror
 /// ([`in_place_pair`]), every pair once.
 pub fn mirror_filter_in_place_scalar<T: Float>(
@@ -168,8 +193,33 @@ pub fn mirror_filter_in_place_scalar<T: Float>(
     }
 }
 
-/// Cell `(p, q)` of the in-place mirror filter and its mirror `((n − p) mod n, (n − q) mod n)`,
-/// both from the values before (the cell of [`mirror_cells`], the same operations).
+/// The scalar reference of [`Kernels::mirror_filter_half`]: row `p` of `dst` from row `p` of
+/// `src` and the mirror cells ([`mirror_in_mirror_order`]).
+pub fn mirror_filter_half_scalar<T: Float>(
+    a: &[Complex<T>],
+    b: &[Complex<T>],
+    src: &[Complex<T>],
+    dst: &mut [Complex<T>],
+    n: usize,
+) {
+    check_half_shapes(a, b, src, dst, n);
+    for (k, d) in dst.iter_mut().enumerate() {
+        let m = mirror_in_mirror_order(k / n, k % n, n);
+        *d = mirror_cell(a[k], b[k], src[k], src[m]);
+    }
+}
+
+fn check_half_shapes<T>(a: &[T], b: &[T], src: &[T], dst: &[T], n: usize) {
+    check_mirror_shapes(a, b, src, dst, n);
+    assert!(
+        dst.len() <= (n / 2 + 1) * n,
+        "mirror filter: past the half plane"
+    );
+}
+
+/// Cell `(p, q)` (`p ≤ n/2`) of the in-place mirror filter on a spectrum in mirror order and its
+/// mirror ([`mirror_in_mirror_order`]), both from the values before (the cell of
+/// [`mirror_cells`], the same operations).
 #[inline(always)]
 fn in_place_pair<T: Float>(
     a: &[Complex<T>],
@@ -179,7 +229,7 @@ fn in_place_pair<T: Float>(
     p: usize,
     q: usize,
 ) {
-    let (k, km) = (p * n + q, ((n - p) % n) * n + (n - q) % n);
+    let (k, km) = (p * n + q, mirror_in_mirror_order(p, q, n));
     let (x, y) = (z[k], z[km]);
     let (at_k, at_km) = pair_values(a, b, k, km, x, y);
     z[k] = at_k;
@@ -249,7 +299,7 @@ fn mirror_cell<T: Float>(a: Complex<T>, b: Complex<T>, z: Complex<T>, w: Complex
 
 /// `Kernels` for one precision: the AVX kernel where the CPU has AVX, else the scalar reference.
 macro_rules! impl_kernels {
-    ($t:ty, $avx:ident, $in_place:ident, $pairs:ident, $pairs_feature:tt, $transpose_in_place:ident,
+    ($t:ty, $avx:ident, $in_place:ident, $half:ident, $pairs:ident, $pairs_feature:tt, $transpose_in_place:ident,
      $transpose_block:expr $(, $extra:item)*) => {
         impl Kernels for $t {
             $($extra)*
@@ -300,6 +350,22 @@ macro_rules! impl_kernels {
                 mirror_filter_scalar(a, b, src, dst, n);
             }
 
+            fn mirror_filter_half(
+                a: &[Complex<$t>],
+                b: &[Complex<$t>],
+                src: &[Complex<$t>],
+                dst: &mut [Complex<$t>],
+                n: usize,
+            ) {
+                check_half_shapes(a, b, src, dst, n);
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx") {
+                    // SAFETY: the CPU has AVX (checked just above); the shapes are checked.
+                    return unsafe { x86::$half(a, b, src, dst, n) };
+                }
+                mirror_filter_half_scalar(a, b, src, dst, n);
+            }
+
             fn mirror_filter_in_place(
                 a: &[Complex<$t>],
                 b: &[Complex<$t>],
@@ -324,6 +390,7 @@ impl_kernels!(
     f32,
     mirror_filter_f32,
     mirror_filter_in_place_f32,
+    mirror_filter_half_f32,
     pack_row_pairs_f32,
     "avx",
     transpose_in_place_f32,
@@ -345,6 +412,7 @@ impl_kernels!(
     f64,
     mirror_filter_f64,
     mirror_filter_in_place_f64,
+    mirror_filter_half_f64,
     pack_row_pairs_f64,
     "avx2",
     transpose_in_place_f64,
@@ -358,6 +426,8 @@ impl_kernels!(
 /// `q..q+L`: `z·a = addsub(z·re(a), swap(z)·im(a))`, `w` the mirror columns `n−q−L+1..=n−q`
 /// loaded and reversed, `conj(w)·b` likewise, then one sum — the scalar order of operations.
 /// Rows `p` and `n − p` are filtered together when both are wanted (each block read serves both).
+/// On spectra in mirror order (the in-place and half-plane kernels) the rows `0 < p < n/2` read
+/// their mirror cells at the same positions of row `n − p`: no reversal and no scalar column 0.
 #[cfg(target_arch = "x86_64")]
 mod x86 {
     use super::{mirror_cells, pair_cells};
@@ -567,19 +637,26 @@ mod x86 {
     }
 
     macro_rules! mirror_filter_avx {
-        ($name:ident, $in_place:ident, $t:ty, $lanes:expr, $v:ty, $load:ident, $store:ident, $mul:ident,
+        ($name:ident, $in_place:ident, $half:ident, $t:ty, $lanes:expr, $v:ty, $load:ident, $store:ident, $mul:ident,
          $addsub:ident, $add:ident, $xor:ident, $dup_re:expr, $dup_im:expr, $swap:expr,
          $reverse:expr, $conj_mask:expr) => {
             // a·z + b·conj(w) for L columns, w given in ascending mirror order (reversed here):
             // the one cell formula of both kernels below.
+            // `u·b` and `a·z + u·b` for L cells, `u` the conjugated mirror values in the cells'
+            // order, and `a·z + b·conj(w)` with `w` the mirror cells ascending (reversed here):
+            // the cell formulas of the kernels below, closures named by the caller.
             macro_rules! vector_cells {
-                () => {
-                    |av: $v, bv: $v, zv: $v, w_ascending: $v| {
-                        let u = $xor($reverse(w_ascending), $conj_mask);
+                ($product_b:ident, $product:ident, $cells:ident) => {
+                    let $product_b = |bv: $v, u: $v| {
+                        $addsub($mul(u, $dup_re(bv)), $mul($swap(u), $dup_im(bv)))
+                    };
+                    let $product = |av: $v, bv: $v, zv: $v, u: $v| {
                         let za = $addsub($mul(zv, $dup_re(av)), $mul($swap(zv), $dup_im(av)));
-                        let ub = $addsub($mul(u, $dup_re(bv)), $mul($swap(u), $dup_im(bv)));
-                        $add(za, ub)
-                    }
+                        $add(za, $product_b(bv, u))
+                    };
+                    let $cells = |av: $v, bv: $v, zv: $v, w_ascending: $v| {
+                        $product(av, bv, zv, $xor($reverse(w_ascending), $conj_mask))
+                    };
                 };
             }
 
@@ -594,7 +671,7 @@ mod x86 {
                 n: usize,
             ) {
                 const L: usize = $lanes;
-                let cells = vector_cells!();
+                vector_cells!(_product_b, _product, cells);
                 let rows = dst.len() / n;
                 for p in 0..rows {
                     let pm = (n - p) % n;
@@ -661,15 +738,81 @@ mod x86 {
                 }
             }
 
-            /// [`super::Kernels::mirror_filter_in_place`]: rows `p ≤ n − p` in pairs, each block
-            /// of row `p` with its mirror block of row `n − p`, both computed from the loaded
-            /// values before either is stored; the overlapping last block computed first and
-            /// stored last (its overlap rewritten with the same values); column 0 and, on the rows
-            /// that are their own mirror, the cells where the blocks would meet, in scalar pairs.
+            /// [`super::Kernels::mirror_filter_half`]: the rows `0 < p < n/2` by vectors of `L`
+            /// cells read in step with their mirror cells (the same positions of row `n − p`, in
+            /// mirror order: no reversal), the last vector overlapping the one before; the
+            /// self-mirror rows `0` and `n/2` as [`$name`] does a single row.
+            ///
+            /// # Safety
+            /// The CPU must have AVX; shapes as checked by `check_half_shapes`.
+            #[target_feature(enable = "avx")]
+            pub(super) unsafe fn $half(
+                a: &[Complex<$t>],
+                b: &[Complex<$t>],
+                src: &[Complex<$t>],
+                dst: &mut [Complex<$t>],
+                n: usize,
+            ) {
+                const L: usize = $lanes;
+                if n < L {
+                    return super::mirror_filter_half_scalar(a, b, src, dst, n);
+                }
+                vector_cells!(_product_b, product, cells);
+                let rows = dst.len() / n;
+                let (ap, bp, zp) = (a.as_ptr() as *const $t, b.as_ptr() as *const $t,
+                    src.as_ptr() as *const $t);
+                let dp = dst.as_mut_ptr() as *mut $t;
+                for p in 0..rows {
+                    let pm = (n - p) % n;
+                    if pm == p {
+                        // Row p from itself, reversed.
+                        mirror_cells(&a[p * n..], &b[p * n..], &src[p * n..p * n + n],
+                            &src[p * n..p * n + n], &mut dst[p * n..p * n + n], 0..1);
+                        let mut next = 1;
+                        while next < n && n > L {
+                            let q = next.min(n - L);
+                            next = q + L;
+                            let at = 2 * (p * n + q);
+                            // SAFETY: 1 ≤ q ≤ n − L and n − q − L + 1 ≥ 1 keep every load and
+                            // the store inside row p of n complex; unaligned loads and stores.
+                            unsafe {
+                                let w = $load(zp.add(2 * (p * n + n - q - L + 1)));
+                                let f = cells($load(ap.add(at)), $load(bp.add(at)),
+                                    $load(zp.add(at)), w);
+                                $store(dp.add(at), f);
+                            }
+                        }
+                        let q = next;
+                        mirror_cells(&a[p * n..], &b[p * n..], &src[p * n..p * n + n],
+                            &src[p * n..p * n + n], &mut dst[p * n..p * n + n], q..n);
+                        continue;
+                    }
+                    let mut q = 0;
+                    while q < n {
+                        let q0 = q.min(n - L);
+                        q = q0 + L;
+                        let (at, mirror) = (2 * (p * n + q0), 2 * (pm * n + q0));
+                        // SAFETY: 0 ≤ q0 ≤ n − L keeps every block inside rows p and pm of the
+                        // n × n src and row p of dst (p < rows); unaligned loads and stores.
+                        unsafe {
+                            let u = $xor($load(zp.add(mirror)), $conj_mask);
+                            let f = product($load(ap.add(at)), $load(bp.add(at)),
+                                $load(zp.add(at)), u);
+                            $store(dp.add(at), f);
+                        }
+                    }
+                }
+            }
+
+            /// [`super::Kernels::mirror_filter_in_place`]: rows `0 < p < n/2` with their mirror
+            /// rows `n − p` in step (mirror order: the mirror of each cell at the same position,
+            /// no reversal), each pair of blocks computed from the loaded values before either is
+            /// stored, the overlapping last block computed first and stored last (its overlap
+            /// rewritten with the same values); the self-mirror rows `0` and `n/2` each with
+            /// itself, reversed, column 0 and the cells where the blocks would meet in scalar pairs.
             /// With `a_real` (`(Re a, Re a)` per cell, `a` real off the Nyquist row and column)
-            /// `a·z` is one product per vector off the Nyquist row; the two Nyquist-column cells
-            /// of a row pair are then filtered again afterwards, from their saved values, by the
-            /// general formula.
+            /// `a·z` is one product per vector off the Nyquist row, the block of a row pair that
+            /// holds the Nyquist column by the general formula.
             ///
             /// # Safety
             /// The CPU must have AVX; shapes as checked by `check_in_place_shapes`.
@@ -682,13 +825,7 @@ mod x86 {
                 a_real: Option<&[Complex<$t>]>,
             ) {
                 const L: usize = $lanes;
-                let cells = vector_cells!();
-                // a·z + b·conj(w) with a real: z·(Re a, Re a), then the same b term.
-                let cells_real = |ad: $v, bv: $v, zv: $v, w_ascending: $v| {
-                    let u = $xor($reverse(w_ascending), $conj_mask);
-                    let ub = $addsub($mul(u, $dup_re(bv)), $mul($swap(u), $dup_im(bv)));
-                    $add($mul(zv, ad), ub)
-                };
+                vector_cells!(product_b, product, cells);
                 if n <= 2 * L {
                     return super::mirror_filter_in_place_scalar(a, b, z, n);
                 }
@@ -697,55 +834,84 @@ mod x86 {
                 for p in 0..=n / 2 {
                     let pm = (n - p) % n;
                     let real = a_real.is_some() && 2 * p != n;
-                    super::in_place_pair(a, b, z, n, p, 0);
-                    let nyquist = (z[p * n + n / 2], z[pm * n + n / 2]);
                     let zp = z.as_mut_ptr() as *mut $t;
                     // SAFETY (block): every offset below is a cell (row·n + column, 2 scalars)
-                    // of the n × n arrays, blocks of L inside one row (1 ≤ q, r and q, r ≤ n − L).
+                    // of the n × n arrays, blocks of L inside one row (0 ≤ q ≤ n − L; 1 ≤ q, r
+                    // in the self-mirror rows).
                     unsafe {
                         let at = |r: usize, q: usize| 2 * (r * n + q);
-                        let one = |r: usize, q: usize, x: $v, y: $v| {
+                        // Block q of row r with its conjugated mirror values u.
+                        let one = |r: usize, q: usize, x: $v, u: $v| {
                             if real {
-                                cells_real($load(adp.add(at(r, q))), $load(bp.add(at(r, q))), x, y)
+                                $add($mul(x, $load(adp.add(at(r, q)))),
+                                    product_b($load(bp.add(at(r, q))), u))
                             } else {
-                                cells($load(ap.add(at(r, q))), $load(bp.add(at(r, q))), x, y)
+                                product($load(ap.add(at(r, q))), $load(bp.add(at(r, q))), x, u)
                             }
-                        };
-                        // Block q of row p and its mirror block r = n − q − L + 1 of row pm.
-                        let block = |q: usize| {
-                            let r = n - q - L + 1;
-                            let (x, y) = ($load(zp.add(at(p, q))), $load(zp.add(at(pm, r))));
-                            (one(p, q, x, y), one(pm, r, y, x))
-                        };
-                        let store = |q: usize, (fp, fm): ($v, $v)| {
-                            $store(zp.add(at(p, q)), fp);
-                            $store(zp.add(at(pm, n - q - L + 1)), fm);
                         };
                         if p != pm {
-                            let tail = block(n - L);
-                            let mut q = 1;
-                            while q + L <= n - L {
-                                store(q, block(q));
+                            // Block q of rows p and pm, by the general formula or, with a real
+                            // `a`, by one product for `a·z`.
+                            let block = |q: usize, general: bool| {
+                                let (x, y) = ($load(zp.add(at(p, q))), $load(zp.add(at(pm, q))));
+                                let (u, v) = ($xor(y, $conj_mask), $xor(x, $conj_mask));
+                                let cell = |r: usize, x: $v, u: $v| {
+                                    let bv = $load(bp.add(at(r, q)));
+                                    if general {
+                                        product($load(ap.add(at(r, q))), bv, x, u)
+                                    } else {
+                                        $add($mul(x, $load(adp.add(at(r, q)))), product_b(bv, u))
+                                    }
+                                };
+                                (cell(p, x, u), cell(pm, y, v))
+                            };
+                            let store = |q: usize, (fp, fm): ($v, $v)| {
+                                $store(zp.add(at(p, q)), fp);
+                                $store(zp.add(at(pm, q)), fm);
+                            };
+                            // The blocks at 0, L, 2L, … and the last one at n − L, overlapping
+                            // the one before (computed first, stored last); with a real `a` the
+                            // block holding the Nyquist cell n/2 (at n/2 rounded down to L, or
+                            // the last) by the general formula, the others by the real one.
+                            let last = n - L;
+                            let tail = block(last, !real || last <= n / 2);
+                            let end = if real { (n / 2 / L * L).min(last) } else { last };
+                            let mut q = 0;
+                            while q < end {
+                                store(q, block(q, !real));
                                 q += L;
                             }
-                            if q < n - L {
-                                store(q, block(q));
-                            }
-                            store(n - L, tail);
-                        } else {
-                            let mut q = 1;
-                            while q + L <= n - q - L + 1 {
-                                store(q, block(q));
+                            if q < last {
+                                store(q, block(q, true));
                                 q += L;
                             }
-                            for c in q..=n / 2 {
-                                super::in_place_pair(a, b, z, n, p, c);
+                            while q < last {
+                                store(q, block(q, false));
+                                q += L;
                             }
+                            store(last, tail);
+                            continue;
                         }
-                    }
-                    if real && p != pm {
-                        let (k, km) = (p * n + n / 2, pm * n + n / 2);
-                        (z[k], z[km]) = super::pair_values(a, b, k, km, nyquist.0, nyquist.1);
+                        super::in_place_pair(a, b, z, n, p, 0);
+                        let r_of = |q: usize| n - q - L + 1;
+                        let mut q = 1;
+                        while q + L <= r_of(q) {
+                            let (x, y) = ($load(zp.add(at(p, q))), $load(zp.add(at(p, r_of(q)))));
+                            let (fp, fm) = if real {
+                                let u = |w: $v| $xor($reverse(w), $conj_mask);
+                                (one(p, q, x, u(y)), one(p, r_of(q), y, u(x)))
+                            } else {
+                                (cells($load(ap.add(at(p, q))), $load(bp.add(at(p, q))), x, y),
+                                    cells($load(ap.add(at(p, r_of(q)))),
+                                        $load(bp.add(at(p, r_of(q)))), y, x))
+                            };
+                            $store(zp.add(at(p, q)), fp);
+                            $store(zp.add(at(p, r_of(q))), fm);
+                            q += L;
+                        }
+                        for c in q..=n / 2 {
+                            super::in_place_pair(a, b, z, n, p, c);
+                        }
                     }
                 }
             }
@@ -755,6 +921,7 @@ mod x86 {
     mirror_filter_avx!(
         mirror_filter_f32,
         mirror_filter_in_place_f32,
+        mirror_filter_half_f32,
         f32,
         4,
         __m256,
@@ -775,6 +942,7 @@ mod x86 {
     mirror_filter_avx!(
         mirror_filter_f64,
         mirror_filter_in_place_f64,
+        mirror_filter_half_f64,
         f64,
         2,
         __m256d,
@@ -832,8 +1000,20 @@ mod tests {
         assert_eq!(bits(&fast), bits(&reference), "n = {n}, rows = {rows}");
     }
 
+    /// `v` (`n × n`) with its rows past `n/2` reversed as in mirror order (its own inverse).
+    fn in_mirror_order<T: Copy>(v: &[T], n: usize) -> Vec<T> {
+        (0..n * n)
+            .map(|k| {
+                let (q, p) = (k / n, k % n);
+                v[if 2 * q > n { q * n + (n - p) % n } else { k }]
+            })
+            .collect()
+    }
+
     #[test]
     fn the_mirror_filter_in_place_gives_the_out_of_place_bits() {
+        // The in-place kernels on a spectrum and coefficients in mirror order, put back in
+        // natural order, against the natural out-of-place reference.
         fn same<T: Kernels>(n: usize, real: bool) {
             let mut a = filled::<T>(n * n, 4);
             let (b, src) = (filled::<T>(n * n, 5), filled::<T>(n * n, 6));
@@ -846,12 +1026,18 @@ mod tests {
                 }
             }
             let dup: Vec<_> = a.iter().map(|a| Complex::new(a.re, a.re)).collect();
-            let a_real = real.then_some(&dup[..]);
             let mut reference = vec![Complex::new(T::zero(), T::zero()); n * n];
             mirror_filter_scalar(&a, &b, &src, &mut reference, n);
-            let (mut fast, mut scalar) = (src.clone(), src.clone());
+            let (a, b, dup) = (
+                in_mirror_order(&a, n),
+                in_mirror_order(&b, n),
+                in_mirror_order(&dup, n),
+            );
+            let a_real = real.then_some(&dup[..]);
+            let (mut fast, mut scalar) = (in_mirror_order(&src, n), in_mirror_order(&src, n));
             T::mirror_filter_in_place(&a, &b, &mut fast, n, a_real);
             mirror_filter_in_place_scalar(&a, &b, &mut scalar, n);
+            let (fast, scalar) = (in_mirror_order(&fast, n), in_mirror_order(&scalar, n));
             assert_eq!(
                 bits(&fast),
                 bits(&reference),
@@ -860,7 +1046,7 @@ mod tests {
             assert_eq!(bits(&scalar), bits(&reference), "scalar, n = {n}");
         }
         // Below, at and above the vector threshold (2L), tails of every length, the bench sizes.
-        for n in [2, 4, 6, 8, 10, 12, 14, 16, 18, 22, 46, 48, 50, 86, 88] {
+        for n in [2, 4, 6, 8, 10, 12, 14, 16, 18, 22, 46, 48, 50, 86, 88, 90] {
             for real in [false, true] {
                 same::<f32>(n, real);
                 same::<f64>(n, real);
@@ -875,6 +1061,33 @@ mod tests {
             for rows in [n, n / 2 + 1] {
                 same_bits::<f32>(n, rows);
                 same_bits::<f64>(n, rows);
+            }
+        }
+    }
+
+    #[test]
+    fn the_half_plane_filter_of_mirror_order_gives_the_natural_bits() {
+        fn same<T: Kernels>(n: usize, rows: usize) {
+            let (a, b, src) = (
+                filled::<T>(rows * n, 8),
+                filled::<T>(rows * n, 9),
+                filled::<T>(n * n, 10),
+            );
+            let z = Complex::new(T::zero(), T::zero());
+            let (mut reference, mut fast, mut scalar) =
+                (vec![z; rows * n], vec![z; rows * n], vec![z; rows * n]);
+            mirror_filter_scalar(&a, &b, &src, &mut reference, n);
+            let mirrored = in_mirror_order(&src, n);
+            T::mirror_filter_half(&a, &b, &mirrored, &mut fast, n);
+            mirror_filter_half_scalar(&a, &b, &mirrored, &mut scalar, n);
+            assert_eq!(bits(&fast), bits(&reference), "vector, n {n} rows {rows}");
+            assert_eq!(bits(&scalar), bits(&reference), "scalar, n {n} rows {rows}");
+        }
+        // Shorter than a vector, tails of every length, the bench sizes; the half plane and less.
+        for n in [2, 4, 6, 8, 10, 14, 48, 88, 90] {
+            for rows in [1, n / 2, n / 2 + 1] {
+                same::<f32>(n, rows);
+                same::<f64>(n, rows);
             }
         }
     }

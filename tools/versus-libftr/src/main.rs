@@ -220,6 +220,8 @@ fn floor_frame(transforms_only: bool) -> Box<dyn FnMut()> {
         .map(|k| ((k * 104729) % 1000) as f32 / 1000.0 - 0.5)
         .collect();
     let mut out = vec![0.0f32; cells.len()];
+    // The reconstructor's order (the same transform cost as natural order).
+    let order = new::fft::RowOrder::Mirror;
     Box::new(move || {
         new::simd::avx2(
             #[inline(always)]
@@ -243,18 +245,19 @@ fn floor_frame(transforms_only: bool) -> Box<dyn FnMut()> {
                         &mut z,
                         &mut fs,
                         if it == 0 { &rows } else { &all },
+                        order,
                     );
                     if rest {
                         for ((z, a), b) in z.iter_mut().zip(a.iter()).zip(b.iter()) {
                             *z = *z + *a + *b;
                         }
                     }
-                    fft.inverse_transposed_in_place(&mut z, &mut fs);
+                    fft.inverse_transposed_in_place(&mut z, &mut fs, order);
                     if rest {
                         insert(&mut z);
                     }
                 }
-                fft.forward_transposed_rows_in_place(&mut z, &mut fs, &[0..n]);
+                fft.forward_transposed_rows_in_place(&mut z, &mut fs, &[0..n], order);
                 if rest {
                     for (((d, z), a), b) in
                         half.iter_mut().zip(z.iter()).zip(a.iter()).zip(b.iter())

@@ -21,7 +21,8 @@ use super::modes::{ModeRemoval, mode_filter};
 use super::spectral::{MirrorFilter, pack};
 use crate::aligned::AlignedVec;
 use crate::fft::{
-    Fft2, Fft2Scratch, HalfInverse, HalfInverseScratch, Real, complex, real, transposed_index,
+    Fft2, Fft2Scratch, HalfInverse, HalfInverseScratch, Real, RowOrder, complex, real,
+    transposed_index,
 };
 use ndarray::Array2;
 use num_complex::{Complex, Complex64};
@@ -465,25 +466,30 @@ impl<T: Real> FourierReconstructor<T> {
         done
     }
 
-    /// `s.grid_out = DFT(s_x + i s_y)` of the extended slopes (transposed layout), the rows outside
-    /// `rows` being zero.
-    fn forward_packed(&self, s: &mut FourierScratch<T>, rows: &[std::ops::Range<usize>]) {
+    /// `s.grid_out = DFT(s_x + i s_y)` of the extended slopes (transposed layout, its rows past
+    /// `n/2` in `order`), the rows outside `rows` being zero.
+    fn forward_packed(
+        &self,
+        s: &mut FourierScratch<T>,
+        rows: &[std::ops::Range<usize>],
+        order: RowOrder,
+    ) {
         crate::simd::avx2(
             #[inline(always)]
             || pack(&s.sx, &s.sy, &mut s.work),
         );
         // In place, then swapped in (one plane streamed instead of two).
         self.fft
-            .forward_transposed_rows_in_place(&mut s.work, &mut s.fft, rows);
+            .forward_transposed_rows_in_place(&mut s.work, &mut s.fft, rows, order);
         std::mem::swap(&mut s.work, &mut s.grid_out);
     }
 
     /// [`Self::forward_packed`] right after [`Self::extend`]: the rows that the extension leaves
     /// at zero skip the first pass, and the real Gerchberg iterate, which already holds
     /// `s_x + i s_y` packed, is transformed as it is (its periodic cells re-packed).
-    fn forward_extended(&self, s: &mut FourierScratch<T>) {
+    fn forward_extended(&self, s: &mut FourierScratch<T>, order: RowOrder) {
         if !s.gerchberg.take_packed() {
-            return self.forward_packed(s, &self.forward_rows);
+            return self.forward_packed(s, &self.forward_rows, order);
         }
         let (n, z) = (self.grid.n(), &mut s.gerchberg.ex);
         if self.config.periodic {
@@ -494,19 +500,20 @@ impl<T: Real> FourierReconstructor<T> {
         }
         // The iterate is consumed (take_packed): transformed in place and swapped in.
         self.fft
-            .forward_transposed_rows_in_place(z, &mut s.fft, &self.forward_rows);
+            .forward_transposed_rows_in_place(z, &mut s.fft, &self.forward_rows, order);
         std::mem::swap(&mut s.gerchberg.ex, &mut s.grid_out);
     }
 
     /// [`Self::spectrum_from_extended`] right after [`Self::extend`] ([`Self::forward_extended`]).
     fn spectrum_after_extend(&self, s: &mut FourierScratch<T>) {
-        self.forward_extended(s);
+        self.forward_extended(s, RowOrder::Natural);
         self.filter.apply(&s.grid_out, &mut s.spectrum);
     }
 
     /// Phase spectrum from the extended slopes already in `s.sx`, `s.sy`.
     pub fn spectrum_from_extended(&self, s: &mut FourierScratch<T>) {
-        self.forward_packed(s, std::slice::from_ref(&(0..self.grid.n())));
+        let all = 0..self.grid.n();
+        self.forward_packed(s, std::slice::from_ref(&all), RowOrder::Natural);
         self.filter.apply(&s.grid_out, &mut s.spectrum);
     }
 
@@ -560,12 +567,14 @@ impl<T: Real> FourierReconstructor<T> {
     ) {
         // The periodic condition reads the extended slopes back from s.sx, s.sy.
         self.extend_with(sx, sy, s, None, self.config.periodic);
-        self.forward_extended(s);
+        // The spectrum's rows past n/2 in mirror order: the half-plane filter reads each cell's
+        // mirror in step with it.
+        self.forward_extended(s, RowOrder::Mirror);
         let (z, filter) = (&s.grid_out, &self.half_filter);
         let (n, first) = (self.grid.n(), self.valid_rows().start);
         assert!(out.len() == self.n_valid(), "one output per valid point");
         self.half_inverse.idft_row_pairs_of_half(
-            |half| filter.apply(z, half),
+            |half| filter.apply_from_mirror_order(z, half),
             self.valid_rows(),
             &mut s.half_inverse,
             // The valid corners straight from the transformed row pairs (the rows not written out).
@@ -609,8 +618,12 @@ impl<T: Real> FourierReconstructor<T> {
                 &mut s.fft,
             );
         }
-        self.fft
-            .forward_transposed_rows_in_place(&mut s.work, &mut s.fft, &self.forward_rows);
+        self.fft.forward_transposed_rows_in_place(
+            &mut s.work,
+            &mut s.fft,
+            &self.forward_rows,
+            RowOrder::Mirror,
+        );
         self.half_inverse
             .transforms_only(self.valid_rows().len(), &mut s.half_inverse);
     }

@@ -6,7 +6,7 @@
 use super::model::SampledModel;
 use super::spectral::{MirrorFilter, pack};
 use crate::aligned::AlignedVec;
-use crate::fft::{Fft2, Fft2Scratch, Real, on_nyquist_line, transposed_index};
+use crate::fft::{Fft2, Fft2Scratch, Real, RowOrder, on_nyquist_line, transposed_index};
 use num_complex::Complex;
 
 /// How the Gerchberg iterate is carried from one iteration to the next.
@@ -195,7 +195,8 @@ fn measured_rms<T: Real>(
 /// `β = ½(c_x + i c_y)`; the real parts of the projected slopes `G̃φ̃` pack back as
 /// `DFT(s'_x + i s'_y) = u φ̃ + v̄(−k) conj φ̃(−k)` with `u = ½(G̃_x + i G̃_y)`, `v = ½(G̃_x − i G̃_y)`.
 /// Together, one mirror filter `Z ← A Z + B conj Z(−k)`:
-/// `A = u α + v̄(−k) β̄(−k)`, `B = u β + v̄(−k) ᾱ(−k)`.
+/// `A = u α + v̄(−k) β̄(−k)`, `B = u β + v̄(−k) ᾱ(−k)`, applied in place to spectra in mirror order
+/// ([`RowOrder::Mirror`]: each cell's mirror read in step with it).
 #[derive(Clone)]
 pub struct GerchbergProjector<T: Real = f64> {
     gx: AlignedVec<Complex<T>>,
@@ -235,7 +236,7 @@ impl<T: Real> GerchbergProjector<T> {
             gy: AlignedVec::from_slice(&make(&|k| g.gy[k])),
             cx: AlignedVec::from_slice(&make(&cx)),
             cy: AlignedVec::from_slice(&make(&cy)),
-            packed: MirrorFilter::new(
+            packed: MirrorFilter::in_mirror_order(
                 &make(&|k| a[k]),
                 &make(&|k| u(k) * beta(k) + v_mirror_conj(k) * alpha(mirror(k)).conj()),
                 n,
@@ -492,10 +493,12 @@ fn real_iterations<T: Real>(
             reinsert(&mut g.ex);
         }
         let rows = nonzero_rows(it, &plan.input_rows, plan.fft.n());
-        plan.fft
-            .forward_transposed_rows_in_place(&mut g.ex, fs, &rows);
+        // The spectrum's rows past n/2 in mirror order: the projector reads each cell's mirror
+        // in step with it.
+        let (fft, order) = (plan.fft, RowOrder::Mirror);
+        fft.forward_transposed_rows_in_place(&mut g.ex, fs, &rows, order);
         plan.projector.packed.apply_in_place(&mut g.ex);
-        plan.fft.inverse_transposed_in_place(&mut g.ex, fs);
+        fft.inverse_transposed_in_place(&mut g.ex, fs, order);
         let ex = &g.ex;
         if converged(stop, it, plan, scale, &mut g.previous, |k| {
             (ex[k].re, ex[k].im)
@@ -541,8 +544,8 @@ pub fn gerchberg_transforms<T: Real>(
             fft.inverse_transposed(&mut g.tx, &mut g.ex, fs);
             fft.inverse_transposed(&mut g.ty, &mut g.ey, fs);
         } else {
-            fft.forward_transposed_rows_in_place(&mut g.ex, fs, &rows);
-            fft.inverse_transposed_in_place(&mut g.ex, fs);
+            fft.forward_transposed_rows_in_place(&mut g.ex, fs, &rows, RowOrder::Mirror);
+            fft.inverse_transposed_in_place(&mut g.ex, fs, RowOrder::Mirror);
         }
     }
 }
