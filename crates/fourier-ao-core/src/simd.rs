@@ -893,24 +893,39 @@ mod x86 {
                             continue;
                         }
                         super::in_place_pair(a, b, z, n, p, 0);
+                        // Block q of row p with its mirror block r = n − q − L + 1, reversed.
                         let r_of = |q: usize| n - q - L + 1;
-                        let mut q = 1;
-                        while q + L <= r_of(q) {
-                            let (x, y) = ($load(zp.add(at(p, q))), $load(zp.add(at(p, r_of(q)))));
-                            let (fp, fm) = if real {
-                                let u = |w: $v| $xor($reverse(w), $conj_mask);
-                                (one(p, q, x, u(y)), one(p, r_of(q), y, u(x)))
-                            } else {
+                        let pair = |q: usize, general: bool| {
+                            let r = r_of(q);
+                            let (x, y) = ($load(zp.add(at(p, q))), $load(zp.add(at(p, r))));
+                            if general {
                                 (cells($load(ap.add(at(p, q))), $load(bp.add(at(p, q))), x, y),
-                                    cells($load(ap.add(at(p, r_of(q)))),
-                                        $load(bp.add(at(p, r_of(q)))), y, x))
-                            };
+                                    cells($load(ap.add(at(p, r))), $load(bp.add(at(p, r))), y, x))
+                            } else {
+                                let u = |w: $v| $xor($reverse(w), $conj_mask);
+                                (one(p, q, x, u(y)), one(p, r, y, u(x)))
+                            }
+                        };
+                        let store = |q: usize, (fp, fm): ($v, $v)| {
                             $store(zp.add(at(p, q)), fp);
                             $store(zp.add(at(p, r_of(q))), fm);
+                        };
+                        // Even n: the cells up to n/2 that the blocks leave as one block pair
+                        // meeting at n/2 (by the general formula: it holds the Nyquist cell),
+                        // computed first and stored last over the blocks it overlaps.
+                        let middle = n.is_multiple_of(2).then(|| pair(n / 2 + 1 - L, true));
+                        let mut q = 1;
+                        while q + L <= r_of(q) {
+                            store(q, pair(q, !real));
                             q += L;
                         }
-                        for c in q..=n / 2 {
-                            super::in_place_pair(a, b, z, n, p, c);
+                        match middle {
+                            Some(m) => store(n / 2 + 1 - L, m),
+                            None => {
+                                for c in q..=n / 2 {
+                                    super::in_place_pair(a, b, z, n, p, c);
+                                }
+                            }
                         }
                     }
                 }
