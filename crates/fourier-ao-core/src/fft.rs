@@ -41,6 +41,15 @@ pub enum RowOrder {
     Mirror,
 }
 
+/// Where cell `k` of an `n × n` transposed spectrum in natural order is stored in mirror order
+/// ([`RowOrder::Mirror`]: rows past `n/2` reversed, position `p` ↔ `(n − p) mod n`), and the
+/// other way round (the map is its own inverse).
+#[inline]
+pub fn mirror_order_position(k: usize, n: usize) -> usize {
+    let (q, p) = (k / n, k % n);
+    if 2 * q > n { q * n + (n - p) % n } else { k }
+}
+
 /// A planned square `n × n` transform pair. Cheap to share (`Arc` plans); buffers belong to the caller.
 #[derive(Clone)]
 pub struct Fft2<T: Real = f64> {

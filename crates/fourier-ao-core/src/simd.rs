@@ -741,7 +741,7 @@ mod x86 {
             /// [`super::Kernels::mirror_filter_half`]: the rows `0 < p < n/2` by vectors of `L`
             /// cells read in step with their mirror cells (the same positions of row `n − p`, in
             /// mirror order: no reversal), the last vector overlapping the one before; the
-            /// self-mirror rows `0` and `n/2` as [`$name`] does a single row.
+            /// self-mirror rows `0` and `n/2` by the natural kernel, one row each.
             ///
             /// # Safety
             /// The CPU must have AVX; shapes as checked by `check_half_shapes`.
@@ -757,36 +757,25 @@ mod x86 {
                 if n < L {
                     return super::mirror_filter_half_scalar(a, b, src, dst, n);
                 }
-                vector_cells!(_product_b, product, cells);
+                vector_cells!(_product_b, product, _cells);
                 let rows = dst.len() / n;
                 let (ap, bp, zp) = (a.as_ptr() as *const $t, b.as_ptr() as *const $t,
                     src.as_ptr() as *const $t);
-                let dp = dst.as_mut_ptr() as *mut $t;
                 for p in 0..rows {
                     let pm = (n - p) % n;
                     if pm == p {
-                        // Row p from itself, reversed.
-                        mirror_cells(&a[p * n..], &b[p * n..], &src[p * n..p * n + n],
-                            &src[p * n..p * n + n], &mut dst[p * n..p * n + n], 0..1);
-                        let mut next = 1;
-                        while next < n && n > L {
-                            let q = next.min(n - L);
-                            next = q + L;
-                            let at = 2 * (p * n + q);
-                            // SAFETY: 1 ≤ q ≤ n − L and n − q − L + 1 ≥ 1 keep every load and
-                            // the store inside row p of n complex; unaligned loads and stores.
-                            unsafe {
-                                let w = $load(zp.add(2 * (p * n + n - q - L + 1)));
-                                let f = cells($load(ap.add(at)), $load(bp.add(at)),
-                                    $load(zp.add(at)), w);
-                                $store(dp.add(at), f);
-                            }
-                        }
-                        let q = next;
-                        mirror_cells(&a[p * n..], &b[p * n..], &src[p * n..p * n + n],
-                            &src[p * n..p * n + n], &mut dst[p * n..p * n + n], q..n);
+                        // Row p from itself, reversed: the natural kernel on that one row.
+                        let row = p * n..(p + 1) * n;
+                        // SAFETY: the CPU has AVX (this function's own requirement); one row of
+                        // n complex in each, its own mirror row.
+                        unsafe {
+                            $name(&a[row.clone()], &b[row.clone()], &src[row.clone()],
+                                &mut dst[row], n)
+                        };
                         continue;
                     }
+                    // Taken after the self-mirror rows' borrows of dst.
+                    let dp = dst.as_mut_ptr() as *mut $t;
                     let mut q = 0;
                     while q < n {
                         let q0 = q.min(n - L);
@@ -825,7 +814,7 @@ mod x86 {
                 a_real: Option<&[Complex<$t>]>,
             ) {
                 const L: usize = $lanes;
-                vector_cells!(product_b, product, cells);
+                vector_cells!(product_b, product, _cells);
                 if n <= 2 * L {
                     return super::mirror_filter_in_place_scalar(a, b, z, n);
                 }
@@ -840,30 +829,22 @@ mod x86 {
                     // in the self-mirror rows).
                     unsafe {
                         let at = |r: usize, q: usize| 2 * (r * n + q);
-                        // Block q of row r with its conjugated mirror values u.
-                        let one = |r: usize, q: usize, x: $v, u: $v| {
-                            if real {
-                                $add($mul(x, $load(adp.add(at(r, q)))),
-                                    product_b($load(bp.add(at(r, q))), u))
+                        // Block q of row r with its conjugated mirror values u, by the general
+                        // formula or, with a real `a`, by one product for `a·z`.
+                        let one = |r: usize, q: usize, x: $v, u: $v, general: bool| {
+                            let bv = $load(bp.add(at(r, q)));
+                            if general {
+                                product($load(ap.add(at(r, q))), bv, x, u)
                             } else {
-                                product($load(ap.add(at(r, q))), $load(bp.add(at(r, q))), x, u)
+                                $add($mul(x, $load(adp.add(at(r, q)))), product_b(bv, u))
                             }
                         };
                         if p != pm {
-                            // Block q of rows p and pm, by the general formula or, with a real
-                            // `a`, by one product for `a·z`.
+                            // Block q of rows p and pm.
                             let block = |q: usize, general: bool| {
                                 let (x, y) = ($load(zp.add(at(p, q))), $load(zp.add(at(pm, q))));
                                 let (u, v) = ($xor(y, $conj_mask), $xor(x, $conj_mask));
-                                let cell = |r: usize, x: $v, u: $v| {
-                                    let bv = $load(bp.add(at(r, q)));
-                                    if general {
-                                        product($load(ap.add(at(r, q))), bv, x, u)
-                                    } else {
-                                        $add($mul(x, $load(adp.add(at(r, q)))), product_b(bv, u))
-                                    }
-                                };
-                                (cell(p, x, u), cell(pm, y, v))
+                                (one(p, q, x, u, general), one(pm, q, y, v, general))
                             };
                             let store = |q: usize, (fp, fm): ($v, $v)| {
                                 $store(zp.add(at(p, q)), fp);
@@ -898,13 +879,8 @@ mod x86 {
                         let pair = |q: usize, general: bool| {
                             let r = r_of(q);
                             let (x, y) = ($load(zp.add(at(p, q))), $load(zp.add(at(p, r))));
-                            if general {
-                                (cells($load(ap.add(at(p, q))), $load(bp.add(at(p, q))), x, y),
-                                    cells($load(ap.add(at(p, r))), $load(bp.add(at(p, r))), y, x))
-                            } else {
-                                let u = |w: $v| $xor($reverse(w), $conj_mask);
-                                (one(p, q, x, u(y)), one(p, r, y, u(x)))
-                            }
+                            let u = |w: $v| $xor($reverse(w), $conj_mask);
+                            (one(p, q, x, u(y), general), one(p, r, y, u(x), general))
                         };
                         let store = |q: usize, (fp, fm): ($v, $v)| {
                             $store(zp.add(at(p, q)), fp);
@@ -1018,10 +994,7 @@ mod tests {
     /// `v` (`n × n`) with its rows past `n/2` reversed as in mirror order (its own inverse).
     fn in_mirror_order<T: Copy>(v: &[T], n: usize) -> Vec<T> {
         (0..n * n)
-            .map(|k| {
-                let (q, p) = (k / n, k % n);
-                v[if 2 * q > n { q * n + (n - p) % n } else { k }]
-            })
+            .map(|k| v[crate::fft::mirror_order_position(k, n)])
             .collect()
     }
 

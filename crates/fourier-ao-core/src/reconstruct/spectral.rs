@@ -3,7 +3,7 @@
 //! and the real Gerchberg iterate use it).
 
 use crate::aligned::AlignedVec;
-use crate::fft::{Real, on_nyquist_line};
+use crate::fft::{Real, mirror_order_position, on_nyquist_line};
 use num_complex::Complex;
 
 /// A mirror filter `z[k] ← a[k]·z[k] + b[k]·conj(z[−k])` on an `n × n` spectrum (either layout:
@@ -51,12 +51,7 @@ impl<T: Real> MirrorFilter<T> {
         assert!(a.len() == n * n, "in mirror order: a whole plane");
         let natural = Self::new(a, b, n);
         let reorder = |v: &AlignedVec<Complex<T>>| {
-            let mirrored: Vec<_> = (0..n * n)
-                .map(|k| {
-                    let (q, p) = (k / n, k % n);
-                    v[if 2 * q > n { q * n + (n - p) % n } else { k }]
-                })
-                .collect();
+            let mirrored: Vec<_> = (0..n * n).map(|k| v[mirror_order_position(k, n)]).collect();
             AlignedVec::from_slice(&mirrored)
         };
         Self {
