@@ -3,7 +3,7 @@
 //!
 //! Numerics — `optics`, `atmosphere`, `wfs`, `reconstruct`, `correct`, `control`, `science`,
 //! `metrics` (with `fft`, `fastmath`, `simd`, `random`, `param`) — live in the `fourier-ao-core`
-//! crate (re-exported here) and do no I/O. The harness reads and writes: `experiment` (TOML → plan → run), `pipeline`, `results`, `tables`, `figures`,
+//! crate (re-exported here) and do no I/O. The harness reads and writes: `experiment` (TOML → plan → run), `pipeline`, `results`, `health`, `tables`, `figures`,
 //! `report`, `record` (Rerun), `reference`, `bench`, `io`.
 
 // The numerics, from the core crate (the same module paths as before the split).
@@ -16,6 +16,7 @@ pub mod bench;
 pub mod experiment;
 pub mod figures;
 pub mod fuzzing;
+pub mod health;
 pub mod io;
 pub mod pipeline;
 #[cfg(feature = "viz")]

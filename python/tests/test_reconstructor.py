@@ -27,8 +27,9 @@ def masked_rms(a, b, mask):
     return float(np.sqrt(np.mean((d - d.mean()) ** 2)))
 
 
-def cli_reconstruct(sx, sy, valid, args):
-    """The CLI on the same inputs (its loop preset: the class's settings): the pupil-grid phase."""
+def cli_reconstruct(sx, sy, valid, args, preset="closed-loop"):
+    """The CLI on the same inputs (by default its loop preset, the class's): the pupil-grid
+    phase."""
     if not CLI:
         pytest.skip("FOURIER_AO_BIN not set (run through .ci/run)")
     with tempfile.TemporaryDirectory() as d:
@@ -36,7 +37,7 @@ def cli_reconstruct(sx, sy, valid, args):
         np.save(d / "sx.npy", sx)
         np.save(d / "sy.npy", sy)
         np.save(d / "valid.npy", valid.astype(np.float64))
-        cmd = [CLI, "reconstruct", "--preset", "closed-loop", "--slopes-x", d / "sx.npy",
+        cmd = [CLI, "reconstruct", "--preset", preset, "--slopes-x", d / "sx.npy",
                "--slopes-y", d / "sy.npy", "--valid", d / "valid.npy", "--out", d / "phase.npy", *args]
         subprocess.run([str(c) for c in cmd], check=True, capture_output=True)
         return np.load(d / "phase.npy")

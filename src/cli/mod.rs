@@ -31,8 +31,8 @@ pub struct Cli {
     /// output folder for tables, recordings and the run cache (`--quick` writes under OUT/quick)
     #[arg(long, global = true, default_value = DEFAULT_OUT)]
     pub out: PathBuf,
-    /// worker threads (default: all cores)
-    #[arg(long, global = true)]
+    /// worker threads, at least 1 (default: all cores)
+    #[arg(long, global = true, value_parser = parse_jobs)]
     pub jobs: Option<usize>,
     /// few seeds and frames, for a fast look (written beside the full-scale results, never over them)
     #[arg(long, global = true)]
@@ -40,6 +40,14 @@ pub struct Cli {
     /// do not write Rerun recordings
     #[arg(long, global = true)]
     pub no_rerun: bool,
+}
+
+/// `--jobs`: a thread count of at least 1.
+fn parse_jobs(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err(format!("'{s}' is not a thread count of at least 1")),
+    }
 }
 
 /// Git commit of the working tree, if any (the edge of the harness runs programs, not the tables).
@@ -86,7 +94,8 @@ pub enum Command {
     /// Reconstruct a phase from your own Shack–Hartmann slopes (.npy files).
     ///
     /// Layout: 2-D nL×nL arrays in C order indexed [row = y][col = x]; the mask may be bool,
-    /// uint8 or float (non-zero = valid); values of the slopes outside valid lenslets are ignored.
+    /// uint8 or float (non-zero = valid); values of the slopes outside valid lenslets are ignored,
+    /// NaN and infinity included (inside, they are an error naming the lenslet).
     ///
     /// Slopes: the phase difference across one lenslet pitch d, in radians at the WFS
     /// wavelength, centred on the lenslet: s_x = φ(x + d/2) − φ(x − d/2) with x along the column

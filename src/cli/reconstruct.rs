@@ -6,6 +6,7 @@ use clap::{Args, ValueEnum};
 use fourier_ao::fft::{Real, real};
 use fourier_ao::io::{npy, write_atomic};
 use fourier_ao::reconstruct::gerchberg::Stop;
+use fourier_ao::reconstruct::limits;
 use fourier_ao::reconstruct::{
     Extension, FilterKind, FourierConfig, FourierReconstructor, GerchbergIterate, Mmse,
     ModeRemoval, ReconGrid, ShackHartmannModel,
@@ -36,6 +37,22 @@ pub enum Preset {
 pub enum Iterations {
     Count(usize),
     Auto,
+}
+
+/// `--window`: a count, or `auto` (the window in [3, 10] whose grid transforms fastest).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Window {
+    Count(usize),
+    Auto,
+}
+
+fn parse_window(s: &str) -> Result<Window, String> {
+    if s == "auto" {
+        return Ok(Window::Auto);
+    }
+    s.parse::<usize>()
+        .map(Window::Count)
+        .map_err(|_| format!("'{s}' is neither a count nor 'auto'"))
 }
 
 fn parse_iterations(s: &str) -> Result<Iterations, String> {
@@ -83,9 +100,10 @@ pub struct ReconstructArgs {
     /// arithmetic precision of the reconstruction (f32: the real-time path; output is f64 .npy)
     #[arg(long, value_enum, default_value = "f64")]
     pub precision: PrecisionArg,
-    /// extension window n: grid points added on each side (N = nL + 2n must be even)
-    #[arg(long, default_value_t = 3)]
-    pub window: usize,
+    /// extension window n: grid points added on each side (N = nL + 2n must be even), or `auto`
+    /// for the n in [3, 10] whose N has the smallest prime factors (the fastest transforms)
+    #[arg(long, value_parser = parse_window, default_value = "3")]
+    pub window: Window,
     /// apply the periodic condition (paper Eq. 5) after the extension [preset: on | off]
     #[arg(long, overrides_with = "no_periodic")]
     pub periodic: bool,
@@ -105,7 +123,8 @@ pub struct ReconstructArgs {
     /// WFS pixels (and output samples) per lenslet, P
     #[arg(long, default_value_t = 6)]
     pub pixels_per_lenslet: usize,
-    /// lenslet pitch d in metres
+    /// lenslet pitch d in metres: sets the spatial frequencies of the MMSE (--gamma) and
+    /// anti-alias filters; a least-squares reconstruction (the default) does not depend on it
     #[arg(long, default_value_t = 0.2)]
     pub pitch_m: f64,
     /// MMSE weight γ (0 = least squares; 1 = MMSE); needs --noise-var and --r0-m
@@ -131,7 +150,8 @@ pub struct ReconstructArgs {
     pub out_grid: Option<PathBuf>,
 }
 
-/// Reads a 2-D array, naming the file in every error.
+/// Reads a 2-D array, naming the file in every error; a mask (`allow_mask_types`) must be
+/// finite everywhere, slopes only where the mask is valid ([`finite_inside`]).
 fn read_array(path: &Path, what: &str, allow_mask_types: bool) -> anyhow::Result<Array2<f64>> {
     let bytes = std::fs::read(path)
         .map_err(|e| input_error(format!("{} ({what}): cannot read: {e}", path.display())))?;
@@ -145,7 +165,11 @@ fn read_array(path: &Path, what: &str, allow_mask_types: bool) -> anyhow::Result
             arr.dtype
         )));
     }
-    if let Some(((r, c), v)) = arr.data.indexed_iter().find(|(_, v)| !v.is_finite()) {
+    if let Some(((r, c), v)) = arr
+        .data
+        .indexed_iter()
+        .find(|(_, v)| allow_mask_types && !v.is_finite())
+    {
         return Err(input_error(format!(
             "{} ({what}): non-finite value {v} at [row {r}, col {c}]",
             path.display()
@@ -182,13 +206,27 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
         }
     }
     let valid = mask.mapv(|v| v != 0.0);
-    let grid = ReconGrid::new(nl, a.window, a.pitch_m).map_err(|e| input_error(e.to_string()))?;
-    if a.pixels_per_lenslet < 2 {
-        return Err(input_error(format!(
-            "--pixels-per-lenslet must be ≥ 2 (the SH difference is taken over d − d/P), got {}",
-            a.pixels_per_lenslet
-        )));
-    }
+    let sx = finite_inside(sx, &valid, &a.slopes_x, "x slopes")?;
+    let sy = finite_inside(sy, &valid, &a.slopes_y, "y slopes")?;
+    let window = match a.window {
+        Window::Count(n) => n,
+        Window::Auto => limits::fast_window(nl),
+    };
+    let cap = match a.iterations {
+        Some(Iterations::Count(n)) => n,
+        _ => a.max_iterations,
+    };
+    limits::check_size(nl, window, a.pixels_per_lenslet, cap).map_err(|e| {
+        let flag = match e.field {
+            "valid" => "--valid".to_string(),
+            "iterations" if a.iterations.is_none() || a.iterations == Some(Iterations::Auto) => {
+                "--max-iterations".to_string()
+            }
+            f => format!("--{}", f.replace('_', "-")),
+        };
+        input_error(format!("{flag}: {}", e.message))
+    })?;
+    let grid = ReconGrid::new(nl, window, a.pitch_m).map_err(|e| input_error(e.to_string()))?;
     let mmse = match (a.gamma, a.noise_var, a.r0_m) {
         (None, _, _) if !a.filter.antialias() => None,
         (gamma, Some(noise_var_rad2), Some(r0_m)) => Some(Mmse {
@@ -304,6 +342,28 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
         a.out.display()
     );
     Ok(())
+}
+
+/// Slopes finite at every valid lenslet (an error naming the file and the lenslet otherwise),
+/// with whatever stands outside the mask — NaN included, as MATLAB data often has — set to 0.
+fn finite_inside(
+    mut a: Array2<f64>,
+    valid: &Array2<bool>,
+    path: &Path,
+    what: &str,
+) -> anyhow::Result<Array2<f64>> {
+    for ((r, c), v) in a.indexed_iter_mut() {
+        if !v.is_finite() {
+            if valid[[r, c]] {
+                return Err(input_error(format!(
+                    "{} ({what}): non-finite value {v} at the valid lenslet [row {r}, col {c}]",
+                    path.display()
+                )));
+            }
+            *v = 0.0;
+        }
+    }
+    Ok(a)
 }
 
 /// A flag pair (`--x` / `--no-x`) over the preset's default.

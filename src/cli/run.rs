@@ -34,7 +34,12 @@ pub fn run(a: &RunArgs, ctx: &Context) -> anyhow::Result<()> {
     if a.dist.cached_only {
         require_cached(std::slice::from_ref(&plan), ctx)?;
     }
-    let summary = run_and_tabulate(plan, ctx)?.summary;
+    for advice in fourier_ao::health::advice(&plan) {
+        eprintln!("warning: {advice}");
+    }
+    let result = run_and_tabulate(plan, ctx)?;
+    let verdicts = fourier_ao::health::verdicts(&result.plan, &result.records);
+    let summary = result.summary;
     println!(
         "{:<48} {:>8} {:>8} {:>8} {:>10}",
         "point", "SR_K", "±95%", "Maréchal", "rms [nm]"
@@ -47,6 +52,16 @@ pub fn run(a: &RunArgs, ctx: &Context) -> anyhow::Result<()> {
             s.long_strehl.ci95,
             s.marechal.mean,
             s.residual_rms_nm.mean
+        );
+    }
+    for v in &verdicts {
+        eprintln!("warning: {v}");
+    }
+    if !verdicts.is_empty() {
+        eprintln!(
+            "warning: {} of {} runs did not converge; their rows are not converged results",
+            verdicts.len(),
+            result.records.len()
         );
     }
     Ok(())

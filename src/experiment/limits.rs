@@ -3,6 +3,7 @@
 
 use super::spec::{PointConfig, ReconKind};
 use crate::atmosphere::layers::screen_size;
+use fourier_ao_core::reconstruct::limits::reconstructor_bytes;
 use std::path::{Component, Path};
 
 /// Longest identifier (experiment name, stream).
@@ -69,8 +70,7 @@ pub fn contained(base: &Path, path: &Path) -> bool {
 }
 
 /// Hard limits where a physical one exists (before any estimate, so nothing overflows).
-pub const MAX_LENSLETS: usize = 2048;
-pub const MAX_WINDOW: usize = 1024;
+pub use fourier_ao_core::reconstruct::limits::{MAX_LENSLETS, MAX_WINDOW};
 pub const MAX_FRAMES: usize = 10_000_000;
 
 /// Bytes one job of `c` allocates at its peak (pupil-grid arrays of the loop, sensor and camera;
@@ -83,13 +83,11 @@ pub fn job_bytes(
     pixel_m: f64,
 ) -> (f64, &'static str) {
     let npx = pupil_px as f64;
-    let n = grid_n as f64;
-    let p = c.wfs.pixels_per_lenslet as f64;
     let pad = c.science.psf_pad as f64;
     let frames = (c.loop_.warmup_frames + c.loop_.exposure_frames) as f64;
     let pupil_arrays = 14.0 * 8.0 * npx * npx;
     let camera = 40.0 * pad * pad * npx * npx;
-    let recon = 16.0 * 24.0 * n * n + 16.0 * (n / 2.0 + 1.0 + npx / 2.0) * n * p;
+    let recon = reconstructor_bytes(grid_n, pupil_px, c.wfs.pixels_per_lenslet);
     let steps = c.loop_.atmosphere_steps() as f64;
     let v_max = c
         .atmosphere

@@ -4,6 +4,7 @@
 pub mod build;
 pub mod calibrate;
 pub mod describe;
+pub mod diagnostics;
 pub mod limits;
 pub mod plan;
 pub mod resolve;

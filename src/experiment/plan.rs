@@ -2,6 +2,7 @@
 //! point is resolved here by the numerics' own validators ([`resolve`]); if a `Plan` exists,
 //! every point builds.
 
+use super::diagnostics::{line_of, plain_message, toml_error_line};
 use super::limits::{check_identifier, check_label};
 use super::resolve::{FieldError, Resolved, resolve};
 use super::spec::{ExperimentFile, PointConfig};
@@ -82,30 +83,6 @@ type Case = (
     Vec<(String, toml::Value)>,
     BTreeMap<String, Vec<toml::Value>>,
 );
-
-/// Line (1-based) of the first `key =` in `text`, for error messages.
-fn line_of(text: &str, key: &str) -> usize {
-    let bare = key.rsplit('.').next().unwrap_or(key);
-    let starts = text.lines().position(|l| {
-        let t = l.trim_start().trim_start_matches('"');
-        t.starts_with(key)
-            || t.starts_with(bare) && t[bare.len()..].trim_start().starts_with(['=', '"'])
-    });
-    // Inside an inline table (`pupil = { shape = "vlt", spider_width_m = … }`): the innermost
-    // part of the key written as `part =` anywhere on a line.
-    let inline = || {
-        key.rsplit('.').find_map(|part| {
-            text.lines().position(|l| {
-                l.match_indices(part).any(|(i, _)| {
-                    let before = l[..i].chars().next_back();
-                    before.is_none_or(|c| !c.is_alphanumeric() && c != '_')
-                        && l[i + part.len()..].trim_start().starts_with('=')
-                })
-            })
-        })
-    };
-    starts.or_else(inline).map_or(0, |i| i + 1)
-}
 
 /// Largest pupil mask file read, bytes (a 4096² float64 map is 128 MiB).
 const MAX_MASK_BYTES: u64 = 1 << 27;
@@ -239,7 +216,7 @@ impl Plan {
         }
         let parsed: ExperimentFile = toml::from_str(text).map_err(|e| ConfigError::Parse {
             file: file.into(),
-            message: e.to_string().trim_end().replace('\n', " | "),
+            message: toml_error_line(text, &e),
         })?;
         let field_error = |field: &str, message: String| ConfigError::Field {
             file: file.into(),
@@ -302,7 +279,7 @@ impl Plan {
                                 file: file.into(),
                                 line: line_of(text, &key),
                                 field: key,
-                                message: e.message().to_string(),
+                                message: plain_message(e.message()),
                             }
                         })?;
                 let mut config = config;
@@ -344,6 +321,9 @@ impl Plan {
         let n_seeds = seeds
             .or(if quick { parsed.quick.seeds } else { None })
             .unwrap_or(parsed.seeds);
+        if n_seeds == 0 && seeds.is_some() {
+            return Err(ConfigError::Other("--seeds: need at least one seed".into()));
+        }
         if n_seeds == 0 {
             return Err(ConfigError::Field {
                 file: file.into(),
@@ -486,18 +466,5 @@ set = { "reconstructor.extension" = "gerchberg", "reconstructor.extension.iterat
             plan.points[0].config.reconstructor.extension.iterations(),
             2
         );
-    }
-
-    #[test]
-    fn line_of_finds_dotted_and_bare_keys() {
-        let text =
-            "name = \"x\"\n[atmosphere]\nr0_m = 1\n[sweep]\n\"reconstructor.window\" = [1]\n";
-        assert_eq!(line_of(text, "atmosphere.r0_m"), 3);
-        assert_eq!(line_of(text, "reconstructor.window"), 5);
-        assert_eq!(line_of(text, "nowhere"), 0);
-        let inline =
-            "name = \"x\"\n[telescope]\npupil = { shape = \"vlt\", spider_width_m = -1 }\n";
-        assert_eq!(line_of(inline, "telescope.pupil.spider_width_m"), 3);
-        assert_eq!(line_of(inline, "telescope.pupil.rotation_deg"), 3);
     }
 }

@@ -151,6 +151,10 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
     let w = &c.wfs;
     let r = &c.reconstructor;
     check_limits(c)?;
+    // Before the memory estimate, which divides by the frame rate.
+    c.loop_
+        .validate()
+        .map_err(|e| FieldError::param("loop", e))?;
     crate::science::check_psf_pad(c.science.psf_pad)
         .map_err(|e| FieldError::param("science", e))?;
     let pitch_m = t.diameter_m / w.n_lenslets as f64;
@@ -211,9 +215,6 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
     let wfs_band = band_named(&w.band, "band").map_err(|e| FieldError::param("wfs", e))?;
     let science_band =
         band_named(&c.science.band, "band").map_err(|e| FieldError::param("science", e))?;
-    c.loop_
-        .validate()
-        .map_err(|e| FieldError::param("loop", e))?;
     let photons_per_lenslet = checked_photons_per_frame(
         &wfs_band,
         c.source.magnitude,

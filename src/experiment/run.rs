@@ -320,7 +320,8 @@ pub fn run_plan(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Vec<JobRecord>
 
 fn run_in_pool(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Vec<JobRecord>> {
     let cache = cache_dir(&opts.out_dir, plan);
-    for dir in [&cache, &opts.out_dir.join("cache").join("eta")] {
+    let recordings = opts.out_dir.join("recordings").join(&plan.name);
+    for dir in [&cache, &opts.out_dir.join("cache").join("eta"), &recordings] {
         anyhow::ensure!(
             super::limits::contained(&opts.out_dir, dir),
             "{} is not under the output folder {}",

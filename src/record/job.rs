@@ -60,7 +60,7 @@ pub struct JobMeta<'a> {
 }
 
 impl JobRecorder {
-    /// Opens `path` (written as `path.rrd.tmp` until [`finish`](Self::finish)).
+    /// Opens `path` (written as a temporary file beside it until [`finish`](Self::finish)).
     pub fn create(path: &Path, meta: &JobMeta<'_>) -> anyhow::Result<Self> {
         let stream = FileStream::open(
             path,

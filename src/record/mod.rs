@@ -35,7 +35,7 @@ struct FileStream {
 }
 
 impl FileStream {
-    /// A stream to `path` (written as `path.rrd.tmp`) with its blueprint and its name, and nothing
+    /// A stream to `path` (written as `.<file>.<pid>.0.tmp` beside it) with its blueprint and its name, and nothing
     /// of the wall clock (no `log_time` timeline, no start time: the viewer then titles the
     /// recording by its name).
     fn open(
@@ -48,7 +48,14 @@ impl FileStream {
         if let Some(d) = path.parent() {
             std::fs::create_dir_all(d)?;
         }
-        let tmp = path.with_extension("rrd.tmp");
+        // The temporary-file pattern of `io::write_atomic`, so a killed run's recordings are
+        // removed by `io::remove_stale_temporaries` at the next run.
+        let name_of = path.file_name().map(|n| n.to_string_lossy().into_owned());
+        let tmp = path.with_file_name(format!(
+            ".{}.{}.0.tmp",
+            name_of.unwrap_or_default(),
+            std::process::id()
+        ));
         let rec = RecordingStreamBuilder::new(application_id(app_id))
             .recording_id(recording_id)
             .send_properties(false)

@@ -78,6 +78,58 @@ fn reconstruct_reproduces_a_test_vector() {
     assert_eq!(read_npy(&grid).dim(), (32, 32));
 }
 
+/// NaN outside the mask (MATLAB data often has it there) is ignored as any value there is: the
+/// phase equals that of zeros in its place.
+#[test]
+fn reconstruct_ignores_nan_outside_the_mask() {
+    let dir = tmpdir("nan-outside");
+    let valid = read_npy(&vectors("valid.npy"));
+    assert_eq!(
+        valid[[0, 0]],
+        0.0,
+        "the corner lenslet is outside the pupil"
+    );
+    let mut sx = read_npy(&vectors("slopes_x.npy"));
+    sx[[0, 0]] = 0.0;
+    let zeros = dir.join("zeros.npy");
+    std::fs::write(&zeros, npy::to_bytes(&sx)).unwrap();
+    sx[[0, 0]] = f64::NAN;
+    let nan = dir.join("nan.npy");
+    std::fs::write(&nan, npy::to_bytes(&sx)).unwrap();
+    let (a, b) = (dir.join("a.npy"), dir.join("b.npy"));
+    for (x, out) in [(&zeros, &a), (&nan, &b)] {
+        let o = reconstruct(x, &vectors("slopes_y.npy"), &vectors("valid.npy"), out, &[]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    assert_eq!(read_npy(&a), read_npy(&b));
+}
+
+/// `--window auto` takes the window whose grid has the smallest prime factors: at 20 lenslets
+/// n = 6 (N = 32 = 2⁵; the default n = 3 gives 26 = 2·13), the same grid as `--window 6`.
+#[test]
+fn reconstruct_window_auto_picks_the_fast_grid() {
+    let dir = tmpdir("auto-window");
+    let (out, grid, grid6) = (
+        dir.join("phase.npy"),
+        dir.join("grid.npy"),
+        dir.join("grid6.npy"),
+    );
+    let run = |window: &str, g: &Path| {
+        let o = reconstruct(
+            &vectors("slopes_x.npy"),
+            &vectors("slopes_y.npy"),
+            &vectors("valid.npy"),
+            &out,
+            &["--window", window, "--out-grid", g.to_str().unwrap()],
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    run("auto", &grid);
+    run("6", &grid6);
+    assert_eq!(read_npy(&grid).dim(), (32, 32));
+    assert_eq!(read_npy(&grid), read_npy(&grid6));
+}
+
 /// `--precision f32` (the real-time path) and `--gerchberg-iterate real` stay close to the test
 /// vector: f32 to 10⁻⁶ of the phase rms, the real iterate within 5 % of the residual rms.
 #[test]
@@ -162,6 +214,28 @@ fn reconstruct_rejects_bad_input_with_exit_code_2() {
             "window",
         ),
         (&good_x, &good_y, &valid, &["--gamma", "1"], "--noise-var"),
+        (&good_x, &good_y, &valid, &["--window", "5000"], "--window"),
+        (
+            &good_x,
+            &good_y,
+            &valid,
+            &["--pixels-per-lenslet", "1000"],
+            "--pixels-per-lenslet",
+        ),
+        (
+            &good_x,
+            &good_y,
+            &valid,
+            &["--iterations", "1000000000000"],
+            "--iterations",
+        ),
+        (
+            &good_x,
+            &good_y,
+            &valid,
+            &["--max-iterations", "5000"],
+            "--max-iterations",
+        ),
     ];
     for (sx, sy, v, extra, needle) in cases {
         let o = reconstruct(sx, sy, v, &out, extra);

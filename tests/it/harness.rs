@@ -446,17 +446,57 @@ fn bad_experiment_files_exit_2_naming_file_line_and_field() {
             "sweepkey.toml",
             &["sweepkey.toml:3", "itrations"],
         ),
+        (
+            "name = \"x\"\n[[case]]\nlabel = \"a\"\nset = { \"loop.gain\" = -1.0 }\n",
+            "caseset.toml",
+            &["caseset.toml:4", "loop.gain"],
+        ),
+        (
+            "name = \"x\"\n[loop]\nframe_rate_hz = 0.0\n",
+            "rate.toml",
+            &["rate.toml:3", "loop.frame_rate_hz"],
+        ),
+        (
+            "name = \"x\"\n[telescope]\npupil = \"vlt\"\n",
+            "pupil.toml",
+            &["pupil.toml", "line 3", "pupil = { shape = \"vlt\" }"],
+        ),
+        (
+            "name = \"x\"\n[source]\nmagnitude = -10.0\n",
+            "bright.toml",
+            &["bright.toml:3", "source.magnitude", "-10"],
+        ),
     ];
     for (text, name, needles) in cases {
         let (code, err) = run_file(text, name);
         assert_eq!(code, Some(2), "{name}: {err}");
         assert!(!err.contains("panicked"), "{name}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{name}: one line: {err}");
+        for rust_word in ["PupilShape", "internally tagged", "enum "] {
+            assert!(!err.contains(rust_word), "{name}: {err}");
+        }
         for n in *needles {
             assert!(
                 err.contains(n),
                 "{name}: error does not mention {n:?}: {err}"
             );
         }
+    }
+    let dir = tmpdir("badcli");
+    let file = dir.join("ok.toml");
+    std::fs::write(&file, "name = \"ok\"\n\n\n\nseeds = 2\n").unwrap();
+    for (flag, value) in [("--seeds", "0"), ("--jobs", "0")] {
+        let o = bin()
+            .args(["run", file.to_str().unwrap(), flag, value])
+            .args(["--out", dir.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{flag}: {err}");
+        assert!(
+            err.contains(flag) && !err.contains("ok.toml:"),
+            "{flag}: {err}"
+        );
     }
     let o = bin()
         .args([

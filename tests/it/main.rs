@@ -6,6 +6,7 @@ mod common;
 mod dm;
 mod fuzz_cases;
 mod harness;
+mod health;
 mod physics;
 mod pupils;
 mod reconstruct;

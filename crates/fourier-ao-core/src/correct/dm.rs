@@ -403,8 +403,9 @@ fn fourier_ls_gain_1d(u: f64, coupling: f64) -> f64 {
 }
 
 /// The Fourier-domain projection on the reconstructor's `N × N` grid (window `w`: actuator
-/// `(k, l)` is grid point `(k + w, l + w)`).
-struct FourierProjector {
+/// `(k, l)` is grid point `(k + w, l + w)`): [`DmProjection::Deconvolution`] or
+/// [`DmProjection::FourierLeastSquares`] of the reconstructor's phase spectrum.
+pub struct FourierProjector {
     fft: Fft2<f64>,
     scratch: Fft2Scratch<f64>,
     /// Real gain per frequency in the spectrum's transposed layout.
@@ -416,7 +417,9 @@ struct FourierProjector {
 }
 
 impl FourierProjector {
-    fn new(n: usize, window: usize, coupling: f64, projection: DmProjection) -> Self {
+    /// The projector for grid `n`, window `window` and influence coupling `coupling`
+    /// (`projection` other than the two Fourier ones gives the Fourier least squares).
+    pub fn new(n: usize, window: usize, coupling: f64, projection: DmProjection) -> Self {
         let fft = Fft2::new(n, &mut FftPlanner::new());
         let gain_1d = |k: usize| {
             let u = signed_index(k, n) as f64 / n as f64;
@@ -440,8 +443,11 @@ impl FourierProjector {
         }
     }
 
-    /// Commands (radians of the estimate's phase) at the DM's valid actuators into `a`.
-    fn commands(
+    /// Commands at the DM's valid actuators into `a` (`n_side²`, row-major, zero elsewhere): the
+    /// projection of the phase spectrum `spectrum_t` (transposed layout, as
+    /// [`crate::reconstruct::Reconstructor::spectrum`]) times `scale` (metres per radian of the
+    /// estimate, or 1 for radians).
+    pub fn commands(
         &mut self,
         spectrum_t: &[Complex64],
         valid: &Array2<bool>,

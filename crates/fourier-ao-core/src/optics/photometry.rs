@@ -52,8 +52,11 @@ pub fn band_named(name: &str, field: &'static str) -> Result<Band, ParamError> {
     })
 }
 
+/// The brightest magnitude a source may have (Sirius is −1.46).
+pub const MIN_MAGNITUDE: f64 = -2.0;
+
 /// Photons collected per frame by an area, as [`photons_per_frame`], after checking the source
-/// and the throughput (`magnitude` finite, throughput in (0, 1]).
+/// and the throughput (`magnitude` finite and ≥ [`MIN_MAGNITUDE`], throughput in (0, 1]).
 pub fn checked_photons_per_frame(
     band: &Band,
     magnitude: f64,
@@ -61,9 +64,11 @@ pub fn checked_photons_per_frame(
     frame_s: f64,
     throughput: f64,
 ) -> Result<f64, ParamError> {
-    require(magnitude.is_finite(), "magnitude", || {
-        format!("must be finite, got {magnitude}")
-    })?;
+    require(
+        magnitude.is_finite() && magnitude >= MIN_MAGNITUDE,
+        "magnitude",
+        || format!("must be ≥ {MIN_MAGNITUDE} (no star is brighter), got {magnitude}"),
+    )?;
     require(throughput > 0.0 && throughput <= 1.0, "throughput", || {
         format!("must be in (0, 1], got {throughput}")
     })?;

@@ -10,6 +10,7 @@ pub mod fourier;
 pub mod gerchberg;
 pub mod grid;
 pub mod interpolate;
+pub mod limits;
 pub mod model;
 pub mod modes;
 #[cfg(feature = "mvm")]

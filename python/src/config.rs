@@ -1,0 +1,317 @@
+//! The configuration of a `FourierReconstructor` from its Python keyword arguments: the CLI's
+//! presets, the core crate's size limits, a memory estimate against this machine's, and the
+//! reconstructor built in the precision asked for.
+
+use crate::arrays::{count, float_input, machine_bytes, memory_error, value_error};
+use crate::frame::{Engine, Settings, State};
+use fourier_ao_core::reconstruct::gerchberg::Stop;
+use fourier_ao_core::reconstruct::limits::{self, MAX_ITERATIONS};
+use fourier_ao_core::reconstruct::{
+    Extension, FilterKind, FourierConfig, FourierReconstructor, GerchbergIterate, Mmse,
+    ModeRemoval, ReconGrid, ShackHartmannModel,
+};
+use ndarray::Array2;
+use numpy::{PyUntypedArray, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use std::sync::Arc;
+
+/// Frames costing more than this (units of `N² log₂ N`, about 2·10⁷: tens of milliseconds) run
+/// on a worker thread so that Ctrl-C interrupts the call.
+const INTERRUPTIBLE_COST: f64 = 2e7;
+
+/// The constructor's keyword arguments, as Python passed them.
+pub struct Options<'a, 'py> {
+    pub valid: &'a Bound<'py, PyAny>,
+    pub pitch_m: f64,
+    pub window: Option<&'a Bound<'py, PyAny>>,
+    pub extension: &'a str,
+    pub iterations: Option<&'a Bound<'py, PyAny>>,
+    pub iterate: &'a str,
+    pub periodic: Option<bool>,
+    pub filter: &'a str,
+    pub pixels_per_lenslet: Option<&'a Bound<'py, PyAny>>,
+    pub waffle_filter: bool,
+    pub precision: &'a str,
+    pub gamma: Option<f64>,
+    pub noise_var: Option<f64>,
+    pub r0_m: Option<f64>,
+    pub outer_scale_m: f64,
+    pub preset: &'a str,
+    pub tip_tilt: Option<bool>,
+    pub tolerance: f64,
+    pub max_iterations: Option<&'a Bound<'py, PyAny>>,
+}
+
+/// A configured reconstructor.
+pub struct Built {
+    pub engine: Engine,
+    pub settings: Settings,
+    pub precision: &'static str,
+    pub extension: &'static str,
+}
+
+/// The valid-lenslet mask: a square 2-D array, non-zero = valid, at most the lenslet limit.
+pub fn parse_mask(valid: &Bound<'_, PyAny>) -> PyResult<Array2<bool>> {
+    let arr = valid
+        .cast::<PyUntypedArray>()
+        .map_err(|_| value_error("valid: expected a 2-D numpy array (bool, integer or float)"))?;
+    if arr.ndim() != 2 || arr.shape()[0] != arr.shape()[1] {
+        return Err(value_error(format!(
+            "valid: expected a square nL×nL array, got shape {:?}",
+            arr.shape()
+        )));
+    }
+    if arr.shape()[0] > limits::MAX_LENSLETS {
+        return Err(value_error(format!(
+            "valid: {} lenslets across; at most {}",
+            arr.shape()[0],
+            limits::MAX_LENSLETS
+        )));
+    }
+    let as_f64 = valid.call_method1("astype", ("float64",))?;
+    let a = float_input::<f64>("valid", &as_f64, arr.shape())
+        .map_err(|_| value_error("valid: contains NaN or infinity"))?;
+    let view = a.as_array();
+    let n = view.shape()[0];
+    Ok(Array2::from_shape_fn((n, n), |(i, j)| view[[i, j]] != 0.0))
+}
+
+/// `window`: an integer, or "auto" for the fastest grid ([`limits::fast_window`]).
+fn parse_window(window: &Bound<'_, PyAny>, n_lenslets: usize) -> PyResult<usize> {
+    if window.extract::<String>().is_ok_and(|s| s == "auto") {
+        return Ok(limits::fast_window(n_lenslets));
+    }
+    count("window", window, limits::MAX_WINDOW).map_err(|_| {
+        value_error(format!(
+            "window: expected 'auto' or an integer in 0..={}, got {window}",
+            limits::MAX_WINDOW
+        ))
+    })
+}
+
+/// `iterations`: None (the preset's), "auto" (until converged) or a count.
+fn parse_iterations(
+    iterations: Option<&Bound<'_, PyAny>>,
+    single_frame: bool,
+) -> PyResult<Option<usize>> {
+    match iterations {
+        None if single_frame => Ok(None),
+        None => Ok(Some(2)),
+        Some(v) if v.extract::<String>().is_ok_and(|s| s == "auto") => Ok(None),
+        Some(v) => count("iterations", v, MAX_ITERATIONS)
+            .map(Some)
+            .map_err(|_| {
+                value_error(format!(
+                    "iterations: expected 'auto' or an integer in 0..={MAX_ITERATIONS}, got {v}"
+                ))
+            }),
+    }
+}
+
+/// The reconstructor of `o`, or the ValueError / MemoryError naming the parameter at fault.
+pub fn build(py: Python<'_>, o: Options<'_, '_>) -> PyResult<Built> {
+    let Options {
+        valid,
+        pitch_m,
+        window,
+        extension,
+        iterations,
+        iterate,
+        periodic,
+        filter,
+        pixels_per_lenslet,
+        waffle_filter,
+        precision,
+        gamma,
+        noise_var,
+        r0_m,
+        outer_scale_m,
+        preset,
+        tip_tilt,
+        tolerance,
+        max_iterations,
+    } = o;
+    let single = match preset {
+        "single-frame" => true,
+        "closed-loop" => false,
+        other => {
+            return Err(value_error(format!(
+                "preset: '{other}' is not 'closed-loop' or 'single-frame'"
+            )));
+        }
+    };
+    let valid = parse_mask(valid)?;
+    let nl = valid.nrows();
+    let p = match pixels_per_lenslet {
+        Some(v) => count("pixels_per_lenslet", v, limits::MAX_SAMPLES_PER_LENSLET)?,
+        None => 6,
+    };
+    let window = match window {
+        Some(w) => parse_window(w, nl)?,
+        None => limits::fast_window(nl),
+    };
+    let max_iterations = match max_iterations {
+        Some(v) => count("max_iterations", v, MAX_ITERATIONS)?,
+        None => 100,
+    };
+    let fixed = parse_iterations(iterations, single)?;
+    if !(tolerance > 0.0 && tolerance.is_finite()) || max_iterations == 0 {
+        return Err(value_error(format!(
+            "tolerance must be > 0 and max_iterations ≥ 1, got {tolerance} and {max_iterations}"
+        )));
+    }
+    limits::check_size(nl, window, p, fixed.unwrap_or(max_iterations))
+        .map_err(|e| value_error(format!("{}: {}", e.field, e.message)))?;
+    let iterate = match iterate {
+        "complex" => GerchbergIterate::Complex,
+        "real" => GerchbergIterate::Real,
+        other => {
+            return Err(value_error(format!(
+                "iterate: '{other}' is not 'complex' or 'real'"
+            )));
+        }
+    };
+    let cap = fixed.unwrap_or(max_iterations);
+    let extension = match Extension::from_name(extension) {
+        Some(Extension::Gerchberg { .. }) => Extension::Gerchberg {
+            iterations: cap,
+            iterate,
+        },
+        Some(e) => e,
+        None => {
+            return Err(value_error(format!(
+                "extension: '{extension}' is not one of none, hudgin, edge, gerchberg"
+            )));
+        }
+    };
+    let gerchberg = matches!(extension, Extension::Gerchberg { .. });
+    let stop = match fixed {
+        Some(n) => Stop::After(n),
+        None => Stop::Converged {
+            tolerance,
+            max_iterations,
+        },
+    };
+    let filter = FilterKind::ALL
+        .into_iter()
+        .find(|f| f.name() == filter)
+        .ok_or_else(|| {
+            value_error(format!(
+                "filter: '{filter}' is not one of rigaut, hudgin, modified-hudgin, fried, antialias"
+            ))
+        })?;
+    let mmse = match (gamma, noise_var, r0_m) {
+        (None, _, _) if !filter.antialias() => None,
+        (gamma, Some(noise_var_rad2), Some(r0_m)) => Some(Mmse {
+            gamma: gamma.unwrap_or(0.0),
+            noise_var_rad2,
+            r0_m,
+            outer_scale_m,
+        }),
+        _ => {
+            return Err(value_error(
+                "gamma and filter='antialias' need noise_var and r0_m",
+            ));
+        }
+    };
+    let grid = ReconGrid::new(nl, window, pitch_m).map_err(|e| {
+        value_error(format!(
+            "{}: {e}",
+            e.parameter().replace("n_lenslets", "valid")
+        ))
+    })?;
+    let (n, side) = (grid.n(), nl * p);
+    check_memory(py, n, side, p, window, nl)?;
+    let config = FourierConfig {
+        extension,
+        periodic: periodic.unwrap_or(single),
+        modes: ModeRemoval {
+            global_waffle: waffle_filter,
+            local_waffle: waffle_filter,
+            piston: false,
+        },
+        mmse,
+        antialias: filter.antialias().then_some(1.0),
+        pupil_samples_per_lenslet: p,
+    };
+    let model = filter.model(Arc::new(ShackHartmannModel {
+        samples_per_lenslet: p,
+    }));
+    let settings = Settings {
+        n_lenslets: nl,
+        n_valid: valid.iter().filter(|&&v| v).count(),
+        grid_n: n,
+        window,
+        pupil_side: side,
+        stop,
+        fixed_iterations: if gerchberg { cap } else { 0 },
+        tip_tilt: tip_tilt.unwrap_or(single),
+        interruptible: limits::frame_cost(n, if gerchberg { cap } else { 0 }) > INTERRUPTIBLE_COST,
+        valid_lenslets: valid
+            .indexed_iter()
+            .filter(|(_, v)| **v)
+            .map(|(k, _)| k)
+            .collect(),
+        preset: if single {
+            "single-frame"
+        } else {
+            "closed-loop"
+        },
+    };
+    let build_error = |e: fourier_ao_core::reconstruct::ReconError| {
+        value_error(format!("{}: {e}", e.parameter()))
+    };
+    let engine = match precision {
+        "f64" => Engine::F64(State::new(
+            FourierReconstructor::new(&grid, &valid, model.as_ref(), &config)
+                .map_err(build_error)?,
+            &settings,
+        )),
+        "f32" => Engine::F32(State::new(
+            FourierReconstructor::new(&grid, &valid, model.as_ref(), &config)
+                .map_err(build_error)?,
+            &settings,
+        )),
+        other => {
+            return Err(value_error(format!(
+                "precision: '{other}' is not 'f64' or 'f32'"
+            )));
+        }
+    };
+    Ok(Built {
+        engine,
+        settings,
+        precision: if precision == "f64" { "f64" } else { "f32" },
+        extension: extension.name(),
+    })
+}
+
+/// The estimated memory against the machine's: at most half of it, else a MemoryError naming
+/// the parameter behind the larger term.
+fn check_memory(
+    py: Python<'_>,
+    grid_n: usize,
+    pupil_side: usize,
+    p: usize,
+    window: usize,
+    nl: usize,
+) -> PyResult<()> {
+    let grid = limits::reconstructor_bytes(grid_n, pupil_side, p);
+    let pupil = 4.0 * 8.0 * (pupil_side * pupil_side) as f64;
+    let (bytes, machine) = (grid + pupil, machine_bytes(py));
+    if bytes <= 0.5 * machine {
+        return Ok(());
+    }
+    let parameter = if grid > pupil {
+        if window >= nl { "window" } else { "valid" }
+    } else if p > 16 {
+        "pixels_per_lenslet"
+    } else {
+        "valid"
+    };
+    Err(memory_error(format!(
+        "{parameter}: this reconstructor needs about {:.1} GB (grid N = {grid_n}, pupil grid {pupil_side}²), more than half of this machine's {:.1} GB",
+        bytes / 1e9,
+        machine / 1e9
+    )))
+}

@@ -1,0 +1,192 @@
+//! Loop health, for an experiment a user wrote: advice before a run (a gain at or beyond the
+//! stability limit of the loop's delay, a Shack–Hartmann field of view close to the seeing, a star
+//! too faint to close on) and a verdict after it (a closed loop whose residual ends above the
+//! turbulence it started from, or keeps growing through the exposure), each naming the point and
+//! the seed, with the likely causes. Nothing here changes a result; it only says what a table
+//! cannot.
+
+use crate::control::LoopMode;
+use crate::experiment::spec::{PointConfig, SensorKind};
+use crate::experiment::{JobRecord, Plan, Point};
+
+/// The integrator's stability limit for a loop delay of `delay_frames` frames (the slopes of
+/// frame k correct from frame k + d): the characteristic polynomial `z^d − z^{d−1} + g` has its
+/// roots inside the unit circle for `g < 2 sin(π / (2(2d − 1)))` — 2, 1 and 0.618 for 1, 2 and
+/// 3 frames. The loop without delay (`d = 0`) has the one-frame loop's limit, 2.
+pub fn stability_limit(delay_frames: usize) -> f64 {
+    let d = delay_frames.max(1) as f64;
+    2.0 * (std::f64::consts::PI / (2.0 * (2.0 * d - 1.0))).sin()
+}
+
+/// A Shack–Hartmann field of view within this factor of `λ/r0` (at the WFS wavelength) loses
+/// the spots of the uncorrected frames off its detector.
+pub const FIELD_OF_VIEW_MARGIN: f64 = 1.5;
+
+/// Fewer photons than this per fully lit lenslet and frame leave the slopes mostly noise.
+pub const FEW_PHOTONS: f64 = 10.0;
+
+/// What in a point's configuration can keep its loop from converging, one sentence each.
+pub fn causes(point: &Point) -> Vec<String> {
+    let c: &PointConfig = &point.config;
+    let r = &point.resolved;
+    let mut out = Vec::new();
+    let l = &c.loop_;
+    if l.mode == LoopMode::Closed {
+        let limit = stability_limit(l.delay_frames);
+        if l.gain >= limit {
+            out.push(format!(
+                "loop.gain {} is at or above {limit:.3}, the integrator's stability limit with a \
+                 {}-frame delay (2 / 1 / 0.618 for 1 / 2 / 3 frames)",
+                l.gain, l.delay_frames
+            ));
+        }
+    }
+    if c.wfs.kind == SensorKind::Diffractive {
+        let fov = c.wfs.detector_pixels as f64 * c.wfs.pixel_scale_lambda_over_d;
+        let seeing = r.pitch_m / r.r0_wfs_m; // λ/r0 in units of λ/d
+        if fov < FIELD_OF_VIEW_MARGIN * seeing {
+            out.push(format!(
+                "the Shack–Hartmann field of view, {fov:.2} λ/d (wfs.detector_pixels × \
+                 wfs.pixel_scale_lambda_over_d), is within {FIELD_OF_VIEW_MARGIN}× of the seeing \
+                 λ/r0 = {seeing:.2} λ/d at the WFS wavelength: the uncorrected spots fall off the \
+                 detector; raise wfs.pixel_scale_lambda_over_d (e.g. 1.0) or wfs.detector_pixels"
+            ));
+        }
+        if c.wfs.noise && r.photons_per_lenslet < FEW_PHOTONS {
+            out.push(format!(
+                "{:.2} photons per lenslet and frame (source.magnitude {}): the slopes are mostly \
+                 noise",
+                r.photons_per_lenslet, c.source.magnitude
+            ));
+        }
+    }
+    out
+}
+
+/// Advice printed before a plan runs: each point's causes, once per distinct message.
+pub fn advice(plan: &Plan) -> Vec<String> {
+    let mut seen: Vec<(String, Vec<String>)> = Vec::new();
+    for p in &plan.points {
+        for cause in causes(p) {
+            match seen.iter_mut().find(|(c, _)| *c == cause) {
+                Some((_, labels)) => labels.push(p.label()),
+                None => seen.push((cause, vec![p.label()])),
+            }
+        }
+    }
+    seen.into_iter()
+        .map(|(cause, labels)| {
+            let which = if labels.len() == plan.points.len() && labels.len() > 1 {
+                "every point".to_string()
+            } else {
+                labels.join(", ")
+            };
+            format!("{}: {which}: {cause}", plan.name)
+        })
+        .collect()
+}
+
+/// How a closed loop ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Health {
+    /// Converged (or an open loop, which has nothing to converge).
+    Converged,
+    /// The exposure's mean residual is above the turbulence of the uncorrected first frames.
+    Diverged {
+        residual_nm: f64,
+        turbulence_nm: f64,
+    },
+    /// The residual of the exposure's last quarter is more than 1.5× that of its first.
+    Growing { first_nm: f64, last_nm: f64 },
+}
+
+impl Health {
+    /// The word of the tables and warnings: `converged`, `diverged` or `growing`.
+    pub fn word(&self) -> &'static str {
+        match self {
+            Health::Converged => "converged",
+            Health::Diverged { .. } => "diverged",
+            Health::Growing { .. } => "growing",
+        }
+    }
+}
+
+/// A quarter of the exposure whose residual has grown by this factor is still diverging.
+pub const GROWTH: f64 = 1.5;
+
+/// The health of one closed-loop run from its residual series (every frame, nm): the frames
+/// before the delay lets the first measurement act see the whole turbulence.
+pub fn health(r: &JobRecord) -> Health {
+    let l = &r.config.loop_;
+    let series = &r.output.residual_rms_nm;
+    if l.mode != LoopMode::Closed || series.len() <= l.warmup_frames {
+        return Health::Converged;
+    }
+    let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len().max(1) as f64;
+    let exposure = &series[l.warmup_frames..];
+    let residual_nm = mean(exposure);
+    if l.delay_frames > 0 {
+        let turbulence_nm = mean(&series[..l.delay_frames.min(series.len())]);
+        // A NaN residual (a loop that overflowed) counts as diverged too.
+        if residual_nm > turbulence_nm || residual_nm.is_nan() {
+            return Health::Diverged {
+                residual_nm,
+                turbulence_nm,
+            };
+        }
+    }
+    let q = (exposure.len() / 4).max(1);
+    let (first_nm, last_nm) = (mean(&exposure[..q]), mean(&exposure[exposure.len() - q..]));
+    if last_nm > GROWTH * first_nm {
+        return Health::Growing { first_nm, last_nm };
+    }
+    Health::Converged
+}
+
+/// One warning per closed-loop run that did not converge, naming the point, the seed, what was
+/// seen and the likely causes.
+pub fn verdicts(plan: &Plan, records: &[JobRecord]) -> Vec<String> {
+    let mut out = Vec::new();
+    for r in records {
+        let seen = match health(r) {
+            Health::Converged => continue,
+            Health::Diverged {
+                residual_nm,
+                turbulence_nm,
+            } => format!(
+                "the closed loop diverged: residual {residual_nm:.0} nm rms over the exposure \
+                 against {turbulence_nm:.0} nm of turbulence before the first correction"
+            ),
+            Health::Growing { first_nm, last_nm } => format!(
+                "the closed loop is still diverging: residual {first_nm:.0} nm rms over the \
+                 exposure's first quarter, {last_nm:.0} nm over its last"
+            ),
+        };
+        let causes = plan.points.get(r.point).map(causes).unwrap_or_default();
+        let why = if causes.is_empty() {
+            "no configuration cause found; try a lower loop.gain, the gerchberg extension or a \
+             waffle filter"
+                .to_string()
+        } else {
+            causes.join("; ")
+        };
+        out.push(format!(
+            "{}: '{}' seed {}: {seen}. Likely: {why}. Its K Strehl ({:.4}) is not a converged \
+             result.",
+            plan.name, r.label, r.seed, r.output.long_strehl
+        ));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stability_limits_of_the_delays() {
+        for (d, limit) in [(0, 2.0), (1, 2.0), (2, 1.0), (3, 0.618_034)] {
+            assert!((stability_limit(d) - limit).abs() < 1e-6, "{d}");
+        }
+    }
+}

@@ -1,0 +1,107 @@
+//! A user's own experiment that fails: the newcomer's first experiment (a 20 × 20 diffractive SH
+//! on the VLT pupil whose default detector sees 3 λ/d against 2.7 λ/d of seeing) is warned about
+//! before it runs and flagged after, point and seed named; with a detector of 1 λ/d pixels the
+//! same loop converges and nothing is flagged.
+
+use fourier_ao::experiment::{Plan, RunOptions, run_plan};
+use fourier_ao::health::{Health, advice, health, verdicts};
+use std::process::Command;
+
+const NEWCOMER: &str = include_str!("../data/health/newcomer.toml");
+
+fn plan(text: &str) -> Plan {
+    Plan::from_toml(text, "newcomer.toml", false, None).unwrap()
+}
+
+#[test]
+fn the_newcomers_experiment_is_warned_about_and_flagged() {
+    let p = plan(NEWCOMER);
+    let before = advice(&p);
+    assert_eq!(before.len(), 1, "{before:?}");
+    assert!(before[0].contains("field of view") && before[0].contains("every point"));
+    let out = crate::common::fresh_tmpdir("health", "default");
+    let records = run_plan(&p, &RunOptions::new(&out, false, Some(2))).unwrap();
+    let flagged = verdicts(&p, &records);
+    // On this marginal detector the draw decides: seed 0's loops run away (K Strehl 0.004 and
+    // 0.18, tens of µm of residual), seed 1's close. Every run that did not converge is
+    // flagged, point and seed named, and no converged run is.
+    let unhealthy: Vec<_> = records
+        .iter()
+        .filter(|r| health(r) != Health::Converged)
+        .collect();
+    assert_eq!(flagged.len(), unhealthy.len(), "{flagged:?}");
+    for case in ["hudgin", "gerchberg 2"] {
+        let r = records
+            .iter()
+            .find(|r| r.case == case && r.seed == 0)
+            .unwrap();
+        assert!(matches!(health(r), Health::Diverged { .. }), "{case}");
+    }
+    for (r, v) in unhealthy.iter().zip(&flagged) {
+        assert!(
+            v.contains(&format!("seed {}", r.seed)) && v.contains(&r.label),
+            "{v}"
+        );
+        assert!(v.contains("field of view"), "{v}");
+    }
+
+    let fixed = NEWCOMER.replace(
+        "n_lenslets = 20\n",
+        "n_lenslets = 20\npixel_scale_lambda_over_d = 1.0\n",
+    );
+    let p = plan(&fixed);
+    assert!(advice(&p).is_empty(), "{:?}", advice(&p));
+    let out = crate::common::fresh_tmpdir("health", "fixed");
+    let records = run_plan(&p, &RunOptions::new(&out, false, Some(2))).unwrap();
+    assert!(verdicts(&p, &records).is_empty());
+    for r in records.iter().filter(|r| r.case == "gerchberg 2") {
+        assert!(
+            r.output.long_strehl > 0.7,
+            "seed {}: {}",
+            r.seed,
+            r.output.long_strehl
+        );
+    }
+}
+
+#[test]
+fn run_prints_the_warnings() {
+    let out = crate::common::fresh_tmpdir("health", "cli");
+    let file = out.join("newcomer.toml");
+    std::fs::write(&file, NEWCOMER.replace("seeds = 2", "seeds = 1")).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_fourier-ao"))
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--no-rerun",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("warning: newcomer: every point: the Shack–Hartmann field of view"),
+        "{err}"
+    );
+    assert!(
+        err.contains("'hudgin") && err.contains("seed 0: the closed loop diverged"),
+        "{err}"
+    );
+    assert!(err.contains("2 of 2 runs did not converge"), "{err}");
+}
+
+#[test]
+fn a_gain_beyond_the_delays_limit_is_advised_against() {
+    let text = NEWCOMER.replace("gain = 0.3", "gain = 1.2").replace(
+        "n_lenslets = 20\n",
+        "n_lenslets = 20\npixel_scale_lambda_over_d = 1.0\n",
+    );
+    let a = advice(&plan(&text));
+    assert_eq!(a.len(), 1, "{a:?}");
+    assert!(
+        a[0].contains("loop.gain 1.2") && a[0].contains("stability limit"),
+        "{a:?}"
+    );
+}
