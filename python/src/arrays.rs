@@ -5,6 +5,8 @@
 //! dtype, so a frame writes into them without allocating.
 
 use fourier_ao_core::fft::Real;
+use fourier_ao_core::reconstruct::limits;
+use ndarray::Array2;
 use numpy::{
     Element, PyArrayDescrMethods, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn,
     PyReadwriteArrayDyn, PyUntypedArray, PyUntypedArrayMethods,
@@ -156,4 +158,30 @@ pub fn machine_bytes(py: Python<'_>) -> f64 {
         .ok()
         .filter(|b| *b > 0.0)
         .unwrap_or(8.0 * (1u64 << 30) as f64)
+}
+
+/// The valid-lenslet mask: a square 2-D array, non-zero = valid, at most the lenslet limit.
+pub fn parse_mask(valid: &Bound<'_, PyAny>) -> PyResult<Array2<bool>> {
+    let arr = valid
+        .cast::<PyUntypedArray>()
+        .map_err(|_| value_error("valid: expected a 2-D numpy array (bool, integer or float)"))?;
+    if arr.ndim() != 2 || arr.shape()[0] != arr.shape()[1] {
+        return Err(value_error(format!(
+            "valid: expected a square nL×nL array, got shape {:?}",
+            arr.shape()
+        )));
+    }
+    if arr.shape()[0] > limits::MAX_LENSLETS {
+        return Err(value_error(format!(
+            "valid: {} lenslets across; at most {}",
+            arr.shape()[0],
+            limits::MAX_LENSLETS
+        )));
+    }
+    let as_f64 = valid.call_method1("astype", ("float64",))?;
+    let a = float_input::<f64>("valid", &as_f64, arr.shape())
+        .map_err(|_| value_error("valid: contains NaN or infinity"))?;
+    let view = a.as_array();
+    let n = view.shape()[0];
+    Ok(Array2::from_shape_fn((n, n), |(i, j)| view[[i, j]] != 0.0))
 }

@@ -2,7 +2,7 @@
 //! presets, the core crate's size limits, a memory estimate against this machine's, and the
 //! reconstructor built in the precision asked for.
 
-use crate::arrays::{count, float_input, machine_bytes, memory_error, value_error};
+use crate::arrays::{count, machine_bytes, memory_error, parse_mask, value_error};
 use crate::frame::{Engine, Settings, State};
 use fourier_ao_core::reconstruct::gerchberg::Stop;
 use fourier_ao_core::reconstruct::limits::{self, MAX_ITERATIONS};
@@ -10,8 +10,6 @@ use fourier_ao_core::reconstruct::{
     Extension, FilterKind, FourierConfig, FourierReconstructor, GerchbergIterate, Mmse,
     ModeRemoval, ReconGrid, ShackHartmannModel,
 };
-use ndarray::Array2;
-use numpy::{PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use std::sync::Arc;
 
@@ -48,32 +46,6 @@ pub struct Built {
     pub settings: Settings,
     pub precision: &'static str,
     pub extension: &'static str,
-}
-
-/// The valid-lenslet mask: a square 2-D array, non-zero = valid, at most the lenslet limit.
-pub fn parse_mask(valid: &Bound<'_, PyAny>) -> PyResult<Array2<bool>> {
-    let arr = valid
-        .cast::<PyUntypedArray>()
-        .map_err(|_| value_error("valid: expected a 2-D numpy array (bool, integer or float)"))?;
-    if arr.ndim() != 2 || arr.shape()[0] != arr.shape()[1] {
-        return Err(value_error(format!(
-            "valid: expected a square nL×nL array, got shape {:?}",
-            arr.shape()
-        )));
-    }
-    if arr.shape()[0] > limits::MAX_LENSLETS {
-        return Err(value_error(format!(
-            "valid: {} lenslets across; at most {}",
-            arr.shape()[0],
-            limits::MAX_LENSLETS
-        )));
-    }
-    let as_f64 = valid.call_method1("astype", ("float64",))?;
-    let a = float_input::<f64>("valid", &as_f64, arr.shape())
-        .map_err(|_| value_error("valid: contains NaN or infinity"))?;
-    let view = a.as_array();
-    let n = view.shape()[0];
-    Ok(Array2::from_shape_fn((n, n), |(i, j)| view[[i, j]] != 0.0))
 }
 
 /// `window`: an integer, or "auto" for the fastest grid ([`limits::fast_window`]).

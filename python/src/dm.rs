@@ -3,8 +3,8 @@
 //! `FourierReconstructor.commands`) and `CalibratedMvm` (a truncated-SVD command matrix of the
 //! user's own interaction matrix, applied as one dense product).
 
+use crate::arrays::parse_mask;
 use crate::arrays::{c_order, float_input, output, value_error};
-use crate::config::parse_mask;
 use faer::{Accum, Mat, Par};
 use fourier_ao_core::correct::calibration::{CommandMatrix, InteractionMatrix, SvdTruncation};
 use fourier_ao_core::correct::dm::{Dm, DmFit, FitWork, ValidActuators};

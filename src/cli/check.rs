@@ -107,7 +107,7 @@ pub fn reference(a: &ReferenceArgs, ctx: &Context) -> anyhow::Result<()> {
         "# Provenance of reference{}.csv\ngit_commit = {:?}\nmodel_version = {:?}\n\n",
         if quick { "-quick" } else { "" },
         ctx.provenance.git_commit,
-        fourier_ao::experiment::run::MODEL_VERSION
+        fourier_ao::experiment::cache::MODEL_VERSION
     );
     // Every figure with simulated points has references; the others (parameters, timings) none.
     for fig in REGISTRY.iter().filter(|f| f.source == Source::Experiment) {

@@ -147,7 +147,7 @@ fn plans_of(cli: &super::Cli) -> anyhow::Result<Vec<Plan>> {
 /// same submission finds its folder again.
 pub fn run_id(command: &[String], tasks: usize) -> String {
     let text = format!("{}|{tasks}", command.join("\u{1f}"));
-    let hash = fourier_ao::experiment::run::fnv1a(&[text.as_bytes()]);
+    let hash = fourier_ao::random::fnv1a(&[text.as_bytes()]);
     let words: Vec<&str> = command
         .iter()
         .map(|s| s.trim_start_matches('-'))

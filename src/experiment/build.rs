@@ -4,6 +4,7 @@
 
 use super::calibrate::command_matrix;
 use super::plan::Point;
+use super::resolve::pupil_transmission;
 use super::spec::{
     CorrectorSpec, DEFAULT_STROKE_M, DmValidRule, ReconKind, SensorKind, svd_truncation,
 };
@@ -217,35 +218,6 @@ pub fn build_lane(
         Controller::for_loop(&p.config.loop_),
         p.resolved.pupil_px,
     ))
-}
-
-/// The telescope's pupil transmission on an `n_px` grid, rasterised once per process for each
-/// shape and grid (plans resolve and build many points of one pupil; the large segmented ones
-/// take a good part of a second).
-pub fn pupil_transmission(t: &crate::experiment::spec::TelescopeSpec, n_px: usize) -> Array2<f64> {
-    use std::collections::HashMap;
-    use std::sync::{Mutex, OnceLock};
-    static MEMO: OnceLock<Mutex<HashMap<String, Arc<Array2<f64>>>>> = OnceLock::new();
-    if matches!(t.pupil, crate::optics::PupilShape::Circle { .. }) {
-        return t.pupil.transmission(n_px, t.diameter_m);
-    }
-    let key = format!(
-        "{}|{n_px}|{}",
-        serde_json::to_string(&t.pupil).unwrap_or_default(),
-        t.diameter_m.to_bits()
-    );
-    let memo = MEMO.get_or_init(Default::default);
-    if let Some(m) = memo.lock().ok().and_then(|m| m.get(&key).cloned()) {
-        return (*m).clone();
-    }
-    let map = Arc::new(t.pupil.transmission(n_px, t.diameter_m));
-    if let Ok(mut m) = memo.lock() {
-        if m.len() >= 16 {
-            m.clear();
-        }
-        m.insert(key, map.clone());
-    }
-    (*map).clone()
 }
 
 /// The petal label of every pupil pixel, for pupils split by spiders.

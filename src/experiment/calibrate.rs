@@ -6,17 +6,16 @@
 //! not parse, has the wrong shape or holds a non-finite value is recomputed (with a warning on
 //! stderr) and rewritten, never used.
 
+use super::cache::interaction_key;
 use super::plan::Point;
-use super::run::MODEL_VERSION;
 use crate::correct::calibration::{CommandMatrix, InteractionMatrix, SvdTruncation};
 use crate::correct::dm::Dm;
 use crate::io::{npy, write_atomic};
 use crate::param::ParamError;
-use crate::random::fnv1a;
 use crate::wfs::WaveFrontSensor;
 use ndarray::Array2;
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
 
@@ -40,31 +39,6 @@ pub fn last_times() -> Option<CalibrationTimes> {
 }
 
 type Memo = Mutex<HashMap<String, Arc<OnceLock<Result<Arc<CommandMatrix>, String>>>>>;
-
-/// The hash of what the interaction matrix depends on.
-fn interaction_key(p: &Point, stroke_m: f64) -> String {
-    let c = &p.config;
-    let (coupling, valid) = match &c.corrector {
-        super::spec::CorrectorSpec::Dm {
-            coupling, valid, ..
-        } => (*coupling, *valid),
-        _ => (0.0, Default::default()),
-    };
-    let text = serde_json::json!({
-        "telescope": c.telescope,
-        "wfs": c.wfs,
-        "source": c.source,
-        "frame_rate_hz": c.loop_.frame_rate_hz,
-        "coupling": coupling,
-        "valid": valid,
-        "stroke_m": stroke_m,
-    })
-    .to_string();
-    format!(
-        "{:016x}",
-        fnv1a(&[MODEL_VERSION.as_bytes(), b"push-pull", text.as_bytes()])
-    )
-}
 
 /// The command matrix of point `p`'s DM for its sensor's valid lenslets `valid`, measured on a
 /// noise-free copy of the sensor (`sensor`, built only when the disk cache in `dir` has no sound
@@ -166,9 +140,4 @@ fn store(path: &Path, im: &InteractionMatrix) -> anyhow::Result<()> {
     let a = Array2::from_shape_fn((m.nrows(), m.ncols()), |(i, j)| m[(i, j)]);
     write_atomic(path, &npy::to_bytes(&a))
         .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))
-}
-
-/// The calibration cache folder under an output folder.
-pub fn cache_dir(out: &Path) -> PathBuf {
-    out.join("cache").join("calibration")
 }

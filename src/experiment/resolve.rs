@@ -1,13 +1,17 @@
 //! One sweep point's configuration → validated, derived numbers ([`Resolved`]), by the numerics'
 //! own validators (the constructors call the same checks), each error mapped back to the field of
 //! the file it came from. Derived numbers (pitch, grid, wavelengths, photons, r0 at the WFS
-//! wavelength) are computed here once; the builders only read them.
+//! wavelength) are computed here once; the builders only read them. The pupil's transmission map
+//! is rasterised here too (the lenslet count needs it), memoised for the builders.
 
-use super::spec::{PointConfig, ReconKind, SensorKind};
+use super::spec::{PointConfig, ReconKind, SensorKind, TelescopeSpec};
 use crate::optics::photometry::{Band, band_named, checked_photons_per_frame};
 use crate::param::ParamError;
 use crate::reconstruct::{FourierConfig, Mmse, ModeRemoval, ReconError, ReconGrid};
 use crate::wfs::{LensletGeometry, ShSettings, diffractive::check_samples};
+use ndarray::Array2;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
 
 /// A bad field of a point: its dotted name in the file and why.
 #[derive(Debug, Clone, PartialEq)]
@@ -184,7 +188,7 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
             ),
         ));
     }
-    let pupil = super::build::pupil_transmission(t, pupil_px);
+    let pupil = pupil_transmission(t, pupil_px);
     if let Some(pp) = t.petal_piston {
         let n = t.pupil.n_petals();
         if pp.sector >= n {
@@ -359,4 +363,31 @@ fn check_calibration(
     crate::experiment::spec::svd_truncation(svd_threshold, svd_drop)
         .check(usize::MAX)
         .map_err(|e| FieldError::param("corrector", e))
+}
+
+/// The telescope's pupil transmission on an `n_px` grid, rasterised once per process for each
+/// shape and grid (plans resolve and build many points of one pupil; the large segmented ones
+/// take a good part of a second).
+pub fn pupil_transmission(t: &TelescopeSpec, n_px: usize) -> Array2<f64> {
+    static MEMO: OnceLock<Mutex<HashMap<String, Arc<Array2<f64>>>>> = OnceLock::new();
+    if matches!(t.pupil, crate::optics::PupilShape::Circle { .. }) {
+        return t.pupil.transmission(n_px, t.diameter_m);
+    }
+    let key = format!(
+        "{}|{n_px}|{}",
+        serde_json::to_string(&t.pupil).unwrap_or_default(),
+        t.diameter_m.to_bits()
+    );
+    let memo = MEMO.get_or_init(Default::default);
+    if let Some(m) = memo.lock().ok().and_then(|m| m.get(&key).cloned()) {
+        return (*m).clone();
+    }
+    let map = Arc::new(t.pupil.transmission(n_px, t.diameter_m));
+    if let Ok(mut m) = memo.lock() {
+        if m.len() >= 16 {
+            m.clear();
+        }
+        m.insert(key, map.clone());
+    }
+    (*map).clone()
 }

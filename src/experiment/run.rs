@@ -1,5 +1,6 @@
 //! Runs a [`Plan`]: jobs (sweep point × seed) in a fixed order, fanned out with rayon, each
-//! cached on disk under a hash of its resolved configuration so an interrupted run resumes.
+//! cached on disk under a hash of its resolved configuration (keys and paths: `cache`) so an
+//! interrupted run resumes.
 //!
 //! Random streams: every job's atmosphere and WFS-noise streams are ChaCha8 generators seeded
 //! from `(experiment stream key, purpose, seed)` only — the same for every sweep point of the
@@ -10,15 +11,16 @@
 use super::build::{
     build_atmosphere, build_fourier, build_lane, build_science, build_sensor, pupil_and_lenslets,
 };
+use super::cache::{calibration_dir, eta_path, job_dir, job_path, psf_path};
+use super::groups::{Assignment, groups};
 use super::plan::Plan;
-use super::shard::Assignment;
 use super::spec::PointConfig;
 use crate::control::{
     FrameObserver, LoopMode, NoObserver, Products, RunOutput, loop_noise_propagation,
 };
 use crate::io::{npy, write_atomic};
-use crate::metrics::budget::{Budget, closed_loop_budget, open_loop_budget};
-pub use crate::random::{fnv1a, stream_rng};
+use crate::metrics::budget::{Budget, Integrator, closed_loop_budget, open_loop_budget};
+use crate::random::stream_rng;
 use crate::reconstruct::noise::noise_propagation_exact;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -28,13 +30,6 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
-
-/// Bump when the model changes on purpose: invalidates every cached job. Model 3: vectorised
-/// phasors, SH spot kernel, transposed-layout FFTs and Hermitian-packed pupil interpolation (the
-/// same physics, results equal to rounding and a different Poisson draw where rounding moves a
-/// cumulative sum across the uniform). Model 4: the Poisson search's `e^{−λ}` from a vectorised
-/// exponential (within 2 ulp of libm); results equal to model 2 to 10⁻¹⁵.
-pub const MODEL_VERSION: &str = "fourier-ao model 4";
 
 /// Everything a finished job produced (what the tables and figures read).
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -84,40 +79,6 @@ impl RunOptions {
             shard: None,
         }
     }
-}
-
-/// Configuration text that determines a job's numbers (recording options excluded).
-fn physics_text(c: &PointConfig) -> String {
-    let mut c = c.clone();
-    c.outputs.rerun = false;
-    c.outputs.log_every = 1;
-    serde_json::to_string(&c).expect("serialisable")
-}
-
-fn job_hash(plan: &Plan, c: &PointConfig, seed: u64) -> String {
-    format!(
-        "{:016x}",
-        fnv1a(&[
-            MODEL_VERSION.as_bytes(),
-            plan.stream.as_bytes(),
-            physics_text(c).as_bytes(),
-            &seed.to_le_bytes()
-        ])
-    )
-}
-
-fn cache_dir(out: &Path, plan: &Plan) -> PathBuf {
-    out.join("cache").join(&plan.stream)
-}
-
-/// Cache record of one job in `dir` (its PSF beside it, [`psf_path`]).
-fn job_path(dir: &Path, plan: &Plan, c: &PointConfig, seed: u64) -> PathBuf {
-    dir.join(format!("{}.json", job_hash(plan, c, seed)))
-}
-
-/// The long-exposure PSF stored beside a job record.
-fn psf_path(job: &Path) -> PathBuf {
-    job.with_extension("psf.npy")
 }
 
 /// The name the viewer lists for a job's recording, under its experiment (the application id,
@@ -174,28 +135,6 @@ fn store(path: &Path, rec: &JobRecord) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Cache file of a point's exact η.
-fn eta_path(out: &Path, p: &super::Point) -> anyhow::Result<PathBuf> {
-    let c = &p.config;
-    let key = fnv1a(&[
-        MODEL_VERSION.as_bytes(),
-        b"eta",
-        serde_json::to_string(&(
-            &c.telescope,
-            &c.wfs,
-            &c.source,
-            &c.loop_.frame_rate_hz,
-            &c.atmosphere.r0_m,
-            &c.reconstructor,
-        ))?
-        .as_bytes(),
-    ]);
-    Ok(out
-        .join("cache")
-        .join("eta")
-        .join(format!("{key:016x}.json")))
-}
-
 /// Exact η of the points in `wanted` (cached), `None` where not asked for or not wanted.
 fn point_etas(plan: &Plan, out: &Path, wanted: &[bool]) -> anyhow::Result<Vec<Option<f64>>> {
     plan.points
@@ -220,96 +159,6 @@ fn point_etas(plan: &Plan, out: &Path, wanted: &[bool]) -> anyhow::Result<Vec<Op
         .collect()
 }
 
-/// What the cache under an output folder lacks of a plan, as readable labels in plan order.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Missing {
-    /// Jobs (`experiment: label seed S`) whose record, or whose PSF where one is kept, is absent.
-    pub jobs: Vec<String>,
-    /// Points (`experiment: η of label`) whose exact η is asked for and absent.
-    pub etas: Vec<String>,
-}
-
-impl Missing {
-    pub fn is_empty(&self) -> bool {
-        self.jobs.is_empty() && self.etas.is_empty()
-    }
-
-    pub fn extend(&mut self, other: Missing) {
-        self.jobs.extend(other.jobs);
-        self.etas.extend(other.etas);
-    }
-
-    /// `""`, or `" and M η values"` to follow a count of jobs.
-    pub fn eta_suffix(&self) -> String {
-        match self.etas.len() {
-            0 => String::new(),
-            m => format!(" and {m} η values"),
-        }
-    }
-
-    /// Every label, jobs first.
-    pub fn labels(&self) -> impl Iterator<Item = &str> {
-        self.jobs.iter().chain(&self.etas).map(|s| s.as_str())
-    }
-}
-
-/// The jobs of `plan` not in the cache under `out`, and the points whose η is missing.
-pub fn missing_jobs(plan: &Plan, out: &Path) -> anyhow::Result<Missing> {
-    let dir = cache_dir(out, plan);
-    let mut missing = Missing::default();
-    for p in &plan.points {
-        if p.config.outputs.eta && !eta_path(out, p)?.exists() {
-            missing
-                .etas
-                .push(format!("{}: η of {}", plan.name, p.label()));
-        }
-    }
-    for &seed in &plan.seeds {
-        for p in &plan.points {
-            let path = job_path(&dir, plan, &p.config, seed);
-            let psf_ok = !p.config.outputs.psf || psf_path(&path).exists();
-            if !(path.exists() && psf_ok) {
-                missing
-                    .jobs
-                    .push(format!("{}: {} seed {seed}", plan.name, p.label()));
-            }
-        }
-    }
-    Ok(missing)
-}
-
-/// Jobs sharing one simulation: `(point, seed)` pairs, in a fixed order (the unit of sharding).
-pub fn groups(plan: &Plan) -> Vec<Vec<(usize, u64)>> {
-    let mut groups: Vec<(String, Vec<(usize, u64)>)> = Vec::new();
-    for &seed in &plan.seeds {
-        for p in &plan.points {
-            let c = &p.config;
-            if c.loop_.mode == LoopMode::Open {
-                let key = format!(
-                    "{seed}|{}",
-                    serde_json::to_string(&(
-                        &c.telescope,
-                        &c.wfs,
-                        &c.source,
-                        &c.science,
-                        &c.atmosphere,
-                        &c.loop_
-                    ))
-                    .expect("serialisable")
-                );
-                if let Some(g) = groups.iter_mut().find(|(k, _)| *k == key) {
-                    g.1.push((p.index, seed));
-                    continue;
-                }
-                groups.push((key, vec![(p.index, seed)]));
-            } else {
-                groups.push((String::new(), vec![(p.index, seed)]));
-            }
-        }
-    }
-    groups.into_iter().map(|(_, g)| g).collect()
-}
-
 /// Runs every job of `plan` (or loads it from the cache); records in (point, seed) order.
 pub fn run_plan(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Vec<JobRecord>> {
     let pool = rayon::ThreadPoolBuilder::new()
@@ -319,7 +168,7 @@ pub fn run_plan(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Vec<JobRecord>
 }
 
 fn run_in_pool(plan: &Plan, opts: &RunOptions) -> anyhow::Result<Vec<JobRecord>> {
-    let cache = cache_dir(&opts.out_dir, plan);
+    let cache = job_dir(&opts.out_dir, plan);
     let recordings = opts.out_dir.join("recordings").join(&plan.name);
     for dir in [&cache, &opts.out_dir.join("cache").join("eta"), &recordings] {
         anyhow::ensure!(
@@ -388,7 +237,11 @@ fn attach_budgets(plan: &Plan, records: &mut [JobRecord]) {
                         &c.atmosphere,
                         r.pitch_m,
                         wfs,
-                        &c.loop_,
+                        Integrator {
+                            frame_s: c.loop_.frame_s(),
+                            gain: c.loop_.gain,
+                            delay_frames: c.loop_.delay_frames,
+                        },
                         eta,
                         rec.slope_noise_var_rad2,
                     )
@@ -405,7 +258,7 @@ fn run_group(
     etas: &[Option<f64>],
     opts: &RunOptions,
 ) -> anyhow::Result<Vec<JobRecord>> {
-    let dir = cache_dir(&opts.out_dir, plan);
+    let dir = job_dir(&opts.out_dir, plan);
     let mut done = Vec::new();
     let mut todo = Vec::new();
     for &(point, seed) in group {
@@ -434,7 +287,7 @@ fn run_group(
     let science = build_science(p0, &pupil);
     let mut lanes = Vec::with_capacity(todo.len());
     let mut loop_eta_recons = Vec::with_capacity(todo.len());
-    let calibration = super::calibrate::cache_dir(&opts.out_dir);
+    let calibration = calibration_dir(&opts.out_dir);
     for (p, _, _) in &todo {
         let pt = &plan.points[*p];
         let lane = build_lane(pt, sensor.as_ref(), Some(&calibration))?;

@@ -7,9 +7,10 @@
 //! longest-processing-time-first rule with ties broken by position: a pure function of the plans,
 //! so every task computes the same assignment without talking to the others.
 
+pub use super::groups::Assignment;
+use super::groups::groups;
 use super::plan::{Plan, Point};
 use super::spec::SensorKind;
-use std::collections::BTreeMap;
 
 /// Shard `index` of `count` (`0 ≤ index < count`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -87,29 +88,12 @@ pub fn partition(costs: &[f64], count: usize) -> Vec<usize> {
     shard_of
 }
 
-/// Which groups of which experiment one shard computes.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Assignment {
-    /// experiment name → group indices (plan order) of this shard.
-    pub groups: BTreeMap<String, Vec<usize>>,
-    /// Estimated cost of this shard and of the whole invocation.
-    pub cost: f64,
-    pub total_cost: f64,
-}
-
-impl Assignment {
-    /// Whether this shard computes group `g` of experiment `name`.
-    pub fn has(&self, name: &str, g: usize) -> bool {
-        self.groups.get(name).is_some_and(|v| v.contains(&g))
-    }
-}
-
 /// The share of `shard` among all groups of `plans` (partitioned jointly, so a sharded
 /// `reproduce all` balances across experiments).
 pub fn assign(plans: &[&Plan], shard: Shard) -> Assignment {
     let mut units: Vec<(String, usize, f64)> = Vec::new();
     for plan in plans {
-        for (g, jobs) in super::run::groups(plan).iter().enumerate() {
+        for (g, jobs) in groups(plan).iter().enumerate() {
             let cost = group_cost(&plan.points[jobs[0].0], jobs.len());
             units.push((plan.name.clone(), g, cost));
         }

@@ -199,7 +199,12 @@ macro_rules! experiment_file {
     ($id:literal) => {
         (
             concat!("experiments/", $id, ".toml"),
-            include_str!(concat!("../../experiments/", $id, ".toml")),
+            include_str!(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/experiments/",
+                $id,
+                ".toml"
+            )),
         )
     };
 }

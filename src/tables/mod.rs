@@ -4,7 +4,7 @@
 //! any [`Tabular`] rows (the benchmarks). Aggregation is an exact, ordered fold in Rust
 //! ([`crate::results`]); polars does the columnar I/O.
 
-use crate::experiment::run::MODEL_VERSION;
+use crate::experiment::cache::MODEL_VERSION;
 use crate::experiment::{JobRecord, Plan};
 use crate::io::write_atomic;
 use crate::results::{

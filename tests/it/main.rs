@@ -12,3 +12,4 @@ mod pupils;
 mod reconstruct;
 mod regression;
 mod slurm;
+mod structure;

@@ -10,7 +10,6 @@
 
 use crate::atmosphere::psd::von_karman_psd;
 use crate::atmosphere::{AtmosphereSpec, TurbulenceBand};
-use crate::control::LoopParams;
 use crate::reconstruct::model::ForwardModel;
 use num_complex::Complex64;
 use std::f64::consts::PI;
@@ -145,19 +144,30 @@ pub fn servo_lag(atm: &AtmosphereSpec, pitch_m: f64, wfs_m: f64, frame_s: f64, g
     total
 }
 
-/// Fitting + aliasing + servo lag + noise through the loop of `params` (servo lag of the
+/// The integrator the closed-loop budget models, as the caller's loop has it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Integrator {
+    /// Frame period, s.
+    pub frame_s: f64,
+    pub gain: f64,
+    /// Whole frames between measurement and correction (the budget's servo term has the
+    /// one-frame delay for any value above 0).
+    pub delay_frames: usize,
+}
+
+/// Fitting + aliasing + servo lag + noise through the integrator `loop_` (servo lag of the
 /// one-frame delay, or of none when `delay_frames = 0`).
 pub fn closed_loop_budget(
     atm: &AtmosphereSpec,
     pitch_m: f64,
     wfs_m: f64,
-    params: &LoopParams,
+    loop_: Integrator,
     eta: f64,
     slope_noise_var_rad2: f64,
 ) -> Budget {
-    let (frame_s, gain) = (params.frame_s(), params.gain);
+    let (frame_s, gain) = (loop_.frame_s, loop_.gain);
     let mut b = open_loop_budget(atm, pitch_m, wfs_m);
-    b.servo = if params.delay_frames == 0 {
+    b.servo = if loop_.delay_frames == 0 {
         servo_lag_no_delay(atm, pitch_m, wfs_m, frame_s, gain)
     } else {
         servo_lag(atm, pitch_m, wfs_m, frame_s, gain)

@@ -5,7 +5,7 @@
 //! 0.99·39.14634 m, and six spiders from the centre at 30° + 60°·i. Every length scales with
 //! `scale` ("ELT-mini": the same pupil at 8 m, `scale = 8 / 39.14634`).
 
-use super::pupil::{Aperture, Rotation, Spider};
+use super::aperture::{Aperture, Rotation, Spider};
 
 /// Segment size, corner to corner, m.
 pub const ELT_SEGMENT_M: f64 = 1.45;

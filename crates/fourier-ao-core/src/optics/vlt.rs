@@ -4,7 +4,7 @@
 //! centre line passes 0.4045 m from the centre; the two arms leaving one start point are 101°
 //! apart. Lengths in metres about the pupil centre, angles counter-clockwise from +x.
 
-use super::pupil::{Aperture, Rotation, Spider};
+use super::aperture::{Aperture, Rotation, Spider};
 
 /// Pupil diameter (set by M2), m.
 pub const VLT_DIAMETER_M: f64 = 8.0;

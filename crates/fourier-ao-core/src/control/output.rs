@@ -1,0 +1,104 @@
+//! What a run gives: the per-frame view an observer (recorder) sees, and the run's outputs.
+
+use super::*;
+
+/// What a frame exposes to an observer (recorder); borrowed, nothing is copied unless asked.
+pub struct FrameView<'a> {
+    pub step: usize,
+    pub turbulence_m: &'a Array2<f64>,
+    pub residual_m: &'a Array2<f64>,
+    pub reconstruction_m: &'a Array2<f64>,
+    pub slopes_x_rad: &'a Array2<f64>,
+    pub slopes_y_rad: &'a Array2<f64>,
+    /// `N × N` extended slopes (row-major).
+    pub extended_x_rad: &'a [f64],
+    pub extended_y_rad: &'a [f64],
+    pub strehl: f64,
+}
+
+/// Receives frames; `wants(step)` decides whether `frame` is called with images.
+pub trait FrameObserver {
+    fn wants(&self, step: usize) -> bool;
+    fn frame(&mut self, view: &FrameView<'_>);
+}
+
+/// An observer that takes nothing.
+pub struct NoObserver;
+impl FrameObserver for NoObserver {
+    fn wants(&self, _: usize) -> bool {
+        false
+    }
+    fn frame(&mut self, _: &FrameView<'_>) {}
+}
+
+/// Wall time spent per stage, seconds.
+#[derive(Debug, Clone, Copy, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct StageTimes {
+    pub atmosphere_s: f64,
+    pub wfs_s: f64,
+    pub reconstruction_s: f64,
+    pub science_s: f64,
+}
+
+/// Results of one run.
+#[derive(Debug, Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct RunOutput {
+    /// Instantaneous on-axis K Strehl, every frame (warm-up included).
+    pub strehl: Vec<f64>,
+    /// Residual rms over the pupil, nm, piston removed, every frame.
+    pub residual_rms_nm: Vec<f64>,
+    /// `rms_k P_k` of the residual's petal pistons, nm, every frame (pupils with spiders).
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Vec::is_empty")
+    )]
+    pub petal_rms_nm: Vec<f64>,
+    /// Each petal's residual piston `P_k` averaged over the exposure, nm (pupils with spiders).
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Vec::is_empty")
+    )]
+    pub petal_piston_nm: Vec<f64>,
+    /// Long-exposure Strehl over the exposure, OTF (on-axis) definition: the mean of the
+    /// instantaneous on-axis values, since every frame carries the same energy.
+    pub long_strehl: f64,
+    /// Long-exposure Strehl from the accumulated PSF's peak (when the PSF is accumulated).
+    pub long_strehl_peak: Option<f64>,
+    /// Long-exposure Strehl by OOMAO's `imager` estimator, `Σ|OTF| / Σ|OTF_DL|` of the accumulated
+    /// PSF (when the PSF is accumulated).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub long_strehl_otf: Option<f64>,
+    /// Maréchal `exp(−σ²)` of the mean residual variance at the science wavelength.
+    pub marechal: f64,
+    /// Mean residual variance over the exposure, rad² at the WFS wavelength.
+    pub residual_var_wfs_rad2: f64,
+    /// Long-exposure PSF (diffraction-limited peak = 1), when asked.
+    #[cfg_attr(feature = "serde", serde(skip))]
+    pub psf: Option<Array2<f64>>,
+    /// Radially averaged residual and turbulent PSDs, `(f cycles/m, rad² m² at the WFS wavelength)`.
+    pub psd_residual: Vec<(f64, f64)>,
+    pub psd_turbulence: Vec<(f64, f64)>,
+    pub snapshot: Option<Snapshot>,
+    pub times: StageTimes,
+}
+
+/// Per-run switches for the expensive products.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Products {
+    pub psf: bool,
+    pub psd: bool,
+    /// Keep the measured and extended x slopes of the first exposure frame.
+    pub snapshot: bool,
+}
+
+/// Slopes of one frame: measured `nL × nL` and extended `N × N` x slopes (radians).
+#[derive(Debug, Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Snapshot {
+    pub n_lenslets: usize,
+    pub grid_n: usize,
+    pub measured_x_rad: Vec<f64>,
+    pub extended_x_rad: Vec<f64>,
+}

@@ -1,0 +1,63 @@
+//! Timing of the whole closed loop, split by stage.
+
+use super::*;
+
+/// Runs of the end-to-end loop (each seconds long); the fastest is reported.
+pub const E2E_RUNS: usize = 3;
+
+/// Runs `frames` closed-loop frames of `point` on this thread [`E2E_RUNS`] times (the same
+/// seeds) and reports the fastest run with its split: on a shared machine interference only ever
+/// adds time, so the fastest run is the best estimate of the code's speed.
+pub fn bench_e2e(point: &Point, label: &str, frames: usize) -> anyhow::Result<E2eRow> {
+    let mut best: Option<E2eRow> = None;
+    for _ in 0..E2E_RUNS {
+        let row = e2e_once(point, label, frames)?;
+        if best
+            .as_ref()
+            .is_none_or(|b| row.frames_per_s > b.frames_per_s)
+        {
+            best = Some(row);
+        }
+    }
+    Ok(best.expect("at least one pass"))
+}
+
+fn e2e_once(point: &Point, label: &str, frames: usize) -> anyhow::Result<E2eRow> {
+    let mut config = point.config.clone();
+    config.loop_.warmup_frames = 0;
+    config.loop_.exposure_frames = frames;
+    let p = point
+        .reconfigured(config)
+        .map_err(|e| anyhow::anyhow!("{}: {}", e.field, e.message))?;
+    let (pupil, lenslets) = pupil_and_lenslets(&p)?;
+    let mut sensor = build_sensor(&p, &pupil, &lenslets)?;
+    let science = build_science(&p, &pupil);
+    let lane = build_lane(&p, sensor.as_ref(), None)?;
+    let mut atm = build_atmosphere(&p, frames + 1, &mut ChaCha8Rng::seed_from_u64(4));
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let t = Instant::now();
+    let out = crate::control::run(
+        atm.as_mut(),
+        sensor.as_mut(),
+        &science,
+        vec![lane],
+        &p.config.loop_,
+        crate::control::Products::default(),
+        &mut rng,
+        &mut [&mut crate::control::NoObserver],
+    );
+    let wall = t.elapsed().as_secs_f64();
+    let tm = out[0].times;
+    let ms = |s: f64| s / frames as f64 * 1e3;
+    Ok(E2eRow {
+        config: label.into(),
+        frames,
+        frames_per_s: frames as f64 / wall,
+        atmosphere_ms: ms(tm.atmosphere_s),
+        wfs_ms: ms(tm.wfs_s),
+        reconstruction_ms: ms(tm.reconstruction_s),
+        science_ms: ms(tm.science_s),
+        interaction_matrix_s: None,
+        svd_s: None,
+    })
+}
