@@ -5,10 +5,13 @@
 
 use crate::bench::{OpsSpec, bench_all};
 use crate::experiment::describe;
+use crate::experiment::run::missing_recordings;
 use crate::experiment::{Plan, RunOptions, run_plan};
 use crate::figures::{Figure, Outcome, Source};
 use crate::results::ExperimentResult;
-use crate::tables::{Provenance, frame_of, string_frame, write_experiment_tables, write_frame};
+use crate::tables::{
+    Provenance, frame_of, read_bench_csv, string_frame, write_experiment_tables, write_frame,
+};
 use std::time::Instant;
 
 /// Bad input (a file, field or value the user gave): exit code 2.
@@ -41,8 +44,29 @@ pub fn figure_plan(fig: &Figure, quick: bool) -> anyhow::Result<Plan> {
 /// Runs a plan (cached jobs are loaded), writes its tables and reports the wall time.
 pub fn run_and_tabulate(plan: Plan, ctx: &Context) -> anyhow::Result<ExperimentResult> {
     let t0 = Instant::now();
+    if !plan.quick_changes.is_empty() {
+        eprintln!(
+            "  {:<20} --quick: {}",
+            plan.name,
+            plan.quick_changes.join(", ")
+        );
+    }
     let records = run_plan(&plan, &ctx.opts)?;
-    let summary = write_experiment_tables(&plan, &records, &ctx.opts.out_dir, &ctx.provenance)?;
+    let unrecorded = missing_recordings(&plan, &ctx.opts);
+    if unrecorded > 0 {
+        eprintln!(
+            "  {:<20} {unrecorded} jobs came from the cache without their recording under {} \
+             (computed with --no-rerun or under another experiment on their stream); \
+             --record-cached computes them again with it",
+            plan.name,
+            ctx.opts
+                .out_dir
+                .join("recordings")
+                .join(&plan.name)
+                .display()
+        );
+    }
+    let summary = write_experiment_tables(&plan, &records, &ctx.opts.out_dir)?;
     let result = ExperimentResult {
         plan,
         records,
@@ -83,6 +107,23 @@ pub fn run_figure(fig: &Figure, ctx: &Context) -> anyhow::Result<Outcome> {
             Ok(Outcome::Parameters(rows))
         }
         Source::Bench => {
+            // Timings are this machine's: a full run draws the figure from the measurement in
+            // `tables/bench.csv` (`fourier-ao bench`), so regenerating it changes nothing; only
+            // without that file (or with --quick) is the machine timed here.
+            let committed = tables.join("bench.csv");
+            if !ctx.quick
+                && let Ok(text) = std::fs::read_to_string(&committed)
+            {
+                let rows = read_bench_csv(&text)
+                    .map_err(|e| input_error(format!("{}: {e}", committed.display())))?;
+                eprintln!(
+                    "  {:<20} {:>4} rows from {} (`fourier-ao bench` measures this machine)",
+                    fig.id,
+                    rows.len(),
+                    committed.display()
+                );
+                return Ok(Outcome::Bench(rows));
+            }
             let spec = OpsSpec::from_toml(fig.text, fig.file, ctx.quick)
                 .map_err(|e| input_error(e.to_string()))?;
             let t = Instant::now();

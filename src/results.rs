@@ -94,6 +94,9 @@ pub struct PointSummary {
     pub petal_rms_nm: Option<Stat>,
     /// The analytic error budget of the point's system (from its first job).
     pub budget: Option<Budget>,
+    /// Closed-loop runs of the point that diverged or were still diverging
+    /// ([`crate::health::health`]).
+    pub unconverged: usize,
 }
 
 impl PointSummary {
@@ -155,6 +158,10 @@ pub fn summarise(records: &[JobRecord]) -> Vec<PointSummary> {
             long_strehl_otf: (!otfs.is_empty()).then(|| Stat::of(&otfs)),
             petal_rms_nm: (!petals.is_empty()).then(|| Stat::of(&petals)),
             budget: g[0].budget,
+            unconverged: g
+                .iter()
+                .filter(|r| crate::health::health(r) != crate::health::Health::Converged)
+                .count(),
         });
         start = end;
     }

@@ -40,6 +40,49 @@ pub struct Cli {
     /// do not write Rerun recordings
     #[arg(long, global = true)]
     pub no_rerun: bool,
+    /// compute again the cached jobs whose recording is missing (computed with --no-rerun or under
+    /// another experiment sharing their stream), to write it; the same numbers
+    #[arg(long, global = true, conflicts_with = "no_rerun")]
+    pub record_cached: bool,
+}
+
+/// Which of [`HARNESS_OPTIONS`] the command line gave under `reconstruct` (to refuse them).
+pub fn harness_options_given(m: &clap::ArgMatches) -> Vec<&'static str> {
+    let Some(("reconstruct", sub)) = m.subcommand() else {
+        return Vec::new();
+    };
+    HARNESS_OPTIONS
+        .into_iter()
+        .filter(|(id, _)| sub.value_source(id) == Some(clap::parser::ValueSource::CommandLine))
+        .map(|(_, long)| long)
+        .collect()
+}
+
+/// The global options of the experiment commands, which `reconstruct` does not use (its
+/// `--out` is its own: the phase file).
+const HARNESS_OPTIONS: [(&str, &str); 4] = [
+    ("jobs", "jobs"),
+    ("quick", "quick"),
+    ("no_rerun", "no-rerun"),
+    ("record_cached", "record-cached"),
+];
+
+/// The command line, with the experiment commands' global options hidden from `reconstruct`'s
+/// help and refused there (they would mean nothing): the subcommand holds hidden options of the
+/// same names, which take the place of the global ones.
+pub fn command() -> clap::Command {
+    use clap::{Arg, ArgAction};
+    let cmd = <Cli as clap::CommandFactory>::command();
+    cmd.mut_subcommand("reconstruct", |s| {
+        HARNESS_OPTIONS.into_iter().fold(s, |s, (id, long)| {
+            let arg = Arg::new(id).long(long).hide(true);
+            s.arg(if id == "jobs" {
+                arg.num_args(1).value_parser(parse_jobs)
+            } else {
+                arg.action(ArgAction::SetTrue)
+            })
+        })
+    })
 }
 
 /// `--jobs`: a thread count of at least 1.
@@ -80,6 +123,7 @@ impl Cli {
                 progress: std::io::stderr().is_terminal(),
                 threads: self.jobs,
                 shard: None,
+                record_cached: self.record_cached,
             },
             quick: self.quick,
             provenance: Provenance {
@@ -129,10 +173,18 @@ pub enum Command {
     Slurm(slurm::SlurmArgs),
 }
 
-pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+pub fn run(cli: Cli, given: &[&'static str]) -> anyhow::Result<ExitCode> {
     let ctx = cli.context();
     match &cli.command {
-        Command::Reconstruct(args) => reconstruct::run(args).map(|_| ExitCode::SUCCESS),
+        Command::Reconstruct(args) => {
+            if let Some(id) = given.first() {
+                return Err(input_error(format!(
+                    "reconstruct: --{id} is an option of the experiment commands (run, reproduce, \
+                     bench, slurm); reconstruct writes only --out PHASE.npy"
+                )));
+            }
+            reconstruct::run(args).map(|_| ExitCode::SUCCESS)
+        }
         Command::Run(args) => run::run(args, &ctx).map(|_| ExitCode::SUCCESS),
         Command::List => {
             println!("{:<22} {:<36} what", "id", "experiment file");

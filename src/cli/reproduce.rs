@@ -71,15 +71,19 @@ pub fn run(a: &ReproduceArgs, ctx: &Context) -> anyhow::Result<bool> {
     let view: Vec<(&Figure, &Outcome)> = outcomes.iter().map(|(f, o)| (*f, o)).collect();
     report::paper_numbers(&view, &judge, &ctx.opts.out_dir)?;
     if a.id == "all" {
-        report::readme(
-            &view,
-            &judge,
-            &ctx.opts.out_dir,
-            &dir,
-            t0.elapsed().as_secs_f64(),
-        )?;
+        report::readme(&view, &judge, &ctx.opts.out_dir, &dir)?;
     }
-    eprintln!("reproduce {}: {:.1} s", a.id, t0.elapsed().as_secs_f64());
+    let cpu_s: f64 = view
+        .iter()
+        .filter_map(|(_, o)| o.experiment())
+        .flat_map(|r| r.records.iter())
+        .map(|r| r.wall_s)
+        .sum();
+    eprintln!(
+        "reproduce {}: {:.1} s (the jobs' recorded compute time, cached ones included: {cpu_s:.0} CPU-s)",
+        a.id,
+        t0.elapsed().as_secs_f64()
+    );
     if a.check {
         super::check::check(&view, ctx.quick)
     } else {

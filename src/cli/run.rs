@@ -1,4 +1,5 @@
-//! `fourier-ao run <file.toml>`: one experiment → tables (+ recordings).
+//! `fourier-ao run <file.toml>`: one experiment → tables, a figure (+ recordings), and the
+//! loop-health advice before and verdicts after.
 
 use super::distribute::{DistributeArgs, require_cached, run_shard};
 use super::input_error;
@@ -39,6 +40,13 @@ pub fn run(a: &RunArgs, ctx: &Context) -> anyhow::Result<()> {
     }
     let result = run_and_tabulate(plan, ctx)?;
     let verdicts = fourier_ao::health::verdicts(&result.plan, &result.records);
+    let figure = fourier_ao::figures::run::draw(
+        &result.plan.name,
+        &result.plan.description,
+        &result.summary,
+        &fourier_ao::health::unconverged_points(&result.records),
+        &ctx.opts.out_dir,
+    )?;
     let summary = result.summary;
     println!(
         "{:<48} {:>8} {:>8} {:>8} {:>10}",
@@ -54,6 +62,7 @@ pub fn run(a: &RunArgs, ctx: &Context) -> anyhow::Result<()> {
             s.residual_rms_nm.mean
         );
     }
+    eprintln!("figure: {}", figure.display());
     for v in &verdicts {
         eprintln!("warning: {v}");
     }

@@ -70,6 +70,21 @@ pub fn plain_message(message: &str) -> String {
     message.to_string()
 }
 
+/// The line and message for a file written before `[system]` was split (a clear migration hint
+/// instead of "unknown field").
+pub fn legacy_system_hint(text: &str) -> Option<(usize, &'static str)> {
+    let table: toml::Table = toml::from_str(text).ok()?;
+    table.contains_key("system").then(|| {
+        (
+            line_of(text, "[system]"),
+            "the [system] table was split into [telescope] (diameter_m, pupil), [wfs] \
+             (n_lenslets, pixels_per_lenslet, min_illumination, band, detector_pixels, \
+             read_noise_e, noise, threshold_e, throughput, kind), [source] (magnitude) and \
+             [science] (band, psf_pad); frame_rate_hz moved to [loop] (see README)",
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -2,14 +2,12 @@
 //! point is resolved here by the numerics' own validators ([`resolve`]); if a `Plan` exists,
 //! every point builds.
 
-use super::diagnostics::{line_of, plain_message, toml_error_line};
+use super::diagnostics::{legacy_system_hint, line_of, plain_message, toml_error_line};
 use super::limits::{check_identifier, check_label};
-use super::resolve::{FieldError, Resolved, resolve};
+use super::resolve::{FieldError, Resolved, load_pupil_map, resolve};
 use super::spec::{ExperimentFile, PointConfig};
-use crate::optics::PupilShape;
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::path::Path;
 
 /// Bad experiment input: names the file, the line where known, and the field.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -75,6 +73,8 @@ pub struct Plan {
     pub file: String,
     pub seeds: Vec<u64>,
     pub points: Vec<Point>,
+    /// What `--quick` reduced (`field old → new`; empty without it): printed by the commands.
+    pub quick_changes: Vec<String>,
 }
 
 /// A case as expanded: label, fixed overrides, cartesian sweep.
@@ -83,40 +83,6 @@ type Case = (
     Vec<(String, toml::Value)>,
     BTreeMap<String, Vec<toml::Value>>,
 );
-
-/// Largest pupil mask file read, bytes (a 4096² float64 map is 128 MiB).
-const MAX_MASK_BYTES: u64 = 1 << 27;
-
-/// Reads the `.npy` map of a `shape = "mask"` pupil (the path relative to the experiment file's
-/// folder) into the configuration, with a digest of its bytes.
-fn load_pupil_map(config: &mut PointConfig, experiment_file: &str) -> Result<(), String> {
-    let PupilShape::Mask { file, .. } = &config.telescope.pupil else {
-        return Ok(());
-    };
-    let base = Path::new(experiment_file).parent().unwrap_or(Path::new(""));
-    let path = base.join(file);
-    let shown = path.display();
-    let meta = std::fs::metadata(&path).map_err(|e| format!("{shown}: cannot read: {e}"))?;
-    if !meta.is_file() || meta.len() > MAX_MASK_BYTES {
-        return Err(format!(
-            "{shown}: not a regular file of at most {MAX_MASK_BYTES} bytes"
-        ));
-    }
-    let bytes = std::fs::read(&path).map_err(|e| format!("{shown}: cannot read: {e}"))?;
-    let arr = crate::io::npy::parse(&bytes).map_err(|e| format!("{shown}: {e}"))?;
-    // 64 bits: enough to tell a changed file from the one a cached job used.
-    let digest = crate::random::fnv1a(&[&bytes]);
-    config.telescope.pupil = config
-        .telescope
-        .pupil
-        .clone()
-        .with_map(arr.data, format!("{digest:016x}"));
-    config
-        .telescope
-        .pupil
-        .validate()
-        .map_err(|e| format!("{shown}: {e}"))
-}
 
 /// Sets `path` (dotted) in a TOML table, creating tables on the way. A method given by name
 /// (`extension = "gerchberg"`) becomes the table `{ method = "gerchberg" }` when a key below it is
@@ -142,25 +108,31 @@ fn set_path(root: &mut toml::Table, path: &str, value: toml::Value) -> Result<()
     Ok(())
 }
 
-/// The message for a file written before `[system]` was split (a clear migration hint instead of
-/// "unknown field").
-fn legacy_system_hint(text: &str, file: &str) -> Option<ConfigError> {
-    let table: toml::Table = toml::from_str(text).ok()?;
-    table.contains_key("system").then(|| ConfigError::Field {
-        file: file.into(),
-        line: line_of(text, "[system]"),
-        field: "system".into(),
-        message: "the [system] table was split into [telescope] (diameter_m, pupil), [wfs] \
-                  (n_lenslets, pixels_per_lenslet, min_illumination, band, detector_pixels, \
-                  read_noise_e, noise, threshold_e, throughput, kind), [source] (magnitude) and \
-                  [science] (band, psf_pad); frame_rate_hz moved to [loop] (see README)"
-            .into(),
-    })
-}
-
+/// A value as a label shows it: strings bare, an inline table named by its `method`, `shape` or
+/// `kind` as `name(key=value …)` (`gerchberg(iterations=2)`, `circle(obstruction=0.1395)`),
+/// other tables as `(key=value …)`.
 fn show(v: &toml::Value) -> String {
     match v {
         toml::Value::String(s) => s.clone(),
+        toml::Value::Table(t) => {
+            let name_key = ["method", "shape", "kind"]
+                .into_iter()
+                .find(|k| t.contains_key(*k));
+            let rest: Vec<String> = t
+                .iter()
+                .filter(|(k, _)| Some(k.as_str()) != name_key)
+                .map(|(k, v)| format!("{k}={}", show(v)))
+                .collect();
+            let method = name_key
+                .and_then(|k| t.get(k))
+                .map(show)
+                .unwrap_or_default();
+            if rest.is_empty() {
+                method
+            } else {
+                format!("{method}({})", rest.join(" "))
+            }
+        }
         other => other.to_string(),
     }
 }
@@ -211,8 +183,13 @@ impl Plan {
         quick: bool,
         seeds: Option<u64>,
     ) -> Result<Self, ConfigError> {
-        if let Some(e) = legacy_system_hint(text, file) {
-            return Err(e);
+        if let Some((line, message)) = legacy_system_hint(text) {
+            return Err(ConfigError::Field {
+                file: file.into(),
+                line,
+                field: "system".into(),
+                message: message.into(),
+            });
         }
         let parsed: ExperimentFile = toml::from_str(text).map_err(|e| ConfigError::Parse {
             file: file.into(),
@@ -251,6 +228,7 @@ impl Plan {
                 })
                 .collect()
         };
+        let mut quick_changes = std::collections::BTreeSet::new();
         let mut points = Vec::new();
         for (label, set, sweep) in cases {
             for combo in cartesian(&sweep) {
@@ -290,12 +268,18 @@ impl Plan {
                     message: m,
                 })?;
                 if quick {
-                    if let Some(w) = parsed.quick.warmup_frames {
-                        config.loop_.warmup_frames = w;
-                    }
-                    if let Some(x) = parsed.quick.exposure_frames {
-                        config.loop_.exposure_frames = x;
-                    }
+                    reduce(
+                        &mut config.loop_.warmup_frames,
+                        parsed.quick.warmup_frames,
+                        "loop.warmup_frames",
+                        &mut quick_changes,
+                    );
+                    reduce(
+                        &mut config.loop_.exposure_frames,
+                        parsed.quick.exposure_frames,
+                        "loop.exposure_frames",
+                        &mut quick_changes,
+                    );
                 }
                 let resolved = resolve(&config).map_err(|e| {
                     let from_sweep = overrides
@@ -318,9 +302,15 @@ impl Plan {
                 });
             }
         }
-        let n_seeds = seeds
-            .or(if quick { parsed.quick.seeds } else { None })
-            .unwrap_or(parsed.seeds);
+        let mut n_seeds = seeds.unwrap_or(parsed.seeds);
+        if quick && seeds.is_none() {
+            reduce(
+                &mut n_seeds,
+                parsed.quick.seeds,
+                "seeds",
+                &mut quick_changes,
+            );
+        }
         if n_seeds == 0 && seeds.is_some() {
             return Err(ConfigError::Other("--seeds: need at least one seed".into()));
         }
@@ -339,7 +329,22 @@ impl Plan {
             file: file.into(),
             seeds: (0..n_seeds).collect(),
             points,
+            quick_changes: quick_changes.into_iter().collect(),
         })
+    }
+}
+
+/// `--quick`'s reduction of one setting: `to` where it is smaller (never raised), recorded as
+/// `field old → new`.
+fn reduce<T: Copy + Ord + std::fmt::Display>(
+    value: &mut T,
+    to: Option<T>,
+    field: &str,
+    changes: &mut std::collections::BTreeSet<String>,
+) {
+    if let Some(to) = to.filter(|to| to < value) {
+        changes.insert(format!("{field} {value} → {to}"));
+        *value = to;
     }
 }
 

@@ -5,12 +5,14 @@
 //! is rasterised here too (the lenslet count needs it), memoised for the builders.
 
 use super::spec::{PointConfig, ReconKind, SensorKind, TelescopeSpec};
+use crate::optics::PupilShape;
 use crate::optics::photometry::{Band, band_named, checked_photons_per_frame};
 use crate::param::ParamError;
 use crate::reconstruct::{FourierConfig, Mmse, ModeRemoval, ReconError, ReconGrid};
 use crate::wfs::{LensletGeometry, ShSettings, diffractive::check_samples};
 use ndarray::Array2;
 use std::collections::HashMap;
+use std::path::Path;
 use std::sync::{Arc, Mutex, OnceLock};
 
 /// A bad field of a point: its dotted name in the file and why.
@@ -363,6 +365,40 @@ fn check_calibration(
     crate::experiment::spec::svd_truncation(svd_threshold, svd_drop)
         .check(usize::MAX)
         .map_err(|e| FieldError::param("corrector", e))
+}
+
+/// Largest pupil mask file read, bytes (a 4096² float64 map is 128 MiB).
+const MAX_MASK_BYTES: u64 = 1 << 27;
+
+/// Reads the `.npy` map of a `shape = "mask"` pupil (the path relative to the experiment file's
+/// folder) into the configuration, with a digest of its bytes.
+pub fn load_pupil_map(config: &mut PointConfig, experiment_file: &str) -> Result<(), String> {
+    let PupilShape::Mask { file, .. } = &config.telescope.pupil else {
+        return Ok(());
+    };
+    let base = Path::new(experiment_file).parent().unwrap_or(Path::new(""));
+    let path = base.join(file);
+    let shown = path.display();
+    let meta = std::fs::metadata(&path).map_err(|e| format!("{shown}: cannot read: {e}"))?;
+    if !meta.is_file() || meta.len() > MAX_MASK_BYTES {
+        return Err(format!(
+            "{shown}: not a regular file of at most {MAX_MASK_BYTES} bytes"
+        ));
+    }
+    let bytes = std::fs::read(&path).map_err(|e| format!("{shown}: cannot read: {e}"))?;
+    let arr = crate::io::npy::parse(&bytes).map_err(|e| format!("{shown}: {e}"))?;
+    // 64 bits: enough to tell a changed file from the one a cached job used.
+    let digest = crate::random::fnv1a(&[&bytes]);
+    config.telescope.pupil = config
+        .telescope
+        .pupil
+        .clone()
+        .with_map(arr.data, format!("{digest:016x}"));
+    config
+        .telescope
+        .pupil
+        .validate()
+        .map_err(|e| format!("{shown}: {e}"))
 }
 
 /// The telescope's pupil transmission on an `n_px` grid, rasterised once per process for each

@@ -66,6 +66,8 @@ pub struct RunOptions {
     pub threads: Option<usize>,
     /// Only the groups of this shard's [`Assignment`] (`--shard`); `None`: every job.
     pub shard: Option<Arc<Assignment>>,
+    /// Compute again a cached job whose recording is wanted and missing (`--record-cached`).
+    pub record_cached: bool,
 }
 
 impl RunOptions {
@@ -77,8 +79,27 @@ impl RunOptions {
             progress: false,
             threads,
             shard: None,
+            record_cached: false,
         }
     }
+
+    /// Whether a job of `plan` should have a recording, and it is not there.
+    fn lacks_recording(&self, plan: &Plan, point: usize, seed: u64) -> bool {
+        cfg!(feature = "viz")
+            && self.rerun
+            && plan.points[point].config.outputs.rerun
+            && !recording_path(&self.out_dir, plan, point, seed).exists()
+    }
+}
+
+/// The jobs of `plan` (of this shard) whose recording is wanted and missing under the output
+/// folder: cached jobs computed with `--no-rerun` or under another experiment on their stream.
+pub fn missing_recordings(plan: &Plan, opts: &RunOptions) -> usize {
+    plan.seeds
+        .iter()
+        .flat_map(|&s| (0..plan.points.len()).map(move |p| (p, s)))
+        .filter(|&(p, s)| opts.lacks_recording(plan, p, s))
+        .count()
 }
 
 /// The name the viewer lists for a job's recording, under its experiment (the application id,
@@ -265,8 +286,14 @@ fn run_group(
         let c = &plan.points[point].config;
         let path = job_path(&dir, plan, c, seed);
         // A cached job is reused as it is; its recording was written when it was computed
-        // (possibly under another experiment sharing the stream).
-        match load_cached(&path, c.outputs.psf) {
+        // (possibly under another experiment sharing the stream), unless `--record-cached` asks
+        // for a missing one (the job is computed again: the same numbers, and its recording).
+        let cached = if opts.record_cached && opts.lacks_recording(plan, point, seed) {
+            None
+        } else {
+            load_cached(&path, c.outputs.psf)
+        };
+        match cached {
             Some(mut rec) => {
                 identify(&mut rec, plan, point);
                 done.push(rec);

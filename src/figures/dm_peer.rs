@@ -4,12 +4,12 @@
 //! projection) drive the same DM, on the same turbulence and noise draws.
 
 use super::common::{
-    by_seed, mean_band_curve, paired_difference, seeds_note, signed_points, strehl_by_seed,
+    mean_band_curve, paired_difference, seeds_note, signed_points, strehl_by_seed,
 };
 use super::plot::{Curve, PALETTE, Panel, line_figure};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment};
 use crate::experiment_file;
-use crate::results::{ExperimentResult, PointSummary, Stat};
+use crate::results::{ExperimentResult, PointSummary};
 use std::fmt::Write;
 use std::path::Path;
 
@@ -106,17 +106,6 @@ fn draw(r: &ExperimentResult, stem: &Path) -> anyhow::Result<()> {
     )
 }
 
-/// Milliseconds per frame of a point's reconstruction stage (slopes → commands), mean over seeds.
-fn reconstruction_ms(r: &ExperimentResult, s: &PointSummary) -> Stat {
-    let v: Vec<f64> = by_seed(r, s, |x| {
-        let frames = x.output.residual_rms_nm.len().max(1) as f64;
-        Some(x.output.times.reconstruction_s / frames * 1e3)
-    })
-    .into_values()
-    .collect();
-    Stat::of(&v)
-}
-
 fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
     let Some(r) = o.experiment() else {
         return Vec::new();
@@ -148,25 +137,22 @@ fn notes(o: &Outcome) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "\nLong-exposure K Strehl, residual rms and the reconstruction stage's time per frame (slopes → DM commands, measured inside the runs, which share the machine's cores; `bench` times the whole loop on one core), mean ± 95 % CI over {} seeds. The MVM's interaction matrix is measured once by push–pull on the noise-free SH and cached under `results/cache/calibration/`:\n",
+        "\nLong-exposure K Strehl and residual rms, mean ± 95 % CI over {} seeds (the time per frame of each reconstruction stage, slopes → DM commands, is this machine's: `fourier-ao bench` times both loops on one core, `results/tables/bench_e2e.csv`). The MVM's interaction matrix is measured once by push–pull on the noise-free SH and cached under `results/cache/calibration/`:\n",
         r.n_seeds()
     );
     let _ = writeln!(
         s,
-        "| reconstructor | K Strehl [%] | residual rms [nm] | reconstruction [ms/frame] |\n|---|---|---|---|"
+        "| reconstructor | K Strehl [%] | residual rms [nm] |\n|---|---|---|"
     );
     for case in CASES {
         if let Some(p) = point(r, case) {
-            let t = reconstruction_ms(r, p);
             let _ = writeln!(
                 s,
-                "| {case} | {:.2} ± {:.2} | {:.1} ± {:.1} | {:.2} ± {:.2} |",
+                "| {case} | {:.2} ± {:.2} | {:.1} ± {:.1} |",
                 100.0 * p.long_strehl.mean,
                 100.0 * p.long_strehl.ci95,
                 p.residual_rms_nm.mean,
                 p.residual_rms_nm.ci95,
-                t.mean,
-                t.ci95
             );
         }
     }

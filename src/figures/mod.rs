@@ -24,6 +24,7 @@ pub mod ops;
 pub mod petals;
 pub mod plot;
 pub mod pupils;
+pub mod run;
 pub mod table1;
 
 use crate::experiment::Plan;

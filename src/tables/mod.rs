@@ -8,12 +8,14 @@ use crate::experiment::cache::MODEL_VERSION;
 use crate::experiment::{JobRecord, Plan};
 use crate::io::write_atomic;
 use crate::results::{
-    Cell, PointSummary, Stat, Tabular, exposure_petal_rms_nm, exposure_rms_nm, summarise,
+    BenchRow, Cell, PointSummary, Stat, Tabular, exposure_petal_rms_nm, exposure_rms_nm, summarise,
 };
 use polars::prelude::*;
 use std::path::Path;
 
-/// Where a table came from, as the caller knows it (the tables stage runs no programs).
+/// Where a table came from, as the caller knows it (the tables stage runs no programs). Not
+/// written into the experiment tables (a commit there would change at every commit, so a
+/// regenerated table would never match its committed copy); the regression references keep it.
 #[derive(Debug, Clone, Default)]
 pub struct Provenance {
     /// Commit of the working tree (`unknown` outside a checkout).
@@ -150,8 +152,11 @@ pub fn runs_frame(records: &[JobRecord]) -> PolarsResult<DataFrame> {
                 .collect::<Vec<f64>>(),
         ),
         Column::new(
-            "wall_s".into(),
-            records.iter().map(|r| r.wall_s).collect::<Vec<f64>>(),
+            "health".into(),
+            records
+                .iter()
+                .map(|r| crate::health::health(r).word())
+                .collect::<Vec<&str>>(),
         ),
     ]);
     // Pupils with petals only (the paper's tables keep their columns).
@@ -228,6 +233,10 @@ pub fn summary_frame(s: &[PointSummary]) -> PolarsResult<DataFrame> {
         s.iter().map(|r| r.eta).collect::<Vec<Option<f64>>>(),
     ));
     cols.extend(stat("eta_loop", &|p| p.eta_loop));
+    cols.push(Column::new(
+        "unconverged_runs".into(),
+        s.iter().map(|r| r.unconverged as u32).collect::<Vec<u32>>(),
+    ));
     if s.iter().any(|p| p.petal_rms_nm.is_some()) {
         cols.extend(stat("petal_rms_nm", &|p| p.petal_rms_nm));
     }
@@ -255,7 +264,6 @@ pub fn write_experiment_tables(
     plan: &Plan,
     records: &[JobRecord],
     out_dir: &Path,
-    provenance: &Provenance,
 ) -> anyhow::Result<Vec<PointSummary>> {
     let dir = out_dir.join("tables");
     anyhow::ensure!(
@@ -271,12 +279,12 @@ pub fn write_experiment_tables(
         &dir.join(format!("{}_summary", plan.name)),
     )?;
     let mut prov = format!(
-        "# Provenance of {name}.csv / {name}_summary.csv\nexperiment = {name:?}\nfile = {file:?}\ncrate_version = {ver:?}\nmodel_version = {model:?}\ngit_commit = {git:?}\nseeds = {seeds:?}\n\n",
+        "# Provenance of {name}.csv / {name}_summary.csv\n# Every job draws its atmosphere and noise from (stream, seed) only: the stream is the file's\n# `stream`, or its `name` when it has none, so renaming an experiment changes every draw.\nexperiment = {name:?}\nfile = {file:?}\ncrate_version = {ver:?}\nmodel_version = {model:?}\nstream = {stream:?}\nseeds = {seeds:?}\n\n",
         name = plan.name,
         file = plan.file,
         ver = env!("CARGO_PKG_VERSION"),
         model = MODEL_VERSION,
-        git = provenance.git_commit,
+        stream = plan.stream,
         seeds = plan.seeds,
     );
     for p in &plan.points {
@@ -355,4 +363,44 @@ pub fn string_frame(headers: &[&str], rows: &[Vec<String>]) -> PolarsResult<Data
             })
             .collect(),
     )
+}
+
+/// The rows of a `bench.csv` that [`write_frame`] wrote (`fourier-ao bench`), so a figure can be
+/// drawn from a committed measurement instead of timing this machine again.
+pub fn read_bench_csv(text: &str) -> Result<Vec<BenchRow>, String> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().ok_or("empty file")?.split(',').collect();
+    let mut rows = Vec::new();
+    for (k, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let cells: Vec<&str> = line.split(',').map(|c| c.trim_matches('"')).collect();
+        let get = |name: &str| -> Result<&str, String> {
+            let i = header.iter().position(|h| *h == name);
+            i.and_then(|i| cells.get(i).copied())
+                .ok_or_else(|| format!("line {}: no column {name}", k + 2))
+        };
+        let num = |name: &str| -> Result<f64, String> {
+            get(name)?
+                .parse::<f64>()
+                .map_err(|e| format!("line {}: {name}: {e}", k + 2))
+        };
+        let count = |name: &str| -> Result<usize, String> {
+            get(name)?
+                .parse::<usize>()
+                .map_err(|e| format!("line {}: {name}: {e}", k + 2))
+        };
+        rows.push(BenchRow {
+            n_lenslets: count("n_lenslets")?,
+            reconstructor: get("reconstructor")?.to_string(),
+            iterations: count("iterations")?,
+            precision: get("precision")?.to_string(),
+            us_per_frame: num("us_per_frame")?,
+            transform_us: num("transform_us")?,
+            iterate: get("iterate")?.to_string(),
+            window: count("window")?,
+            n_modes: count("n_modes")?,
+            n_slopes: count("n_slopes")?,
+            exact_matrix: get("exact_matrix")? == "true",
+        });
+    }
+    Ok(rows)
 }

@@ -1,4 +1,4 @@
-//! The `fourier-ao` binary as a user runs it: `reconstruct` on good and bad input.
+//! The `fourier-ao` binary as a user runs it: `reconstruct` on good and bad input, and its help.
 
 use crate::common::{data_dir, read_npy};
 use fourier_ao::io::npy;
@@ -414,4 +414,34 @@ fn hudgin_without_the_periodic_condition_warns_and_auto_reports_its_count() {
         .unwrap_or_else(|| panic!("no iteration count reported: {err}"));
     assert!((2..100).contains(&count), "{count} iterations: {err}");
     assert!(!err.contains("warning"), "{err}");
+}
+
+#[test]
+fn reconstruct_neither_lists_nor_takes_the_experiment_options() {
+    let help = bin().args(["reconstruct", "--help"]).output().unwrap();
+    let help = String::from_utf8_lossy(&help.stdout);
+    assert!(help.contains("--out <PHASE.npy>"), "{help}");
+    for option in ["--quick", "--jobs", "--no-rerun", "--record-cached"] {
+        assert!(!help.contains(option), "{option} in reconstruct --help");
+    }
+    let dir = tmpdir("harness-options");
+    let out = dir.join("phase.npy");
+    for extra in [&["--quick"][..], &["--jobs", "2"], &["--no-rerun"]] {
+        let o = reconstruct(
+            &vectors("slopes_x.npy"),
+            &vectors("slopes_y.npy"),
+            &vectors("valid.npy"),
+            &out,
+            extra,
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
+        assert!(
+            err.contains(extra[0]) && err.contains("experiment commands"),
+            "{err}"
+        );
+        assert!(!out.exists(), "nothing written");
+    }
+    let run = bin().args(["run", "--help"]).output().unwrap();
+    assert!(String::from_utf8_lossy(&run.stdout).contains("--quick"));
 }

@@ -2,7 +2,7 @@
 //! Rerun recordings, parquet tables, bad experiment files, and the SPHERE-like closed loop.
 
 use fourier_ao::experiment::{Plan, RunOptions, run_plan};
-use fourier_ao::tables::{Provenance, read_parquet, write_experiment_tables};
+use fourier_ao::tables::{read_parquet, write_experiment_tables};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -44,12 +44,9 @@ fn opts(out: &Path, threads: usize, rerun: bool) -> RunOptions {
     RunOptions::new(out, rerun, Some(threads))
 }
 
-/// Per-job table without the wall-clock column.
+/// Per-job table (it holds no wall-clock time: a regenerated table equals its committed copy).
 fn table_without_wall(out: &Path, name: &str) -> polars::prelude::DataFrame {
-    read_parquet(&out.join("tables").join(format!("{name}.parquet")))
-        .unwrap()
-        .drop("wall_s")
-        .unwrap()
+    read_parquet(&out.join("tables").join(format!("{name}.parquet"))).unwrap()
 }
 
 #[test]
@@ -59,7 +56,7 @@ fn one_and_two_threads_and_the_cache_give_identical_tables() {
     for threads in [1, 2] {
         let out = tmpdir(&format!("threads{threads}"));
         let records = run_plan(&plan, &opts(&out, threads, false)).unwrap();
-        write_experiment_tables(&plan, &records, &out, &Provenance::default()).unwrap();
+        write_experiment_tables(&plan, &records, &out).unwrap();
         frames.push((
             table_without_wall(&out, "small"),
             std::fs::read(out.join("tables/small_summary.csv")).unwrap(),
@@ -80,7 +77,7 @@ fn one_and_two_threads_and_the_cache_give_identical_tables() {
         std::process::id()
     ));
     let records = run_plan(&plan, &opts(&out, 2, false)).unwrap();
-    write_experiment_tables(&plan, &records, &out, &Provenance::default()).unwrap();
+    write_experiment_tables(&plan, &records, &out).unwrap();
     assert!(
         table_without_wall(&out, "small").equals_missing(&frames[1].0),
         "per-job tables from the cache differ from the fresh run"
@@ -97,7 +94,7 @@ fn parquet_tables_read_back_with_expected_columns() {
     let out = tmpdir("parquet");
     let plan = Plan::from_toml(SMALL, "small.toml", false, Some(2)).unwrap();
     let records = run_plan(&plan, &opts(&out, 2, false)).unwrap();
-    write_experiment_tables(&plan, &records, &out, &Provenance::default()).unwrap();
+    write_experiment_tables(&plan, &records, &out).unwrap();
     let runs = read_parquet(&out.join("tables/small.parquet")).unwrap();
     assert_eq!(runs.height(), 4 * 2, "4 sweep points × 2 seeds");
     for c in [
@@ -113,10 +110,14 @@ fn parquet_tables_read_back_with_expected_columns() {
         "marechal_k",
         "residual_rms_nm",
         "eta",
-        "wall_s",
+        "health",
     ] {
         assert!(runs.column(c).is_ok(), "runs table lacks {c}");
     }
+    assert!(
+        runs.column("wall_s").is_err(),
+        "no machine-dependent column"
+    );
     let summary = read_parquet(&out.join("tables/small_summary.parquet")).unwrap();
     assert_eq!(summary.height(), 4);
     for c in [
@@ -127,10 +128,16 @@ fn parquet_tables_read_back_with_expected_columns() {
         "strehl_k_ci_high",
         "residual_rms_nm_mean",
         "eta",
+        "unconverged_runs",
     ] {
         assert!(summary.column(c).is_ok(), "summary table lacks {c}");
     }
-    assert!(out.join("tables/small_provenance.toml").exists());
+    let prov = std::fs::read_to_string(out.join("tables/small_provenance.toml")).unwrap();
+    assert!(prov.contains("stream = \"small\""), "{prov}");
+    assert!(
+        !prov.contains("git_commit"),
+        "nothing that changes at every commit"
+    );
 }
 
 /// The Rerun CLI from the environment (`.ci/run` installs rerun-sdk 0.36.3 in a venv).
@@ -723,14 +730,14 @@ fn a_stale_temporary_file_is_removed_and_the_tables_are_unchanged() {
     let plan = Plan::from_toml(SMALL, "small.toml", false, Some(1)).unwrap();
     let out = tmpdir("stale");
     let records = run_plan(&plan, &opts(&out, 2, false)).unwrap();
-    write_experiment_tables(&plan, &records, &out, &Provenance::default()).unwrap();
+    write_experiment_tables(&plan, &records, &out).unwrap();
     let before = std::fs::read(out.join("tables/small_summary.csv")).unwrap();
     let cache = out.join("cache/small");
     // pid 4194304 is above Linux's pid_max limit: no live process writes it.
     let stale = cache.join(".0123456789abcdef.json.4194304.0.tmp");
     std::fs::write(&stale, b"{ half a record").unwrap();
     let records = run_plan(&plan, &opts(&out, 2, false)).unwrap();
-    write_experiment_tables(&plan, &records, &out, &Provenance::default()).unwrap();
+    write_experiment_tables(&plan, &records, &out).unwrap();
     assert!(!stale.exists(), "stale temporary file kept");
     assert_eq!(
         std::fs::read(out.join("tables/small_summary.csv")).unwrap(),

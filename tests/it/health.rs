@@ -90,6 +90,20 @@ fn run_prints_the_warnings() {
         "{err}"
     );
     assert!(err.contains("2 of 2 runs did not converge"), "{err}");
+    // The figure beside the tables: a PNG whose path is printed, and its SVG.
+    let png = out.join("figures").join("newcomer.png");
+    assert!(err.contains(&format!("figure: {}", png.display())), "{err}");
+    let bytes = std::fs::read(&png).expect("the run's figure");
+    assert!(
+        bytes.starts_with(b"\x89PNG") && bytes.len() > 10_000,
+        "{}",
+        bytes.len()
+    );
+    let svg = std::fs::read_to_string(png.with_extension("svg")).unwrap();
+    assert!(
+        svg.contains("not converged"),
+        "the unconverged points are marked"
+    );
 }
 
 #[test]

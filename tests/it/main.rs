@@ -7,6 +7,7 @@ mod dm;
 mod fuzz_cases;
 mod harness;
 mod health;
+mod outputs;
 mod physics;
 mod pupils;
 mod reconstruct;
