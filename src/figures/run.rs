@@ -4,6 +4,7 @@
 //! not converge marked.
 
 use super::plot::{PALETTE, Painter, category_chart, err, save};
+use crate::experiment::Plan;
 use crate::results::{PointSummary, Stat};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -12,15 +13,16 @@ use std::path::{Path, PathBuf};
 /// Longest category name drawn under the axis (the full labels are in the tables).
 const LABEL_CHARS: usize = 28;
 
-/// Writes `OUT/figures/<name>.png` and `.svg`; `unconverged` holds the points with a run that
-/// did not converge. Returns the PNG's path.
+/// Writes `OUT/figures/<name>.png` and `.svg` of `plan`'s results; `unconverged` holds the points
+/// with a run that did not converge. Each point is named by the shortest label that tells it
+/// apart ([`Plan::short_label`]: its case where the case has one point). Returns the PNG's path.
 pub fn draw(
-    name: &str,
-    description: &str,
+    plan: &Plan,
     summary: &[PointSummary],
     unconverged: &[usize],
     out_dir: &Path,
 ) -> anyhow::Result<PathBuf> {
+    let (name, description) = (&plan.name, &plan.description);
     let stem = out_dir.join("figures").join(name);
     let width = (360 + 90 * summary.len() as u32).clamp(700, 1600);
     let fig = RunFigure {
@@ -29,6 +31,10 @@ pub fn draw(
         } else {
             format!("{name}: {description}")
         },
+        names: summary
+            .iter()
+            .map(|s| short(&plan.short_label(s.point)))
+            .collect(),
         summary,
         unconverged,
     };
@@ -38,6 +44,7 @@ pub fn draw(
 
 struct RunFigure<'a> {
     title: String,
+    names: Vec<String>,
     summary: &'a [PointSummary],
     unconverged: &'a [usize],
 }
@@ -58,8 +65,7 @@ impl Painter for RunFigure<'_> {
     {
         let root = root.titled(&self.title, ("sans-serif", 22)).map_err(err)?;
         let (left, right) = root.split_horizontally(root.dim_in_pixel().0 / 2);
-        let names: Vec<String> = self.summary.iter().map(|s| short(&s.label)).collect();
-        let names: Vec<&str> = names.iter().map(String::as_str).collect();
+        let names: Vec<&str> = self.names.iter().map(String::as_str).collect();
         let mut cases: Vec<&str> = Vec::new();
         for s in self.summary {
             if !cases.contains(&s.case.as_str()) {
