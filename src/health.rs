@@ -143,17 +143,6 @@ pub fn health(r: &JobRecord) -> Health {
     Health::Converged
 }
 
-/// The points with at least one run that did not converge.
-pub fn unconverged_points(records: &[JobRecord]) -> Vec<usize> {
-    let mut points: Vec<usize> = records
-        .iter()
-        .filter(|r| health(r) != Health::Converged)
-        .map(|r| r.point)
-        .collect();
-    points.dedup();
-    points
-}
-
 /// One warning per closed-loop run that did not converge, naming the point, the seed, what was
 /// seen and the likely causes.
 pub fn verdicts(plan: &Plan, records: &[JobRecord]) -> Vec<String> {

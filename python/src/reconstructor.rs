@@ -7,8 +7,9 @@
 use crate::arrays::{c_order, float_input, output, value_error};
 use crate::config::{Options, build};
 use crate::dm::FriedDmPy;
-use crate::frame::{Engine, Pick, Settings, What};
+use crate::frame::{Engine, Pick, Settings, State, What};
 use fourier_ao_core::correct::dm::DmProjection;
+use fourier_ao_core::fft::Real;
 use pyo3::prelude::*;
 use std::sync::{Arc, Mutex};
 
@@ -367,37 +368,38 @@ impl FourierReconstructorPy {
         };
         let frames = frames.clamp(1, 100_000);
         let len = self.settings.len(what);
+        /// `frames` timed frames (µs each) after `frames / 5 + 1` warm-up ones.
+        fn timed<T: Real>(
+            s: &mut State<T>,
+            set: &Settings,
+            (x, y): (&[T], &[T]),
+            what: What,
+            len: usize,
+            frames: usize,
+        ) -> Vec<f64> {
+            let mut out = vec![T::zero(); len];
+            for _ in 0..frames / 5 + 1 {
+                s.frame(set, x, y, what, &mut out);
+            }
+            (0..frames)
+                .map(|_| {
+                    let t = std::time::Instant::now();
+                    s.frame(set, x, y, what, &mut out);
+                    t.elapsed().as_secs_f64() * 1e6
+                })
+                .collect()
+        }
         let time = move |st: &mut Engine, set: &Settings, x: &[f64], y: &[f64]| -> Vec<f64> {
-            let mut times = Vec::with_capacity(frames);
             match st {
-                Engine::F64(s) => {
-                    let mut out = vec![0.0; len];
-                    for _ in 0..frames / 5 + 1 {
-                        s.frame(set, x, y, what, &mut out);
-                    }
-                    for _ in 0..frames {
-                        let t = std::time::Instant::now();
-                        s.frame(set, x, y, what, &mut out);
-                        times.push(t.elapsed().as_secs_f64() * 1e6);
-                    }
-                }
+                Engine::F64(s) => timed(s, set, (x, y), what, len, frames),
                 Engine::F32(s) => {
                     let (x, y): (Vec<f32>, Vec<f32>) = (
                         x.iter().map(|&v| v as f32).collect(),
                         y.iter().map(|&v| v as f32).collect(),
                     );
-                    let mut out = vec![0.0f32; len];
-                    for _ in 0..frames / 5 + 1 {
-                        s.frame(set, &x, &y, what, &mut out);
-                    }
-                    for _ in 0..frames {
-                        let t = std::time::Instant::now();
-                        s.frame(set, &x, &y, what, &mut out);
-                        times.push(t.elapsed().as_secs_f64() * 1e6);
-                    }
+                    timed(s, set, (&x, &y), what, len, frames)
                 }
             }
-            times
         };
         let nl = self.settings.n_lenslets;
         let (ax, ay) = (

@@ -40,12 +40,7 @@ pub fn run(a: &RunArgs, ctx: &Context) -> anyhow::Result<()> {
     }
     let result = run_and_tabulate(plan, ctx)?;
     let verdicts = fourier_ao::health::verdicts(&result.plan, &result.records);
-    let figure = fourier_ao::figures::run::draw(
-        &result.plan,
-        &result.summary,
-        &fourier_ao::health::unconverged_points(&result.records),
-        &ctx.opts.out_dir,
-    )?;
+    let figure = fourier_ao::figures::run::draw(&result.plan, &result.summary, &ctx.opts.out_dir)?;
     let summary = result.summary;
     println!(
         "{:<48} {:>8} {:>8} {:>8} {:>10}",

@@ -13,15 +13,11 @@ use std::path::{Path, PathBuf};
 /// Longest category name drawn under the axis (the full labels are in the tables).
 const LABEL_CHARS: usize = 28;
 
-/// Writes `OUT/figures/<name>.png` and `.svg` of `plan`'s results; `unconverged` holds the points
-/// with a run that did not converge. Each point is named by the shortest label that tells it
-/// apart ([`Plan::short_label`]: its case where the case has one point). Returns the PNG's path.
-pub fn draw(
-    plan: &Plan,
-    summary: &[PointSummary],
-    unconverged: &[usize],
-    out_dir: &Path,
-) -> anyhow::Result<PathBuf> {
+/// Writes `OUT/figures/<name>.png` and `.svg` of `plan`'s results, marking the points with a run
+/// that did not converge ([`PointSummary::unconverged`]). Each point is named by the shortest
+/// label that tells it apart ([`Plan::short_label`]: its case where the case has one point).
+/// Returns the PNG's path.
+pub fn draw(plan: &Plan, summary: &[PointSummary], out_dir: &Path) -> anyhow::Result<PathBuf> {
     let (name, description) = (&plan.name, &plan.description);
     let stem = out_dir.join("figures").join(name);
     let width = (360 + 90 * summary.len() as u32).clamp(700, 1600);
@@ -36,7 +32,6 @@ pub fn draw(
             .map(|s| short(&plan.short_label(s.point)))
             .collect(),
         summary,
-        unconverged,
     };
     save(&stem, (2 * width, 620), &fig)?;
     Ok(stem.with_extension("png"))
@@ -46,7 +41,6 @@ struct RunFigure<'a> {
     title: String,
     names: Vec<String>,
     summary: &'a [PointSummary],
-    unconverged: &'a [usize],
 }
 
 /// A label cut to [`LABEL_CHARS`] characters.
@@ -121,7 +115,7 @@ impl Painter for RunFigure<'_> {
                 chart
                     .draw_series([Circle::new((x, mean.min(y.end)), 5, c.filled())])
                     .map_err(err)?;
-                if self.unconverged.contains(&s.point) {
+                if s.unconverged > 0 {
                     chart
                         .draw_series([Text::new(
                             "not converged",

@@ -17,9 +17,17 @@ pub fn fresh_tmpdir(prefix: &str, name: &str) -> PathBuf {
 pub fn run_experiment_text(dir: &Path, name: &str, text: &str) -> (Option<i32>, String) {
     let file = dir.join(name);
     std::fs::write(&file, text).unwrap();
+    run_experiment_file(dir, &file, &["--no-rerun"])
+}
+
+/// `fourier-ao run FILE --out DIR` with the options `extra`: the exit code and standard error.
+pub fn run_experiment_file(dir: &Path, file: &Path, extra: &[&str]) -> (Option<i32>, String) {
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_fourier-ao"))
-        .args(["run", file.to_str().unwrap(), "--no-rerun", "--out"])
+        .arg("run")
+        .arg(file)
+        .arg("--out")
         .arg(dir)
+        .args(extra)
         .output()
         .unwrap();
     (

@@ -5,7 +5,6 @@
 
 use fourier_ao::experiment::{Plan, RunOptions, run_plan};
 use fourier_ao::health::{Health, advice, health, verdicts};
-use std::process::Command;
 
 const NEWCOMER: &str = include_str!("../data/health/newcomer.toml");
 
@@ -67,20 +66,9 @@ fn the_newcomers_experiment_is_warned_about_and_flagged() {
 #[test]
 fn run_prints_the_warnings() {
     let out = crate::common::fresh_tmpdir("health", "cli");
-    let file = out.join("newcomer.toml");
-    std::fs::write(&file, NEWCOMER.replace("seeds = 2", "seeds = 1")).unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_fourier-ao"))
-        .args([
-            "run",
-            file.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--no-rerun",
-        ])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(o.status.success(), "{err}");
+    let text = NEWCOMER.replace("seeds = 2", "seeds = 1");
+    let (code, err) = crate::common::run_experiment_text(&out, "newcomer.toml", &text);
+    assert_eq!(code, Some(0), "{err}");
     assert!(
         err.contains("warning: newcomer: every point: the Shack–Hartmann field of view"),
         "{err}"

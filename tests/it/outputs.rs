@@ -6,7 +6,6 @@ use fourier_ao::bench::time_us;
 use fourier_ao::experiment::Plan;
 use fourier_ao::results::BenchRow;
 use fourier_ao::tables::{frame_of, read_bench_csv, write_frame};
-use std::process::Command;
 
 const TINY: &str = r#"
 name = "tiny"
@@ -69,18 +68,9 @@ fn a_cached_jobs_missing_recording_is_said_and_made_on_request() {
     let file = out.join("tiny.toml");
     std::fs::write(&file, TINY).unwrap();
     let run = |extra: &[&str]| {
-        let o = Command::new(env!("CARGO_BIN_EXE_fourier-ao"))
-            .args([
-                "run",
-                file.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-            ])
-            .args(extra)
-            .output()
-            .unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        String::from_utf8_lossy(&o.stderr).to_string()
+        let (code, err) = crate::common::run_experiment_file(&out, &file, extra);
+        assert_eq!(code, Some(0), "{err}");
+        err
     };
     let recordings = out.join("recordings").join("tiny");
     // The job recordings (`000-<label>-seed00.rrd`), not the experiment's `summary.rrd`.
