@@ -6,7 +6,8 @@
 //! cannot.
 
 use crate::control::LoopMode;
-use crate::experiment::spec::{PointConfig, SensorKind};
+use crate::correct::dm::DmProjection;
+use crate::experiment::spec::{CorrectorSpec, DEFAULT_STROKE_M, PointConfig, SensorKind};
 use crate::experiment::{JobRecord, Plan, Point};
 
 /// The integrator's stability limit for a loop delay of `delay_frames` frames (the slopes of
@@ -24,6 +25,14 @@ pub const FIELD_OF_VIEW_MARGIN: f64 = 1.5;
 
 /// Fewer photons than this per fully lit lenslet and frame leave the slopes mostly noise.
 pub const FEW_PHOTONS: f64 = 10.0;
+
+/// A binary spider narrower than this many pupil pixels, under a thresholded centre of gravity,
+/// makes a calibrated MVM of a small push–pull stroke lose K Strehl (ext-dm-pupils: 1.2 px on the
+/// VLT UT3 loses 2.5 points at 10 nm, 2.4 px nothing).
+pub const THIN_SPIDER_PX: f64 = 2.0;
+/// Push–pull strokes below this (m) linearise that centre of gravity where no loop runs
+/// (ext-dm-pupils: 10 nm loses, 50 nm does not).
+pub const SMALL_STROKE_M: f64 = 3e-8;
 
 /// What in a point's configuration can keep its loop from converging, one sentence each.
 pub fn causes(point: &Point) -> Vec<String> {
@@ -52,6 +61,9 @@ pub fn causes(point: &Point) -> Vec<String> {
                  detector; raise wfs.pixel_scale_lambda_over_d (e.g. 1.0) or wfs.detector_pixels"
             ));
         }
+        if let Some(cause) = thin_spider_mvm(c) {
+            out.push(cause);
+        }
         if c.wfs.noise && r.photons_per_lenslet < FEW_PHOTONS {
             out.push(format!(
                 "{:.2} photons per lenslet and frame (source.magnitude {}): the slopes are mostly \
@@ -61,6 +73,33 @@ pub fn causes(point: &Point) -> Vec<String> {
         }
     }
     out
+}
+
+/// A calibrated MVM of a small stroke on thin binary spiders under a thresholded centre of
+/// gravity (the diffractive SH's).
+fn thin_spider_mvm(c: &PointConfig) -> Option<String> {
+    let CorrectorSpec::Dm {
+        projection: DmProjection::CalibratedMvm,
+        stroke_m,
+        ..
+    } = &c.corrector
+    else {
+        return None;
+    };
+    let stroke = stroke_m.unwrap_or(DEFAULT_STROKE_M);
+    let width_m = c.telescope.pupil.binary_spider_width_m()?;
+    let pixel_m = c.telescope.diameter_m / (c.wfs.n_lenslets * c.wfs.pixels_per_lenslet) as f64;
+    let thresholded = c.wfs.threshold_relative > 0.0 || c.wfs.threshold_e > 0.0;
+    (thresholded && stroke < SMALL_STROKE_M && width_m / pixel_m < THIN_SPIDER_PX).then(|| {
+        format!(
+            "corrector.stroke_m {stroke:e} calibrates the MVM on a binary pupil whose {width_m} m \
+             spiders are {:.1} pixels wide, under a thresholded centre of gravity: the lenslets \
+             they cut are linearised where no loop runs (ext-dm-pupils: the VLT UT3 loses 2.5 \
+             K-Strehl points at 10 nm, OOPAO alike); corrector.stroke_m = 5e-8 keeps them there, \
+             as do the grey pupil (supersample > 1) and no threshold",
+            width_m / pixel_m
+        )
+    })
 }
 
 /// Advice printed before a plan runs: each point's causes, once per distinct message.

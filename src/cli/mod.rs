@@ -4,6 +4,7 @@
 mod bench;
 mod check;
 mod distribute;
+mod pupil;
 mod reconstruct;
 mod reproduce;
 mod run;
@@ -171,6 +172,8 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// `slurm submit <reproduce|run …> --tasks N`, `slurm status <run-id>`: run on a Slurm cluster.
     Slurm(slurm::SlurmArgs),
+    /// Write the pupil transmission of an experiment's case as a .npy map (for another simulator).
+    Pupil(pupil::PupilArgs),
 }
 
 pub fn run(cli: Cli, given: &[&'static str]) -> anyhow::Result<ExitCode> {
@@ -186,6 +189,15 @@ pub fn run(cli: Cli, given: &[&'static str]) -> anyhow::Result<ExitCode> {
             reconstruct::run(args).map(|_| ExitCode::SUCCESS)
         }
         Command::Run(args) => run::run(args, &ctx).map(|_| ExitCode::SUCCESS),
+        Command::Pupil(args) => {
+            if let Some(id) = given.first() {
+                return Err(input_error(format!(
+                    "pupil: --{id} is an option of the experiment commands (run, reproduce, \
+                     bench, slurm); pupil writes only OUT.npy"
+                )));
+            }
+            pupil::run(args).map(|_| ExitCode::SUCCESS)
+        }
         Command::List => {
             println!("{:<22} {:<36} what", "id", "experiment file");
             for f in fourier_ao::figures::REGISTRY {

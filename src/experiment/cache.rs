@@ -4,7 +4,8 @@
 //! their files here, so a change to a key is a change to this file alone.
 
 use super::plan::{Plan, Point};
-use super::spec::{CorrectorSpec, PointConfig};
+use super::spec::{CorrectorSpec, DEFAULT_STROKE_M, PointConfig};
+use crate::correct::dm::DmProjection;
 use crate::random::fnv1a;
 use std::path::{Path, PathBuf};
 
@@ -15,11 +16,21 @@ use std::path::{Path, PathBuf};
 /// exponential (within 2 ulp of libm); results equal to model 2 to 10⁻¹⁵.
 pub const MODEL_VERSION: &str = "fourier-ao model 4";
 
-/// Configuration text that determines a job's numbers (recording options excluded).
+/// Configuration text that determines a job's numbers (recording options excluded). The calibrated
+/// MVM's stroke is written as used (the default when not given), so that a record computed under
+/// an earlier default is never taken for one of today's.
 fn physics_text(c: &PointConfig) -> String {
     let mut c = c.clone();
     c.outputs.rerun = false;
     c.outputs.log_every = 1;
+    if let CorrectorSpec::Dm {
+        projection: DmProjection::CalibratedMvm,
+        stroke_m,
+        ..
+    } = &mut c.corrector
+    {
+        stroke_m.get_or_insert(DEFAULT_STROKE_M);
+    }
     serde_json::to_string(&c).expect("serialisable")
 }
 

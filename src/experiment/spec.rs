@@ -230,7 +230,10 @@ pub enum CorrectorSpec {
     },
 }
 
-/// The push–pull stroke when none is given, metres of OPD (λ/55 at 550 nm: linear for the SH).
+/// The push–pull stroke when none is given, metres of OPD (λ/55 at 550 nm, the OOPAO script's).
+/// On a binary pupil with 1-pixel spiders under a thresholded centre of gravity it linearises the
+/// lenslets the spiders cut where no loop runs (ext-dm-pupils: the VLT UT3 MVM loses 2.5 K-Strehl
+/// points that 50 nm keeps, but ELT-mini's loses 3.6 more at 50 nm; `health` advises).
 pub const DEFAULT_STROKE_M: f64 = 1e-8;
 /// The SVD threshold when neither `svd_threshold` nor `svd_drop` is given (OOPAO SPHERE-like).
 pub const DEFAULT_SVD_THRESHOLD: f64 = 1.0 / 30.0;

@@ -14,6 +14,7 @@ pub mod common;
 pub mod conventions;
 pub mod dm;
 pub mod dm_peer;
+pub mod dm_pupils;
 pub mod dm_stability;
 pub mod elt;
 pub mod extended_slopes;
@@ -51,6 +52,7 @@ pub const REGISTRY: &[&Figure] = &[
     &dm::FIGURE,
     &dm_stability::FIGURE,
     &dm_peer::FIGURE,
+    &dm_pupils::FIGURE,
 ];
 
 /// The figure of an id.

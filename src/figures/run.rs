@@ -12,6 +12,11 @@ use std::path::{Path, PathBuf};
 
 /// Longest category name drawn under the axis (the full labels are in the tables).
 const LABEL_CHARS: usize = 28;
+/// Width of one character of a category name, pixels (14 px sans-serif).
+const LABEL_PX: f64 = 7.5;
+/// The key of numbered categories: columns, and the height of one row in pixels.
+const KEY_COLUMNS: usize = 2;
+const KEY_ROW_PX: u32 = 20;
 
 /// Writes `OUT/figures/<name>.png` and `.svg` of `plan`'s results, marking the points with a run
 /// that did not converge ([`PointSummary::unconverged`]). Each point is named by the shortest
@@ -21,25 +26,47 @@ pub fn draw(plan: &Plan, summary: &[PointSummary], out_dir: &Path) -> anyhow::Re
     let (name, description) = (&plan.name, &plan.description);
     let stem = out_dir.join("figures").join(name);
     let width = (360 + 90 * summary.len() as u32).clamp(700, 1600);
+    let names: Vec<String> = summary
+        .iter()
+        .map(|s| short(&plan.short_label(s.point)))
+        .collect();
+    // Names that do not fit under their category are numbered, with a key below the charts.
+    let per_category = (width as f64 - 100.0) / summary.len().max(1) as f64;
+    let fits = names
+        .iter()
+        .all(|n| n.chars().count() as f64 * LABEL_PX <= per_category);
+    let (names, key) = if fits {
+        (names, Vec::new())
+    } else {
+        let key = summary
+            .iter()
+            .enumerate()
+            .map(|(i, s)| format!("{}  {}", i + 1, plan.short_label(s.point)))
+            .collect();
+        ((1..=summary.len()).map(|i| i.to_string()).collect(), key)
+    };
+    let key_px = KEY_ROW_PX * key.len().div_ceil(KEY_COLUMNS) as u32;
     let fig = RunFigure {
         title: if description.is_empty() {
             name.to_string()
         } else {
             format!("{name}: {description}")
         },
-        names: summary
-            .iter()
-            .map(|s| short(&plan.short_label(s.point)))
-            .collect(),
+        names,
+        key,
+        key_px,
         summary,
     };
-    save(&stem, (2 * width, 620), &fig)?;
+    save(&stem, (2 * width, 620 + key_px), &fig)?;
     Ok(stem.with_extension("png"))
 }
 
 struct RunFigure<'a> {
     title: String,
     names: Vec<String>,
+    /// `n  label` of each numbered category (empty when the names fit under the axis).
+    key: Vec<String>,
+    key_px: u32,
     summary: &'a [PointSummary],
 }
 
@@ -58,7 +85,19 @@ impl Painter for RunFigure<'_> {
         DB::ErrorType: 'static,
     {
         let root = root.titled(&self.title, ("sans-serif", 22)).map_err(err)?;
-        let (left, right) = root.split_horizontally(root.dim_in_pixel().0 / 2);
+        let (w, h) = root.dim_in_pixel();
+        let (charts, key) = root.split_vertically(h - self.key_px);
+        let rows = self.key.len().div_ceil(KEY_COLUMNS).max(1);
+        for (i, line) in self.key.iter().enumerate() {
+            let (col, row) = (i / rows, i % rows);
+            let at = (
+                80 + (col as u32 * w / KEY_COLUMNS as u32) as i32,
+                (row as u32 * KEY_ROW_PX) as i32,
+            );
+            key.draw(&Text::new(line.as_str(), at, ("sans-serif", 15)))
+                .map_err(err)?;
+        }
+        let (left, right) = charts.split_horizontally(w / 2);
         let names: Vec<&str> = self.names.iter().map(String::as_str).collect();
         let mut cases: Vec<&str> = Vec::new();
         for s in self.summary {

@@ -13,4 +13,5 @@ mod pupils;
 mod reconstruct;
 mod regression;
 mod slurm;
+mod spiders;
 mod structure;

@@ -12,7 +12,15 @@ converge, then a 200-frame exposure. K Strehl (2.179 µm, fourier-ao's K band) o
 residual OPD each frame, |⟨e^{iφ}⟩|² over the pupil, averaged over the exposure (fourier-ao's
 long-exposure "OTF" Strehl).
 
-    python sphere_like.py SEEDS OUT.csv
+    python sphere_like.py SEEDS OUT.csv [PUPIL.npy OBSTRUCTION LABEL [THRESHOLD [STROKE]]]
+
+With PUPIL.npy (a 240 × 240 mask written by `fourier-ao pupil`, ext-dm-pupils, issue 41) the
+telescope takes that binary pupil and the DM's radius rule the obstruction ratio OBSTRUCTION (as
+fourier-ao's: actuators inside ε D/2 − d/2 dropped); OUT then has the columns pupil,
+threshold_cog, stroke_m, modes_kept, modes, petal_rms_nm (rms over the exposure of the residual's piston per connected
+pupil fragment, relative to the pupil mean; 0 for a pupil of one fragment). THRESHOLD replaces
+the centre-of-gravity threshold (default 0.01 of the frame's brightest pixel), STROKE the
+push–pull stroke of the interaction matrix (default 1e-8 m).
 """
 import csv
 import sys
@@ -36,8 +44,23 @@ def strehl_on_axis(opd_m, pupil):
     return abs(phasor.mean()) ** 2
 
 
-def main(seeds, out):
-    tel = Telescope(resolution=240, diameter=8.0, samplingTime=1e-3, centralObstruction=0.0)
+def fragments(pupil):
+    """Label of each lit pixel's 4-connected pupil fragment (0 outside), and their count."""
+    from scipy.ndimage import label
+    return label(pupil > 0)
+
+
+def petal_pistons_nm(opd_m, labels, n):
+    """Piston of each fragment relative to the pupil mean, nm."""
+    lit = labels > 0
+    mean = opd_m[lit].mean()
+    return [(opd_m[labels == k].mean() - mean) * 1e9 for k in range(1, n + 1)]
+
+
+def main(seeds, out, pupil_file=None, obstruction=0.0, name=None, threshold=0.01, stroke=1e-8):
+    pupil = None if pupil_file is None else np.load(pupil_file) > 0.5
+    tel = Telescope(resolution=240, diameter=8.0, samplingTime=1e-3,
+                    centralObstruction=obstruction, pupil=pupil)
     ngs = Source(optBand="V", magnitude=8, display_properties=False)
     ngs * tel
     atm = Atmosphere(telescope=tel, r0=0.15, L0=30, windSpeed=[10, 10, 10],
@@ -45,10 +68,10 @@ def main(seeds, out):
                      altitude=[0, 4000, 10000])
     atm.initializeAtmosphere(tel)
     dm = DeformableMirror(telescope=tel, nSubap=40, mechCoupling=0.35, print_dm_properties=False)
-    wfs = ShackHartmann(nSubap=40, telescope=tel, lightRatio=0.5, threshold_cog=0.01,
+    wfs = ShackHartmann(nSubap=40, telescope=tel, lightRatio=0.5, threshold_cog=threshold,
                         shannon_sampling=False)
     t0 = time.time()
-    calib = InteractionMatrix(ngs, tel, dm, wfs, M2C=np.eye(dm.nValidAct), stroke=1e-8,
+    calib = InteractionMatrix(ngs, tel, dm, wfs, M2C=np.eye(dm.nValidAct), stroke=stroke,
                               nMeasurements=50, noise="off", single_pass=False)
     t_im = time.time() - t0
     s = calib.eigenValues
@@ -58,13 +81,14 @@ def main(seeds, out):
           f"interaction matrix {t_im:.1f} s, kept {len(s) - n_trunc} of {len(s)} modes")
     wfs.cam.photonNoise = True
     wfs.cam.readoutNoise = 2.0
+    labels, n_frag = fragments(tel.pupil)
     rows = []
     for seed in range(seeds):
         atm.generateNewPhaseScreen(seed=1000 + seed)
         tel + atm
         dm.coefs = 0
         tel.resetOPD()
-        strehl, rms = [], []
+        strehl, rms, petals = [], [], []
         t0 = time.time()
         for k in range(WARMUP + EXPOSURE):
             atm.update()
@@ -74,17 +98,34 @@ def main(seeds, out):
             if k >= WARMUP:
                 strehl.append(strehl_on_axis(residual, tel.pupil))
                 rms.append(np.std(residual[tel.pupil > 0]) * 1e9)
+                if n_frag > 1:
+                    petals.append(petal_pistons_nm(residual, labels, n_frag))
         wall = (time.time() - t0) / (WARMUP + EXPOSURE)
-        rows.append((seed, float(np.mean(strehl)), float(np.mean(rms)), wall))
+        petal = float(np.sqrt(np.mean(np.square(petals)))) if petals else 0.0
+        rows.append((seed, float(np.mean(strehl)), float(np.mean(rms)), wall, petal))
         print(f"seed {seed}: K Strehl {rows[-1][1]:.4f}, residual {rows[-1][2]:.1f} nm, "
-              f"{wall * 1e3:.1f} ms/frame", flush=True)
+              f"petal rms {petal:.1f} nm, {wall * 1e3:.1f} ms/frame", flush=True)
     with open(out, "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["seed", "strehl_k", "residual_rms_nm", "wall_s_per_frame",
-                    "valid_actuators", "valid_lenslets", "interaction_matrix_s"])
-        for r in rows:
-            w.writerow([*r, dm.nValidAct, calib.D.shape[0] // 2, t_im])
+        if name is None:
+            w.writerow(["seed", "strehl_k", "residual_rms_nm", "wall_s_per_frame",
+                        "valid_actuators", "valid_lenslets", "interaction_matrix_s"])
+            for r in rows:
+                w.writerow([*r[:4], dm.nValidAct, calib.D.shape[0] // 2, t_im])
+        else:
+            w.writerow(["pupil", "threshold_cog", "stroke_m", "seed", "strehl_k",
+                        "residual_rms_nm", "petal_rms_nm", "valid_actuators", "valid_lenslets",
+                        "modes_kept", "modes"])
+            for seed, k, r, _, petal in rows:
+                w.writerow([name, threshold, stroke, seed, k, r, petal, dm.nValidAct,
+                            calib.D.shape[0] // 2, len(s) - n_trunc, len(s)])
+    if name is not None:
+        np.save(out.replace(".csv", "_sigma.npy"), np.asarray(s))
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]), sys.argv[2])
+    if len(sys.argv) > 3:
+        main(int(sys.argv[1]), sys.argv[2], sys.argv[3], float(sys.argv[4]), sys.argv[5],
+             *(float(t) for t in sys.argv[6:8]))
+    else:
+        main(int(sys.argv[1]), sys.argv[2])

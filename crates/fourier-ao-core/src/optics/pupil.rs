@@ -284,6 +284,21 @@ impl PupilShape {
         }
     }
 
+    /// Width of the spiders of a shape rasterised binary (supersample 1), m; `None` for a shape
+    /// without spiders or with a grey (supersampled) transmission.
+    pub fn binary_spider_width_m(&self) -> Option<f64> {
+        match *self {
+            PupilShape::Vlt { spider_width_m, .. }
+            | PupilShape::Elt { spider_width_m, .. }
+            | PupilShape::EltMini { spider_width_m, .. }
+                if self.supersample() == 1 && spider_width_m > 0.0 =>
+            {
+                Some(spider_width_m)
+            }
+            _ => None,
+        }
+    }
+
     fn supersample(&self) -> usize {
         match *self {
             PupilShape::Circle { .. } | PupilShape::Mask { .. } => 1,
