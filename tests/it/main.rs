@@ -10,6 +10,7 @@ mod health;
 mod outputs;
 mod physics;
 mod pupils;
+mod pyramid;
 mod reconstruct;
 mod regression;
 mod slurm;

@@ -184,3 +184,108 @@ impl SampledModel {
             .collect()
     }
 }
+
+/// The modulated pyramid's linear response (reference `pyramid.md` §2.2, §2.4): the geometric
+/// closed form of a point PSF modulated on a circle of `R` λ/D in two dimensions,
+/// `G^P_x(f) = (i/η)·W_x(fD)·sinc(d fx)·sinc(d fy)·e^{iπd(fx+fy)}` in the harness's sign
+/// (signal per radian of phase; `D = nL·d`). Within 1–4 % of the diffractive pyramid away from
+/// `|ν| ≈ R`; OOMAO's separable filter is right on the axes only.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PyramidModel {
+    /// Subapertures across the pupil, `nL`.
+    pub n_sub: usize,
+    /// The modulation radius the optics realise, λ/D (OOPAO's `R·N/(N − 1)`).
+    pub modulation_lambda_over_d: f64,
+    /// Valid-pixel light per incident subaperture flux (the global normalisation's gain `1/η`).
+    pub eta: f64,
+}
+
+/// `W_x(ν)` of the closed form for a modulation radius `r` λ/D, `ν` in cycles per pupil:
+/// `a = asin(min(|νx|/R, 1))`, `b` likewise for `νy`; `sign(νx)·(2/π)·a` when `a + b ≤ π/2`,
+/// else `sign(νx)·(1/2 + (a − b)/π)` (the phase-sensor region, where `W_x + W_y = 1`).
+pub fn pyramid_w(nu_x: f64, nu_y: f64, r: f64) -> f64 {
+    if nu_x == 0.0 {
+        return 0.0;
+    }
+    let angle = |nu: f64| {
+        if nu == 0.0 {
+            0.0
+        } else if r <= 0.0 {
+            PI / 2.0
+        } else {
+            (nu.abs() / r).min(1.0).asin()
+        }
+    };
+    let (a, b) = (angle(nu_x), angle(nu_y));
+    let w = if a + b <= PI / 2.0 + 1e-12 {
+        2.0 / PI * a
+    } else {
+        0.5 + (a - b) / PI
+    };
+    w * nu_x.signum()
+}
+
+impl ForwardModel for PyramidModel {
+    fn response(&self, d: f64, fx: f64, fy: f64) -> (Complex64, Complex64) {
+        let diameter = self.n_sub as f64 * d;
+        let (nx, ny) = (fx * diameter, fy * diameter);
+        let r = self.modulation_lambda_over_d;
+        let common =
+            Complex64::i() / self.eta * sinc(d * fx) * sinc(d * fy) * cis(PI * d * (fx + fy));
+        (common * pyramid_w(nx, ny, r), common * pyramid_w(ny, nx, r))
+    }
+}
+
+#[cfg(test)]
+mod pyramid_tests {
+    use super::*;
+
+    #[test]
+    fn the_closed_form_has_the_references_values() {
+        // pyramid.md §5, R = 3.
+        for (nu, w) in [
+            ((0.5, 0.0), 0.1066),
+            ((1.0, 0.0), 0.2163),
+            ((2.0, 0.0), 0.4646),
+            ((3.0, 0.0), 1.0),
+            ((2.0, 2.0), 0.4646),
+            ((2.5, 2.5), 0.5),
+            ((0.5, 6.0), 0.0533),
+            ((1.0, 6.0), 0.1082),
+            ((6.0, 0.5), 0.9467),
+            ((10.0, 10.0), 0.5),
+        ] {
+            let got = pyramid_w(nu.0, nu.1, 3.0);
+            assert!((got - w).abs() < 5e-5, "{nu:?}: {got} against {w}");
+            assert!(
+                (pyramid_w(-nu.0, nu.1, 3.0) + got).abs() < 1e-15,
+                "odd in νx"
+            );
+        }
+        // Unmodulated: 1 on the axis, 1/2 elsewhere; nothing along νx = 0.
+        assert_eq!(pyramid_w(2.0, 0.0, 0.0), 1.0);
+        assert_eq!(pyramid_w(2.0, 1.0, 0.0), 0.5);
+        assert_eq!(pyramid_w(0.0, 4.0, 3.0), 0.0);
+        // The phase-sensor region: W_x + W_y = 1.
+        let (x, y) = (2.9, 2.4);
+        assert!((pyramid_w(x, y, 3.0) + pyramid_w(y, x, 3.0) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_pyramid_model_is_a_gradient_sensor_well_below_the_modulation() {
+        // ν ≪ R: G^P_x ≈ (i/η)(2/π) ν/R, the SH's 2πi d f times nL/(π² R η).
+        let m = PyramidModel {
+            n_sub: 40,
+            modulation_lambda_over_d: 3.0126,
+            eta: 0.915,
+        };
+        let d = 0.2;
+        let fx = 0.02 / (40.0 * d); // 0.02 cycles per pupil
+        let (gx, gy) = m.response(d, fx, 0.0);
+        let sh = 2.0 * PI * d * fx;
+        let ratio = gx.norm() / sh;
+        let want = 40.0 / (PI * PI * 3.0126 * 0.915);
+        assert!((ratio / want - 1.0).abs() < 1e-3, "{ratio} against {want}");
+        assert!(gy.norm() < 1e-15);
+    }
+}

@@ -11,12 +11,14 @@ pub mod detector;
 pub mod diffractive;
 pub mod geometric;
 pub mod lenslets;
+pub mod pyramid;
 pub mod spots;
 
 pub use centroid::centre_of_gravity;
 pub use diffractive::{DiffractiveSh, ShScratch, ShSettings};
 pub use geometric::{GeometricSh, geometric_slopes};
 pub use lenslets::{LensletGeometry, valid_from_pupil};
+pub use pyramid::{Pyramid, PyramidNormalisation, PyramidSettings, PyramidWfs};
 pub use spots::MAX_SPOT_SIDE;
 
 use crate::random::SimRng;

@@ -1,0 +1,150 @@
+//! The modulated pyramid wave-front sensor (reference `pyramid.md` §1; OOPAO `Pyramid`): the pupil
+//! field, tilted around a circle of `R` λ/D (the modulation), is focused on a four-faceted glass
+//! pyramid whose apex sits at the corner of four focal pixels; each facet re-images the pupil on
+//! the detector, and the four pupil images `I1…I4` give the slopes-maps
+//! `Sx = (I1 − I2 + I4 − I3)/n`, `Sy = (I1 + I2 − I3 − I4)/n` on the valid pixels, minus those of
+//! a flat wavefront (OOPAO's signs; [`Pyramid::measure`] returns the harness's, `+∂φ/∂x`).
+//!
+//! Sampling exactly as OOPAO's: `N = p·nL` pupil pixels, `s` pixels between the pupil images and
+//! `e` at the detector's edge, detector side `nD = 2 nL + s + 2e`, FFT side `M = p·nD` (focal
+//! sampling `nD/nL` px per λ/D), the modulation tilt `R·(cos θᵢ Tx + sin θᵢ Ty)` with
+//! `Tx = linspace(−π, π, N)` (so the radius is `R·N/(N − 1)` λ/D), `4⌈2πR/4⌉` points.
+
+mod optics;
+
+pub use optics::Pyramid;
+
+use super::lenslets::LensletGeometry;
+use super::{Slopes, WaveFrontSensor};
+use crate::random::SimRng;
+use crate::reconstruct::model::{ForwardModel, PyramidModel};
+use ndarray::Array2;
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+/// How the four pupil images are normalised (OOPAO `postProcessing`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PyramidNormalisation {
+    /// `n` = the frame's mean of `I1 + I2 + I3 + I4` over the valid pixels (`'slopesMaps'`).
+    #[default]
+    GlobalMean,
+    /// `n` = the photons incident on a fully lit subaperture (`'slopesMaps_incidence_flux'`).
+    IncidenceFlux,
+}
+
+/// What the pyramid is built with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PyramidSettings {
+    /// Modulation radius `R`, λ/D (0: unmodulated).
+    pub modulation_lambda_over_d: f64,
+    /// Modulation points (default `4⌈2πR/4⌉`, 1 without modulation).
+    pub modulation_points: Option<usize>,
+    /// Pixels between the pupil images, `s` (even).
+    pub separation_px: usize,
+    /// Pixels between the pupil images and the detector's edge, `e` (default `s/2`).
+    pub edge_px: Option<usize>,
+    /// Valid pixels: `I1 + … + I4` at least this share of its maximum, at the calibration modulation.
+    pub light_ratio: f64,
+    /// Modulation of the valid-pixel selection, λ/D (OOPAO's 50; capped at `N/2 − 1`).
+    pub calibration_modulation: f64,
+    /// Apex at the corner of four focal pixels (OOPAO `psfCentering = True`), else on a pixel.
+    pub psf_centering: bool,
+    pub normalisation: PyramidNormalisation,
+    /// Photons incident on a fully lit subaperture per frame.
+    pub photons_per_subaperture: f64,
+    /// Photon noise, then read noise rounded to whole electrons (OOPAO's order).
+    pub noise: bool,
+    pub read_noise_e: f64,
+}
+
+impl Default for PyramidSettings {
+    fn default() -> Self {
+        Self {
+            modulation_lambda_over_d: 3.0,
+            modulation_points: None,
+            separation_px: 2,
+            edge_px: None,
+            light_ratio: 0.5,
+            calibration_modulation: 50.0,
+            psf_centering: true,
+            normalisation: PyramidNormalisation::GlobalMean,
+            photons_per_subaperture: 1.0,
+            noise: false,
+            read_noise_e: 0.0,
+        }
+    }
+}
+
+/// OOPAO's number of modulation points for a radius of `r` λ/D: `4⌈2πr/4⌉`, 1 for `r = 0`.
+pub fn modulation_points(r_lambda_over_d: f64) -> usize {
+    if r_lambda_over_d <= 0.0 {
+        1
+    } else {
+        4 * ((2.0 * PI * r_lambda_over_d / 4.0).ceil() as usize)
+    }
+}
+
+/// The pyramid as a loop sensor: OPD → phase at the WFS wavelength → slopes-maps in the harness's
+/// sign, with the closed-form forward model of its η and realised modulation radius.
+pub struct PyramidWfs {
+    pyramid: Pyramid,
+    wavelength_m: f64,
+    phase_rad: Array2<f64>,
+    model: Arc<PyramidModel>,
+}
+
+impl PyramidWfs {
+    pub fn new(pyramid: Pyramid, wavelength_m: f64) -> Self {
+        let n = pyramid.pupil_px();
+        let model = Arc::new(PyramidModel {
+            n_sub: pyramid.geometry().n_lenslets,
+            modulation_lambda_over_d: pyramid.realised_modulation(),
+            eta: pyramid.eta(),
+        });
+        Self {
+            pyramid,
+            wavelength_m,
+            phase_rad: Array2::zeros((n, n)),
+            model,
+        }
+    }
+
+    pub fn pyramid(&self) -> &Pyramid {
+        &self.pyramid
+    }
+}
+
+impl WaveFrontSensor for PyramidWfs {
+    fn geometry(&self) -> &LensletGeometry {
+        self.pyramid.geometry()
+    }
+
+    fn forward_model(&self) -> Arc<dyn ForwardModel> {
+        self.model.clone()
+    }
+
+    /// The noise law of the global normalisation, per valid pixel and axis (reference
+    /// `pyramid.md` §2.4): `1/(η n) + 4 σ_e²/(η n)²`, `σ_e² = σ_RON² + 1/12` for the rounded read
+    /// noise, `n` the photons incident per subaperture — in signal units, not radians.
+    fn slope_noise_var_rad2(&self) -> f64 {
+        let s = self.pyramid.settings();
+        if !s.noise {
+            return 0.0;
+        }
+        let eta_n = self.pyramid.eta() * s.photons_per_subaperture;
+        let sigma_e2 = if s.read_noise_e > 0.0 {
+            s.read_noise_e.powi(2) + 1.0 / 12.0
+        } else {
+            0.0
+        };
+        1.0 / eta_n + 4.0 * sigma_e2 / (eta_n * eta_n)
+    }
+
+    fn measure(&mut self, opd_m: &Array2<f64>, rng: &mut SimRng, slopes: &mut Slopes) {
+        let k = 2.0 * PI / self.wavelength_m;
+        self.phase_rad.zip_mut_with(opd_m, |p, &o| *p = k * o);
+        let phase = std::mem::take(&mut self.phase_rad);
+        self.pyramid.measure(&phase, rng, slopes);
+        self.phase_rad = phase;
+    }
+}

@@ -1,0 +1,357 @@
+//! The pyramid's optics: modulation, focal mask, detector, the four pupil images and their
+//! slopes-maps (reference `pyramid.md` §1.1–1.5).
+
+use super::{PyramidNormalisation, PyramidSettings, modulation_points};
+use crate::fft::Fft2;
+use crate::param::{ParamError, require};
+use crate::random::SimRng;
+use crate::wfs::Slopes;
+use crate::wfs::detector::poisson;
+use crate::wfs::lenslets::LensletGeometry;
+use ndarray::Array2;
+use num_complex::Complex64;
+use rand::Rng;
+use rand_distr::StandardNormal;
+use rustfft::FftPlanner;
+use std::f64::consts::PI;
+
+/// The optics of one modulation: the pupil field factor of each point (amplitude, tilt and the
+/// centring phasor) on the `N × N` pupil.
+struct Modulation {
+    points: Vec<Vec<Complex64>>,
+}
+
+/// A modulated pyramid on a pupil of `nL·p` pixels.
+pub struct Pyramid {
+    n_sub: usize,
+    p: usize,
+    m: usize,
+    n_det: usize,
+    lo: usize,
+    hi: usize,
+    settings: PyramidSettings,
+    fft: Fft2<f64>,
+    /// The pyramid's phase mask on the `M × M` focal plane, `e^{iθ}`.
+    mask: Vec<Complex64>,
+    pupil: Array2<f64>,
+    modulation: Modulation,
+    geometry: LensletGeometry,
+    /// Reference slopes-maps (OOPAO signs), flat wavefront at the working modulation.
+    reference: (Array2<f64>, Array2<f64>),
+    /// Mean `I1 + … + I4` over the valid pixels per incident subaperture flux, flat wavefront.
+    eta: f64,
+    field: Vec<Complex64>,
+    intensity: Vec<f64>,
+    detector: Vec<f64>,
+}
+
+impl Pyramid {
+    /// The pyramid of `n_sub × n_sub` subapertures on `pupil` (`nL·p` square transmission).
+    pub fn new(
+        pupil: &Array2<f64>,
+        n_sub: usize,
+        settings: PyramidSettings,
+    ) -> Result<Self, ParamError> {
+        let n = pupil.nrows();
+        require(n_sub >= 2 && n.is_multiple_of(n_sub), "n_lenslets", || {
+            format!("the pupil's {n} pixels are not a multiple of {n_sub} subapertures")
+        })?;
+        let p = n / n_sub;
+        require(p == 1 || p.is_multiple_of(2), "pixels_per_lenslet", || {
+            format!("must be 1 or even for the pyramid, got {p}")
+        })?;
+        let s = settings.separation_px;
+        require(s.is_multiple_of(2), "separation_px", || {
+            format!("must be even, got {s}")
+        })?;
+        let r = settings.modulation_lambda_over_d;
+        require(
+            r >= 0.0 && r < n as f64 / 2.0,
+            "modulation_lambda_over_d",
+            || format!("must be in [0, {}), got {r}", n / 2),
+        )?;
+        require(
+            settings.light_ratio > 0.0 && settings.light_ratio <= 1.0,
+            "light_ratio",
+            || format!("must be in (0, 1], got {}", settings.light_ratio),
+        )?;
+        let e = settings.edge_px.unwrap_or(s / 2);
+        let n_det = 2 * n_sub + s + 2 * e;
+        let m = n_det * p;
+        let c = n_det / 2;
+        let (lo, hi) = (c - s / 2 - n_sub, c + s / 2);
+        let fft = Fft2::new(m, &mut FftPlanner::new());
+        let mask = pyramid_mask(m, p, n_sub, s, settings.psf_centering);
+        let calibration = settings.calibration_modulation.min(n as f64 / 2.0 - 1.0);
+        let mut pyr = Self {
+            n_sub,
+            p,
+            m,
+            n_det,
+            lo,
+            hi,
+            fft,
+            mask,
+            pupil: pupil.clone(),
+            modulation: Modulation { points: Vec::new() },
+            geometry: LensletGeometry {
+                n_lenslets: n_sub,
+                samples_per_lenslet: p,
+                illumination: Array2::zeros((n_sub, n_sub)),
+                valid: Array2::from_elem((n_sub, n_sub), true),
+            },
+            reference: (Array2::zeros((n_sub, n_sub)), Array2::zeros((n_sub, n_sub))),
+            eta: 0.0,
+            field: vec![Complex64::new(0.0, 0.0); m * m],
+            intensity: vec![0.0; m * m],
+            detector: vec![0.0; n_det * n_det],
+            settings,
+        };
+        // Valid pixels from the flat wavefront at the calibration modulation (OOPAO's order).
+        pyr.modulation = pyr.modulation_of(calibration, None);
+        let flat = Array2::zeros((n, n));
+        pyr.image(&flat);
+        let sum = pyr.quadrant_sum();
+        let max = sum.iter().cloned().fold(0.0, f64::max);
+        pyr.geometry.illumination = sum.mapv(|v| v / max);
+        pyr.geometry.valid = sum.mapv(|v| v >= pyr.settings.light_ratio * max);
+        require(pyr.n_valid() > 0, "light_ratio", || {
+            "leaves no valid pixel".into()
+        })?;
+        // The working modulation, its reference and η.
+        pyr.modulation = pyr.modulation_of(
+            pyr.settings.modulation_lambda_over_d,
+            pyr.settings.modulation_points,
+        );
+        pyr.image(&flat);
+        let sum = pyr.quadrant_sum();
+        let valid_mean = pyr.valid_mean(&sum);
+        pyr.eta = valid_mean / pyr.settings.photons_per_subaperture;
+        pyr.reference = pyr.slopes_maps(&sum);
+        Ok(pyr)
+    }
+
+    /// The valid pixels and their light, as a lenslet geometry (one "lenslet" per pupil pixel).
+    pub fn geometry(&self) -> &LensletGeometry {
+        &self.geometry
+    }
+
+    pub fn n_valid(&self) -> usize {
+        self.geometry.valid.iter().filter(|&&v| v).count()
+    }
+
+    /// Mean `I1 + … + I4` over the valid pixels per incident subaperture flux, flat wavefront.
+    pub fn eta(&self) -> f64 {
+        self.eta
+    }
+
+    /// Modulation points in use.
+    pub fn n_points(&self) -> usize {
+        self.modulation.points.len()
+    }
+
+    /// Pupil pixels across, `N = nL·p`.
+    pub fn pupil_px(&self) -> usize {
+        self.pupil.nrows()
+    }
+
+    /// The settings it was built with.
+    pub fn settings(&self) -> &PyramidSettings {
+        &self.settings
+    }
+
+    /// The modulation radius the tilts realise, `R·N/(N − 1)` λ/D (OOPAO's ramp spans `N − 1`).
+    pub fn realised_modulation(&self) -> f64 {
+        let n = self.pupil.nrows() as f64;
+        self.settings.modulation_lambda_over_d * n / (n - 1.0)
+    }
+
+    /// FFT side `M` and detector side `nD`.
+    pub fn sizes(&self) -> (usize, usize) {
+        (self.m, self.n_det)
+    }
+
+    /// The reference slopes-maps (OOPAO signs), zero at invalid pixels.
+    pub fn reference(&self) -> (&Array2<f64>, &Array2<f64>) {
+        (&self.reference.0, &self.reference.1)
+    }
+
+    /// Slopes-maps of `phase_rad` (the pupil grid, radians at the WFS wavelength) in OOPAO's signs
+    /// (`Sx ∝ −∂φ/∂x`), reference subtracted, zero at invalid pixels.
+    pub fn measure_oopao(&mut self, phase_rad: &Array2<f64>, rng: &mut SimRng) -> Slopes {
+        self.image(phase_rad);
+        if self.settings.noise {
+            self.read_out(rng);
+        }
+        let sum = self.quadrant_sum();
+        let (mut sx, mut sy) = self.slopes_maps(&sum);
+        sx -= &self.reference.0;
+        sy -= &self.reference.1;
+        Slopes { x: sx, y: sy }
+    }
+
+    /// [`Pyramid::measure_oopao`] in the harness's sign convention (`Sx > 0` for `∂φ/∂x > 0`).
+    pub fn measure(&mut self, phase_rad: &Array2<f64>, rng: &mut SimRng, out: &mut Slopes) {
+        let s = self.measure_oopao(phase_rad, rng);
+        out.x.assign(&s.x.mapv(|v| -v));
+        out.y.assign(&s.y.mapv(|v| -v));
+    }
+
+    /// The field factor of each modulation point: `√(flux/n)·e^{i TTᵢ}` times the centring phasor.
+    fn modulation_of(&self, r: f64, points: Option<usize>) -> Modulation {
+        let n = self.pupil.nrows();
+        let count = points.unwrap_or_else(|| modulation_points(r)).max(1);
+        let flux_px = self.settings.photons_per_subaperture / (self.p * self.p) as f64;
+        let off = self.m / 2 - n / 2;
+        let ramp = |k: usize| -PI + 2.0 * PI * k as f64 / (n.max(2) - 1) as f64;
+        // `e^{−iπ(M+1)(j+k)/M}` puts the focal plane's zero frequency on the corner of four pixels
+        // at the array's centre (OOPAO `psfCentering`); `e^{−iπ(j+k)}` on the centre pixel (its
+        // `fftshift`).
+        let centring = |j: usize, k: usize| {
+            let m = self.m as f64;
+            let per_px = if self.settings.psf_centering {
+                PI * (m + 1.0) / m
+            } else {
+                PI
+            };
+            Complex64::from_polar(1.0, -per_px * (j + k) as f64)
+        };
+        let points = (0..count)
+            .map(|i| {
+                let theta = 2.0 * PI * i as f64 / count as f64;
+                let (c, s) = (theta.cos(), theta.sin());
+                let mut v = Vec::with_capacity(n * n);
+                for row in 0..n {
+                    for col in 0..n {
+                        let amp = (flux_px * self.pupil[[row, col]] / count as f64).sqrt();
+                        let tilt = r * (c * ramp(col) + s * ramp(row));
+                        v.push(Complex64::from_polar(amp, tilt) * centring(row + off, col + off));
+                    }
+                }
+                v
+            })
+            .collect();
+        Modulation { points }
+    }
+
+    /// The detector frame (photons, `nD × nD`) of `phase_rad`, noise-free, into `self.detector`.
+    fn image(&mut self, phase_rad: &Array2<f64>) {
+        let (n, m) = (self.pupil.nrows(), self.m);
+        let off = m / 2 - n / 2;
+        let phasor: Vec<Complex64> = phase_rad
+            .iter()
+            .map(|&phi| Complex64::from_polar(1.0, phi))
+            .collect();
+        let mut scratch = self.fft.make_scratch();
+        self.intensity.fill(0.0);
+        // rustfft's transforms are unnormalised: the round trip scales the field by M².
+        let scale = 1.0 / (m as f64).powi(4);
+        for point in &self.modulation.points {
+            self.field.fill(Complex64::new(0.0, 0.0));
+            for row in 0..n {
+                let dst = &mut self.field[(row + off) * m + off..(row + off) * m + off + n];
+                for ((d, &a), &ph) in dst
+                    .iter_mut()
+                    .zip(&point[row * n..(row + 1) * n])
+                    .zip(&phasor[row * n..(row + 1) * n])
+                {
+                    *d = a * ph;
+                }
+            }
+            self.fft.forward(&mut self.field, &mut scratch);
+            for (f, k) in self.field.iter_mut().zip(&self.mask) {
+                *f *= k;
+            }
+            self.fft.inverse(&mut self.field, &mut scratch);
+            for (i, f) in self.intensity.iter_mut().zip(&self.field) {
+                *i += f.norm_sqr() * scale;
+            }
+        }
+        // Bin p × p into the detector.
+        let (p, nd) = (self.p, self.n_det);
+        self.detector.fill(0.0);
+        for r in 0..m {
+            for c in 0..m {
+                self.detector[(r / p) * nd + c / p] += self.intensity[r * m + c];
+            }
+        }
+    }
+
+    /// Photon noise, then read noise rounded to whole electrons (OOPAO `Detector`).
+    fn read_out(&mut self, rng: &mut SimRng) {
+        let ron = self.settings.read_noise_e;
+        for px in &mut self.detector {
+            let photons = poisson(*px, rng);
+            let read: f64 = rng.sample(StandardNormal);
+            *px = photons + (ron * read).round();
+        }
+    }
+
+    /// The four pupil images of the detector frame.
+    fn quadrants(&self) -> [Array2<f64>; 4] {
+        let (nl, nd) = (self.n_sub, self.n_det);
+        let grab = |r0: usize, c0: usize| {
+            Array2::from_shape_fn((nl, nl), |(i, j)| self.detector[(r0 + i) * nd + c0 + j])
+        };
+        let (lo, hi) = (self.lo, self.hi);
+        [grab(lo, lo), grab(lo, hi), grab(hi, hi), grab(hi, lo)]
+    }
+
+    /// `I1 + I2 + I3 + I4`.
+    fn quadrant_sum(&self) -> Array2<f64> {
+        let [a, b, c, d] = self.quadrants();
+        a + b + c + d
+    }
+
+    fn valid_mean(&self, sum: &Array2<f64>) -> f64 {
+        let (mut total, mut count) = (0.0, 0usize);
+        for (&v, &ok) in sum.iter().zip(&self.geometry.valid) {
+            if ok {
+                total += v;
+                count += 1;
+            }
+        }
+        total / count.max(1) as f64
+    }
+
+    /// `(Sx, Sy)` of the current frame in OOPAO's signs, normalised, zero outside the valid pixels.
+    fn slopes_maps(&self, sum: &Array2<f64>) -> (Array2<f64>, Array2<f64>) {
+        let norm = match self.settings.normalisation {
+            PyramidNormalisation::GlobalMean => self.valid_mean(sum),
+            PyramidNormalisation::IncidenceFlux => self.settings.photons_per_subaperture,
+        };
+        let [i1, i2, i3, i4] = self.quadrants();
+        let valid = &self.geometry.valid;
+        let keep = |v: f64, (i, j): (usize, usize)| if valid[[i, j]] { v / norm } else { 0.0 };
+        let sx = Array2::from_shape_fn(valid.dim(), |ij| {
+            keep(i1[ij] - i2[ij] + i4[ij] - i3[ij], ij)
+        });
+        let sy = Array2::from_shape_fn(valid.dim(), |ij| {
+            keep(i1[ij] + i2[ij] - i3[ij] - i4[ij], ij)
+        });
+        (sx, sy)
+    }
+}
+
+/// The pyramid's phase mask `e^{iθ}` on the `M × M` focal plane, `θ = −p (nL + s)/2 (|x| + |y|)`
+/// with `x = (2π/M)(k − (M − 1)/2)` (apex between four pixels) or `(2π/M)(k − M/2)` (on a pixel):
+/// each facet a tilt that moves its pupil image by `±(nL + s)/2` detector pixels.
+fn pyramid_mask(m: usize, p: usize, n_sub: usize, s: usize, centred: bool) -> Vec<Complex64> {
+    let slope = p as f64 * (n_sub + s) as f64 / 2.0;
+    let centre = if centred {
+        (m as f64 - 1.0) / 2.0
+    } else {
+        m as f64 / 2.0
+    };
+    let x = |k: usize| 2.0 * PI / m as f64 * (k as f64 - centre);
+    let mut mask = Vec::with_capacity(m * m);
+    for j in 0..m {
+        for k in 0..m {
+            mask.push(Complex64::from_polar(
+                1.0,
+                -slope * (x(k).abs() + x(j).abs()),
+            ));
+        }
+    }
+    mask
+}

@@ -1,0 +1,207 @@
+//! The modulated pyramid WFS against the numbers of `pyramid.md` §5 (OOPAO 1.0.0 `Pyramid`,
+//! default options, light ratio 0.5, on OOPAO's own circular pupil, OOPAO's signs): valid pixels,
+//! η, the reference's rms, a 0.1 λ/D tilt and a cosine.
+
+use fourier_ao::random::SimRng;
+use fourier_ao::wfs::pyramid::modulation_points;
+use fourier_ao::wfs::{Pyramid, PyramidSettings};
+use ndarray::Array2;
+use rand::SeedableRng;
+use std::f64::consts::PI;
+
+/// OOPAO's circle of `n` pixels: `x = linspace(−n/2, n/2, n)`, `x² + y² < ((n + 1)/2)²`.
+fn oopao_circle(n: usize) -> Array2<f64> {
+    let x = |k: usize| -(n as f64) / 2.0 + n as f64 * k as f64 / (n - 1) as f64;
+    let r2 = ((n as f64 + 1.0) / 2.0).powi(2);
+    Array2::from_shape_fn((n, n), |(i, j)| {
+        if x(i).powi(2) + x(j).powi(2) < r2 {
+            1.0
+        } else {
+            0.0
+        }
+    })
+}
+
+fn pyramid(n_sub: usize, p: usize, r: f64) -> Pyramid {
+    let settings = PyramidSettings {
+        modulation_lambda_over_d: r,
+        ..PyramidSettings::default()
+    };
+    Pyramid::new(&oopao_circle(n_sub * p), n_sub, settings).unwrap()
+}
+
+/// Phase `2π·a·x/D` with `x` the pixel centre's column from the pupil's centre, `D = N` pixels.
+fn along_x(n: usize, f: impl Fn(f64) -> f64) -> Array2<f64> {
+    Array2::from_shape_fn((n, n), |(_, j)| {
+        f((j as f64 - (n as f64 - 1.0) / 2.0) / n as f64)
+    })
+}
+
+fn mean_rms(a: &Array2<f64>, valid: &Array2<bool>) -> (f64, f64) {
+    let v: Vec<f64> = a
+        .iter()
+        .zip(valid)
+        .filter(|(_, ok)| **ok)
+        .map(|(x, _)| *x)
+        .collect();
+    let n = v.len() as f64;
+    (
+        v.iter().sum::<f64>() / n,
+        (v.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
+    )
+}
+
+fn reference_rms(p: &Pyramid) -> f64 {
+    let (rx, ry) = p.reference();
+    let valid = &p.geometry().valid;
+    let (_, a) = mean_rms(rx, valid);
+    let (_, b) = mean_rms(ry, valid);
+    ((a * a + b * b) / 2.0).sqrt()
+}
+
+#[test]
+fn modulation_points_follow_oopaos_rule() {
+    assert_eq!(modulation_points(0.0), 1);
+    assert_eq!(modulation_points(2.0), 16);
+    assert_eq!(modulation_points(3.0), 20);
+    assert_eq!(modulation_points(5.0), 32);
+}
+
+#[test]
+fn an_8x8_pyramid_has_oopaos_valid_pixels_eta_reference_and_tilt_response() {
+    let mut pyr = pyramid(8, 4, 2.0);
+    assert_eq!(pyr.sizes(), (80, 20));
+    assert_eq!(pyr.n_points(), 16);
+    assert_eq!(pyr.n_valid(), 52);
+    assert!((pyr.eta() - 0.8515).abs() < 5e-4, "η {}", pyr.eta());
+    let rms = reference_rms(&pyr);
+    assert!((rms - 0.05453).abs() < 5e-5, "reference rms {rms}");
+    let mut rng = SimRng::seed_from_u64(0);
+    let valid = pyr.geometry().valid.clone();
+    let tilt = pyr.measure_oopao(&along_x(32, |x| 2.0 * PI * 0.1 * x), &mut rng);
+    let (sx, _) = mean_rms(&tilt.x, &valid);
+    let (sy, _) = mean_rms(&tilt.y, &valid);
+    assert!((sx + 0.03410).abs() < 5e-5, "mean Sx {sx}");
+    assert!(sy.abs() < 1e-12, "mean Sy {sy}");
+    let cosine = pyr.measure_oopao(
+        &along_x(32, |x| 0.05 * (2.0 * PI * 2.0 * x).cos()),
+        &mut rng,
+    );
+    let (_, rx) = mean_rms(&cosine.x, &valid);
+    let (_, ry) = mean_rms(&cosine.y, &valid);
+    assert!((rx - 0.02734).abs() < 5e-5, "rms Sx {rx}");
+    assert!((ry - 6.8e-4).abs() < 5e-5, "rms Sy {ry}");
+}
+
+#[test]
+fn a_20x20_pyramid_has_oopaos_valid_pixels_eta_reference_and_tilt_response() {
+    let mut pyr = pyramid(20, 4, 3.0);
+    assert_eq!(pyr.sizes(), (176, 44));
+    assert_eq!(pyr.n_points(), 20);
+    assert_eq!(pyr.n_valid(), 316);
+    assert!((pyr.eta() - 0.9051).abs() < 5e-4, "η {}", pyr.eta());
+    let rms = reference_rms(&pyr);
+    assert!((rms - 0.04208).abs() < 5e-5, "reference rms {rms}");
+    let mut rng = SimRng::seed_from_u64(0);
+    let valid = pyr.geometry().valid.clone();
+    let tilt = pyr.measure_oopao(&along_x(80, |x| 2.0 * PI * 0.1 * x), &mut rng);
+    let (sx, _) = mean_rms(&tilt.x, &valid);
+    assert!((sx + 0.02280).abs() < 5e-5, "mean Sx {sx}");
+    let cosine = pyr.measure_oopao(
+        &along_x(80, |x| 0.05 * (2.0 * PI * 2.0 * x).cos()),
+        &mut rng,
+    );
+    let (_, rx) = mean_rms(&cosine.x, &valid);
+    assert!((rx - 0.01770).abs() < 5e-5, "rms Sx {rx}");
+}
+
+#[test]
+fn a_40x40_pyramid_has_the_shack_hartmanns_valid_count_and_oopaos_tilt_gain() {
+    let mut pyr = pyramid(40, 6, 3.0);
+    assert_eq!(pyr.sizes(), (504, 84));
+    assert_eq!(pyr.n_valid(), 1264);
+    let mut rng = SimRng::seed_from_u64(0);
+    let valid = pyr.geometry().valid.clone();
+    let theta = 0.01;
+    let mut mean_sx = |t: f64| {
+        let s = pyr.measure_oopao(&along_x(240, |x| 2.0 * PI * t * x), &mut rng);
+        mean_rms(&s.x, &valid).0
+    };
+    let gain = (mean_sx(theta) - mean_sx(-theta)) / (2.0 * theta);
+    assert!((gain + 0.2287).abs() < 5e-4, "dSx/dθ {gain} per λ/D");
+}
+
+#[test]
+fn photon_and_read_noise_follow_the_variance_law() {
+    // pyramid.md §2.4: per valid pixel, global normalisation,
+    // Var(Sx) = Var(Sy) = 1/(η n) + 4 σ_e²/(η n)², σ_e² = σ_RON² + 1/12 (OOPAO rounds the read
+    // noise to whole electrons), n the photons incident per subaperture and frame.
+    for ron in [0.0, 3.0] {
+        let n = 100.0;
+        let settings = PyramidSettings {
+            modulation_lambda_over_d: 3.0,
+            photons_per_subaperture: n,
+            noise: true,
+            read_noise_e: ron,
+            ..PyramidSettings::default()
+        };
+        let mut pyr = Pyramid::new(&oopao_circle(80), 20, settings).unwrap();
+        let valid = pyr.geometry().valid.clone();
+        let flat = Array2::zeros((80, 80));
+        let mut rng = SimRng::seed_from_u64(7);
+        let frames: Vec<_> = (0..300)
+            .map(|_| pyr.measure_oopao(&flat, &mut rng))
+            .collect();
+        let var_of = |pick: &dyn Fn(&fourier_ao::wfs::Slopes) -> f64| {
+            let v: Vec<f64> = frames.iter().map(pick).collect();
+            let m = v.iter().sum::<f64>() / v.len() as f64;
+            v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64
+        };
+        let (mut vx, mut vy, mut count) = (0.0, 0.0, 0.0);
+        for ((i, j), &ok) in valid.indexed_iter() {
+            if ok {
+                vx += var_of(&|s| s.x[[i, j]]);
+                vy += var_of(&|s| s.y[[i, j]]);
+                count += 1.0;
+            }
+        }
+        let (vx, vy) = (vx / count, vy / count);
+        let eta_n = pyr.eta() * n;
+        let sigma_e2 = if ron > 0.0 {
+            ron * ron + 1.0 / 12.0
+        } else {
+            0.0
+        };
+        let law = 1.0 / eta_n + 4.0 * sigma_e2 / eta_n.powi(2);
+        for (axis, v) in [("x", vx), ("y", vy)] {
+            assert!(
+                (v / law - 1.0).abs() < 0.03,
+                "RON {ron}: Var(S{axis}) {v:.5}, law {law:.5}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_loop_sensor_measures_opd_in_the_harness_sign_with_its_models_gain() {
+    use fourier_ao::wfs::{PyramidWfs, Slopes, WaveFrontSensor};
+    let lambda = 0.55e-6;
+    let mut wfs = PyramidWfs::new(pyramid(20, 4, 3.0), lambda);
+    let valid = wfs.geometry().valid.clone();
+    let mut rng = SimRng::seed_from_u64(0);
+    let mut s = Slopes::zeros(20);
+    // A tilt of θ λ/D as an OPD: λ θ x/D.
+    let theta = 0.02;
+    let opd = along_x(80, |x| lambda * theta * x);
+    wfs.measure(&opd, &mut rng, &mut s);
+    let gain = mean_rms(&s.x, &valid).0 / theta;
+    // The closed form's low-frequency gain (2/π)/(R_eff η): the harness's sign is +∂φ/∂x.
+    let p = wfs.pyramid();
+    let want = 2.0 / PI / (p.realised_modulation() * p.eta());
+    assert!(
+        gain > 0.0 && (gain / want - 1.0).abs() < 0.03,
+        "gain {gain}, closed form {want}"
+    );
+    // No noise: no noise term.
+    assert_eq!(wfs.slope_noise_var_rad2(), 0.0);
+}
