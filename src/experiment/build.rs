@@ -21,7 +21,8 @@ use crate::reconstruct::{FourierReconstructor, FourierStage, Mmse, Reconstructor
 use crate::science::ScienceCamera;
 use crate::wfs::lenslets::valid_by_light_ratio;
 use crate::wfs::{
-    DiffractiveSh, GeometricSh, LensletGeometry, ShSettings, ShackHartmann, WaveFrontSensor,
+    DiffractiveSh, GeometricSh, LensletGeometry, Pyramid, PyramidWfs, ShSettings, ShackHartmann,
+    WaveFrontSensor,
 };
 use ndarray::Array2;
 use std::path::Path;
@@ -73,6 +74,14 @@ fn sensor_with(
             let diffractive = ShackHartmann::new(DiffractiveSh::new(pupil, lenslets, sh)?, lambda);
             let noise_rad = diffractive.slope_noise_var_rad2().sqrt();
             Box::new(GeometricSh::new(pupil, lenslets, lambda, noise_rad))
+        }
+        SensorKind::Pyramid => {
+            let w = &p.config.wfs;
+            let settings = w
+                .pyramid
+                .settings(w, p.resolved.photons_per_lenslet, sh.noise);
+            let pyramid = Pyramid::new(pupil, w.n_lenslets, settings)?;
+            Box::new(PyramidWfs::new(pyramid, lambda))
         }
     })
 }

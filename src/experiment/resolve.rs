@@ -168,6 +168,26 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
     if w.kind == SensorKind::Diffractive {
         check_samples(w.pixels_per_lenslet).map_err(|e| FieldError::param("wfs", e))?;
     }
+    if w.kind == SensorKind::Pyramid {
+        w.pyramid
+            .settings(w, 1.0, false)
+            .check(w.n_lenslets * w.pixels_per_lenslet, w.n_lenslets)
+            .map_err(|e| {
+                let section = match e.field {
+                    "n_lenslets" | "pixels_per_lenslet" | "light_ratio" => "wfs",
+                    _ => "wfs.pyramid",
+                };
+                let e = ParamError {
+                    field: if e.field == "light_ratio" {
+                        "min_illumination"
+                    } else {
+                        e.field
+                    },
+                    ..e
+                };
+                FieldError::param(section, e)
+            })?;
+    }
     let pupil_px = w.n_lenslets * w.pixels_per_lenslet;
     check_size(c, pupil_px, grid.n(), pitch_m / w.pixels_per_lenslet as f64)?;
     if let Some(side) = t.pupil.map_side()
@@ -275,7 +295,7 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
             .map_err(|e| FieldError::param("corrector", e))?;
         check_calibration(projection, stroke_m, svd_threshold, svd_drop)?;
     }
-    let noisy = w.kind == SensorKind::Diffractive && w.noise;
+    let noisy = matches!(w.kind, SensorKind::Diffractive | SensorKind::Pyramid) && w.noise;
     if r.gamma > 0.0 && !noisy {
         return Err(FieldError::new(
             "reconstructor.gamma",

@@ -65,6 +65,8 @@ pub fn group_cost(point: &Point, lanes: usize) -> f64 {
     let sensor = match c.wfs.kind {
         SensorKind::Diffractive => 4.0,
         SensorKind::Geometric | SensorKind::GeometricNoisy => 1.0,
+        // 2·nTheta transforms of the whole detector plane per frame.
+        SensorKind::Pyramid => 8.0,
     };
     let camera = if c.outputs.psf { 2.0 } else { 0.5 };
     frames * px * (sensor + camera + 0.5 * lanes.saturating_sub(1) as f64)

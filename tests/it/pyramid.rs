@@ -205,3 +205,75 @@ fn the_loop_sensor_measures_opd_in_the_harness_sign_with_its_models_gain() {
     // No noise: no noise term.
     assert_eq!(wfs.slope_noise_var_rad2(), 0.0);
 }
+
+/// A 20 × 20 pyramid closed loop of the experiment file (magnitude 8, R = 3, Gerchberg 2).
+const PYRAMID_LOOP: &str = r#"
+name = "pyramid-loop"
+seeds = 1
+stream = "closed-loop"
+[wfs]
+kind = "pyramid"
+n_lenslets = 20
+pixels_per_lenslet = 4
+[wfs.pyramid]
+modulation_lambda_over_d = 3.0
+[source]
+magnitude = 8.0
+[loop]
+mode = "closed"
+gain = 0.5
+delay_frames = 1
+warmup_frames = 100
+exposure_frames = 50
+[reconstructor]
+extension = { method = "gerchberg", iterations = 2 }
+window = 3
+periodic = true
+[outputs]
+rerun = false
+"#;
+
+#[test]
+fn wfs_kind_pyramid_closes_the_loop_of_an_experiment_file() {
+    let records = crate::common::run_plan_text("pyramid-loop.toml", PYRAMID_LOOP, 1);
+    let o = &records[0].output;
+    // The uncorrected first frame has no K Strehl to speak of; the loop brings it above 0.8.
+    assert!(o.strehl[0] < 0.1, "first frame {}", o.strehl[0]);
+    assert!(o.long_strehl > 0.8, "K Strehl {}", o.long_strehl);
+}
+
+#[test]
+fn bad_pyramid_options_are_one_line_errors_naming_the_field() {
+    let dir = crate::common::fresh_tmpdir("pyramid", "bad");
+    for (from, to, field) in [
+        (
+            "modulation_lambda_over_d = 3.0",
+            "modulation_lambda_over_d = 45.0",
+            "wfs.pyramid.modulation_lambda_over_d",
+        ),
+        (
+            "modulation_lambda_over_d = 3.0",
+            "modulation_lambda_over_d = 3.0\nseparation_px = 3",
+            "wfs.pyramid.separation_px",
+        ),
+        (
+            "pixels_per_lenslet = 4",
+            "pixels_per_lenslet = 5",
+            "wfs.pixels_per_lenslet",
+        ),
+        (
+            "modulation_lambda_over_d = 3.0",
+            "modulation_lambda_over_d = 3.0\nmodulation_points = 0",
+            "wfs.pyramid.modulation_points",
+        ),
+    ] {
+        let text = PYRAMID_LOOP.replace(from, to);
+        let (code, err) = crate::common::run_experiment_text(&dir, "bad.toml", &text);
+        assert_eq!(code, Some(2), "{field}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(
+            err.contains(field) && err.contains("bad.toml"),
+            "{field}: {err}"
+        );
+    }
+}

@@ -16,6 +16,7 @@ pub use optics::Pyramid;
 
 use super::lenslets::LensletGeometry;
 use super::{Slopes, WaveFrontSensor};
+use crate::param::{ParamError, require};
 use crate::random::SimRng;
 use crate::reconstruct::model::{ForwardModel, PyramidModel};
 use ndarray::Array2;
@@ -72,6 +73,54 @@ impl Default for PyramidSettings {
             noise: false,
             read_noise_e: 0.0,
         }
+    }
+}
+
+impl PyramidSettings {
+    /// The settings' own ranges on a pupil of `n_px` pixels and `n_sub` subapertures: `p = N/nL`
+    /// 1 or even, an even separation, a modulation radius in `[0, N/2)`, at least one point, a
+    /// light ratio in (0, 1], a calibration modulation > 0.
+    pub fn check(&self, n_px: usize, n_sub: usize) -> Result<(), ParamError> {
+        require(
+            n_sub >= 2 && n_px.is_multiple_of(n_sub),
+            "n_lenslets",
+            || format!("the pupil's {n_px} pixels are not a multiple of {n_sub} subapertures"),
+        )?;
+        let p = n_px / n_sub;
+        require(p == 1 || p.is_multiple_of(2), "pixels_per_lenslet", || {
+            format!("must be 1 or even for the pyramid, got {p}")
+        })?;
+        let s = self.separation_px;
+        require(s.is_multiple_of(2), "separation_px", || {
+            format!("must be even, got {s}")
+        })?;
+        let r = self.modulation_lambda_over_d;
+        require(
+            r >= 0.0 && r < n_px as f64 / 2.0,
+            "modulation_lambda_over_d",
+            || {
+                format!(
+                    "must be in [0, {}) for {n_px} pupil pixels, got {r}",
+                    n_px / 2
+                )
+            },
+        )?;
+        require(
+            self.modulation_points != Some(0),
+            "modulation_points",
+            || "must be at least 1".into(),
+        )?;
+        require(
+            self.light_ratio > 0.0 && self.light_ratio <= 1.0,
+            "light_ratio",
+            || format!("must be in (0, 1], got {}", self.light_ratio),
+        )?;
+        let c = self.calibration_modulation;
+        require(
+            c > 0.0 && c.is_finite(),
+            "calibration_modulation_lambda_over_d",
+            || format!("must be > 0, got {c}"),
+        )
     }
 }
 

@@ -53,28 +53,8 @@ impl Pyramid {
         settings: PyramidSettings,
     ) -> Result<Self, ParamError> {
         let n = pupil.nrows();
-        require(n_sub >= 2 && n.is_multiple_of(n_sub), "n_lenslets", || {
-            format!("the pupil's {n} pixels are not a multiple of {n_sub} subapertures")
-        })?;
-        let p = n / n_sub;
-        require(p == 1 || p.is_multiple_of(2), "pixels_per_lenslet", || {
-            format!("must be 1 or even for the pyramid, got {p}")
-        })?;
-        let s = settings.separation_px;
-        require(s.is_multiple_of(2), "separation_px", || {
-            format!("must be even, got {s}")
-        })?;
-        let r = settings.modulation_lambda_over_d;
-        require(
-            r >= 0.0 && r < n as f64 / 2.0,
-            "modulation_lambda_over_d",
-            || format!("must be in [0, {}), got {r}", n / 2),
-        )?;
-        require(
-            settings.light_ratio > 0.0 && settings.light_ratio <= 1.0,
-            "light_ratio",
-            || format!("must be in (0, 1], got {}", settings.light_ratio),
-        )?;
+        settings.check(n, n_sub)?;
+        let (p, s) = (n / n_sub, settings.separation_px);
         let e = settings.edge_px.unwrap_or(s / 2);
         let n_det = 2 * n_sub + s + 2 * e;
         let m = n_det * p;

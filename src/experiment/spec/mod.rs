@@ -17,18 +17,17 @@
 //! [outputs]        # rerun, log_every, psf, psd, eta, loop_eta, snapshot
 //! ```
 
+mod wfs;
+
 use crate::atmosphere::AtmosphereSpec;
 use crate::control::LoopParams;
 use crate::correct::calibration::SvdTruncation;
 use crate::correct::dm::DmProjection;
 use crate::optics::PupilShape;
 use crate::reconstruct::extension::DEFAULT_GERCHBERG_ITERATIONS;
-use crate::reconstruct::{
-    Extension, FilterKind, ForwardModel, GerchbergIterate, ShackHartmannModel,
-};
+use crate::reconstruct::{Extension, FilterKind, GerchbergIterate};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::sync::Arc;
 
 /// The telescope: the lenslet array's extent and the pupil shape.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -64,101 +63,7 @@ impl Default for TelescopeSpec {
     }
 }
 
-/// The wave-front sensors an experiment can use: one variant and one build arm per sensor.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum SensorKind {
-    /// Diffractive Shack–Hartmann with photon and read noise (paper Table 1).
-    Diffractive,
-    /// Noise-free geometric Shack–Hartmann (the `d − d_px` difference).
-    Geometric,
-    /// The geometric SH plus white Gaussian slope noise of the diffractive SH's analytic variance
-    /// (this source, detector and threshold; none when `noise = false`): the diffractive sensor's
-    /// noise without its spots' non-linearity and optical gain (error-budget switch).
-    #[serde(rename = "geometric-noisy")]
-    GeometricNoisy,
-}
-
-impl SensorKind {
-    /// The forward model of the sensor's slopes (what the "rigaut" filter assumes), without
-    /// building the sensor.
-    pub fn forward_model(self, w: &WfsSpec) -> Arc<dyn ForwardModel> {
-        match self {
-            SensorKind::Diffractive | SensorKind::Geometric | SensorKind::GeometricNoisy => {
-                Arc::new(ShackHartmannModel {
-                    samples_per_lenslet: w.pixels_per_lenslet,
-                })
-            }
-        }
-    }
-}
-
-/// The wave-front sensor (paper Table 1: 40 lenslets, 6 pixels per lenslet, V band, 2 e⁻).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct WfsSpec {
-    pub kind: SensorKind,
-    pub n_lenslets: usize,
-    /// Pupil samples per lenslet `P` (the pupil grid is `nL·P` pixels across).
-    pub pixels_per_lenslet: usize,
-    /// Minimum light of a valid lenslet, as a share of the brightest lenslet's (OOMAO
-    /// `minLightRatio`; the lit fraction for pupils whose full lenslets transmit 1).
-    pub min_illumination: f64,
-    /// Photometric band of the WFS (its centre wavelength is the WFS wavelength).
-    pub band: String,
-    /// Detector pixels across one lenslet (pixel λ/2d).
-    pub detector_pixels: usize,
-    pub read_noise_e: f64,
-    /// Photon and read noise on the diffractive WFS.
-    pub noise: bool,
-    /// Centre-of-gravity threshold in electrons (0 = none).
-    pub threshold_e: f64,
-    /// Centre-of-gravity threshold as a fraction of the frame's brightest pixel (OOPAO
-    /// `threshold_cog`; 0 = none).
-    #[serde(skip_serializing_if = "is_zero")]
-    pub threshold_relative: f64,
-    /// Detector pixel in λ/d: 0.5 (Nyquist, the paper's) or a multiple of it (1.0 = OOPAO's
-    /// default non-Shannon SH: Nyquist spots binned 2 × 2).
-    #[serde(skip_serializing_if = "is_nyquist")]
-    pub pixel_scale_lambda_over_d: f64,
-    /// Throughput × quantum efficiency to the WFS detector.
-    pub throughput: f64,
-}
-
-fn is_zero(v: &f64) -> bool {
-    *v == 0.0
-}
-
-fn is_nyquist(v: &f64) -> bool {
-    *v == 0.5
-}
-
-impl WfsSpec {
-    /// Nyquist samples per detector pixel, `2 × pixel_scale_lambda_over_d` (a positive integer).
-    pub fn binning(&self) -> Option<usize> {
-        let b = 2.0 * self.pixel_scale_lambda_over_d;
-        ((1.0..=16.0).contains(&b) && b.fract() == 0.0).then_some(b as usize)
-    }
-}
-
-impl Default for WfsSpec {
-    fn default() -> Self {
-        Self {
-            kind: SensorKind::Diffractive,
-            n_lenslets: 40,
-            pixels_per_lenslet: 6,
-            min_illumination: 0.5,
-            band: "V".into(),
-            detector_pixels: 6,
-            read_noise_e: 2.0,
-            noise: true,
-            threshold_e: 0.0,
-            threshold_relative: 0.0,
-            pixel_scale_lambda_over_d: 0.5,
-            throughput: 1.0,
-        }
-    }
-}
+pub use wfs::{PyramidNormalisationSpec, PyramidSpec, SensorKind, WfsSpec};
 
 /// The guide star.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
