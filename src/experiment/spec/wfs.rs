@@ -113,15 +113,20 @@ pub enum PyramidNormalisationSpec {
 }
 
 impl Default for PyramidSpec {
+    /// The core's defaults ([`PyramidSettings::default`], OOPAO's).
     fn default() -> Self {
+        let d = PyramidSettings::default();
         Self {
-            modulation_lambda_over_d: 3.0,
-            modulation_points: None,
-            separation_px: 2,
-            edge_px: None,
-            calibration_modulation_lambda_over_d: 50.0,
-            psf_centering: true,
-            normalisation: PyramidNormalisationSpec::Global,
+            modulation_lambda_over_d: d.modulation_lambda_over_d,
+            modulation_points: d.modulation_points,
+            separation_px: d.separation_px,
+            edge_px: d.edge_px,
+            calibration_modulation_lambda_over_d: d.calibration_modulation,
+            psf_centering: d.psf_centering,
+            normalisation: match d.normalisation {
+                PyramidNormalisation::GlobalMean => PyramidNormalisationSpec::Global,
+                PyramidNormalisation::IncidenceFlux => PyramidNormalisationSpec::IncidenceFlux,
+            },
         }
     }
 }
