@@ -277,3 +277,66 @@ fn bad_pyramid_options_are_one_line_errors_naming_the_field() {
         );
     }
 }
+
+/// The phases of `tests/data/pyramid/phases.csv` for `n_sub` subapertures on `n` pixels:
+/// `Σ a cos(2π(u·col + v·row)/n + c)` (`tools/versus-oopao/pyramid_slopes.py`).
+fn parity_phases(n_sub: usize, n: usize) -> Vec<Array2<f64>> {
+    let text =
+        std::fs::read_to_string(crate::common::data_dir().join("pyramid/phases.csv")).unwrap();
+    let mut phases: Vec<Array2<f64>> = Vec::new();
+    for line in text.lines().skip(1) {
+        let f: Vec<f64> = line.split(',').map(|v| v.parse().unwrap()).collect();
+        if f[0] as usize != n_sub {
+            continue;
+        }
+        let k = f[1] as usize;
+        while phases.len() <= k {
+            phases.push(Array2::zeros((n, n)));
+        }
+        let (a, u, v, c) = (f[2], f[3], f[4], f[5]);
+        phases[k].indexed_iter_mut().for_each(|((row, col), phi)| {
+            *phi += a * (2.0 * PI * (u * col as f64 + v * row as f64) / n as f64 + c).cos();
+        });
+    }
+    phases
+}
+
+#[test]
+fn slopes_equal_oopaos_pyramid_on_twenty_random_phases() {
+    // Issue 35, P1: the same valid map and slopes-maps within 1e-6 of the signal rms (the largest
+    // difference of any pixel), 20×20 and 40×40, modulation 0, 3 and 5 λ/D (OOPAO 1.0.0 works in
+    // float32: the differences seen are 4–6e-8, 2–3e-7 of the rms).
+    for (n_sub, p) in [(20, 4), (40, 6)] {
+        let n = n_sub * p;
+        let phases = parity_phases(n_sub, n);
+        assert_eq!(phases.len(), 20);
+        for r in [0.0, 3.0, 5.0] {
+            let tag = format!("{n_sub}_{r}");
+            let want = crate::common::load_npy(&format!("pyramid/slopes_{tag}.npy"));
+            let valid = crate::common::load_npy(&format!("pyramid/valid_{tag}.npy"));
+            let mut pyr = pyramid(n_sub, p, r);
+            let ours = pyr.geometry().valid.mapv(|v| if v { 1.0 } else { 0.0 });
+            assert_eq!(ours, valid, "{tag}: valid map");
+            let mut rng = SimRng::seed_from_u64(0);
+            let (mut worst, mut sum2, mut count) = (0.0f64, 0.0, 0.0);
+            for (k, phi) in phases.iter().enumerate() {
+                let s = pyr.measure_oopao(phi, &mut rng);
+                for ((i, j), &ok) in pyr.geometry().valid.indexed_iter() {
+                    if !ok {
+                        continue;
+                    }
+                    let row = k * 2 * n_sub;
+                    let (wx, wy) = (want[[row + i, j]], want[[row + n_sub + i, j]]);
+                    worst = worst
+                        .max((s.x[[i, j]] - wx).abs())
+                        .max((s.y[[i, j]] - wy).abs());
+                    sum2 += wx * wx + wy * wy;
+                    count += 2.0;
+                }
+            }
+            let rms = (sum2 / count).sqrt();
+            eprintln!("{tag}: max |ours − OOPAO| {worst:.2e}, signal rms {rms:.4}");
+            assert!(worst / rms < 1e-6, "{tag}: {worst:e} of a signal rms {rms}");
+        }
+    }
+}
