@@ -14,9 +14,9 @@ use std::fmt::Write;
 use std::path::Path;
 
 const FILE: (&str, &str) = experiment_file!("ext-dm-peer");
-const MVM: &str = "calibrated MVM";
-const FOURIER: &str = "fourier gerchberg 2";
-const CASES: [&str; 2] = [MVM, FOURIER];
+pub(super) const MVM: &str = "calibrated MVM";
+pub(super) const FOURIER: &str = "fourier gerchberg 2";
+pub(super) const CASES: [&str; 2] = [MVM, FOURIER];
 
 pub const FIGURE: Figure = Figure {
     id: "ext-dm-peer",
@@ -38,7 +38,7 @@ pub const FIGURE: Figure = Figure {
     notes,
 };
 
-fn point<'a>(r: &'a ExperimentResult, case: &str) -> Option<&'a PointSummary> {
+pub(super) fn point<'a>(r: &'a ExperimentResult, case: &str) -> Option<&'a PointSummary> {
     r.select(case, None, None).into_iter().next()
 }
 
@@ -66,13 +66,29 @@ fn series_curve(
 }
 
 fn draw(r: &ExperimentResult, stem: &Path) -> anyhow::Result<()> {
+    draw_loops(
+        r,
+        stem,
+        "OOPAO SPHERE-like: 40×40 SH (λ/d pixels), DM c = 0.35 (1353 actuators), g = 0.4",
+        (0.94, 0.975),
+    )
+}
+
+/// The short-exposure K Strehl and residual rms of the MVM and Fourier cases against the frame
+/// (mean and band over the seeds), the Strehl's axis `strehl_range`.
+pub(super) fn draw_loops(
+    r: &ExperimentResult,
+    stem: &Path,
+    title: &str,
+    strehl_range: (f64, f64),
+) -> anyhow::Result<()> {
     let warmup = r.plan.points[0].config.loop_.warmup_frames as f64;
     let mut strehl = Panel {
         title: format!("short-exposure K Strehl ({})", seeds_note(r)),
         x_label: "frame".into(),
         y_label: "K-band Strehl (instantaneous)".into(),
         vlines: vec![("exposure starts".into(), warmup)],
-        y_range: Some((0.94, 0.975)),
+        y_range: Some(strehl_range),
         ..Panel::default()
     };
     let mut rms = Panel {
@@ -98,12 +114,7 @@ fn draw(r: &ExperimentResult, stem: &Path) -> anyhow::Result<()> {
             &x.output.residual_rms_nm
         }));
     }
-    line_figure(
-        stem,
-        "OOPAO SPHERE-like: 40×40 SH (λ/d pixels), DM c = 0.35 (1353 actuators), g = 0.4",
-        &[strehl, rms],
-        (760, 560),
-    )
+    line_figure(stem, title, &[strehl, rms], (760, 560))
 }
 
 fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
@@ -144,11 +155,23 @@ fn notes(o: &Outcome) -> String {
         s,
         "| reconstructor | K Strehl [%] | residual rms [nm] |\n|---|---|---|"
     );
+    s.push_str(&case_rows(r, ""));
+    let _ = writeln!(
+        s,
+        "\nOOPAO 1.0.0 run on the same configuration (its own screens and noise: `tools/versus-oopao/run.sh`, measured values in `results/tables/versus_oopao.csv`) is set beside these in the top README's \"Deformable mirror and calibrated MVM\" section."
+    );
+    s
+}
+
+/// `| <prefix><case> | K Strehl [%] | residual rms [nm] |` of the MVM and Fourier cases, mean ± 95 %
+/// CI, one line each.
+pub(super) fn case_rows(r: &ExperimentResult, prefix: &str) -> String {
+    let mut s = String::new();
     for case in CASES {
         if let Some(p) = point(r, case) {
             let _ = writeln!(
                 s,
-                "| {case} | {:.2} ± {:.2} | {:.1} ± {:.1} |",
+                "| {prefix}{case} | {:.2} ± {:.2} | {:.1} ± {:.1} |",
                 100.0 * p.long_strehl.mean,
                 100.0 * p.long_strehl.ci95,
                 p.residual_rms_nm.mean,
@@ -156,9 +179,5 @@ fn notes(o: &Outcome) -> String {
             );
         }
     }
-    let _ = writeln!(
-        s,
-        "\nOOPAO 1.0.0 run on the same configuration (its own screens and noise: `tools/versus-oopao/run.sh`, measured values in `results/tables/versus_oopao.csv`) is set beside these in the top README's \"Deformable mirror and calibrated MVM\" section."
-    );
     s
 }

@@ -25,6 +25,7 @@ pub mod ops;
 pub mod petals;
 pub mod plot;
 pub mod pupils;
+pub mod pyramid_peer;
 pub mod run;
 pub mod table1;
 
@@ -53,6 +54,7 @@ pub const REGISTRY: &[&Figure] = &[
     &dm_stability::FIGURE,
     &dm_peer::FIGURE,
     &dm_pupils::FIGURE,
+    &pyramid_peer::FIGURE,
 ];
 
 /// The figure of an id.

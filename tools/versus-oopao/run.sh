@@ -13,11 +13,27 @@
 #       then the VLT without the centre-of-gravity threshold and the circle, VLT and ELT-mini
 #       calibrated with a 50 nm stroke; SEEDS (default 4) seeds each, about 30 minutes on 2
 #       cores; OUT defaults to results/tables/versus_oopao_pupils.csv.
+#   tools/versus-oopao/run.sh pyramid [SEEDS] [OUT]
+#       ext-pyramid-peer (issue 35): the same loop with OOPAO's Pyramid (20 × 20, 4 px, R = 3 λ/D)
+#       on the circle fourier-ao runs on, SEEDS (default 4) seeds, about 3 minutes; OUT defaults
+#       to results/tables/versus_oopao_pyramid.csv.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd); repo=$(cd "$here/../.." && pwd)
 venv=${OOPAO_VENV:-$HOME/.cache/fourier-ao/oopao-venv}
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
 "$venv/bin/pip" install -q oopao==1.0.0 scipy
+if [ "${1:-}" = pyramid ]; then
+  seeds=${2:-4}
+  out=${3:-$repo/results/tables/versus_oopao_pyramid.csv}
+  bin="$repo/target/release/fourier-ao"
+  [ -x "$bin" ] || (cd "$repo" && cargo build --release --quiet)
+  work=$(mktemp -d)
+  "$bin" pupil "$repo/experiments/ext-pyramid-peer.toml" "$work/circle.npy"
+  (cd "$work" && "$venv/bin/python" "$here/sphere_like.py" "$seeds" "$work/pyramid.csv" \
+    "$work/circle.npy" 0 circle 0.01 1e-08 20 4 pyramid 3.0)
+  mv "$work/pyramid.csv" "$out"
+  exit 0
+fi
 if [ "${1:-}" != pupils ]; then
   seeds=${1:-10}
   out=${2:-$repo/results/tables/versus_oopao.csv}

@@ -12,7 +12,8 @@ converge, then a 200-frame exposure. K Strehl (2.179 µm, fourier-ao's K band) o
 residual OPD each frame, |⟨e^{iφ}⟩|² over the pupil, averaged over the exposure (fourier-ao's
 long-exposure "OTF" Strehl).
 
-    python sphere_like.py SEEDS OUT.csv [PUPIL.npy OBSTRUCTION LABEL [THRESHOLD [STROKE]]]
+    python sphere_like.py SEEDS OUT.csv [PUPIL.npy OBSTRUCTION LABEL [THRESHOLD [STROKE
+                          [N_SUB PX SENSOR MODULATION]]]]
 
 With PUPIL.npy (a 240 × 240 mask written by `fourier-ao pupil`, ext-dm-pupils, issue 41) the
 telescope takes that binary pupil and the DM's radius rule the obstruction ratio OBSTRUCTION (as
@@ -20,7 +21,9 @@ fourier-ao's: actuators inside ε D/2 − d/2 dropped); OUT then has the columns
 threshold_cog, stroke_m, modes_kept, modes, petal_rms_nm (rms over the exposure of the residual's piston per connected
 pupil fragment, relative to the pupil mean; 0 for a pupil of one fragment). THRESHOLD replaces
 the centre-of-gravity threshold (default 0.01 of the frame's brightest pixel), STROKE the
-push–pull stroke of the interaction matrix (default 1e-8 m).
+push–pull stroke of the interaction matrix (default 1e-8 m); N_SUB and PX the subapertures and
+pupil pixels per subaperture (40, 6), SENSOR "sh" or "pyramid" (OOPAO's Pyramid, light ratio
+0.5, its defaults otherwise) and MODULATION its radius in λ/D (ext-pyramid-peer, issue 35).
 """
 import csv
 import sys
@@ -31,6 +34,7 @@ from OOPAO.Atmosphere import Atmosphere
 from OOPAO.calibration.CalibrationVault import CalibrationVault
 from OOPAO.calibration.InteractionMatrix import InteractionMatrix
 from OOPAO.DeformableMirror import DeformableMirror
+from OOPAO.Pyramid import Pyramid
 from OOPAO.ShackHartmann import ShackHartmann
 from OOPAO.Source import Source
 from OOPAO.Telescope import Telescope
@@ -57,9 +61,10 @@ def petal_pistons_nm(opd_m, labels, n):
     return [(opd_m[labels == k].mean() - mean) * 1e9 for k in range(1, n + 1)]
 
 
-def main(seeds, out, pupil_file=None, obstruction=0.0, name=None, threshold=0.01, stroke=1e-8):
+def main(seeds, out, pupil_file=None, obstruction=0.0, name=None, threshold=0.01, stroke=1e-8,
+         n_sub=40, px=6, sensor="sh", modulation=3.0):
     pupil = None if pupil_file is None else np.load(pupil_file) > 0.5
-    tel = Telescope(resolution=240, diameter=8.0, samplingTime=1e-3,
+    tel = Telescope(resolution=n_sub * px, diameter=8.0, samplingTime=1e-3,
                     centralObstruction=obstruction, pupil=pupil)
     ngs = Source(optBand="V", magnitude=8, display_properties=False)
     ngs * tel
@@ -67,9 +72,13 @@ def main(seeds, out, pupil_file=None, obstruction=0.0, name=None, threshold=0.01
                      fractionalR0=[0.5, 0.3, 0.2], windDirection=[0, 120, 240],
                      altitude=[0, 4000, 10000])
     atm.initializeAtmosphere(tel)
-    dm = DeformableMirror(telescope=tel, nSubap=40, mechCoupling=0.35, print_dm_properties=False)
-    wfs = ShackHartmann(nSubap=40, telescope=tel, lightRatio=0.5, threshold_cog=threshold,
-                        shannon_sampling=False)
+    dm = DeformableMirror(telescope=tel, nSubap=n_sub, mechCoupling=0.35,
+                          print_dm_properties=False)
+    if sensor == "pyramid":
+        wfs = Pyramid(nSubap=n_sub, telescope=tel, modulation=modulation, lightRatio=0.5)
+    else:
+        wfs = ShackHartmann(nSubap=n_sub, telescope=tel, lightRatio=0.5,
+                            threshold_cog=threshold, shannon_sampling=False)
     t0 = time.time()
     calib = InteractionMatrix(ngs, tel, dm, wfs, M2C=np.eye(dm.nValidAct), stroke=stroke,
                               nMeasurements=50, noise="off", single_pass=False)
@@ -125,7 +134,9 @@ def main(seeds, out, pupil_file=None, obstruction=0.0, name=None, threshold=0.01
 
 if __name__ == "__main__":
     if len(sys.argv) > 3:
+        extra = sys.argv[8:12]
         main(int(sys.argv[1]), sys.argv[2], sys.argv[3], float(sys.argv[4]), sys.argv[5],
-             *(float(t) for t in sys.argv[6:8]))
+             *(float(t) for t in sys.argv[6:8]),
+             *[f(v) for f, v in zip((int, int, str, float), extra)])
     else:
         main(int(sys.argv[1]), sys.argv[2])
