@@ -8,7 +8,7 @@ use super::spec::{PointConfig, ReconKind, SensorKind, TelescopeSpec};
 use crate::optics::PupilShape;
 use crate::optics::photometry::{Band, band_named, checked_photons_per_frame};
 use crate::param::ParamError;
-use crate::reconstruct::{FourierConfig, Mmse, ModeRemoval, ReconError, ReconGrid};
+use crate::reconstruct::{FilterKind, FourierConfig, Mmse, ModeRemoval, ReconError, ReconGrid};
 use crate::wfs::{LensletGeometry, ShSettings, diffractive::check_samples};
 use ndarray::Array2;
 use std::collections::HashMap;
@@ -167,6 +167,16 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
     let grid = ReconGrid::new(w.n_lenslets, r.window, pitch_m).map_err(FieldError::recon)?;
     if w.kind == SensorKind::Diffractive {
         check_samples(w.pixels_per_lenslet).map_err(|e| FieldError::param("wfs", e))?;
+    }
+    if w.kind == SensorKind::Pyramid && r.filter != FilterKind::Rigaut {
+        return Err(FieldError::new(
+            "reconstructor.filter",
+            format!(
+                "\"{}\" is a Shack–Hartmann model; the pyramid's signals are reconstructed with the \
+                 sensor's own (\"rigaut\"), chosen by wfs.pyramid.model",
+                r.filter.name()
+            ),
+        ));
     }
     if w.kind == SensorKind::Pyramid {
         w.pyramid

@@ -340,3 +340,24 @@ fn slopes_equal_oopaos_pyramid_on_twenty_random_phases() {
         }
     }
 }
+
+#[test]
+fn a_shack_hartmann_filter_on_pyramid_signals_is_refused_and_the_model_is_selectable() {
+    let dir = crate::common::fresh_tmpdir("pyramid", "filter");
+    let text = PYRAMID_LOOP.replace("window = 3\n", "window = 3\nfilter = \"hudgin\"\n");
+    let (code, err) = crate::common::run_experiment_text(&dir, "bad.toml", &text);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("reconstructor.filter") && err.contains("hudgin"),
+        "{err}"
+    );
+    // The comparison models are a field of the sensor, each a valid configuration.
+    for model in ["closed-form", "oomao-1d", "gradient"] {
+        let text = PYRAMID_LOOP.replace(
+            "modulation_lambda_over_d = 3.0",
+            &format!("modulation_lambda_over_d = 3.0\nmodel = \"{model}\""),
+        );
+        fourier_ao::experiment::Plan::from_toml(&text, "models.toml", false, None)
+            .unwrap_or_else(|e| panic!("{model}: {e}"));
+    }
+}

@@ -1,6 +1,6 @@
 //! `[wfs]`: the wave-front sensor of an experiment and the pyramid's options.
 
-use crate::reconstruct::{ForwardModel, PyramidModel, ShackHartmannModel};
+use crate::reconstruct::{ForwardModel, PyramidModel, PyramidResponse, ShackHartmannModel};
 use crate::wfs::{PyramidNormalisation, PyramidSettings};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -37,6 +37,7 @@ impl SensorKind {
             SensorKind::Pyramid => {
                 let n = (w.n_lenslets * w.pixels_per_lenslet) as f64;
                 Arc::new(PyramidModel {
+                    response: w.pyramid.model,
                     n_sub: w.n_lenslets,
                     modulation_lambda_over_d: w.pyramid.modulation_lambda_over_d * n / (n - 1.0),
                     eta: 1.0,
@@ -101,6 +102,14 @@ pub struct PyramidSpec {
     pub psf_centering: bool,
     /// `"global"` (the valid pixels' mean, OOPAO's `slopesMaps`) or `"incidence-flux"`.
     pub normalisation: PyramidNormalisationSpec,
+    /// The response the reconstructor assumes: `"closed-form"` (the 2-D closed form), or for
+    /// comparison `"oomao-1d"` (OOMAO's separable filter) and `"gradient"` (the slope limit).
+    #[serde(skip_serializing_if = "is_closed_form")]
+    pub model: PyramidResponse,
+}
+
+fn is_closed_form(m: &PyramidResponse) -> bool {
+    *m == PyramidResponse::ClosedForm
 }
 
 /// How the pupil images are normalised.
@@ -127,6 +136,7 @@ impl Default for PyramidSpec {
                 PyramidNormalisation::GlobalMean => PyramidNormalisationSpec::Global,
                 PyramidNormalisation::IncidenceFlux => PyramidNormalisationSpec::IncidenceFlux,
             },
+            model: d.response,
         }
     }
 }
@@ -153,6 +163,7 @@ impl PyramidSpec {
             photons_per_subaperture: photons,
             noise,
             read_noise_e: w.read_noise_e,
+            response: self.model,
         }
     }
 }

@@ -23,7 +23,7 @@ pub use filters::{FilterKind, Mmse};
 pub use fourier::{FourierConfig, FourierReconstructor, FourierScratch};
 pub use gerchberg::GerchbergIterate;
 pub use grid::ReconGrid;
-pub use model::{ForwardModel, PyramidModel, ShackHartmannModel};
+pub use model::{ForwardModel, PyramidModel, PyramidResponse, ShackHartmannModel};
 pub use modes::ModeRemoval;
 
 use ndarray::Array2;

@@ -192,12 +192,54 @@ impl SampledModel {
 /// `|ν| ≈ R`; OOMAO's separable filter is right on the axes only.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PyramidModel {
+    /// Which `W` the model uses (the closed form unless comparing).
+    pub response: PyramidResponse,
     /// Subapertures across the pupil, `nL`.
     pub n_sub: usize,
     /// The modulation radius the optics realise, λ/D (OOPAO's `R·N/(N − 1)`).
     pub modulation_lambda_over_d: f64,
     /// Valid-pixel light per incident subaperture flux (the global normalisation's gain `1/η`).
     pub eta: f64,
+}
+
+/// The pyramid's `W_x(ν)`: the 2-D closed form, or for comparison OOMAO's separable filter and the
+/// gradient approximation (reference `pyramid.md` §2.4, §3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum PyramidResponse {
+    /// [`pyramid_w`], the 2-D closed form.
+    #[default]
+    ClosedForm,
+    /// OOMAO `fourierReconstructor(…, 'filter', 'pyramid')`: `(2/π) asin(νx/R)` below `R`,
+    /// `sign(νx)` above, independent of `νy` (right on the axes, 2× too high off them).
+    #[cfg_attr(feature = "serde", serde(rename = "oomao-1d"))]
+    Oomao1d,
+    /// The slope-sensor limit `(2/π) νx/R`, unsaturated.
+    Gradient,
+}
+
+impl PyramidResponse {
+    /// `W_x(ν)` of this response for a modulation radius `r` λ/D.
+    pub fn w(self, nu_x: f64, nu_y: f64, r: f64) -> f64 {
+        match self {
+            PyramidResponse::ClosedForm => pyramid_w(nu_x, nu_y, r),
+            PyramidResponse::Oomao1d => {
+                if r <= 0.0 || nu_x.abs() >= r {
+                    if nu_x == 0.0 { 0.0 } else { nu_x.signum() }
+                } else {
+                    2.0 / PI * (nu_x / r).asin()
+                }
+            }
+            PyramidResponse::Gradient => {
+                if r > 0.0 {
+                    2.0 / PI * nu_x / r
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
 }
 
 /// `W_x(ν)` of the closed form for a modulation radius `r` λ/D, `ν` in cycles per pupil:
@@ -232,7 +274,8 @@ impl ForwardModel for PyramidModel {
         let r = self.modulation_lambda_over_d;
         let common =
             Complex64::i() / self.eta * sinc(d * fx) * sinc(d * fy) * cis(PI * d * (fx + fy));
-        (common * pyramid_w(nx, ny, r), common * pyramid_w(ny, nx, r))
+        let w = |a: f64, b: f64| self.response.w(a, b, r);
+        (common * w(nx, ny), common * w(ny, nx))
     }
 }
 
@@ -272,9 +315,24 @@ mod pyramid_tests {
     }
 
     #[test]
+    fn oomaos_filter_and_the_gradient_differ_from_the_closed_form_where_the_reference_says() {
+        // pyramid.md §2.3 (the table's /η values, η = 0.915, R_eff = 3.0126): OOMAO 1-D is right
+        // on the axis and 2× too high on the diagonal; the gradient grows without bound.
+        let (r, eta) = (3.0126, 0.915);
+        let o = |x, y| PyramidResponse::Oomao1d.w(x, y, r) / eta;
+        let c = |x, y| PyramidResponse::ClosedForm.w(x, y, r) / eta;
+        assert!((o(0.5, 0.0) - 0.116).abs() < 1e-3 && (o(1.0, 0.0) - 0.235).abs() < 1e-3);
+        assert!((o(10.0, 10.0) - 1.093).abs() < 1e-3 && (c(10.0, 10.0) - 0.546).abs() < 1e-3);
+        assert!((o(0.5, 6.0) - 0.116).abs() < 1e-3 && (c(0.5, 6.0) - 0.058).abs() < 1e-3);
+        let g = PyramidResponse::Gradient.w(10.0, 0.0, r);
+        assert!((g - 2.0 / PI * 10.0 / r).abs() < 1e-12 && g > 2.0);
+    }
+
+    #[test]
     fn the_pyramid_model_is_a_gradient_sensor_well_below_the_modulation() {
         // ν ≪ R: G^P_x ≈ (i/η)(2/π) ν/R, the SH's 2πi d f times nL/(π² R η).
         let m = PyramidModel {
+            response: PyramidResponse::ClosedForm,
             n_sub: 40,
             modulation_lambda_over_d: 3.0126,
             eta: 0.915,

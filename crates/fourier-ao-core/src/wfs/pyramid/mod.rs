@@ -18,7 +18,7 @@ use super::lenslets::LensletGeometry;
 use super::{Slopes, WaveFrontSensor};
 use crate::param::{ParamError, require};
 use crate::random::SimRng;
-use crate::reconstruct::model::{ForwardModel, PyramidModel};
+use crate::reconstruct::model::{ForwardModel, PyramidModel, PyramidResponse};
 use ndarray::Array2;
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -56,6 +56,8 @@ pub struct PyramidSettings {
     /// Photon noise, then read noise rounded to whole electrons (OOPAO's order).
     pub noise: bool,
     pub read_noise_e: f64,
+    /// The response the loop sensor reports as its forward model.
+    pub response: PyramidResponse,
 }
 
 impl Default for PyramidSettings {
@@ -72,6 +74,7 @@ impl Default for PyramidSettings {
             photons_per_subaperture: 1.0,
             noise: false,
             read_noise_e: 0.0,
+            response: PyramidResponse::ClosedForm,
         }
     }
 }
@@ -146,6 +149,7 @@ impl PyramidWfs {
     pub fn new(pyramid: Pyramid, wavelength_m: f64) -> Self {
         let n = pyramid.pupil_px();
         let model = Arc::new(PyramidModel {
+            response: pyramid.settings().response,
             n_sub: pyramid.geometry().n_lenslets,
             modulation_lambda_over_d: pyramid.realised_modulation(),
             eta: pyramid.eta(),
