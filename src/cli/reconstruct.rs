@@ -8,8 +8,8 @@ use fourier_ao::io::{npy, write_atomic};
 use fourier_ao::reconstruct::gerchberg::Stop;
 use fourier_ao::reconstruct::limits;
 use fourier_ao::reconstruct::{
-    Extension, FilterKind, FourierConfig, FourierReconstructor, GerchbergIterate, Mmse,
-    ModeRemoval, ReconGrid, ShackHartmannModel,
+    Extension, FilterKind, ForwardModel, FourierConfig, FourierReconstructor, GerchbergIterate,
+    Mmse, ModeRemoval, PyramidModel, PyramidResponse, ReconGrid, ShackHartmannModel,
 };
 use ndarray::Array2;
 use std::path::{Path, PathBuf};
@@ -62,6 +62,15 @@ fn parse_iterations(s: &str) -> Result<Iterations, String> {
     s.parse::<usize>()
         .map(Iterations::Count)
         .map_err(|_| format!("'{s}' is neither a count nor 'auto'"))
+}
+
+/// The pyramid's response models ([`PyramidResponse`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PyramidModelArg {
+    ClosedForm,
+    #[value(name = "oomao-1d")]
+    Oomao1d,
+    Gradient,
 }
 
 /// Arguments of `reconstruct` (units and layout: see the subcommand's long help).
@@ -120,6 +129,17 @@ pub struct ReconstructArgs {
     /// slope model of the reconstruction filter
     #[arg(long, value_enum, default_value = "rigaut")]
     pub filter: FilterKind,
+    /// the slopes are a modulated pyramid's slopes-maps (the harness's sign, OOPAO's negated;
+    /// OOPAO's normalisations), reconstructed with its 2-D model: the modulation radius it
+    /// realises, λ/D (OOPAO: R·N/(N−1)); tip/tilt is then reconstructed like any mode
+    #[arg(long, value_name = "R")]
+    pub pyramid_modulation: Option<f64>,
+    /// the pyramid's η: valid-pixel light per incident subaperture flux (scales the phase)
+    #[arg(long, default_value_t = 1.0)]
+    pub pyramid_eta: f64,
+    /// the pyramid's response model
+    #[arg(long, value_enum, default_value = "closed-form")]
+    pub pyramid_model: PyramidModelArg,
     /// WFS pixels (and output samples) per lenslet, P
     #[arg(long, default_value_t = 6)]
     pub pixels_per_lenslet: usize,
@@ -243,7 +263,22 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
     };
     let single = a.preset == Preset::SingleFrame;
     let periodic = choose(a.periodic, a.no_periodic, single);
-    let tip_tilt = choose(a.tip_tilt, a.no_tip_tilt, single);
+    if let Some(r) = a.pyramid_modulation {
+        let eta = a.pyramid_eta;
+        if !(r >= 0.0 && r.is_finite() && eta > 0.0 && eta.is_finite()) {
+            return Err(input_error(format!(
+                "--pyramid-modulation must be ≥ 0 and --pyramid-eta > 0, got {r} and {}",
+                a.pyramid_eta
+            )));
+        }
+        if a.filter != FilterKind::Rigaut || a.tip_tilt {
+            return Err(input_error(
+                "--pyramid-modulation: the pyramid takes its own model (no --filter) and \
+                 reconstructs tip/tilt like any mode (no --tip-tilt)",
+            ));
+        }
+    }
+    let tip_tilt = choose(a.tip_tilt, a.no_tip_tilt, single) && a.pyramid_modulation.is_none();
     let iterations = a.iterations.unwrap_or(if single {
         Iterations::Auto
     } else {
@@ -291,9 +326,21 @@ pub fn run(a: &ReconstructArgs) -> anyhow::Result<()> {
         antialias: a.filter.antialias().then_some(1.0),
         pupil_samples_per_lenslet: a.pixels_per_lenslet,
     };
-    let model = a.filter.model(Arc::new(ShackHartmannModel {
-        samples_per_lenslet: a.pixels_per_lenslet,
-    }));
+    let model: Arc<dyn ForwardModel> = match a.pyramid_modulation {
+        Some(r) => Arc::new(PyramidModel {
+            response: match a.pyramid_model {
+                PyramidModelArg::ClosedForm => PyramidResponse::ClosedForm,
+                PyramidModelArg::Oomao1d => PyramidResponse::Oomao1d,
+                PyramidModelArg::Gradient => PyramidResponse::Gradient,
+            },
+            n_sub: nl,
+            modulation_lambda_over_d: r,
+            eta: a.pyramid_eta,
+        }),
+        None => a.filter.model(Arc::new(ShackHartmannModel {
+            samples_per_lenslet: a.pixels_per_lenslet,
+        })),
+    };
     let frame = Frame {
         sx: &sx,
         sy: &sy,

@@ -361,3 +361,86 @@ fn a_shack_hartmann_filter_on_pyramid_signals_is_refused_and_the_model_is_select
             .unwrap_or_else(|e| panic!("{model}: {e}"));
     }
 }
+
+#[test]
+fn reconstruct_takes_pyramid_signals_and_the_closed_form_beats_the_gradient() {
+    // Issue 35 item 3: `fourier-ao reconstruct --pyramid-modulation` on the signals of a 20×20,
+    // R 3 pyramid (noise-free, linear: 0.3 of a parity phase); Gerchberg with the 2-D closed form
+    // recovers the phase better than with the gradient approximation (pyramid.md §3).
+    let mut pyr = pyramid(20, 4, 3.0);
+    let phi = parity_phases(20, 80).swap_remove(0).mapv(|v| 0.3 * v);
+    let mut s = fourier_ao::wfs::Slopes::zeros(20);
+    pyr.measure(&phi, &mut SimRng::seed_from_u64(0), &mut s);
+    let dir = crate::common::fresh_tmpdir("pyramid", "reconstruct");
+    let write = |name: &str, a: &Array2<f64>| {
+        std::fs::write(dir.join(name), fourier_ao::io::npy::to_bytes(a)).unwrap();
+    };
+    write("sx.npy", &s.x);
+    write("sy.npy", &s.y);
+    write(
+        "valid.npy",
+        &pyr.geometry().valid.mapv(|v| if v { 1.0 } else { 0.0 }),
+    );
+    // `reconstruct` on these files with the options `extra`.
+    let reconstruct = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_fourier-ao"))
+            .current_dir(&dir)
+            .args([
+                "reconstruct",
+                "--slopes-x",
+                "sx.npy",
+                "--slopes-y",
+                "sy.npy",
+            ])
+            .args(["--valid", "valid.npy", "--pixels-per-lenslet", "4"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let (r_eff, eta) = (pyr.realised_modulation().to_string(), pyr.eta().to_string());
+    let error = |model: &str| {
+        let o = reconstruct(&[
+            "--out",
+            "phase.npy",
+            "--pyramid-modulation",
+            &r_eff,
+            "--pyramid-eta",
+            &eta,
+            "--pyramid-model",
+            model,
+        ]);
+        assert!(
+            o.status.success(),
+            "{model}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let est = crate::common::read_npy(&dir.join("phase.npy"));
+        // Over the valid pixels' pupil pixels, piston removed from both.
+        let lit: Vec<(usize, usize)> = (0..80)
+            .flat_map(|i| (0..80).map(move |j| (i, j)))
+            .filter(|&(i, j)| pyr.geometry().valid[[i / 4, j / 4]])
+            .collect();
+        let mean = |a: &Array2<f64>| lit.iter().map(|&ij| a[ij]).sum::<f64>() / lit.len() as f64;
+        let (mt, me) = (mean(&phi), mean(&est));
+        let rms = |f: &dyn Fn((usize, usize)) -> f64| {
+            (lit.iter().map(|&ij| f(ij).powi(2)).sum::<f64>() / lit.len() as f64).sqrt()
+        };
+        rms(&|ij| est[ij] - me - (phi[ij] - mt)) / rms(&|ij| phi[ij] - mt)
+    };
+    let (closed, gradient) = (error("closed-form"), error("gradient"));
+    eprintln!("relative error: closed form {closed:.3}, gradient {gradient:.3}");
+    assert!(
+        closed < 0.3 && closed < 0.8 * gradient,
+        "closed form {closed}, gradient {gradient}"
+    );
+    // A Shack–Hartmann filter with pyramid signals is refused.
+    let o = reconstruct(&[
+        "--out",
+        "bad.npy",
+        "--pyramid-modulation",
+        "3",
+        "--filter",
+        "hudgin",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}
