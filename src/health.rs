@@ -61,7 +61,7 @@ pub fn causes(point: &Point) -> Vec<String> {
                  detector; raise wfs.pixel_scale_lambda_over_d (e.g. 1.0) or wfs.detector_pixels"
             ));
         }
-        if let Some(cause) = thin_spider_mvm(c) {
+        if let Some(cause) = thin_spider_mvm(c, r.pixel_m) {
             out.push(cause);
         }
         if c.wfs.noise && r.photons_per_lenslet < FEW_PHOTONS {
@@ -75,9 +75,9 @@ pub fn causes(point: &Point) -> Vec<String> {
     out
 }
 
-/// A calibrated MVM of a small stroke on thin binary spiders under a thresholded centre of
-/// gravity (the diffractive SH's).
-fn thin_spider_mvm(c: &PointConfig) -> Option<String> {
+/// A calibrated MVM of a small stroke on thin binary spiders (pupil pixels of `pixel_m`) under a
+/// thresholded centre of gravity (the diffractive SH's).
+fn thin_spider_mvm(c: &PointConfig, pixel_m: f64) -> Option<String> {
     let CorrectorSpec::Dm {
         projection: DmProjection::CalibratedMvm,
         stroke_m,
@@ -88,7 +88,6 @@ fn thin_spider_mvm(c: &PointConfig) -> Option<String> {
     };
     let stroke = stroke_m.unwrap_or(DEFAULT_STROKE_M);
     let width_m = c.telescope.pupil.binary_spider_width_m()?;
-    let pixel_m = c.telescope.diameter_m / (c.wfs.n_lenslets * c.wfs.pixels_per_lenslet) as f64;
     let thresholded = c.wfs.threshold_relative > 0.0 || c.wfs.threshold_e > 0.0;
     (thresholded && stroke < SMALL_STROKE_M && width_m / pixel_m < THIN_SPIDER_PX).then(|| {
         format!(

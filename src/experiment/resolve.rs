@@ -183,19 +183,13 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
             .settings(w, 1.0, false)
             .check(w.n_lenslets * w.pixels_per_lenslet, w.n_lenslets)
             .map_err(|e| {
-                let section = match e.field {
-                    "n_lenslets" | "pixels_per_lenslet" | "light_ratio" => "wfs",
-                    _ => "wfs.pyramid",
+                // The sensor's light ratio is the file's wfs.min_illumination.
+                let field = match e.field {
+                    "light_ratio" => "wfs.min_illumination".into(),
+                    "n_lenslets" | "pixels_per_lenslet" => format!("wfs.{}", e.field),
+                    other => format!("wfs.pyramid.{other}"),
                 };
-                let e = ParamError {
-                    field: if e.field == "light_ratio" {
-                        "min_illumination"
-                    } else {
-                        e.field
-                    },
-                    ..e
-                };
-                FieldError::param(section, e)
+                FieldError::new(&field, e.message)
             })?;
     }
     let pupil_px = w.n_lenslets * w.pixels_per_lenslet;

@@ -302,3 +302,35 @@ pub fn mean_band(series: &[&Vec<(f64, f64)>]) -> MeanBand {
     }
     (pts, band)
 }
+
+/// The column `name` of a committed comma-separated table (a peer's measurements: header line,
+/// then one row per run; blank lines skipped), one cell per row.
+pub fn csv_column<'a>(text: &'a str, name: &str) -> Result<Vec<&'a str>, String> {
+    let mut lines = text.lines();
+    let header = lines.next().ok_or("empty file")?;
+    let k = header
+        .split(',')
+        .position(|h| h == name)
+        .ok_or(format!("no column {name}"))?;
+    lines
+        .filter(|l| !l.trim().is_empty())
+        .enumerate()
+        .map(|(i, l)| {
+            l.split(',')
+                .nth(k)
+                .ok_or(format!("line {}: no {name}", i + 2))
+        })
+        .collect()
+}
+
+/// [`csv_column`] read as numbers.
+pub fn csv_numbers(text: &str, name: &str) -> Result<Vec<f64>, String> {
+    csv_column(text, name)?
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            v.parse::<f64>()
+                .map_err(|_| format!("line {}: {name} {v:?} is not a number", i + 2))
+        })
+        .collect()
+}

@@ -3,7 +3,7 @@
 //! reconstructor on its closed-form model driving the same DM — beside OOPAO 1.0.0's own loop on
 //! the same circle (`tools/versus-oopao/run.sh pyramid`, `results/tables/versus_oopao_pyramid.csv`).
 
-use super::common::{paired_difference, signed_points, strehl_by_seed};
+use super::common::{csv_numbers, paired_difference, signed_points, strehl_by_seed};
 use super::dm_peer::{CASES, FOURIER, MVM, case_rows, draw_loops, point};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment};
 use crate::experiment_file;
@@ -42,27 +42,7 @@ pub const FIGURE: Figure = Figure {
 
 /// OOPAO's K Strehl per seed.
 fn oopao_strehl() -> Result<Vec<f64>, String> {
-    oopao_column("strehl_k")
-}
-
-/// One column of OOPAO's runs, a value per seed.
-fn oopao_column(name: &str) -> Result<Vec<f64>, String> {
-    let mut lines = OOPAO_CSV.lines();
-    let header: Vec<&str> = lines.next().ok_or("empty file")?.split(',').collect();
-    let k = header
-        .iter()
-        .position(|h| *h == name)
-        .ok_or(format!("no column {name}"))?;
-    lines
-        .filter(|l| !l.trim().is_empty())
-        .enumerate()
-        .map(|(i, l)| {
-            l.split(',')
-                .nth(k)
-                .and_then(|v| v.parse::<f64>().ok())
-                .ok_or(format!("line {}: {name} is not a number", i + 2))
-        })
-        .collect()
+    csv_numbers(OOPAO_CSV, "strehl_k")
 }
 
 fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
@@ -112,7 +92,7 @@ fn notes(o: &Outcome) -> String {
         r.n_seeds()
     );
     s.push_str(&case_rows(r, "fourier-ao, "));
-    if let (Ok(k), Ok(nm)) = (oopao_strehl(), oopao_column("residual_rms_nm")) {
+    if let (Ok(k), Ok(nm)) = (oopao_strehl(), csv_numbers(OOPAO_CSV, "residual_rms_nm")) {
         let (k, nm) = (Stat::of(&k), Stat::of(&nm));
         let _ = writeln!(
             s,

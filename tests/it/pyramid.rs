@@ -67,52 +67,89 @@ fn modulation_points_follow_oopaos_rule() {
     assert_eq!(modulation_points(5.0), 32);
 }
 
-#[test]
-fn an_8x8_pyramid_has_oopaos_valid_pixels_eta_reference_and_tilt_response() {
-    let mut pyr = pyramid(8, 4, 2.0);
-    assert_eq!(pyr.sizes(), (80, 20));
-    assert_eq!(pyr.n_points(), 16);
-    assert_eq!(pyr.n_valid(), 52);
-    assert!((pyr.eta() - 0.8515).abs() < 5e-4, "η {}", pyr.eta());
+/// pyramid.md §5's OOPAO numbers of one pyramid: FFT and detector sides, modulation points,
+/// valid pixels, η, the reference's rms, the mean Sx of a 0.1 λ/D tilt and the rms Sx of
+/// `0.05 cos(2π·2x/D)`; where given, the mean Sy of the tilt and the rms Sy of the cosine.
+struct OopaoNumbers {
+    sizes: (usize, usize),
+    points: usize,
+    valid: usize,
+    eta: f64,
+    reference_rms: f64,
+    tilt_sx: f64,
+    cosine_sx: f64,
+    tilt_sy_zero: bool,
+    cosine_sy: Option<f64>,
+}
+
+fn check_against_oopao(n_sub: usize, p: usize, r: f64, want: OopaoNumbers) {
+    let n = n_sub * p;
+    let mut pyr = pyramid(n_sub, p, r);
+    assert_eq!(pyr.sizes(), want.sizes);
+    assert_eq!(pyr.n_points(), want.points);
+    assert_eq!(pyr.n_valid(), want.valid);
+    assert!((pyr.eta() - want.eta).abs() < 5e-4, "η {}", pyr.eta());
     let rms = reference_rms(&pyr);
-    assert!((rms - 0.05453).abs() < 5e-5, "reference rms {rms}");
+    assert!(
+        (rms - want.reference_rms).abs() < 5e-5,
+        "reference rms {rms}"
+    );
     let mut rng = SimRng::seed_from_u64(0);
     let valid = pyr.geometry().valid.clone();
-    let tilt = pyr.measure_oopao(&along_x(32, |x| 2.0 * PI * 0.1 * x), &mut rng);
+    let tilt = pyr.measure_oopao(&along_x(n, |x| 2.0 * PI * 0.1 * x), &mut rng);
     let (sx, _) = mean_rms(&tilt.x, &valid);
-    let (sy, _) = mean_rms(&tilt.y, &valid);
-    assert!((sx + 0.03410).abs() < 5e-5, "mean Sx {sx}");
-    assert!(sy.abs() < 1e-12, "mean Sy {sy}");
-    let cosine = pyr.measure_oopao(
-        &along_x(32, |x| 0.05 * (2.0 * PI * 2.0 * x).cos()),
-        &mut rng,
-    );
+    assert!((sx - want.tilt_sx).abs() < 5e-5, "mean Sx {sx}");
+    if want.tilt_sy_zero {
+        let (sy, _) = mean_rms(&tilt.y, &valid);
+        assert!(sy.abs() < 1e-12, "mean Sy {sy}");
+    }
+    let cosine = pyr.measure_oopao(&along_x(n, |x| 0.05 * (2.0 * PI * 2.0 * x).cos()), &mut rng);
     let (_, rx) = mean_rms(&cosine.x, &valid);
-    let (_, ry) = mean_rms(&cosine.y, &valid);
-    assert!((rx - 0.02734).abs() < 5e-5, "rms Sx {rx}");
-    assert!((ry - 6.8e-4).abs() < 5e-5, "rms Sy {ry}");
+    assert!((rx - want.cosine_sx).abs() < 5e-5, "rms Sx {rx}");
+    if let Some(want_ry) = want.cosine_sy {
+        let (_, ry) = mean_rms(&cosine.y, &valid);
+        assert!((ry - want_ry).abs() < 5e-5, "rms Sy {ry}");
+    }
+}
+
+#[test]
+fn an_8x8_pyramid_has_oopaos_valid_pixels_eta_reference_and_tilt_response() {
+    check_against_oopao(
+        8,
+        4,
+        2.0,
+        OopaoNumbers {
+            sizes: (80, 20),
+            points: 16,
+            valid: 52,
+            eta: 0.8515,
+            reference_rms: 0.05453,
+            tilt_sx: -0.03410,
+            cosine_sx: 0.02734,
+            tilt_sy_zero: true,
+            cosine_sy: Some(6.8e-4),
+        },
+    );
 }
 
 #[test]
 fn a_20x20_pyramid_has_oopaos_valid_pixels_eta_reference_and_tilt_response() {
-    let mut pyr = pyramid(20, 4, 3.0);
-    assert_eq!(pyr.sizes(), (176, 44));
-    assert_eq!(pyr.n_points(), 20);
-    assert_eq!(pyr.n_valid(), 316);
-    assert!((pyr.eta() - 0.9051).abs() < 5e-4, "η {}", pyr.eta());
-    let rms = reference_rms(&pyr);
-    assert!((rms - 0.04208).abs() < 5e-5, "reference rms {rms}");
-    let mut rng = SimRng::seed_from_u64(0);
-    let valid = pyr.geometry().valid.clone();
-    let tilt = pyr.measure_oopao(&along_x(80, |x| 2.0 * PI * 0.1 * x), &mut rng);
-    let (sx, _) = mean_rms(&tilt.x, &valid);
-    assert!((sx + 0.02280).abs() < 5e-5, "mean Sx {sx}");
-    let cosine = pyr.measure_oopao(
-        &along_x(80, |x| 0.05 * (2.0 * PI * 2.0 * x).cos()),
-        &mut rng,
+    check_against_oopao(
+        20,
+        4,
+        3.0,
+        OopaoNumbers {
+            sizes: (176, 44),
+            points: 20,
+            valid: 316,
+            eta: 0.9051,
+            reference_rms: 0.04208,
+            tilt_sx: -0.02280,
+            cosine_sx: 0.01770,
+            tilt_sy_zero: false,
+            cosine_sy: None,
+        },
     );
-    let (_, rx) = mean_rms(&cosine.x, &valid);
-    assert!((rx - 0.01770).abs() < 5e-5, "rms Sx {rx}");
 }
 
 #[test]

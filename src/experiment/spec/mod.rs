@@ -63,7 +63,7 @@ impl Default for TelescopeSpec {
     }
 }
 
-pub use wfs::{PyramidNormalisationSpec, PyramidSpec, SensorKind, WfsSpec};
+pub use wfs::{PyramidSpec, SensorKind, WfsSpec};
 
 /// The guide star.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -1,6 +1,7 @@
 //! `[wfs]`: the wave-front sensor of an experiment and the pyramid's options.
 
 use crate::reconstruct::{ForwardModel, PyramidModel, PyramidResponse, ShackHartmannModel};
+use crate::wfs::pyramid::realised_modulation;
 use crate::wfs::{PyramidNormalisation, PyramidSettings};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -34,15 +35,15 @@ impl SensorKind {
                 })
             }
             // η = 1 without building the sensor; the built sensor's model carries its own.
-            SensorKind::Pyramid => {
-                let n = (w.n_lenslets * w.pixels_per_lenslet) as f64;
-                Arc::new(PyramidModel {
-                    response: w.pyramid.model,
-                    n_sub: w.n_lenslets,
-                    modulation_lambda_over_d: w.pyramid.modulation_lambda_over_d * n / (n - 1.0),
-                    eta: 1.0,
-                })
-            }
+            SensorKind::Pyramid => Arc::new(PyramidModel {
+                response: w.pyramid.model,
+                n_sub: w.n_lenslets,
+                modulation_lambda_over_d: realised_modulation(
+                    w.pyramid.modulation_lambda_over_d,
+                    w.n_lenslets * w.pixels_per_lenslet,
+                ),
+                eta: 1.0,
+            }),
         }
     }
 }
@@ -101,7 +102,7 @@ pub struct PyramidSpec {
     /// Apex between four focal pixels (OOPAO `psfCentering`).
     pub psf_centering: bool,
     /// `"global"` (the valid pixels' mean, OOPAO's `slopesMaps`) or `"incidence-flux"`.
-    pub normalisation: PyramidNormalisationSpec,
+    pub normalisation: PyramidNormalisation,
     /// The response the reconstructor assumes: `"closed-form"` (the 2-D closed form), or for
     /// comparison `"oomao-1d"` (OOMAO's separable filter) and `"gradient"` (the slope limit).
     #[serde(skip_serializing_if = "is_closed_form")]
@@ -110,15 +111,6 @@ pub struct PyramidSpec {
 
 fn is_closed_form(m: &PyramidResponse) -> bool {
     *m == PyramidResponse::ClosedForm
-}
-
-/// How the pupil images are normalised.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum PyramidNormalisationSpec {
-    #[default]
-    Global,
-    IncidenceFlux,
 }
 
 impl Default for PyramidSpec {
@@ -132,10 +124,7 @@ impl Default for PyramidSpec {
             edge_px: d.edge_px,
             calibration_modulation_lambda_over_d: d.calibration_modulation,
             psf_centering: d.psf_centering,
-            normalisation: match d.normalisation {
-                PyramidNormalisation::GlobalMean => PyramidNormalisationSpec::Global,
-                PyramidNormalisation::IncidenceFlux => PyramidNormalisationSpec::IncidenceFlux,
-            },
+            normalisation: d.normalisation,
             model: d.response,
         }
     }
@@ -156,10 +145,7 @@ impl PyramidSpec {
             light_ratio: w.min_illumination,
             calibration_modulation: self.calibration_modulation_lambda_over_d,
             psf_centering: self.psf_centering,
-            normalisation: match self.normalisation {
-                PyramidNormalisationSpec::Global => PyramidNormalisation::GlobalMean,
-                PyramidNormalisationSpec::IncidenceFlux => PyramidNormalisation::IncidenceFlux,
-            },
+            normalisation: self.normalisation,
             photons_per_subaperture: photons,
             noise,
             read_noise_e: w.read_noise_e,

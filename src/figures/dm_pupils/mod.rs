@@ -8,6 +8,7 @@ mod chart;
 mod claims;
 
 use self::claims::{claims, notes};
+use super::common::{csv_column, csv_numbers};
 use super::plot::save;
 use super::{Figure, Source, expect_experiment};
 use crate::experiment_file;
@@ -107,38 +108,19 @@ const NO_THRESHOLD: Variant = (0.0, 1e-8);
 const STROKE_50NM: Variant = (0.01, 5e-8);
 
 fn oopao_rows() -> Result<Vec<PeerRow>, String> {
-    let mut lines = OOPAO_CSV.lines();
-    let header: Vec<&str> = lines.next().ok_or("empty file")?.split(',').collect();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| *h == name)
-            .ok_or(format!("no column {name}"))
-    };
-    let (p, k, pe) = (col("pupil")?, col("strehl_k")?, col("petal_rms_nm")?);
-    let (th, st) = (col("threshold_cog")?, col("stroke_m")?);
-    lines
-        .filter(|l| !l.trim().is_empty())
-        .enumerate()
-        .map(|(i, l)| {
-            let c: Vec<&str> = l.split(',').collect();
-            let num = |j: usize| {
-                c.get(j)
-                    .and_then(|v| v.parse::<f64>().ok())
-                    .ok_or(format!("line {}: column {j} is not a number", i + 2))
-            };
-            Ok(PeerRow {
-                pupil: c
-                    .get(p)
-                    .ok_or(format!("line {}: no pupil", i + 2))?
-                    .to_string(),
-                threshold: num(th)?,
-                stroke_m: num(st)?,
-                strehl: num(k)?,
-                petal_nm: num(pe)?,
-            })
+    let pupils = csv_column(OOPAO_CSV, "pupil")?;
+    let num = |name: &str| csv_numbers(OOPAO_CSV, name);
+    let (threshold, stroke) = (num("threshold_cog")?, num("stroke_m")?);
+    let (strehl, petal) = (num("strehl_k")?, num("petal_rms_nm")?);
+    Ok((0..pupils.len())
+        .map(|i| PeerRow {
+            pupil: pupils[i].to_string(),
+            threshold: threshold[i],
+            stroke_m: stroke[i],
+            strehl: strehl[i],
+            petal_nm: petal[i],
         })
-        .collect()
+        .collect())
 }
 
 /// The peer's runs on `pupil` in `variant`.

@@ -23,11 +23,15 @@ use ndarray::Array2;
 use std::f64::consts::PI;
 use std::sync::Arc;
 
-/// How the four pupil images are normalised (OOPAO `postProcessing`).
+/// How the four pupil images are normalised (OOPAO `postProcessing`); `"global"` or
+/// `"incidence-flux"` in an experiment file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum PyramidNormalisation {
     /// `n` = the frame's mean of `I1 + I2 + I3 + I4` over the valid pixels (`'slopesMaps'`).
     #[default]
+    #[cfg_attr(feature = "serde", serde(rename = "global"))]
     GlobalMean,
     /// `n` = the photons incident on a fully lit subaperture (`'slopesMaps_incidence_flux'`).
     IncidenceFlux,
@@ -125,6 +129,13 @@ impl PyramidSettings {
             || format!("must be > 0, got {c}"),
         )
     }
+}
+
+/// The modulation radius OOPAO's tilts realise on `n_px` pupil pixels for a nominal `r` λ/D:
+/// `r·N/(N − 1)` (the ramp `linspace(−π, π, N)` spans `N − 1` pixels).
+pub fn realised_modulation(r_lambda_over_d: f64, n_px: usize) -> f64 {
+    let n = n_px as f64;
+    r_lambda_over_d * n / (n - 1.0)
 }
 
 /// OOPAO's number of modulation points for a radius of `r` λ/D: `4⌈2πr/4⌉`, 1 for `r = 0`.

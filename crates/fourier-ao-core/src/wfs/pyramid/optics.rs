@@ -1,8 +1,8 @@
 //! The pyramid's optics: modulation, focal mask, detector, the four pupil images and their
 //! slopes-maps (reference `pyramid.md` §1.1–1.5).
 
-use super::{PyramidNormalisation, PyramidSettings, modulation_points};
-use crate::fft::Fft2;
+use super::{PyramidNormalisation, PyramidSettings, modulation_points, realised_modulation};
+use crate::fft::{Fft2, Fft2Scratch};
 use crate::param::{ParamError, require};
 use crate::random::SimRng;
 use crate::wfs::Slopes;
@@ -40,10 +40,17 @@ pub struct Pyramid {
     reference: (Array2<f64>, Array2<f64>),
     /// Mean `I1 + … + I4` over the valid pixels per incident subaperture flux, flat wavefront.
     eta: f64,
+    /// Per-frame work space: the phase's phasor, the field, its transform scratch, the focal
+    /// intensity and the binned detector frame.
+    phasor: Vec<Complex64>,
     field: Vec<Complex64>,
+    scratch: Fft2Scratch<f64>,
     intensity: Vec<f64>,
     detector: Vec<f64>,
 }
+
+/// The four pupil images `I1…I4` of a detector frame.
+type Quadrants = [Array2<f64>; 4];
 
 impl Pyramid {
     /// The pyramid of `n_sub × n_sub` subapertures on `pupil` (`nL·p` square transmission).
@@ -61,6 +68,7 @@ impl Pyramid {
         let c = n_det / 2;
         let (lo, hi) = (c - s / 2 - n_sub, c + s / 2);
         let fft = Fft2::new(m, &mut FftPlanner::new());
+        let scratch = fft.make_scratch();
         let mask = pyramid_mask(m, p, n_sub, s, settings.psf_centering);
         let calibration = settings.calibration_modulation.min(n as f64 / 2.0 - 1.0);
         let mut pyr = Self {
@@ -82,7 +90,9 @@ impl Pyramid {
             },
             reference: (Array2::zeros((n_sub, n_sub)), Array2::zeros((n_sub, n_sub))),
             eta: 0.0,
+            phasor: vec![Complex64::new(0.0, 0.0); n * n],
             field: vec![Complex64::new(0.0, 0.0); m * m],
+            scratch,
             intensity: vec![0.0; m * m],
             detector: vec![0.0; n_det * n_det],
             settings,
@@ -91,7 +101,7 @@ impl Pyramid {
         pyr.modulation = pyr.modulation_of(calibration, None);
         let flat = Array2::zeros((n, n));
         pyr.image(&flat);
-        let sum = pyr.quadrant_sum();
+        let sum = quadrant_sum(&pyr.quadrants());
         let max = sum.iter().cloned().fold(0.0, f64::max);
         pyr.geometry.illumination = sum.mapv(|v| v / max);
         pyr.geometry.valid = sum.mapv(|v| v >= pyr.settings.light_ratio * max);
@@ -104,10 +114,10 @@ impl Pyramid {
             pyr.settings.modulation_points,
         );
         pyr.image(&flat);
-        let sum = pyr.quadrant_sum();
-        let valid_mean = pyr.valid_mean(&sum);
-        pyr.eta = valid_mean / pyr.settings.photons_per_subaperture;
-        pyr.reference = pyr.slopes_maps(&sum);
+        let q = pyr.quadrants();
+        let sum = quadrant_sum(&q);
+        pyr.eta = pyr.valid_mean(&sum) / pyr.settings.photons_per_subaperture;
+        pyr.reference = pyr.slopes_maps(&q, &sum);
         Ok(pyr)
     }
 
@@ -142,8 +152,7 @@ impl Pyramid {
 
     /// The modulation radius the tilts realise, `R·N/(N − 1)` λ/D (OOPAO's ramp spans `N − 1`).
     pub fn realised_modulation(&self) -> f64 {
-        let n = self.pupil.nrows() as f64;
-        self.settings.modulation_lambda_over_d * n / (n - 1.0)
+        realised_modulation(self.settings.modulation_lambda_over_d, self.pupil.nrows())
     }
 
     /// FFT side `M` and detector side `nD`.
@@ -163,8 +172,8 @@ impl Pyramid {
         if self.settings.noise {
             self.read_out(rng);
         }
-        let sum = self.quadrant_sum();
-        let (mut sx, mut sy) = self.slopes_maps(&sum);
+        let q = self.quadrants();
+        let (mut sx, mut sy) = self.slopes_maps(&q, &quadrant_sum(&q));
         sx -= &self.reference.0;
         sy -= &self.reference.1;
         Slopes { x: sx, y: sy }
@@ -173,8 +182,8 @@ impl Pyramid {
     /// [`Pyramid::measure_oopao`] in the harness's sign convention (`Sx > 0` for `∂φ/∂x > 0`).
     pub fn measure(&mut self, phase_rad: &Array2<f64>, rng: &mut SimRng, out: &mut Slopes) {
         let s = self.measure_oopao(phase_rad, rng);
-        out.x.assign(&s.x.mapv(|v| -v));
-        out.y.assign(&s.y.mapv(|v| -v));
+        out.x.zip_mut_with(&s.x, |o, &v| *o = -v);
+        out.y.zip_mut_with(&s.y, |o, &v| *o = -v);
     }
 
     /// The field factor of each modulation point: `√(flux/n)·e^{i TTᵢ}` times the centring phasor.
@@ -218,11 +227,9 @@ impl Pyramid {
     fn image(&mut self, phase_rad: &Array2<f64>) {
         let (n, m) = (self.pupil.nrows(), self.m);
         let off = m / 2 - n / 2;
-        let phasor: Vec<Complex64> = phase_rad
-            .iter()
-            .map(|&phi| Complex64::from_polar(1.0, phi))
-            .collect();
-        let mut scratch = self.fft.make_scratch();
+        for (z, &phi) in self.phasor.iter_mut().zip(phase_rad.iter()) {
+            *z = Complex64::from_polar(1.0, phi);
+        }
         self.intensity.fill(0.0);
         // rustfft's transforms are unnormalised: the round trip scales the field by M².
         let scale = 1.0 / (m as f64).powi(4);
@@ -233,16 +240,16 @@ impl Pyramid {
                 for ((d, &a), &ph) in dst
                     .iter_mut()
                     .zip(&point[row * n..(row + 1) * n])
-                    .zip(&phasor[row * n..(row + 1) * n])
+                    .zip(&self.phasor[row * n..(row + 1) * n])
                 {
                     *d = a * ph;
                 }
             }
-            self.fft.forward(&mut self.field, &mut scratch);
+            self.fft.forward(&mut self.field, &mut self.scratch);
             for (f, k) in self.field.iter_mut().zip(&self.mask) {
                 *f *= k;
             }
-            self.fft.inverse(&mut self.field, &mut scratch);
+            self.fft.inverse(&mut self.field, &mut self.scratch);
             for (i, f) in self.intensity.iter_mut().zip(&self.field) {
                 *i += f.norm_sqr() * scale;
             }
@@ -268,19 +275,13 @@ impl Pyramid {
     }
 
     /// The four pupil images of the detector frame.
-    fn quadrants(&self) -> [Array2<f64>; 4] {
+    fn quadrants(&self) -> Quadrants {
         let (nl, nd) = (self.n_sub, self.n_det);
         let grab = |r0: usize, c0: usize| {
             Array2::from_shape_fn((nl, nl), |(i, j)| self.detector[(r0 + i) * nd + c0 + j])
         };
         let (lo, hi) = (self.lo, self.hi);
         [grab(lo, lo), grab(lo, hi), grab(hi, hi), grab(hi, lo)]
-    }
-
-    /// `I1 + I2 + I3 + I4`.
-    fn quadrant_sum(&self) -> Array2<f64> {
-        let [a, b, c, d] = self.quadrants();
-        a + b + c + d
     }
 
     fn valid_mean(&self, sum: &Array2<f64>) -> f64 {
@@ -294,13 +295,14 @@ impl Pyramid {
         total / count.max(1) as f64
     }
 
-    /// `(Sx, Sy)` of the current frame in OOPAO's signs, normalised, zero outside the valid pixels.
-    fn slopes_maps(&self, sum: &Array2<f64>) -> (Array2<f64>, Array2<f64>) {
+    /// `(Sx, Sy)` of the pupil images `q` (their sum `sum`) in OOPAO's signs, normalised, zero
+    /// outside the valid pixels.
+    fn slopes_maps(&self, q: &Quadrants, sum: &Array2<f64>) -> (Array2<f64>, Array2<f64>) {
         let norm = match self.settings.normalisation {
             PyramidNormalisation::GlobalMean => self.valid_mean(sum),
             PyramidNormalisation::IncidenceFlux => self.settings.photons_per_subaperture,
         };
-        let [i1, i2, i3, i4] = self.quadrants();
+        let [i1, i2, i3, i4] = q;
         let valid = &self.geometry.valid;
         let keep = |v: f64, (i, j): (usize, usize)| if valid[[i, j]] { v / norm } else { 0.0 };
         let sx = Array2::from_shape_fn(valid.dim(), |ij| {
@@ -311,6 +313,11 @@ impl Pyramid {
         });
         (sx, sy)
     }
+}
+
+/// `I1 + I2 + I3 + I4`.
+fn quadrant_sum([a, b, c, d]: &Quadrants) -> Array2<f64> {
+    a + b + c + d
 }
 
 /// The pyramid's phase mask `e^{iθ}` on the `M × M` focal plane, `θ = −p (nL + s)/2 (|x| + |y|)`
