@@ -19,6 +19,7 @@ pub mod fuzzing;
 pub mod health;
 pub mod io;
 pub mod pipeline;
+pub mod probe;
 #[cfg(feature = "viz")]
 pub mod record;
 pub mod reference;

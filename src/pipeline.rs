@@ -106,6 +106,21 @@ pub fn run_figure(fig: &Figure, ctx: &Context) -> anyhow::Result<Outcome> {
             )?;
             Ok(Outcome::Parameters(rows))
         }
+        Source::Probe(probe) => {
+            let t = Instant::now();
+            let r = probe(fig.text, fig.file, ctx.quick)?;
+            for n in &r.notes {
+                eprintln!("  {:<20} {n}", r.name);
+            }
+            r.write(&tables)?;
+            eprintln!(
+                "  {:<20} {:>4} rows {:>7.1} s",
+                r.name,
+                r.len(),
+                t.elapsed().as_secs_f64()
+            );
+            Ok(Outcome::Probe(r))
+        }
         Source::Bench => {
             // Timings are this machine's: a full run draws the figure from the measurement in
             // `tables/bench.csv` (`fourier-ao bench`), so regenerating it changes nothing; only

@@ -112,9 +112,13 @@ impl Comparison {
 
 /// Compares fresh summaries with the reference rows of the same experiments.
 pub fn compare(refs: &[RefRow], fresh: &[PointSummary]) -> Vec<Comparison> {
-    let now = rows_of(fresh);
+    compare_rows(refs, &rows_of(fresh))
+}
+
+/// Compares fresh rows (summaries' or probes') with the reference rows of the same experiments.
+pub fn compare_rows(refs: &[RefRow], now: &[RefRow]) -> Vec<Comparison> {
     let experiments: std::collections::BTreeSet<&str> =
-        fresh.iter().map(|s| s.experiment.as_str()).collect();
+        now.iter().map(|s| s.experiment.as_str()).collect();
     refs.iter()
         .filter(|r| experiments.contains(r.experiment.as_str()))
         .map(|r| Comparison {

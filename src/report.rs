@@ -144,8 +144,10 @@ pub fn readme(outcomes: &Outcomes, judge: &Judge, out: &Path, figs: &Path) -> an
         if !claims.is_empty() {
             let head = if ext { "claim" } else { "paper's claim" };
             let _ = writeln!(md, "| {head} | ours | verdict |\n|---|---|---|");
+            // A `|` inside a cell (|ν|, |TF|) would end it.
+            let cell = |t: &str| t.replace('|', "\\|");
             for (c, ours, v) in claims {
-                let _ = writeln!(md, "| {c} | {ours} | {v} |");
+                let _ = writeln!(md, "| {} | {} | {} |", cell(&c), cell(&ours), cell(&v));
             }
         }
         md.push_str(&(f.notes)(o));

@@ -6,7 +6,7 @@ use fourier_ao::experiment::{Plan, run_plan};
 use fourier_ao::figures::{Figure, Outcome, REGISTRY, Source};
 use fourier_ao::io::write_atomic;
 use fourier_ao::pipeline::{Context, run_figure};
-use fourier_ao::reference::{Comparison, compare, from_csv, rows_of, to_csv};
+use fourier_ao::reference::{Comparison, compare_rows, from_csv, rows_of, to_csv};
 use fourier_ao::results::{PointSummary, summarise};
 use std::path::{Path, PathBuf};
 
@@ -62,7 +62,14 @@ pub fn check(outcomes: &[(&Figure, &Outcome)], quick: bool) -> anyhow::Result<bo
         .filter_map(|(_, o)| o.experiment())
         .flat_map(|r| r.summary.iter().cloned())
         .collect();
-    let cmp = compare(&refs, &fresh);
+    let mut now = rows_of(&fresh);
+    now.extend(
+        outcomes
+            .iter()
+            .filter_map(|(_, o)| o.probe())
+            .flat_map(|r| r.checked.iter().cloned()),
+    );
+    let cmp = compare_rows(&refs, &now);
     let ok = print_comparisons(&cmp);
     let failed = cmp.iter().filter(|c| !c.pass()).count();
     eprintln!(
@@ -109,18 +116,28 @@ pub fn reference(a: &ReferenceArgs, ctx: &Context) -> anyhow::Result<()> {
         ctx.provenance.git_commit,
         fourier_ao::experiment::cache::MODEL_VERSION
     );
-    // Every figure with simulated points has references; the others (parameters, timings) none.
-    for fig in REGISTRY.iter().filter(|f| f.source == Source::Experiment) {
+    // Every figure with simulated points or a probe has references; the others (parameters,
+    // timings) none.
+    for fig in REGISTRY
+        .iter()
+        .filter(|f| !matches!(f.source, Source::Bench | Source::Parameters))
+    {
         let outcome = run_figure(fig, ctx)?;
-        let Some(r) = outcome.experiment() else {
-            continue;
+        let seeds = match &outcome {
+            Outcome::Experiment(r) => {
+                rows.extend(rows_of(&r.summary));
+                format!("{:?}", r.plan.seeds)
+            }
+            Outcome::Probe(r) => {
+                rows.extend(r.checked.iter().cloned());
+                "\"none (deterministic probe)\"".into()
+            }
+            _ => continue,
         };
-        rows.extend(rows_of(&r.summary));
         prov.push_str(&format!(
-            "[{}]\nfile = {:?}\nseeds = {:?}\nfile_hash = \"{:016x}\"\n\n",
+            "[{}]\nfile = {:?}\nseeds = {seeds}\nfile_hash = \"{:016x}\"\n\n",
             fig.id,
             fig.file,
-            r.plan.seeds,
             fourier_ao::random::fnv1a(&[fig.text.as_bytes()])
         ));
     }

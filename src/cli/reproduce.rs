@@ -4,7 +4,7 @@ use super::distribute::{DistributeArgs, require_cached, run_shard};
 use super::input_error;
 use clap::Args;
 use fourier_ao::experiment::Plan;
-use fourier_ao::figures::{Figure, Judge, Outcome, REGISTRY, Source, find};
+use fourier_ao::figures::{Figure, Judge, Outcome, REGISTRY, find};
 use fourier_ao::pipeline::{Context, figure_plan, run_figure};
 use fourier_ao::report;
 use std::path::PathBuf;
@@ -28,7 +28,7 @@ pub struct ReproduceArgs {
 pub fn experiment_plans(figures: &[&Figure], quick: bool) -> anyhow::Result<Vec<Plan>> {
     figures
         .iter()
-        .filter(|f| f.source == Source::Experiment)
+        .filter(|f| f.source.is_experiment())
         .map(|f| figure_plan(f, quick))
         .collect()
 }
@@ -79,10 +79,16 @@ pub fn run(a: &ReproduceArgs, ctx: &Context) -> anyhow::Result<bool> {
         .flat_map(|r| r.records.iter())
         .map(|r| r.wall_s)
         .sum();
+    let jobs = view.iter().any(|(_, o)| o.experiment().is_some());
     eprintln!(
-        "reproduce {}: {:.1} s (the jobs' recorded compute time, cached ones included: {cpu_s:.0} CPU-s)",
+        "reproduce {}: {:.1} s{}",
         a.id,
-        t0.elapsed().as_secs_f64()
+        t0.elapsed().as_secs_f64(),
+        if jobs {
+            format!(" (the jobs' recorded compute time, cached ones included: {cpu_s:.0} CPU-s)")
+        } else {
+            String::new()
+        }
     );
     if a.check {
         super::check::check(&view, ctx.quick)

@@ -30,6 +30,7 @@ pub mod run;
 pub mod table1;
 
 use crate::experiment::Plan;
+use crate::probe::{ProbeFn, ProbeResult};
 use crate::results::{BenchRow, ExperimentResult, ParameterRows, Stat};
 use std::path::Path;
 
@@ -63,7 +64,7 @@ pub fn find(id: &str) -> Option<&'static Figure> {
 }
 
 /// How the pipeline turns a figure's file into its [`Outcome`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Clone, Copy)]
 pub enum Source {
     /// An experiment file: plan, run, tables.
     Experiment,
@@ -71,6 +72,15 @@ pub enum Source {
     Bench,
     /// The resolved parameters of an experiment file's first point (Table 1).
     Parameters,
+    /// The figure's own measurement of an instrument ([`crate::probe`]).
+    Probe(ProbeFn),
+}
+
+impl Source {
+    /// A simulation plan (points × seeds → jobs) stands behind it.
+    pub fn is_experiment(&self) -> bool {
+        matches!(self, Source::Experiment)
+    }
 }
 
 /// What a figure's run produced.
@@ -78,6 +88,7 @@ pub enum Outcome {
     Experiment(ExperimentResult),
     Bench(Vec<BenchRow>),
     Parameters(ParameterRows),
+    Probe(ProbeResult),
 }
 
 impl Outcome {
@@ -98,6 +109,13 @@ impl Outcome {
     pub fn parameters(&self) -> Option<&ParameterRows> {
         match self {
             Outcome::Parameters(r) => Some(r),
+            _ => None,
+        }
+    }
+
+    pub fn probe(&self) -> Option<&ProbeResult> {
+        match self {
+            Outcome::Probe(r) => Some(r),
             _ => None,
         }
     }
@@ -325,7 +343,7 @@ mod tests {
     #[test]
     fn every_figure_reads_cases_its_file_defines() {
         for fig in REGISTRY {
-            if fig.source != Source::Experiment {
+            if !fig.source.is_experiment() {
                 continue;
             }
             let plan = Plan::from_toml(fig.text, fig.file, false, Some(1)).unwrap();

@@ -1,0 +1,163 @@
+//! Studies that measure an instrument rather than run a loop (a transfer function by pokes, a
+//! reconstructor's open-loop error on test phases): the figure's own function parses its file and
+//! returns a [`ProbeResult`] — a table of named columns and the quantities `reproduce --check`
+//! compares with `results/reference/`. Deterministic: no seed stream, so no cache.
+
+use crate::reference::RefRow;
+use crate::tables::write_frame;
+use polars::prelude::{Column, DataFrame};
+use std::path::Path;
+
+/// A probe: `(file text, file path, quick)` → its result. Bad input is an
+/// [`InputError`](crate::pipeline::InputError).
+pub type ProbeFn = fn(&str, &str, bool) -> anyhow::Result<ProbeResult>;
+
+/// A probe's file, parsed: a TOML error is one line naming the file.
+pub fn parse_file<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> anyhow::Result<T> {
+    toml::from_str(text).map_err(|e| {
+        crate::pipeline::input_error(format!("{file}: {}", e.to_string().replace('\n', " ")))
+    })
+}
+
+/// Test helper: each `(from, to, want)` edit of `text` makes `run` fail with one line naming the
+/// file and containing `want`.
+#[cfg(test)]
+pub(crate) fn assert_one_line_errors(
+    run: ProbeFn,
+    text: &str,
+    quick: bool,
+    cases: &[(&str, &str, &str)],
+) {
+    for (from, to, want) in cases {
+        let edited = text.replace(from, to);
+        assert_ne!(edited, text, "{from}");
+        let e = format!("{:#}", run(&edited, "x.toml", quick).unwrap_err());
+        assert!(e.contains("x.toml") && e.contains(want), "{e}");
+        assert!(!e.contains('\n'), "{e}");
+    }
+}
+
+/// A column of a probe's table.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ProbeColumn {
+    Text(Vec<String>),
+    Number(Vec<f64>),
+}
+
+/// What a probe measured.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ProbeResult {
+    /// The experiment's name (the table's file name, the references' `experiment`).
+    pub name: String,
+    /// Named columns of equal length, in the table's order.
+    pub columns: Vec<(String, ProbeColumn)>,
+    /// The quantities regression-checked, with their tolerances.
+    pub checked: Vec<RefRow>,
+    /// One line per choice made to fit the time (or by `--quick`), printed and kept in the notes.
+    pub notes: Vec<String>,
+}
+
+impl ProbeResult {
+    pub fn new(name: &str) -> Self {
+        Self {
+            name: name.into(),
+            ..Self::default()
+        }
+    }
+
+    pub fn text(&mut self, name: &str, v: Vec<String>) {
+        self.columns.push((name.into(), ProbeColumn::Text(v)));
+    }
+
+    pub fn number(&mut self, name: &str, v: Vec<f64>) {
+        self.columns.push((name.into(), ProbeColumn::Number(v)));
+    }
+
+    /// Regression-checks `value` of `label` within `tolerance`.
+    pub fn check(&mut self, label: &str, quantity: &str, value: f64, tolerance: f64) {
+        self.checked.push(RefRow {
+            experiment: self.name.clone(),
+            label: label.into(),
+            quantity: quantity.into(),
+            reference: value,
+            tolerance,
+            n_seeds: 1,
+        });
+    }
+
+    /// The numbers of column `name`.
+    pub fn numbers(&self, name: &str) -> Option<&[f64]> {
+        self.columns.iter().find_map(|(n, c)| match c {
+            ProbeColumn::Number(v) if n == name => Some(v.as_slice()),
+            _ => None,
+        })
+    }
+
+    /// The distinct numbers of column `name`, in order of first appearance.
+    pub fn distinct_numbers(&self, name: &str) -> Vec<f64> {
+        let mut v: Vec<f64> = Vec::new();
+        for &x in self.numbers(name).unwrap_or(&[]) {
+            if !v.contains(&x) {
+                v.push(x);
+            }
+        }
+        v
+    }
+
+    /// The text of column `name`.
+    pub fn texts(&self, name: &str) -> Option<&[String]> {
+        self.columns.iter().find_map(|(n, c)| match c {
+            ProbeColumn::Text(v) if n == name => Some(v.as_slice()),
+            _ => None,
+        })
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.columns.first().map_or(0, |(_, c)| match c {
+            ProbeColumn::Text(v) => v.len(),
+            ProbeColumn::Number(v) => v.len(),
+        })
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The table as a polars frame.
+    pub fn frame(&self) -> polars::prelude::PolarsResult<DataFrame> {
+        DataFrame::new_infer_height(
+            self.columns
+                .iter()
+                .map(|(n, c)| match c {
+                    ProbeColumn::Text(v) => Column::new(n.as_str().into(), v.clone()),
+                    ProbeColumn::Number(v) => Column::new(n.as_str().into(), v.clone()),
+                })
+                .collect(),
+        )
+    }
+
+    /// Writes `tables/<name>.csv` and `.parquet`.
+    pub fn write(&self, tables: &Path) -> anyhow::Result<()> {
+        write_frame(&mut self.frame()?, &tables.join(&self.name))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_are_found_by_name_and_checked_rows_carry_the_experiment() {
+        let mut r = ProbeResult::new("ext-x");
+        r.text("line", vec!["axis".into(), "diagonal".into()]);
+        r.number("tf", vec![1.0, 0.5]);
+        r.check("axis", "tf", 1.0, 0.01);
+        assert_eq!(r.len(), 2);
+        assert_eq!(r.numbers("tf"), Some(&[1.0, 0.5][..]));
+        assert_eq!(r.numbers("line"), None);
+        assert_eq!(r.texts("line").map(|t| t[1].as_str()), Some("diagonal"));
+        assert_eq!(r.checked[0].experiment, "ext-x");
+        assert_eq!(r.frame().unwrap().shape(), (2, 2));
+    }
+}
