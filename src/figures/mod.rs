@@ -25,7 +25,9 @@ pub mod ops;
 pub mod petals;
 pub mod plot;
 pub mod pupils;
+pub mod pyramid_ol;
 pub mod pyramid_peer;
+pub mod pyramid_tf;
 pub mod run;
 pub mod table1;
 
@@ -56,6 +58,8 @@ pub const REGISTRY: &[&Figure] = &[
     &dm_peer::FIGURE,
     &dm_pupils::FIGURE,
     &pyramid_peer::FIGURE,
+    &pyramid_tf::FIGURE,
+    &pyramid_ol::FIGURE,
 ];
 
 /// The figure of an id.

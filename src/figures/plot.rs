@@ -134,7 +134,10 @@ fn ranges(p: &Panel) -> ((f64, f64), (f64, f64)) {
     (p.x_range.unwrap_or((x0, x1)), p.y_range.unwrap_or((y0, y1)))
 }
 
-fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> anyhow::Result<()>
+pub(crate) fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    p: &Panel,
+) -> anyhow::Result<()>
 where
     DB::ErrorType: 'static,
 {

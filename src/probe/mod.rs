@@ -3,6 +3,9 @@
 //! returns a [`ProbeResult`] — a table of named columns and the quantities `reproduce --check`
 //! compares with `results/reference/`. Deterministic: no seed stream, so no cache.
 
+pub mod pyramid_ol;
+pub mod pyramid_tf;
+
 use crate::reference::RefRow;
 use crate::tables::write_frame;
 use polars::prelude::{Column, DataFrame};

@@ -562,8 +562,17 @@ fn every_experiment_file_is_valid() {
         let path = e.path();
         let text = std::fs::read_to_string(&path).unwrap();
         let name = path.display().to_string();
+        let probe = fourier_ao::figures::REGISTRY
+            .iter()
+            .find_map(|f| match f.source {
+                fourier_ao::figures::Source::Probe(run) if name.ends_with(f.file) => Some(run),
+                _ => None,
+            });
         if name.ends_with("fig-ops.toml") {
             fourier_ao::bench::OpsSpec::from_toml(&text, &name, false).unwrap();
+        } else if let Some(run) = probe {
+            // A probe's file has its own fields: its quick run parses and checks them.
+            run(&text, &name, true).unwrap_or_else(|e| panic!("{e}"));
         } else {
             Plan::from_toml(&text, &name, false, None).unwrap_or_else(|e| panic!("{e}"));
         }

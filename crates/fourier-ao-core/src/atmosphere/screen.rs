@@ -75,24 +75,15 @@ impl PhaseScreen {
         rng: &mut impl Rng,
     ) -> Self {
         let df = 1.0 / (n as f64 * dx_m);
-        let mut c = vec![Complex64::new(0.0, 0.0); n * n];
-        for p in 0..n {
-            let fy = signed_index(p, n) as f64 * df;
-            for q in 0..n {
-                let fx = signed_index(q, n) as f64 * df;
-                let (a, b): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
-                if (p == 0 && q == 0) || !band.keeps(fx, fy) {
-                    continue;
-                }
-                let amp =
-                    von_karman_psd((fx * fx + fy * fy).sqrt(), r0_m, outer_scale_m).sqrt() * df;
-                c[p * n + q] = Complex64::new(a, b) * amp;
-            }
-        }
-        let fft = Fft2::new(n, &mut FftPlanner::new());
-        let mut s = fft.make_scratch();
-        fft.inverse(&mut c, &mut s);
-        let mut phase = Array2::from_shape_fn((n, n), |(i, j)| c[i * n + j].re);
+        let mut phase = fft_screen(
+            n,
+            df,
+            &|fx, fy| {
+                band.keeps(fx, fy)
+                    .then(|| von_karman_psd((fx * fx + fy * fy).sqrt(), r0_m, outer_scale_m))
+            },
+            rng,
+        );
         if subharmonics {
             let mut low = Array2::<f64>::zeros((n, n));
             for level in 1..=3 {
@@ -134,6 +125,21 @@ impl PhaseScreen {
         }
     }
 
+    /// An `n × n` periodic screen of spectrum `psd(f)` (f in cycles/m, radial), no sub-harmonics:
+    /// the test phases of a reconstructor, e.g. white in an annulus of `|f|`.
+    pub fn from_radial_psd(
+        n: usize,
+        dx_m: f64,
+        psd: &dyn Fn(f64) -> f64,
+        rng: &mut impl Rng,
+    ) -> Self {
+        let df = 1.0 / (n as f64 * dx_m);
+        Self {
+            phase_rad: fft_screen(n, df, &|fx, fy| Some(psd(fx.hypot(fy))), rng),
+            dx_m,
+        }
+    }
+
     /// Side in pixels.
     pub fn n(&self) -> usize {
         self.phase_rad.nrows()
@@ -163,6 +169,35 @@ impl PhaseScreen {
             || bicubic_window(ph, n, ix, iy, wx, wy, scale, rows, cols, out, tmp),
         );
     }
+}
+
+/// The FFT method: a complex normal draw per frequency bin of spacing `df` (every bin draws, so
+/// the draws do not depend on the spectrum), scaled by `√psd(fx, fy)·df` where `psd` is `Some`,
+/// piston zero; the real part of the inverse transform.
+fn fft_screen(
+    n: usize,
+    df: f64,
+    psd: &dyn Fn(f64, f64) -> Option<f64>,
+    rng: &mut impl Rng,
+) -> Array2<f64> {
+    let mut c = vec![Complex64::new(0.0, 0.0); n * n];
+    for p in 0..n {
+        let fy = signed_index(p, n) as f64 * df;
+        for q in 0..n {
+            let fx = signed_index(q, n) as f64 * df;
+            let (a, b): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
+            if p == 0 && q == 0 {
+                continue;
+            }
+            if let Some(w) = psd(fx, fy) {
+                c[p * n + q] = Complex64::new(a, b) * (w.sqrt() * df);
+            }
+        }
+    }
+    let fft = Fft2::new(n, &mut FftPlanner::new());
+    let mut s = fft.make_scratch();
+    fft.inverse(&mut c, &mut s);
+    Array2::from_shape_fn((n, n), |(i, j)| c[i * n + j].re)
 }
 
 /// The two passes of [`PhaseScreen::add_window`] (in a function so they can be compiled for AVX2).

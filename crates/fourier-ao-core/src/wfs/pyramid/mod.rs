@@ -11,8 +11,10 @@
 //! `Tx = linspace(−π, π, N)` (so the radius is `R·N/(N − 1)` λ/D), `4⌈2πR/4⌉` points.
 
 mod optics;
+mod transfer;
 
 pub use optics::Pyramid;
+pub use transfer::measure_transfer;
 
 use super::lenslets::LensletGeometry;
 use super::{Slopes, WaveFrontSensor};

@@ -17,11 +17,13 @@ use std::f64::consts::PI;
 
 /// The optics of one modulation: the pupil field factor of each point (amplitude, tilt and the
 /// centring phasor) on the `N × N` pupil.
+#[derive(Clone)]
 struct Modulation {
     points: Vec<Vec<Complex64>>,
 }
 
 /// A modulated pyramid on a pupil of `nL·p` pixels.
+#[derive(Clone)]
 pub struct Pyramid {
     n_sub: usize,
     p: usize,
@@ -158,6 +160,16 @@ impl Pyramid {
     /// FFT side `M` and detector side `nD`.
     pub fn sizes(&self) -> (usize, usize) {
         (self.m, self.n_det)
+    }
+
+    /// Photon and read noise on (the settings' `noise`).
+    pub fn noise(&self) -> bool {
+        self.settings.noise
+    }
+
+    /// Switches the detector's noise (pokes are noise-free).
+    pub fn set_noise(&mut self, on: bool) {
+        self.settings.noise = on;
     }
 
     /// The reference slopes-maps (OOPAO signs), zero at invalid pixels.
