@@ -80,10 +80,47 @@ fn sensor_with(
             let settings = w
                 .pyramid
                 .settings(w, p.resolved.photons_per_lenslet, sh.noise);
-            let pyramid = Pyramid::new(pupil, w.n_lenslets, settings)?;
-            Box::new(PyramidWfs::new(pyramid, lambda))
+            Box::new(PyramidWfs::new(
+                memo_pyramid(pupil, w.n_lenslets, settings)?,
+                lambda,
+            ))
         }
     })
+}
+
+/// Pyramids built in this process, by pupil and settings: a pyramid's construction images the
+/// pupil at the calibration modulation (hundreds of transforms), the same for every seed of a
+/// point. A clone is the pyramid `Pyramid::new` would build (every frame overwrites its work
+/// space). The last few are kept (tens of MB each at 40 × 40).
+static PYRAMIDS: std::sync::Mutex<Vec<(u64, Pyramid)>> = std::sync::Mutex::new(Vec::new());
+const PYRAMIDS_KEPT: usize = 6;
+
+fn memo_pyramid(
+    pupil: &Array2<f64>,
+    n_sub: usize,
+    settings: crate::wfs::PyramidSettings,
+) -> Result<Pyramid, crate::param::ParamError> {
+    let bits: Vec<u8> = pupil.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let key = crate::random::fnv1a(&[
+        &bits,
+        &n_sub.to_le_bytes(),
+        format!("{settings:?}").as_bytes(),
+    ]);
+    let hit = PYRAMIDS
+        .lock()
+        .ok()
+        .and_then(|m| m.iter().find(|(k, _)| *k == key).map(|(_, p)| p.clone()));
+    if let Some(p) = hit {
+        return Ok(p);
+    }
+    let p = Pyramid::new(pupil, n_sub, settings)?;
+    if let Ok(mut m) = PYRAMIDS.lock() {
+        if m.len() >= PYRAMIDS_KEPT {
+            m.remove(0);
+        }
+        m.push((key, p.clone()));
+    }
+    Ok(p)
 }
 
 /// The science path (K-band camera, PSD estimator, the pupil as the residual's mask).

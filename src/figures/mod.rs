@@ -25,8 +25,11 @@ pub mod ops;
 pub mod petals;
 pub mod plot;
 pub mod pupils;
+pub mod pyramid_cl;
+pub mod pyramid_og;
 pub mod pyramid_ol;
 pub mod pyramid_peer;
+pub mod pyramid_pupils;
 pub mod pyramid_tf;
 pub mod run;
 pub mod table1;
@@ -60,6 +63,9 @@ pub const REGISTRY: &[&Figure] = &[
     &pyramid_peer::FIGURE,
     &pyramid_tf::FIGURE,
     &pyramid_ol::FIGURE,
+    &pyramid_og::FIGURE,
+    &pyramid_cl::FIGURE,
+    &pyramid_pupils::FIGURE,
 ];
 
 /// The figure of an id.

@@ -190,9 +190,11 @@ where
                         .map_err(err)?
                 };
                 let col = c.color;
-                s.label(c.label.as_str()).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
-                });
+                if !c.label.is_empty() {
+                    s.label(c.label.as_str()).legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
+                    });
+                }
                 if c.markers {
                     chart
                         .draw_series(
@@ -205,18 +207,19 @@ where
             }
             for (label, y, col) in &p.hlines {
                 let col = *col;
-                chart
+                let s = chart
                     .draw_series(DashedLineSeries::new(
                         [(x0, *y), (x1, *y)],
                         4,
                         4,
                         col.stroke_width(1),
                     ))
-                    .map_err(err)?
-                    .label(label.as_str())
-                    .legend(move |(x, y)| {
+                    .map_err(err)?;
+                if !label.is_empty() {
+                    s.label(label.as_str()).legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(1))
                     });
+                }
             }
             for (label, x) in &p.vlines {
                 let grey = RGBColor(120, 120, 120);

@@ -3,6 +3,7 @@
 //! returns a [`ProbeResult`] — a table of named columns and the quantities `reproduce --check`
 //! compares with `results/reference/`. Deterministic: no seed stream, so no cache.
 
+pub mod pyramid_og;
 pub mod pyramid_ol;
 pub mod pyramid_tf;
 

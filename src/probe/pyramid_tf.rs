@@ -144,7 +144,7 @@ pub fn run(text: &str, file: &str, quick: bool) -> anyhow::Result<ProbeResult> {
         .par_iter()
         .map(|&(k, i)| {
             let mut pyr = pyramids[k].clone();
-            measure_transfer(&mut pyr, nus[i].1, s.amplitude_rad, s.interior)
+            measure_transfer(&mut pyr, None, nus[i].1, s.amplitude_rad, s.interior)
         })
         .collect();
     let mut r = ProbeResult::new(&s.name);

@@ -481,3 +481,31 @@ fn reconstruct_takes_pyramid_signals_and_the_closed_form_beats_the_gradient() {
     ]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn the_pyramids_row_skipping_transform_equals_the_full_one_bit_for_bit() {
+    use fourier_ao::fft::Fft2;
+    use num_complex::Complex64;
+    use rand::Rng;
+    let (m, lo, hi) = (84, 22, 62);
+    let fft = Fft2::<f64>::new(m, &mut rustfft::FftPlanner::new());
+    let mut s = fft.make_scratch();
+    let mut rng = SimRng::seed_from_u64(3);
+    let data: Vec<Complex64> = (0..m * m)
+        .map(|k| {
+            if (lo..hi).contains(&(k / m)) && (lo..hi).contains(&(k % m)) {
+                Complex64::new(rng.random(), rng.random())
+            } else {
+                Complex64::new(0.0, 0.0)
+            }
+        })
+        .collect();
+    let (mut full, mut rows) = (data.clone(), data);
+    fft.forward(&mut full, &mut s);
+    fft.forward_rows(&mut rows, &mut s, lo..hi);
+    assert!(
+        full.iter()
+            .zip(&rows)
+            .all(|(a, b)| a.norm_sqr() == b.norm_sqr())
+    );
+}

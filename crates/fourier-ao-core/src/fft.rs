@@ -141,6 +141,26 @@ impl<T: Real> Fft2<T> {
         self.process_to(self.inverse.as_ref(), spectrum_t, out, s);
     }
 
+    /// [`Self::forward`] of data whose rows outside `rows` are zero: the first pass transforms
+    /// only `rows` (a zero row's transform is zero), so the result equals [`Self::forward`]'s.
+    pub fn forward_rows(
+        &self,
+        data: &mut [Complex<T>],
+        s: &mut Fft2Scratch<T>,
+        rows: std::ops::Range<usize>,
+    ) {
+        let n = self.n;
+        Self::rows_transpose_rows(
+            n,
+            self.forward.as_ref(),
+            data,
+            &mut s.transposed,
+            &mut s.fft,
+            std::slice::from_ref(&rows),
+        );
+        transpose_square(&s.transposed, data, n);
+    }
+
     /// [`Self::forward_transposed_rows`] in place: `data` ends as the spectrum in transposed
     /// layout (one plane, the transpose in place), its rows past `n/2` in `order`.
     pub fn forward_transposed_rows_in_place(

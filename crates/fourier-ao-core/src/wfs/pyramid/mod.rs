@@ -10,9 +10,11 @@
 //! sampling `nD/nL` px per λ/D), the modulation tilt `R·(cos θᵢ Tx + sin θᵢ Ty)` with
 //! `Tx = linspace(−π, π, N)` (so the radius is `R·N/(N − 1)` λ/D), `4⌈2πR/4⌉` points.
 
+mod gains;
 mod optics;
 mod transfer;
 
+pub use gains::convolutive_w;
 pub use optics::Pyramid;
 pub use transfer::measure_transfer;
 

@@ -235,6 +235,44 @@ impl Pyramid {
         Modulation { points }
     }
 
+    /// The modulation camera: the focal-plane intensity of `phase_rad` summed over the modulation
+    /// points, before the pyramid (`M × M`, unit sum), in the mask's layout (apex at
+    /// [`Pyramid::apex_px`]).
+    pub fn modulation_camera(&mut self, phase_rad: &Array2<f64>) -> Array2<f64> {
+        let (n, m) = (self.pupil.nrows(), self.m);
+        let off = m / 2 - n / 2;
+        let mut omega = Array2::<f64>::zeros((m, m));
+        for point in &self.modulation.points {
+            self.field.fill(Complex64::new(0.0, 0.0));
+            for row in 0..n {
+                for col in 0..n {
+                    self.field[(row + off) * m + off + col] =
+                        point[row * n + col] * Complex64::from_polar(1.0, phase_rad[[row, col]]);
+                }
+            }
+            self.fft.forward(&mut self.field, &mut self.scratch);
+            omega.zip_mut_with(
+                &ndarray::ArrayView2::from_shape((m, m), &self.field).expect("M²"),
+                |o, f| *o += f.norm_sqr(),
+            );
+        }
+        let total = omega.sum();
+        omega / total
+    }
+
+    /// Where the pyramid's apex sits on the focal grid, in pixels from pixel 0's centre (the corner
+    /// of four pixels with `psf_centering`, a pixel's centre without), and the focal sampling in
+    /// pixels per λ/D (`M/N`).
+    pub fn apex_px(&self) -> (f64, f64) {
+        let m = self.m as f64;
+        let apex = if self.settings.psf_centering {
+            (m - 1.0) / 2.0
+        } else {
+            m / 2.0
+        };
+        (apex, m / self.pupil.nrows() as f64)
+    }
+
     /// The detector frame (photons, `nD × nD`) of `phase_rad`, noise-free, into `self.detector`.
     fn image(&mut self, phase_rad: &Array2<f64>) {
         let (n, m) = (self.pupil.nrows(), self.m);
@@ -257,7 +295,9 @@ impl Pyramid {
                     *d = a * ph;
                 }
             }
-            self.fft.forward(&mut self.field, &mut self.scratch);
+            // Only the pupil's rows are lit: the first pass skips the others.
+            self.fft
+                .forward_rows(&mut self.field, &mut self.scratch, off..off + n);
             for (f, k) in self.field.iter_mut().zip(&self.mask) {
                 *f *= k;
             }

@@ -14,9 +14,12 @@ use std::f64::consts::PI;
 /// (harness sign, signal per radian) to the mode `e^{iθ}`, `θ = 2π(νx u + νy v)` with `(u, v)` the
 /// pixel centre in pupil diameters from the centre, averaged as `Z·e^{−iθ}` over the valid pixels
 /// whose centre lies within `interior` of the pupil radius. Push–pull of `amplitude_rad` removes
-/// the even orders. Noise is off for the pokes whatever the pyramid's settings.
+/// the even orders. Noise is off for the pokes whatever the pyramid's settings. Around `base`
+/// (a residual phase, radians on the pupil grid) when given, else around a flat wavefront: the
+/// ratio of the two is the optical gain (reference `pyramid.md` §4).
 pub fn measure_transfer(
     pyr: &mut Pyramid,
+    base: Option<&Array2<f64>>,
     nu: (f64, f64),
     amplitude_rad: f64,
     interior: f64,
@@ -33,8 +36,9 @@ pub fn measure_transfer(
     let mut response = |part: fn(f64) -> f64| {
         let mut s = Slopes::zeros(n_sub);
         let mut push_pull = |sign: f64| {
-            let phase =
-                Array2::from_shape_fn((n, n), |(i, j)| sign * amplitude_rad * part(theta(i, j, n)));
+            let phase = Array2::from_shape_fn((n, n), |(i, j)| {
+                base.map_or(0.0, |b| b[[i, j]]) + sign * amplitude_rad * part(theta(i, j, n))
+            });
             pyr.measure(&phase, &mut rng, &mut s);
             (s.x.clone(), s.y.clone())
         };
@@ -84,7 +88,7 @@ mod tests {
         let pixel = |nu: f64| crate::reconstruct::model::sinc(nu / 20.0);
         // Below the modulation on the axis, and in the phase-sensor region on the diagonal.
         for nu in [(1.0, 0.0), (6.0, 0.0), (5.0, 5.0)] {
-            let (tx, ty) = measure_transfer(&mut pyr, nu, 0.02, 0.7);
+            let (tx, ty) = measure_transfer(&mut pyr, None, nu, 0.02, 0.7);
             let model = pyramid_w(nu.0, nu.1, r) / eta * pixel(nu.0) * pixel(nu.1);
             assert!(
                 (tx.norm() / model - 1.0).abs() < 0.1,
