@@ -36,6 +36,9 @@ class FourierReconstructor:
         tip_tilt: Optional[bool] = None,
         tolerance: float = 1e-2,
         max_iterations: int = 100,
+        pyramid_modulation: Optional[float] = None,
+        pyramid_eta: float = 1.0,
+        pyramid_model: Literal["closed-form", "oomao-1d", "gradient"] = "closed-form",
     ) -> None: ...
     @property
     def n_lenslets(self) -> int: ...

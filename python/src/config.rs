@@ -6,9 +6,10 @@ use crate::arrays::{count, machine_bytes, memory_error, parse_mask, value_error}
 use crate::frame::{Engine, Settings, State};
 use fourier_ao_core::reconstruct::gerchberg::Stop;
 use fourier_ao_core::reconstruct::limits::{self, MAX_ITERATIONS};
+use fourier_ao_core::reconstruct::model::{PyramidModel, PyramidResponse};
 use fourier_ao_core::reconstruct::{
-    Extension, FilterKind, FourierConfig, FourierReconstructor, GerchbergIterate, Mmse,
-    ModeRemoval, ReconGrid, ShackHartmannModel,
+    Extension, FilterKind, ForwardModel, FourierConfig, FourierReconstructor, GerchbergIterate,
+    Mmse, ModeRemoval, ReconGrid, ShackHartmannModel,
 };
 use pyo3::prelude::*;
 use std::sync::Arc;
@@ -38,6 +39,8 @@ pub struct Options<'a, 'py> {
     pub tip_tilt: Option<bool>,
     pub tolerance: f64,
     pub max_iterations: Option<&'a Bound<'py, PyAny>>,
+    /// Pyramid slopes-maps: `(modulation radius λ/D, η, model)`.
+    pub pyramid: Option<(f64, f64, &'a str)>,
 }
 
 /// A configured reconstructor.
@@ -46,6 +49,44 @@ pub struct Built {
     pub settings: Settings,
     pub precision: &'static str,
     pub extension: &'static str,
+}
+
+/// The pyramid's forward model for slopes-maps of a pyramid of radius `r` λ/D (the radius its
+/// optics realise) and light ratio `eta`; its own model, so only the default SH filter is accepted.
+fn pyramid_model(
+    r: f64,
+    eta: f64,
+    name: &str,
+    n_sub: usize,
+    filter: FilterKind,
+) -> PyResult<Arc<dyn ForwardModel>> {
+    if !(r >= 0.0 && r.is_finite() && eta > 0.0 && eta.is_finite()) {
+        return Err(value_error(format!(
+            "pyramid_modulation must be ≥ 0 and pyramid_eta > 0, got {r} and {eta}"
+        )));
+    }
+    if filter != FilterKind::Rigaut {
+        return Err(value_error(format!(
+            "filter: '{}' is a Shack–Hartmann filter; pyramid signals use pyramid_model",
+            filter.name()
+        )));
+    }
+    let response = match name {
+        "closed-form" => PyramidResponse::ClosedForm,
+        "oomao-1d" => PyramidResponse::Oomao1d,
+        "gradient" => PyramidResponse::Gradient,
+        _ => {
+            return Err(value_error(format!(
+                "pyramid_model: '{name}' is not one of closed-form, oomao-1d, gradient"
+            )));
+        }
+    };
+    Ok(Arc::new(PyramidModel {
+        response,
+        n_sub,
+        modulation_lambda_over_d: r,
+        eta,
+    }))
 }
 
 /// `window`: an integer, or "auto" for the fastest grid ([`limits::fast_window`]).
@@ -102,7 +143,13 @@ pub fn build(py: Python<'_>, o: Options<'_, '_>) -> PyResult<Built> {
         tip_tilt,
         tolerance,
         max_iterations,
+        pyramid,
     } = o;
+    if pyramid.is_some() && tip_tilt == Some(true) {
+        return Err(value_error(
+            "tip_tilt: the mean-slope tip/tilt step assumes gradient slopes; not with pyramid signals",
+        ));
+    }
     let single = match preset {
         "single-frame" => true,
         "closed-loop" => false,
@@ -206,9 +253,12 @@ pub fn build(py: Python<'_>, o: Options<'_, '_>) -> PyResult<Built> {
         antialias: filter.antialias().then_some(1.0),
         pupil_samples_per_lenslet: p,
     };
-    let model = filter.model(Arc::new(ShackHartmannModel {
-        samples_per_lenslet: p,
-    }));
+    let model: Arc<dyn ForwardModel> = match pyramid {
+        Some((r, eta, name)) => pyramid_model(r, eta, name, nl, filter)?,
+        None => filter.model(Arc::new(ShackHartmannModel {
+            samples_per_lenslet: p,
+        })),
+    };
     let settings = Settings {
         n_lenslets: nl,
         n_valid: valid.iter().filter(|&&v| v).count(),
@@ -217,7 +267,7 @@ pub fn build(py: Python<'_>, o: Options<'_, '_>) -> PyResult<Built> {
         pupil_side: side,
         stop,
         fixed_iterations: if gerchberg { cap } else { 0 },
-        tip_tilt: tip_tilt.unwrap_or(single),
+        tip_tilt: tip_tilt.unwrap_or(single && pyramid.is_none()),
         interruptible: limits::frame_cost(n, if gerchberg { cap } else { 0 }) > INTERRUPTIBLE_COST,
         valid_lenslets: valid
             .indexed_iter()

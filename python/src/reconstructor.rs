@@ -78,6 +78,17 @@ use std::sync::{Arc, Mutex};
 ///     iteration relative to the rms of the measured slopes.
 /// max_iterations : int, default 100
 ///     Cap of iterations="auto".
+/// pyramid_modulation : float or None, default None
+///     The slopes are a modulated pyramid's slopes-maps (nL × nL, the harness's sign: OOPAO's
+///     negated, signal per radian of phase) of this modulation radius in λ/D — the radius its
+///     optics realise (OOPAO's `R·N/(N − 1)`); the reconstructor then uses the pyramid's own
+///     model and no tip/tilt step, and filter must stay "rigaut".
+/// pyramid_eta : float, default 1.0
+///     The pyramid's η: mean valid-pixel light per incident subaperture flux (the global
+///     normalisation's gain 1/η).
+/// pyramid_model : {"closed-form", "oomao-1d", "gradient"}, default "closed-form"
+///     The pyramid's response: the 2-D closed form, or for comparison OOMAO's separable filter
+///     and the gradient approximation.
 ///
 /// Raises ValueError naming the parameter for a value out of range, MemoryError when the
 /// reconstructor would need more than half of this machine's memory. One object may be shared
@@ -104,10 +115,11 @@ impl FourierReconstructorPy {
         iterate = "complex", periodic = None, filter = "rigaut", pixels_per_lenslet = None,
         waffle_filter = false, precision = "f64", gamma = None, noise_var = None, r0_m = None,
         outer_scale_m = 30.0, preset = "closed-loop", tip_tilt = None, tolerance = 1e-2,
-        max_iterations = None
+        max_iterations = None, pyramid_modulation = None, pyramid_eta = 1.0,
+        pyramid_model = "closed-form"
     ))]
     #[pyo3(
-        text_signature = "(valid, pitch_m=0.2, window='auto', extension='gerchberg', iterations=None, iterate='complex', periodic=None, filter='rigaut', pixels_per_lenslet=6, waffle_filter=False, precision='f64', gamma=None, noise_var=None, r0_m=None, outer_scale_m=30.0, preset='closed-loop', tip_tilt=None, tolerance=0.01, max_iterations=100)"
+        text_signature = "(valid, pitch_m=0.2, window='auto', extension='gerchberg', iterations=None, iterate='complex', periodic=None, filter='rigaut', pixels_per_lenslet=6, waffle_filter=False, precision='f64', gamma=None, noise_var=None, r0_m=None, outer_scale_m=30.0, preset='closed-loop', tip_tilt=None, tolerance=0.01, max_iterations=100, pyramid_modulation=None, pyramid_eta=1.0, pyramid_model='closed-form')"
     )]
     #[allow(clippy::too_many_arguments)] // the Python keyword arguments
     fn new(
@@ -131,6 +143,9 @@ impl FourierReconstructorPy {
         tip_tilt: Option<bool>,
         tolerance: f64,
         max_iterations: Option<&Bound<'_, PyAny>>,
+        pyramid_modulation: Option<f64>,
+        pyramid_eta: f64,
+        pyramid_model: &str,
     ) -> PyResult<Self> {
         let b = build(
             py,
@@ -154,6 +169,7 @@ impl FourierReconstructorPy {
                 tip_tilt,
                 tolerance,
                 max_iterations,
+                pyramid: pyramid_modulation.map(|r| (r, pyramid_eta, pyramid_model)),
             },
         )?;
         Ok(Self {

@@ -137,3 +137,29 @@ def test_version_and_typing_ship_with_the_package():
         assert parameter in doc, parameter
     for unit in ("rad", "metres", "arcsec"):
         assert unit in doc, unit
+
+
+@pytest.mark.parametrize("model", ["closed-form", "gradient"])
+def test_pyramid_signals_are_reconstructed_as_the_cli_does(model):
+    valid = circle(20)
+    sx, sy = frame(20)
+    r = fourier_ao.FourierReconstructor(valid, window=3, pixels_per_lenslet=4,
+                                        pyramid_modulation=3.0, pyramid_eta=0.9,
+                                        pyramid_model=model)
+    assert not r.tip_tilt
+    ours = r.reconstruct(sx, sy)
+    cli = cli_reconstruct(sx, sy, valid, ["--window", "3", "--pixels-per-lenslet", "4",
+                                          "--pyramid-modulation", "3.0", "--pyramid-eta", "0.9",
+                                          "--pyramid-model", model])
+    assert np.max(np.abs(ours - cli)) < 1e-12
+
+
+def test_pyramid_options_are_checked():
+    valid = circle(20)
+    for kwargs, word in [(dict(pyramid_modulation=-1.0), "pyramid_modulation"),
+                         (dict(pyramid_modulation=3.0, pyramid_eta=0.0), "pyramid_eta"),
+                         (dict(pyramid_modulation=3.0, pyramid_model="sinc"), "pyramid_model"),
+                         (dict(pyramid_modulation=3.0, filter="fried"), "filter"),
+                         (dict(pyramid_modulation=3.0, tip_tilt=True), "tip_tilt")]:
+        with pytest.raises(ValueError, match=word):
+            fourier_ao.FourierReconstructor(valid, **kwargs)
