@@ -79,12 +79,12 @@ fn draw(o: &Outcome, dir: &Path) -> anyhow::Result<()> {
         .probe()
         .ok_or_else(|| anyhow::anyhow!("ext-pyramid-og needs its probe's result"))?;
     let rows = rows(p);
-    let mut labels: Vec<(String, f64)> = Vec::new();
-    for r in &rows {
-        if !labels.iter().any(|(l, _)| *l == r.0) {
-            labels.push((r.0.clone(), r.1));
-        }
-    }
+    // Each residual with its σ, in the probe's order.
+    let labels: Vec<(String, f64)> = p
+        .distinct_texts("residual")
+        .into_iter()
+        .filter_map(|l| rows.iter().find(|r| r.0 == l).map(|r| (l.clone(), r.1)))
+        .collect();
     let panel = |diagonal: bool| {
         let mut panel = Panel {
             title: format!(

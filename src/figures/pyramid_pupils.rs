@@ -2,11 +2,11 @@
 //! the VLT UT3 pupil beside the circle, the SH on the same draws as reference
 //! (`experiments/ext-pyramid-pupils.toml`).
 
-use super::common::{paired_difference, seeds_note, signed_points, strehl_by_seed};
-use super::plot::{Curve, PALETTE, Panel, line_figure};
+use super::common::{paired_difference, seeds_note, signed_points, stat_curve, strehl_by_seed};
+use super::plot::{PALETTE, Panel, line_figure};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment, pct};
 use crate::experiment_file;
-use crate::results::{ExperimentResult, PointSummary, Stat};
+use crate::results::{ExperimentResult, PointSummary};
 use std::fmt::Write;
 use std::path::Path;
 
@@ -47,23 +47,6 @@ fn points<'a>(r: &'a ExperimentResult, case: &str) -> Vec<&'a PointSummary> {
     r.summary.iter().filter(|s| s.case == case).collect()
 }
 
-fn curve(
-    label: &str,
-    c: usize,
-    pts: &[&PointSummary],
-    f: impl Fn(&PointSummary) -> Option<Stat>,
-) -> Curve {
-    let mut cv = Curve::new(label, PALETTE[c]);
-    for s in pts {
-        if let Some(st) = f(s) {
-            let x = s.iterations() as f64;
-            cv.points.push((x, st.mean));
-            cv.band.push((x, st.lo(), st.hi()));
-        }
-    }
-    cv
-}
-
 fn draw(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
     let mut left = Panel {
         title: format!(
@@ -75,14 +58,30 @@ fn draw(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
         ..Panel::default()
     };
     let strehl = |s: &PointSummary| Some(s.long_strehl);
-    left.curves
-        .push(curve("pyramid, circle", 0, &points(r, P_CIRCLE), strehl));
-    left.curves
-        .push(curve("pyramid, VLT UT3", 1, &points(r, P_VLT), strehl));
-    left.curves
-        .push(curve("SH, circle", 6, &points(r, SH_CIRCLE), strehl));
-    left.curves
-        .push(curve("SH, VLT UT3", 5, &points(r, SH_VLT), strehl));
+    left.curves.push(stat_curve(
+        "pyramid, circle",
+        PALETTE[0],
+        &points(r, P_CIRCLE),
+        strehl,
+    ));
+    left.curves.push(stat_curve(
+        "pyramid, VLT UT3",
+        PALETTE[1],
+        &points(r, P_VLT),
+        strehl,
+    ));
+    left.curves.push(stat_curve(
+        "SH, circle",
+        PALETTE[6],
+        &points(r, SH_CIRCLE),
+        strehl,
+    ));
+    left.curves.push(stat_curve(
+        "SH, VLT UT3",
+        PALETTE[5],
+        &points(r, SH_VLT),
+        strehl,
+    ));
     for (i, (case, label)) in [
         (P_CIRCLE_HUDGIN, "pyramid, circle, Hudgin + PC"),
         (P_VLT_HUDGIN, "pyramid, VLT, Hudgin + PC"),
@@ -108,8 +107,10 @@ fn draw(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
     let petal = |s: &PointSummary| s.petal_rms_nm;
     right
         .curves
-        .push(curve("pyramid", 1, &points(r, P_VLT), petal));
-    right.curves.push(curve("SH", 5, &points(r, SH_VLT), petal));
+        .push(stat_curve("pyramid", PALETTE[1], &points(r, P_VLT), petal));
+    right
+        .curves
+        .push(stat_curve("SH", PALETTE[5], &points(r, SH_VLT), petal));
     line_figure(
         &dir.join("ext-pyramid-pupils"),
         "The paper's closed loop with a 40×40 pyramid (R 3) on the VLT UT3 pupil",

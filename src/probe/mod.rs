@@ -7,8 +7,11 @@ pub mod pyramid_og;
 pub mod pyramid_ol;
 pub mod pyramid_tf;
 
+use crate::optics::aperture::circular_pupil;
 use crate::reference::RefRow;
 use crate::tables::write_frame;
+use crate::wfs::{Pyramid, PyramidSettings};
+use ndarray::Array2;
 use polars::prelude::{Column, DataFrame};
 use std::path::Path;
 
@@ -21,6 +24,55 @@ pub fn parse_file<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> any
     toml::from_str(text).map_err(|e| {
         crate::pipeline::input_error(format!("{file}: {}", e.to_string().replace('\n', " ")))
     })
+}
+
+/// A field's bad value: one line naming the file, the field, the value and the rule.
+pub fn field_error(
+    file: &str,
+    field: &str,
+    value: impl std::fmt::Display,
+    why: &str,
+) -> anyhow::Error {
+    crate::pipeline::input_error(format!("{file}: {field} = {value}: {why}"))
+}
+
+/// `Ok` if `ok`, else [`field_error`].
+pub fn require_field(
+    ok: bool,
+    file: &str,
+    field: &str,
+    value: impl std::fmt::Display,
+    why: &str,
+) -> anyhow::Result<()> {
+    if ok {
+        Ok(())
+    } else {
+        Err(field_error(file, field, value, why))
+    }
+}
+
+/// The modulated pyramid of radius `r` λ/D on the harness's circle of `n_sub·p` pixels, OOPAO's
+/// other defaults (noise off).
+pub fn circle_pyramid(n_sub: usize, p: usize, r: f64, file: &str) -> anyhow::Result<Pyramid> {
+    let settings = PyramidSettings {
+        modulation_lambda_over_d: r,
+        ..PyramidSettings::default()
+    };
+    Pyramid::new(&circular_pupil(n_sub * p, 0.0), n_sub, settings)
+        .map_err(|e| crate::pipeline::input_error(format!("{file}: {e}")))
+}
+
+/// `phi` less its mean over `pixels`, scaled to an rms of `rms` there.
+pub fn scaled_to_rms(phi: Array2<f64>, pixels: &[(usize, usize)], rms: f64) -> Array2<f64> {
+    let np = pixels.len() as f64;
+    let mean = pixels.iter().map(|&ij| phi[ij]).sum::<f64>() / np;
+    let sd = (pixels
+        .iter()
+        .map(|&ij| (phi[ij] - mean).powi(2))
+        .sum::<f64>()
+        / np)
+        .sqrt();
+    phi.mapv(|v| (v - mean) * rms / sd)
 }
 
 /// Test helper: each `(from, to, want)` edit of `text` makes `run` fail with one line naming the
@@ -103,6 +155,17 @@ impl ProbeResult {
         for &x in self.numbers(name).unwrap_or(&[]) {
             if !v.contains(&x) {
                 v.push(x);
+            }
+        }
+        v
+    }
+
+    /// The distinct texts of column `name`, in order of first appearance.
+    pub fn distinct_texts(&self, name: &str) -> Vec<String> {
+        let mut v: Vec<String> = Vec::new();
+        for t in self.texts(name).unwrap_or(&[]) {
+            if !v.contains(t) {
+                v.push(t.clone());
             }
         }
         v

@@ -4,14 +4,14 @@
 //! flat-wavefront value, `OG(ν) = |TF_sky(ν)| / |TF_calib(ν)|`; beside it the convolutive
 //! prediction from the modulation camera, `W_sky/W_calib` (reference `pyramid.md` §4).
 
-use super::{ProbeResult, parse_file};
+use super::{ProbeResult, circle_pyramid, field_error, parse_file, require_field, scaled_to_rms};
 use crate::atmosphere::PhaseScreen;
 use crate::atmosphere::screen::SpatialBand;
 use crate::optics::aperture::circular_pupil;
-use crate::pipeline::input_error;
 use crate::random::stream_rng;
+use crate::results::Stat;
 use crate::wfs::pyramid::{convolutive_w, measure_transfer};
-use crate::wfs::{Pyramid, PyramidSettings};
+
 use ndarray::{Array2, s};
 use rayon::prelude::*;
 use serde::Deserialize;
@@ -100,32 +100,34 @@ fn parse(text: &str, file: &str, quick: bool) -> anyhow::Result<(OgSpec, Vec<Str
             s.n_lenslets, s.pixels_per_lenslet, s.screens
         ));
     }
-    let fail = |field: &str, v: String, why: &str| {
-        Err(input_error(format!("{file}: {field} = {v}: {why}")))
-    };
-    if !(s.amplitude_rad > 0.0 && s.amplitude_rad <= 0.5) {
-        return fail(
-            "amplitude_rad",
-            s.amplitude_rad.to_string(),
-            "must be in (0, 0.5] radians",
-        );
-    }
-    if s.screens == 0 {
-        return fail("screens", "0".into(), "must be at least 1");
-    }
+    require_field(
+        s.amplitude_rad > 0.0 && s.amplitude_rad <= 0.5,
+        file,
+        "amplitude_rad",
+        s.amplitude_rad,
+        "must be in (0, 0.5] radians",
+    )?;
+    require_field(
+        s.screens > 0,
+        file,
+        "screens",
+        s.screens,
+        "must be at least 1",
+    )?;
     if let Some(r) = s
         .residuals
         .iter()
         .find(|r| !(r.fit_rad >= 0.0 && r.in_band_rad >= 0.0 && r.sigma_rad() <= 3.0))
     {
-        return fail(
+        return Err(field_error(
+            file,
             "residual",
             format!(
                 "{{ fit_rad = {}, in_band_rad = {} }}",
                 r.fit_rad, r.in_band_rad
             ),
             "each part must be ≥ 0 and the total at most 3 rad",
-        );
+        ));
     }
     let nyquist = s.n_lenslets as f64 / 2.0;
     if let Some(f) = s
@@ -133,11 +135,12 @@ fn parse(text: &str, file: &str, quick: bool) -> anyhow::Result<(OgSpec, Vec<Str
         .iter()
         .find(|f| !(f[0] > 0.0 && f[0] < nyquist && f[1] >= 0.0 && f[1] < nyquist))
     {
-        return fail(
+        return Err(field_error(
+            file,
             "frequencies",
             format!("[{}, {}]", f[0], f[1]),
             &format!("need 0 < ν_x < {nyquist} and 0 ≤ ν_y < {nyquist} cycles per pupil"),
-        );
+        ));
     }
     Ok((s, notes))
 }
@@ -145,8 +148,8 @@ fn parse(text: &str, file: &str, quick: bool) -> anyhow::Result<(OgSpec, Vec<Str
 /// Screen `k` of a residual: the fitting part (outside `|f_x|, |f_y| < nL/2` per pupil) and the
 /// in-band part (of the same von Kármán draw, or white in `|f| < nL/2`), each scaled to its rms
 /// over the pupil.
-fn residual_phase(s: &OgSpec, r: &Residual, k: u64, pupil: &Array2<f64>) -> Array2<f64> {
-    let n = pupil.nrows();
+fn residual_phase(s: &OgSpec, r: &Residual, k: u64, lit: &[(usize, usize)]) -> Array2<f64> {
+    let n = s.n_lenslets * s.pixels_per_lenslet;
     let fc = s.n_lenslets as f64 / 2.0;
     let part = |band: Option<SpatialBand>, rms: f64| -> Array2<f64> {
         if rms == 0.0 {
@@ -168,16 +171,7 @@ fn residual_phase(s: &OgSpec, r: &Residual, k: u64, pupil: &Array2<f64>) -> Arra
                 PhaseScreen::from_radial_psd(side, dx, &|f| f64::from(u8::from(f < fc)), &mut rng)
             }
         };
-        let phi = screen.phase_rad.slice(s![..n, ..n]).to_owned();
-        let lit: Vec<f64> = phi
-            .iter()
-            .zip(pupil)
-            .filter(|(_, t)| **t > 0.0)
-            .map(|(v, _)| *v)
-            .collect();
-        let mean = lit.iter().sum::<f64>() / lit.len() as f64;
-        let sd = (lit.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / lit.len() as f64).sqrt();
-        phi.mapv(|v| (v - mean) * rms / sd)
+        scaled_to_rms(screen.phase_rad.slice(s![..n, ..n]).to_owned(), lit, rms)
     };
     let in_band = match r.in_band_spectrum {
         InBand::VonKarman => Some(SpatialBand::Below(fc)),
@@ -190,13 +184,18 @@ fn residual_phase(s: &OgSpec, r: &Residual, k: u64, pupil: &Array2<f64>) -> Arra
 pub fn run(text: &str, file: &str, quick: bool) -> anyhow::Result<ProbeResult> {
     let (s, notes) = parse(text, file, quick)?;
     let n = s.n_lenslets * s.pixels_per_lenslet;
-    let pupil = circular_pupil(n, 0.0);
-    let settings = PyramidSettings {
-        modulation_lambda_over_d: s.modulation_lambda_over_d,
-        ..PyramidSettings::default()
-    };
-    let pyr = Pyramid::new(&pupil, s.n_lenslets, settings)
-        .map_err(|e| input_error(format!("{file}: {e}")))?;
+    let pyr = circle_pyramid(
+        s.n_lenslets,
+        s.pixels_per_lenslet,
+        s.modulation_lambda_over_d,
+        file,
+    )?;
+    // The pupil's lit pixels, where each residual part is scaled to its rms.
+    let lit: Vec<(usize, usize)> = circular_pupil(n, 0.0)
+        .indexed_iter()
+        .filter(|(_, t)| **t > 0.0)
+        .map(|(ij, _)| ij)
+        .collect();
     let nus: Vec<(f64, f64)> = s.frequencies.iter().map(|f| (f[0], f[1])).collect();
     // Screens per residual, and the calibration (flat) response.
     let screens: Vec<Vec<Array2<f64>>> = s
@@ -204,7 +203,7 @@ pub fn run(text: &str, file: &str, quick: bool) -> anyhow::Result<ProbeResult> {
         .iter()
         .map(|r| {
             (0..s.screens)
-                .map(|k| residual_phase(&s, r, k, &pupil))
+                .map(|k| residual_phase(&s, r, k, &lit))
                 .collect()
         })
         .collect();
@@ -250,10 +249,8 @@ pub fn run(text: &str, file: &str, quick: bool) -> anyhow::Result<ProbeResult> {
                 .filter(|((jl, _, ji), _)| *jl == l && *ji == i)
                 .map(|(_, t)| t / flat[i])
                 .collect();
-            let c = v.len() as f64;
-            let mean = v.iter().sum::<f64>() / c;
-            let sd =
-                (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (c - 1.0).max(1.0)).sqrt();
+            let st = Stat::of(&v);
+            let (mean, sd) = (st.mean, st.std);
             let predicted = w(&omega_sky[l], nu) / w(&omega_flat, nu);
             let key = format!("{} | {}, {}", res.label(), nu.0, nu.1);
             r.check(&key, "og_measured", mean, (1e-3 * mean).max(1e-4));

@@ -4,15 +4,15 @@
 //! each extension — to test the paper's claim that Gerchberg carries over to the pyramid, whose
 //! signals are not gradients.
 
-use super::ProbeResult;
+use super::{ProbeResult, circle_pyramid, field_error, require_field, scaled_to_rms};
 use crate::atmosphere::PhaseScreen;
 use crate::atmosphere::psd::von_karman_psd;
-use crate::optics::aperture::circular_pupil;
 use crate::pipeline::input_error;
 use crate::random::stream_rng;
 use crate::reconstruct::model::{PyramidModel, PyramidResponse};
 use crate::reconstruct::{Extension, FourierConfig, FourierReconstructor, ModeRemoval, ReconGrid};
-use crate::wfs::{Pyramid, PyramidSettings, Slopes};
+use crate::results::Stat;
+use crate::wfs::{Pyramid, Slopes};
 use ndarray::Array2;
 use rayon::prelude::*;
 use serde::Deserialize;
@@ -105,33 +105,39 @@ fn parse(text: &str, file: &str, quick: bool) -> anyhow::Result<(OlSpec, Vec<Str
             s.n_lenslets, s.pixels_per_lenslet, s.modulations_lambda_over_d, s.screens
         ));
     }
-    let fail = |field: &str, v: String, why: &str| {
-        Err(input_error(format!("{file}: {field} = {v}: {why}")))
-    };
-    if !(s.phase_rms_rad > 0.0 && s.phase_rms_rad <= 0.5) {
-        return fail(
-            "phase_rms_rad",
-            s.phase_rms_rad.to_string(),
-            "must be in (0, 0.5] radians (the linear regime)",
-        );
-    }
-    if s.screens == 0 {
-        return fail("screens", "0".into(), "must be at least 1");
-    }
-    if !(s.interior > 0.0 && s.interior <= 1.0) {
-        return fail("interior", s.interior.to_string(), "must be in (0, 1]");
-    }
+    require_field(
+        s.phase_rms_rad > 0.0 && s.phase_rms_rad <= 0.5,
+        file,
+        "phase_rms_rad",
+        s.phase_rms_rad,
+        "must be in (0, 0.5] radians (the linear regime)",
+    )?;
+    require_field(
+        s.screens > 0,
+        file,
+        "screens",
+        s.screens,
+        "must be at least 1",
+    )?;
+    require_field(
+        s.interior > 0.0 && s.interior <= 1.0,
+        file,
+        "interior",
+        s.interior,
+        "must be in (0, 1]",
+    )?;
     let nyquist = s.n_lenslets as f64 / 2.0;
     if let Some(b) = s
         .bands
         .iter()
         .find(|b| !(b[0] >= 0.0 && b[0] < b[1] && b[1] <= nyquist))
     {
-        return fail(
+        return Err(field_error(
+            file,
             "bands",
             format!("[{}, {}]", b[0], b[1]),
             &format!("need 0 ≤ lo < hi ≤ {nyquist} cycles per pupil"),
-        );
+        ));
     }
     Ok((s, notes))
 }
@@ -166,17 +172,8 @@ fn test_phase(s: &OlSpec, band: Band, k: u64, pixels: &[(usize, usize)]) -> Arra
     // A screen twice the pupil, so the band holds frequencies every half cycle per pupil.
     let mut rng = stream_rng(&s.name, &band.label(), k);
     let screen = PhaseScreen::from_radial_psd(2 * n, 1.0 / n as f64, &|f| band.psd(f), &mut rng);
-    let mut phi = screen.phase_rad.slice(ndarray::s![..n, ..n]).to_owned();
-    let np = pixels.len() as f64;
-    let mean = pixels.iter().map(|&ij| phi[ij]).sum::<f64>() / np;
-    let rms = (pixels
-        .iter()
-        .map(|&ij| (phi[ij] - mean).powi(2))
-        .sum::<f64>()
-        / np)
-        .sqrt();
-    phi.mapv_inplace(|v| (v - mean) * s.phase_rms_rad / rms);
-    phi
+    let phi = screen.phase_rad.slice(ndarray::s![..n, ..n]).to_owned();
+    scaled_to_rms(phi, pixels, s.phase_rms_rad)
 }
 
 /// Push–pull slopes: the linear response.
@@ -230,14 +227,7 @@ pub fn run(text: &str, file: &str, quick: bool) -> anyhow::Result<ProbeResult> {
     let pyramids: Vec<Pyramid> = s
         .modulations_lambda_over_d
         .par_iter()
-        .map(|&r| {
-            let settings = PyramidSettings {
-                modulation_lambda_over_d: r,
-                ..PyramidSettings::default()
-            };
-            Pyramid::new(&circular_pupil(n, 0.0), s.n_lenslets, settings)
-                .map_err(|e| input_error(format!("{file}: {e}")))
-        })
+        .map(|&r| circle_pyramid(s.n_lenslets, s.pixels_per_lenslet, r, file))
         .collect::<anyhow::Result<_>>()?;
     // Reconstructors per (R, model, variant).
     let mut recs = Vec::new();
@@ -304,11 +294,8 @@ fn tabulate(
                         .filter(|((jk, jb, _), _)| *jk == k && *jb == b)
                         .map(|(_, e)| e[col])
                         .collect();
-                    let c = e.len() as f64;
-                    let mean = e.iter().map(|x| x.0).sum::<f64>() / c;
-                    let sd = (e.iter().map(|x| (x.0 - mean).powi(2)).sum::<f64>()
-                        / (c - 1.0).max(1.0))
-                    .sqrt();
+                    let all = Stat::of(&e.iter().map(|x| x.0).collect::<Vec<_>>());
+                    let mean = all.mean;
                     let label = format!(
                         "R {radius} | {} | {} | {}",
                         bd.label(),
@@ -321,8 +308,8 @@ fn tabulate(
                     model.push(model_name(*m).to_string());
                     variant.push(v.label.clone());
                     err.push(mean);
-                    spread.push(sd);
-                    inner.push(e.iter().map(|x| x.1).sum::<f64>() / c);
+                    spread.push(all.std);
+                    inner.push(Stat::of(&e.iter().map(|x| x.1).collect::<Vec<_>>()).mean);
                 }
             }
         }

@@ -3,12 +3,11 @@
 //! diagonal, `ν_y` fixed), for several modulation radii, beside the three response models the
 //! reconstructor can use (the 2-D closed form, OOMAO's separable filter, the gradient).
 
-use super::ProbeResult;
-use crate::optics::aperture::circular_pupil;
+use super::{ProbeResult, circle_pyramid, require_field};
 use crate::pipeline::input_error;
 use crate::reconstruct::model::{ForwardModel, PyramidModel, PyramidResponse};
+use crate::wfs::Pyramid;
 use crate::wfs::pyramid::measure_transfer;
-use crate::wfs::{Pyramid, PyramidSettings};
 use rayon::prelude::*;
 use serde::Deserialize;
 
@@ -80,18 +79,20 @@ fn parse(text: &str, file: &str, quick: bool) -> anyhow::Result<(TfSpec, Vec<Str
             s.n_lenslets, s.pixels_per_lenslet, s.modulations_lambda_over_d
         ));
     }
-    if !(s.amplitude_rad > 0.0 && s.amplitude_rad <= 0.5) {
-        return Err(input_error(format!(
-            "{file}: amplitude_rad = {}: must be in (0, 0.5] radians (the linear regime)",
-            s.amplitude_rad
-        )));
-    }
-    if !(s.interior > 0.0 && s.interior <= 1.0) {
-        return Err(input_error(format!(
-            "{file}: interior = {}: must be in (0, 1] of the pupil radius",
-            s.interior
-        )));
-    }
+    require_field(
+        s.amplitude_rad > 0.0 && s.amplitude_rad <= 0.5,
+        file,
+        "amplitude_rad",
+        s.amplitude_rad,
+        "must be in (0, 0.5] radians (the linear regime)",
+    )?;
+    require_field(
+        s.interior > 0.0 && s.interior <= 1.0,
+        file,
+        "interior",
+        s.interior,
+        "must be in (0, 1] of the pupil radius",
+    )?;
     let nyquist = s.n_lenslets as f64 / 2.0;
     if let Some((line, nu)) = frequencies(&s)
         .into_iter()
@@ -103,16 +104,6 @@ fn parse(text: &str, file: &str, quick: bool) -> anyhow::Result<(TfSpec, Vec<Str
         )));
     }
     Ok((s, notes))
-}
-
-/// The pyramid of radius `r` on the harness's circle (noise off).
-fn pyramid(s: &TfSpec, file: &str, r: f64) -> anyhow::Result<Pyramid> {
-    let pupil = circular_pupil(s.n_lenslets * s.pixels_per_lenslet, 0.0);
-    let settings = PyramidSettings {
-        modulation_lambda_over_d: r,
-        ..PyramidSettings::default()
-    };
-    Pyramid::new(&pupil, s.n_lenslets, settings).map_err(|e| input_error(format!("{file}: {e}")))
 }
 
 /// `|G_x|` and `|G_y|` of a model at `ν` cycles per pupil (pixel sinc included).
@@ -134,7 +125,7 @@ pub fn run(text: &str, file: &str, quick: bool) -> anyhow::Result<ProbeResult> {
     let pyramids: Vec<Pyramid> = s
         .modulations_lambda_over_d
         .par_iter()
-        .map(|&r| pyramid(&s, file, r))
+        .map(|&r| circle_pyramid(s.n_lenslets, s.pixels_per_lenslet, r, file))
         .collect::<anyhow::Result<_>>()?;
     let nus = frequencies(&s);
     let jobs: Vec<(usize, usize)> = (0..pyramids.len())

@@ -371,7 +371,7 @@ fn single_frame_defaults_recover_low_order_modes_and_turbulence() {
         new_var < old_var / 10.0,
         "single-frame residual {new_var} not far below the closed-loop preset's {old_var}"
     );
-    // Split term by term on these screens (an earlier session): fitting 0.366 rad² (analytic
+    // Split term by term on these screens: fitting 0.366 rad² (analytic
     // 0.372), the band-limited part reconstructed to 0.011 rad², aliasing 0.267 rad²; against the
     // 0.073 line the residual was 19 % high, against this sensor's own aliasing it is within 10 %.
     assert!(

@@ -1,6 +1,6 @@
 //! ext-pyramid-ol's claims (paper §5; reference `pyramid.md` §3) and its table.
 
-use super::{distinct, value, white_bands};
+use super::{value, white_bands};
 use crate::figures::{Claim, Judge, Outcome};
 use crate::probe::ProbeResult;
 use std::fmt::Write;
@@ -37,8 +37,8 @@ pub fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
     let Some(r) = radius(p) else {
         return Vec::new();
     };
-    let variants = distinct(p, "variant");
-    let bands: Vec<String> = distinct(p, "band");
+    let variants = p.distinct_texts("variant");
+    let bands: Vec<String> = p.distinct_texts("band");
     let high = above(p, r);
     let mut out = Vec::new();
     // 1. The paper's claim: Gerchberg with the pyramid's model is the best extension in every band.
@@ -135,11 +135,11 @@ pub fn notes(o: &Outcome) -> String {
     let Some(p) = o.probe() else {
         return String::new();
     };
-    let (variants, bands) = (distinct(p, "variant"), distinct(p, "band"));
+    let (variants, bands) = (p.distinct_texts("variant"), p.distinct_texts("band"));
     let radii = p.distinct_numbers("modulation_lambda_over_d");
     let mut s = String::from("\n");
     for r in radii {
-        for m in distinct(p, "model") {
+        for m in p.distinct_texts("model") {
             let _ = writeln!(
                 s,
                 "Relative rms error [%], R = {r} λ/D, model {m} (mean of the screens; interior r < 0.7 in brackets for Gerchberg 10 + PC):\n\n| variant | {} |\n|---|{}",

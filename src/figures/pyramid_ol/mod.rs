@@ -50,20 +50,9 @@ pub(crate) fn value(
     p.numbers(column).map(|c| c[i])
 }
 
-/// Distinct values of a text column, in order.
-pub(crate) fn distinct(p: &ProbeResult, column: &str) -> Vec<String> {
-    let mut v: Vec<String> = Vec::new();
-    for t in p.texts(column).unwrap_or(&[]) {
-        if !v.contains(t) {
-            v.push(t.clone());
-        }
-    }
-    v
-}
-
 /// The white bands `(label, lo, hi)`.
 pub(crate) fn white_bands(p: &ProbeResult) -> Vec<(String, f64, f64)> {
-    distinct(p, "band")
+    p.distinct_texts("band")
         .into_iter()
         .filter_map(|b| {
             let (lo, hi) = b.split_once('–')?;
@@ -115,7 +104,7 @@ fn draw(o: &Outcome, dir: &Path) -> anyhow::Result<()> {
     let p = o
         .probe()
         .ok_or_else(|| anyhow::anyhow!("ext-pyramid-ol needs its probe's result"))?;
-    let variants = distinct(p, "variant");
+    let variants = p.distinct_texts("variant");
     let radii = p.distinct_numbers("modulation_lambda_over_d");
     let mut panels = Vec::new();
     for &r in &radii {

@@ -242,15 +242,19 @@ impl Pyramid {
         let (n, m) = (self.pupil.nrows(), self.m);
         let off = m / 2 - n / 2;
         let mut omega = Array2::<f64>::zeros((m, m));
+        for (z, &phi) in self.phasor.iter_mut().zip(phase_rad.iter()) {
+            *z = Complex64::from_polar(1.0, phi);
+        }
         for point in &self.modulation.points {
             self.field.fill(Complex64::new(0.0, 0.0));
             for row in 0..n {
                 for col in 0..n {
                     self.field[(row + off) * m + off + col] =
-                        point[row * n + col] * Complex64::from_polar(1.0, phase_rad[[row, col]]);
+                        point[row * n + col] * self.phasor[row * n + col];
                 }
             }
-            self.fft.forward(&mut self.field, &mut self.scratch);
+            self.fft
+                .forward_rows(&mut self.field, &mut self.scratch, off..off + n);
             omega.zip_mut_with(
                 &ndarray::ArrayView2::from_shape((m, m), &self.field).expect("M²"),
                 |o, f| *o += f.norm_sqr(),
