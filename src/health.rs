@@ -1,6 +1,6 @@
 //! Loop health, for an experiment a user wrote: advice before a run (a gain at or beyond the
 //! stability limit of the loop's delay, a Shack–Hartmann field of view close to the seeing, a star
-//! too faint to close on) and a verdict after it (a closed loop whose residual ends above the
+//! too faint to close on, read noise under an unthresholded centre of gravity) and a verdict after it (a closed loop whose residual ends above the
 //! turbulence it started from, or keeps growing through the exposure), each naming the point and
 //! the seed, with the likely causes. Nothing here changes a result; it only says what a table
 //! cannot.
@@ -25,6 +25,14 @@ pub const FIELD_OF_VIEW_MARGIN: f64 = 1.5;
 
 /// Fewer photons than this per fully lit lenslet and frame leave the slopes mostly noise.
 pub const FEW_PHOTONS: f64 = 10.0;
+
+/// An unthresholded centre of gravity loses lock when the faintest valid lenslet's photons are
+/// fewer than this many times the read noise summed over its pixels (`read_noise_e ×
+/// detector_pixels`): its denominator then swings by tens of per cent and a few frames of
+/// outliers throw the loop off the spots. On the paper's 40×40 loop (half-lit lenslets valid,
+/// 6 × 6 pixels, 2 e⁻) magnitude 8.5 converges at a ratio of 5.9 and magnitude 9 diverges at 3.8;
+/// a 4 e⁻ threshold brings magnitude 9 back to 94.1 % K Strehl.
+pub const FEW_PHOTONS_PER_READ_NOISE: f64 = 5.0;
 
 /// A binary spider narrower than this many pupil pixels, under a thresholded centre of gravity,
 /// makes a calibrated MVM of a small push–pull stroke lose K Strehl (ext-dm-pupils: 1.2 px on the
@@ -70,9 +78,31 @@ pub fn causes(point: &Point) -> Vec<String> {
                  noise",
                 r.photons_per_lenslet, c.source.magnitude
             ));
+        } else if let Some(cause) = unthresholded_read_noise(c, r.photons_per_lenslet) {
+            out.push(cause);
         }
     }
     out
+}
+
+/// Read noise under a centre of gravity without a threshold, at a flux too low for it
+/// ([`FEW_PHOTONS_PER_READ_NOISE`]).
+fn unthresholded_read_noise(c: &PointConfig, photons_per_lenslet: f64) -> Option<String> {
+    let w = &c.wfs;
+    let faintest = photons_per_lenslet * w.min_illumination;
+    let summed_read_noise = w.read_noise_e * w.detector_pixels as f64;
+    let unthresholded = w.threshold_e == 0.0 && w.threshold_relative == 0.0;
+    (w.noise && unthresholded && faintest < FEW_PHOTONS_PER_READ_NOISE * summed_read_noise).then(
+        || {
+            format!(
+                "the faintest valid lenslet gets {faintest:.0} photons per frame against \
+                 {summed_read_noise:.0} e⁻ of read noise over its pixels (source.magnitude {}, \
+                 wfs.read_noise_e {}), and the centre of gravity has no threshold: set \
+                 wfs.threshold_e (e.g. 2 × read noise) or a brighter source",
+                c.source.magnitude, w.read_noise_e
+            )
+        },
+    )
 }
 
 /// A calibrated MVM of a small stroke on thin binary spiders (pupil pixels of `pixel_m`) under a
@@ -220,6 +250,25 @@ pub fn verdicts(plan: &Plan, records: &[JobRecord]) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn causes_of(body: &str) -> Vec<String> {
+        let text = format!("name = \"h\"\nseeds = 1\n{body}\n");
+        let plan = Plan::from_toml(&text, "h.toml", false, None).expect("plan");
+        causes(&plan.points[0])
+    }
+
+    #[test]
+    fn read_noise_without_a_threshold_is_a_cause_at_magnitude_9_only() {
+        let read_noise = |c: &[String]| c.iter().any(|s| s.contains("no threshold"));
+        assert!(read_noise(&causes_of("[source]\nmagnitude = 9.0")));
+        assert!(!read_noise(&causes_of("[source]\nmagnitude = 8.5")));
+        assert!(!read_noise(&causes_of(
+            "[source]\nmagnitude = 9.0\n[wfs]\nthreshold_e = 4.0"
+        )));
+        assert!(!read_noise(&causes_of(
+            "[source]\nmagnitude = 9.0\n[wfs]\nread_noise_e = 0.0"
+        )));
+    }
 
     #[test]
     fn stability_limits_of_the_delays() {
