@@ -133,9 +133,10 @@ def test_version_and_typing_ship_with_the_package():
     assert (root / "py.typed").exists() and (root / "_fourier_ao.pyi").exists()
     doc = fourier_ao.FourierReconstructor.__doc__
     for parameter in ("window", "iterate", "periodic", "filter", "waffle_filter", "noise_var",
-                      "r0_m", "outer_scale_m", "preset", "tip_tilt", "tolerance"):
+                      "r0_m", "outer_scale_m", "preset", "tip_tilt", "tolerance",
+                      "pyramid_modulation", "pyramid_eta", "pyramid_model"):
         assert parameter in doc, parameter
-    for unit in ("rad", "metres", "arcsec"):
+    for unit in ("rad", "metres", "arcsec", "λ/D"):
         assert unit in doc, unit
 
 

@@ -8,6 +8,7 @@ mod pupil;
 mod reconstruct;
 mod reproduce;
 mod run;
+mod schema;
 mod slurm;
 
 use clap::{Parser, Subcommand};
@@ -174,6 +175,9 @@ pub enum Command {
     Slurm(slurm::SlurmArgs),
     /// Write the pupil transmission of an experiment's case as a .npy map (for another simulator).
     Pupil(pupil::PupilArgs),
+    /// Print the experiment file's field reference (Markdown): every table and field with its
+    /// type, unit, default, allowed values and meaning.
+    Schema(schema::SchemaArgs),
 }
 
 pub fn run(cli: Cli, given: &[&'static str]) -> anyhow::Result<ExitCode> {
@@ -198,6 +202,7 @@ pub fn run(cli: Cli, given: &[&'static str]) -> anyhow::Result<ExitCode> {
             }
             pupil::run(args).map(|_| ExitCode::SUCCESS)
         }
+        Command::Schema(args) => schema::run(args).map(|_| ExitCode::SUCCESS),
         Command::List => {
             println!("{:<22} {:<36} what", "id", "experiment file");
             for f in fourier_ao::figures::REGISTRY {

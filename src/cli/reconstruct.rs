@@ -3,6 +3,7 @@
 use super::input_error;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
+use fourier_ao::experiment::schema::help as field_help;
 use fourier_ao::fft::{Real, real};
 use fourier_ao::io::{npy, write_atomic};
 use fourier_ao::reconstruct::gerchberg::Stop;
@@ -113,8 +114,9 @@ pub struct ReconstructArgs {
     /// for the n in [3, 10] whose N has the smallest prime factors (the fastest transforms)
     #[arg(long, value_parser = parse_window, default_value = "3")]
     pub window: Window,
-    /// apply the periodic condition (paper Eq. 5) after the extension [preset: on | off]
-    #[arg(long, overrides_with = "no_periodic")]
+    // The experiment file's meaning of the fields these options share (`fourier-ao schema`).
+    #[arg(long, overrides_with = "no_periodic",
+          help = format!("{} [preset: on | off]", field_help("reconstructor.periodic")))]
     pub periodic: bool,
     /// do not apply the periodic condition
     #[arg(long)]
@@ -126,8 +128,7 @@ pub struct ReconstructArgs {
     /// reconstruct tip/tilt like any other mode
     #[arg(long)]
     pub no_tip_tilt: bool,
-    /// slope model of the reconstruction filter
-    #[arg(long, value_enum, default_value = "rigaut")]
+    #[arg(long, value_enum, default_value = "rigaut", help = field_help("reconstructor.filter"))]
     pub filter: FilterKind,
     /// the slopes are a modulated pyramid's slopes-maps (the harness's sign, OOPAO's negated;
     /// OOPAO's normalisations), reconstructed with its 2-D model: the modulation radius it
@@ -147,8 +148,7 @@ pub struct ReconstructArgs {
     /// anti-alias filters; a least-squares reconstruction (the default) does not depend on it
     #[arg(long, default_value_t = 0.2)]
     pub pitch_m: f64,
-    /// MMSE weight γ (0 = least squares; 1 = MMSE); needs --noise-var and --r0-m
-    #[arg(long)]
+    #[arg(long, help = format!("{} Needs --noise-var and --r0-m.", field_help("reconstructor.gamma")))]
     pub gamma: Option<f64>,
     /// slope-noise variance, rad² of phase difference across d
     #[arg(long)]
@@ -156,8 +156,7 @@ pub struct ReconstructArgs {
     /// Fried parameter at the WFS wavelength, metres
     #[arg(long)]
     pub r0_m: Option<f64>,
-    /// outer scale, metres
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, help = format!("{} Metres.", field_help("atmosphere.outer_scale_m")))]
     pub outer_scale_m: f64,
     /// remove global and local waffle from the reconstruction
     #[arg(long)]

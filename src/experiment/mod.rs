@@ -12,7 +12,9 @@
 //! - `build`: a point → the loop's parts (pupil, sensor, reconstructor, corrector, atmosphere);
 //! - `describe`: a point's parameters as a table;
 //! - `run`: jobs → records (rayon, cache, recordings);
-//! - `shard`: a partition of the groups over processes (`--shard`).
+//! - `shard`: a partition of the groups over processes (`--shard`);
+//! - `schema`: the field reference of the file, generated from `spec` and checked against the
+//!   validators (`fourier-ao schema`).
 
 pub mod spec;
 
@@ -36,6 +38,8 @@ pub mod describe;
 pub mod run;
 
 pub mod shard;
+
+pub mod schema;
 
 pub use cache::{Missing, missing_jobs};
 pub use groups::Assignment;

@@ -300,6 +300,15 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
         check_calibration(projection, stroke_m, svd_threshold, svd_drop)?;
     }
     let noisy = matches!(w.kind, SensorKind::Diffractive | SensorKind::Pyramid) && w.noise;
+    if !(r.gamma >= 0.0 && r.gamma.is_finite()) {
+        return Err(FieldError::new(
+            "reconstructor.gamma",
+            format!(
+                "must be ≥ 0 and finite (0 = least squares), got {}",
+                r.gamma
+            ),
+        ));
+    }
     if r.gamma > 0.0 && !noisy {
         return Err(FieldError::new(
             "reconstructor.gamma",

@@ -37,7 +37,9 @@ pub fn complex<T: Real>(z: num_complex::Complex64) -> Complex<T> {
 /// the self-mirror rows `0` and `n/2`) are in natural order in both.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RowOrder {
+    /// Frequencies in FFT order.
     Natural,
+    /// Row `n − q` reads its mirror `(−q, −p)` at position `p`.
     Mirror,
 }
 
@@ -67,6 +69,7 @@ pub struct Fft2Scratch<T: Real = f64> {
 }
 
 impl<T: Real> Fft2<T> {
+    /// A plan for `n × n` transforms.
     pub fn new(n: usize, planner: &mut FftPlanner<T>) -> Self {
         let forward = planner.plan_fft_forward(n);
         let inverse = planner.plan_fft_inverse(n);
@@ -81,10 +84,12 @@ impl<T: Real> Fft2<T> {
         }
     }
 
+    /// Side of the transforms.
     pub fn n(&self) -> usize {
         self.n
     }
 
+    /// Buffers for the transforms of this plan.
     pub fn make_scratch(&self) -> Fft2Scratch<T> {
         let z = Complex::new(T::zero(), T::zero());
         Fft2Scratch {
@@ -336,6 +341,7 @@ impl<T: Real> HalfInverse<T> {
         }
     }
 
+    /// Buffers for the transforms of this plan.
     pub fn make_scratch(&self) -> HalfInverseScratch<T> {
         let z = Complex::new(T::zero(), T::zero());
         let n = self.n;

@@ -6,7 +6,9 @@
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{message}")]
 pub struct ParamError {
+    /// The parameter as the owning struct spells it.
     pub field: &'static str,
+    /// What is wrong, with the value.
     pub message: String,
 }
 

@@ -15,7 +15,9 @@ use std::f64::consts::PI;
 pub struct LayerSpec {
     /// Fraction of the turbulence (`r0_l = r0·fraction^{−3/5}`).
     pub fraction: f64,
+    /// Height above the telescope, m.
     pub altitude_m: f64,
+    /// Wind speed, m/s (frozen flow).
     pub wind_speed_m_per_s: f64,
     /// Direction the layer moves towards, degrees from +x towards +y.
     pub wind_direction_deg: f64,
@@ -28,8 +30,11 @@ pub struct LayerSpec {
 pub struct AtmosphereSpec {
     /// Fried parameter at `r0_wavelength_m`, metres.
     pub r0_m: f64,
+    /// Wavelength `r0_m` is given at, m (r0 scales as λ^{6/5}).
     pub r0_wavelength_m: f64,
+    /// Von Kármán outer scale `L0`, m.
     pub outer_scale_m: f64,
+    /// The layers; their fractions sum to 1.
     pub layers: Vec<LayerSpec>,
     /// Add Johansson–Gavel sub-harmonics to each screen.
     pub subharmonics: bool,
@@ -59,6 +64,7 @@ fn is_one(v: &f64) -> bool {
 #[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
 pub enum TurbulenceBand {
     #[default]
+    /// Every spatial frequency (the default).
     Full,
     /// Inside the band: no fitting error and no aliasing (sub-harmonics included).
     Controllable,
@@ -67,6 +73,7 @@ pub enum TurbulenceBand {
 }
 
 impl TurbulenceBand {
+    /// Whether this is the full spectrum (the default, left out of serialised files).
     pub fn is_full(&self) -> bool {
         *self == TurbulenceBand::Full
     }

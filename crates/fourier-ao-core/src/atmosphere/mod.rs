@@ -25,7 +25,9 @@ impl Turbulence for FrozenFlow {
 
 /// A turbulence plus a static OPD map (an injected petal piston, a fixed aberration).
 pub struct WithStaticOpd<T> {
+    /// The moving turbulence.
     pub turbulence: T,
+    /// The static OPD added to every frame, m on the pupil grid.
     pub static_opd_m: Array2<f64>,
 }
 

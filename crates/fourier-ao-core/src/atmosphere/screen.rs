@@ -13,7 +13,9 @@ use std::f64::consts::PI;
 /// A square phase screen in radians (at the wavelength its r0 is given at), pixel pitch `dx_m`.
 #[derive(Debug, Clone)]
 pub struct PhaseScreen {
+    /// Phase, rad, row = y.
     pub phase_rad: Array2<f64>,
+    /// Pixel pitch, m.
     pub dx_m: f64,
 }
 
@@ -22,6 +24,7 @@ pub struct PhaseScreen {
 /// up to the [`SpatialBand::Full`] screen (the error budget's fitting/aliasing split).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SpatialBand {
+    /// Every frequency.
     Full,
     /// Only `|fx| < fc` and `|fy| < fc` (cycles/m): the square band a corrector of pitch
     /// `d = 1/(2 fc)` can represent (sub-harmonics included).

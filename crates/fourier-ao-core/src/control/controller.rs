@@ -14,6 +14,7 @@ pub struct DelayLine {
 }
 
 impl DelayLine {
+    /// A delay of `delay_frames` (at least 1) whole frames.
     pub fn new(delay_frames: usize) -> Self {
         Self {
             queue: std::collections::VecDeque::new(),
@@ -48,7 +49,12 @@ pub enum Controller {
     /// Open loop: the commands are this frame's increment.
     Open,
     /// Pure integrator with gain and delay.
-    Integrator { gain: f64, delay: DelayLine },
+    Integrator {
+        /// Integrator gain `g`.
+        gain: f64,
+        /// The frames between a measurement and its correction.
+        delay: DelayLine,
+    },
 }
 
 impl Controller {

@@ -5,7 +5,9 @@ use super::*;
 /// The science path shared by the lanes of a run: the camera (none when only the residual
 /// variance is wanted), the PSD estimator and the mask the residual variance is taken over.
 pub struct SciencePath {
+    /// The science camera (none when only the residual variance is wanted).
     pub camera: Option<ScienceCamera>,
+    /// The residual and turbulence PSD accumulator.
     pub psd: PsdEstimator,
     /// Where the residual variance (and rms) is evaluated (> 0): the pupil.
     pub mask: Array2<f64>,
@@ -18,8 +20,11 @@ pub struct SciencePath {
 /// One corrected path through the loop: its reconstructor, controller, corrector, and what the
 /// science path accumulates from its residual.
 pub struct Lane {
+    /// Slopes → phase estimate.
     pub reconstructor: Box<dyn Reconstructor>,
+    /// Phase estimate → correction on the pupil grid.
     pub corrector: Box<dyn Corrector>,
+    /// Increments → commands (gain, delay).
     pub controller: Controller,
     pub(super) commands: Vec<f64>,
     pub(super) residual_m: Array2<f64>,

@@ -4,21 +4,31 @@ use super::*;
 
 /// What a frame exposes to an observer (recorder); borrowed, nothing is copied unless asked.
 pub struct FrameView<'a> {
+    /// Frame index from the start of the run (warm-up included).
     pub step: usize,
+    /// Turbulent OPD on the pupil grid, m.
     pub turbulence_m: &'a Array2<f64>,
+    /// Residual OPD after correction, m.
     pub residual_m: &'a Array2<f64>,
+    /// This frame's reconstruction, m.
     pub reconstruction_m: &'a Array2<f64>,
+    /// Measured x slopes, `nL × nL`, rad across `d`.
     pub slopes_x_rad: &'a Array2<f64>,
+    /// Measured y slopes, `nL × nL`, rad across `d`.
     pub slopes_y_rad: &'a Array2<f64>,
     /// `N × N` extended slopes (row-major).
     pub extended_x_rad: &'a [f64],
+    /// `N × N` extended y slopes (row-major).
     pub extended_y_rad: &'a [f64],
+    /// Instantaneous on-axis Strehl at the science wavelength.
     pub strehl: f64,
 }
 
 /// Receives frames; `wants(step)` decides whether `frame` is called with images.
 pub trait FrameObserver {
+    /// Whether frame `step` is to be observed.
     fn wants(&self, step: usize) -> bool;
+    /// Observes one frame.
     fn frame(&mut self, view: &FrameView<'_>);
 }
 
@@ -35,9 +45,13 @@ impl FrameObserver for NoObserver {
 #[derive(Debug, Clone, Copy, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct StageTimes {
+    /// Turbulence: moving and summing the layers.
     pub atmosphere_s: f64,
+    /// Wave-front sensor: optics, detector, slopes.
     pub wfs_s: f64,
+    /// Reconstruction, control and correction.
     pub reconstruction_s: f64,
+    /// Science camera and metrics.
     pub science_s: f64,
 }
 
@@ -79,15 +93,20 @@ pub struct RunOutput {
     pub psf: Option<Array2<f64>>,
     /// Radially averaged residual and turbulent PSDs, `(f cycles/m, rad² m² at the WFS wavelength)`.
     pub psd_residual: Vec<(f64, f64)>,
+    /// The turbulence's radial PSD, same units as `psd_residual`.
     pub psd_turbulence: Vec<(f64, f64)>,
+    /// The first exposure frame's slopes, when asked.
     pub snapshot: Option<Snapshot>,
+    /// Wall time per stage.
     pub times: StageTimes,
 }
 
 /// Per-run switches for the expensive products.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Products {
+    /// Accumulate the long-exposure PSF.
     pub psf: bool,
+    /// Accumulate the residual and turbulent PSDs.
     pub psd: bool,
     /// Keep the measured and extended x slopes of the first exposure frame.
     pub snapshot: bool,
@@ -97,8 +116,12 @@ pub struct Products {
 #[derive(Debug, Clone, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Snapshot {
+    /// Lenslets per side.
     pub n_lenslets: usize,
+    /// Reconstruction grid side `N`.
     pub grid_n: usize,
+    /// Measured x slopes, `nL × nL` row-major, rad.
     pub measured_x_rad: Vec<f64>,
+    /// Extended x slopes, `N × N` row-major, rad.
     pub extended_x_rad: Vec<f64>,
 }

@@ -7,7 +7,9 @@ use super::*;
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
 pub enum LoopMode {
+    /// Each frame corrects with that frame's reconstruction alone.
     Open,
+    /// The integrator accumulates the reconstructions of the residual.
     Closed,
 }
 
@@ -16,6 +18,7 @@ pub enum LoopMode {
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct LoopParams {
+    /// Open or closed loop.
     pub mode: LoopMode,
     /// Integrator gain `g` (closed loop).
     pub gain: f64,
@@ -87,6 +90,7 @@ impl LoopParams {
         (self.warmup_frames + self.exposure_frames) * self.stride() + 1
     }
 
+    /// Frame period, s (`1 / frame_rate_hz`).
     pub fn frame_s(&self) -> f64 {
         1.0 / self.frame_rate_hz
     }

@@ -48,6 +48,7 @@ impl SvdTruncation {
 /// command.
 #[derive(Debug, Clone)]
 pub struct InteractionMatrix {
+    /// The matrix, rad of slope per metre of command.
     pub matrix: Mat<f64>,
     /// Lenslet index `m·nL + q` of each slope row (x and y share them).
     pub lenslets: Vec<usize>,
@@ -142,8 +143,11 @@ fn indices(dm: &Dm, valid: &Array2<bool>) -> (Vec<usize>, Vec<usize>) {
 /// The command matrix `M` (`N_a × 2N_s`) of a truncated SVD of `D`, with the singular values.
 #[derive(Debug, Clone)]
 pub struct CommandMatrix {
+    /// The matrix, metres of command per rad of slope.
     pub matrix: Mat<f64>,
+    /// Lenslet index `m·nL + q` of each slope column (x then y share them).
     pub lenslets: Vec<usize>,
+    /// Actuator index of each row, row-major on the DM's side.
     pub actuators: Vec<usize>,
     /// Singular values of `D`, descending.
     pub singular_values: Vec<f64>,
@@ -197,6 +201,7 @@ pub struct MvmDmCorrector {
 }
 
 impl MvmDmCorrector {
+    /// The MVM corrector of `dm` with its command matrix (error when their sizes differ).
     pub fn new(dm: Dm, matrix: std::sync::Arc<CommandMatrix>) -> Result<Self, ParamError> {
         require(
             matrix.matrix.nrows() == matrix.actuators.len()

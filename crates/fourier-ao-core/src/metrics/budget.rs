@@ -18,13 +18,18 @@ use std::f64::consts::PI;
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Budget {
+    /// Fitting error (frequencies beyond the corrector's band).
     pub fitting: f64,
+    /// Aliasing of uncorrectable frequencies into the measurement.
     pub aliasing: f64,
+    /// Servo (temporal) error of the integrator's delay.
     pub servo: f64,
+    /// Propagated measurement noise.
     pub noise: f64,
 }
 
 impl Budget {
+    /// Sum of the four terms, rad².
     pub fn total(&self) -> f64 {
         self.fitting + self.aliasing + self.servo + self.noise
     }
@@ -149,6 +154,7 @@ pub fn servo_lag(atm: &AtmosphereSpec, pitch_m: f64, wfs_m: f64, frame_s: f64, g
 pub struct Integrator {
     /// Frame period, s.
     pub frame_s: f64,
+    /// Integrator gain `g`.
     pub gain: f64,
     /// Whole frames between measurement and correction (the budget's servo term has the
     /// one-frame delay for any value above 0).

@@ -35,6 +35,7 @@ pub struct PsdEstimator {
 }
 
 impl PsdEstimator {
+    /// An estimator for `n × n` maps of pixel pitch `dx_m`.
     pub fn new(n: usize, dx_m: f64) -> Self {
         let window = circular_hann(n);
         let window_power = window.iter().map(|w| w * w).sum();

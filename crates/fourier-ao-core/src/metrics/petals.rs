@@ -44,6 +44,7 @@ impl PetalMetric {
         }
     }
 
+    /// Number of petals.
     pub fn n_sectors(&self) -> usize {
         self.sector_weight.len()
     }

@@ -12,6 +12,7 @@ pub trait Aperture {
     fn transmission_at(&self, x_m: f64, y_m: f64) -> f64;
     /// The pupil fragment (petal) between spiders the point belongs to, `0..n_sectors()`.
     fn sector_at(&self, x_m: f64, y_m: f64) -> usize;
+    /// Number of petals the spiders split the pupil into.
     fn n_sectors(&self) -> usize;
     /// Side of the smallest centred square holding every lit point, m.
     fn extent_m(&self) -> f64;
@@ -26,10 +27,13 @@ pub trait Aperture {
 /// `make_spider`).
 #[derive(Debug, Clone, Copy)]
 pub struct Spider {
+    /// Start point, m.
     pub start: (f64, f64),
     /// Unit direction from start to end.
     pub direction: (f64, f64),
+    /// Length, m.
     pub length_m: f64,
+    /// Half of the arm's width, m.
     pub half_width_m: f64,
 }
 
@@ -41,6 +45,7 @@ pub struct Rotation {
 }
 
 impl Rotation {
+    /// A rotation by `angle_deg` degrees, counter-clockwise.
     pub fn degrees(angle_deg: f64) -> Self {
         let t = angle_deg.to_radians();
         Self {
@@ -71,6 +76,7 @@ impl Spider {
         }
     }
 
+    /// The arm from `start` to `end` (m), `width_m` wide.
     pub fn new(start: (f64, f64), end: (f64, f64), width_m: f64) -> Self {
         let (dx, dy) = (end.0 - start.0, end.1 - start.1);
         let length_m = dx.hypot(dy);
@@ -99,6 +105,7 @@ impl Spider {
             || along > self.length_m + radius_m
     }
 
+    /// Whether the point `(x, y)` (m) lies in the arm.
     pub fn covers(&self, x: f64, y: f64) -> bool {
         let (px, py) = (x - self.start.0, y - self.start.1);
         let (ux, uy) = self.direction;

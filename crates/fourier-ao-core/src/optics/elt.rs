@@ -57,6 +57,7 @@ pub struct EltPupil {
 }
 
 impl EltPupil {
+    /// The ELT pupil scaled by `scale`, its spiders `spider_width_m` wide and rotated by `rotation_deg`; `gap_as_fill` renders the segment gaps as area fractions.
     pub fn new(scale: f64, spider_width_m: f64, rotation_deg: f64, gap_as_fill: bool) -> Self {
         let c = elt_lattice_pitch_m() * scale;
         let hole_half = ELT_HOLE_M * scale / 2.0;

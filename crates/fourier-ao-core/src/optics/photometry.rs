@@ -6,8 +6,11 @@ use crate::param::{ParamError, require};
 /// A photometric band: centre wavelength, width and zero point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Band {
+    /// The band's letter (V, R, I, J, H, K …).
     pub name: &'static str,
+    /// Central wavelength, m.
     pub wavelength_m: f64,
+    /// Bandwidth, m.
     pub bandwidth_m: f64,
     /// Photons s⁻¹ m⁻² for a magnitude-0 star.
     pub zero_point_ph_per_s_m2: f64,

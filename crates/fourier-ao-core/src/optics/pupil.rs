@@ -35,25 +35,32 @@ pub enum PupilShape {
     /// VLT's 1.116/8 = 0.1395 gives SAXO's 1240 valid lenslets).
     Circle {
         #[cfg_attr(feature = "serde", serde(default))]
+        /// Central obstruction, a fraction of the diameter (default 0).
         obstruction: f64,
     },
     /// VLT Unit Telescope 1–3: 8.000 m, 1.116 m obstruction, four spiders off the centre.
     Vlt {
         #[cfg_attr(feature = "serde", serde(default = "vlt_spider_width"))]
+        /// Spider width, m.
         spider_width_m: f64,
         #[cfg_attr(feature = "serde", serde(default))]
+        /// Rotation of the pupil, degrees counter-clockwise.
         rotation_deg: f64,
         #[cfg_attr(feature = "serde", serde(default = "default_supersample"))]
+        /// Sub-samples per pixel side for the transmission (area-weighted grey pixels).
         supersample: usize,
     },
     /// ELT-like: 798 hexagonal segments, central hole, six spiders (the grid must span
     /// [`PupilShape::outer_diameter_m`], 39.04 m unrotated: 80 lenslets of 0.5 m do).
     Elt {
         #[cfg_attr(feature = "serde", serde(default = "elt_spider_width"))]
+        /// Spider width, m.
         spider_width_m: f64,
         #[cfg_attr(feature = "serde", serde(default))]
+        /// Rotation of the pupil, degrees counter-clockwise.
         rotation_deg: f64,
         #[cfg_attr(feature = "serde", serde(default = "default_supersample"))]
+        /// Sub-samples per pixel side for the transmission.
         supersample: usize,
     },
     /// The ELT geometry scaled to 8 m (segments 0.296 m, gaps 0.8 mm; 7.98 m across unrotated,
@@ -61,15 +68,19 @@ pub enum PupilShape {
     /// 0.40 m = 0.082 m).
     EltMini {
         #[cfg_attr(feature = "serde", serde(default = "elt_mini_spider_width"))]
+        /// Spider width, m.
         spider_width_m: f64,
         #[cfg_attr(feature = "serde", serde(default))]
+        /// Rotation of the pupil, degrees counter-clockwise.
         rotation_deg: f64,
         #[cfg_attr(feature = "serde", serde(default = "default_supersample"))]
+        /// Sub-samples per pixel side for the transmission.
         supersample: usize,
     },
     /// A user transmission map on the pupil grid (`nL·P` square, values in `[0, 1]`), from an
     /// `.npy` file the caller reads ([`PupilShape::with_map`]); no petals.
     Mask {
+        /// Path of the `.npy` map, as written in the experiment file.
         file: String,
         /// The map, set by the caller that read `file` (never serialised).
         #[cfg_attr(feature = "serde", serde(skip))]
@@ -343,6 +354,8 @@ impl PupilShape {
 /// The petal label of every pupil pixel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PupilSectors {
+    /// Number of petals.
     pub n_sectors: usize,
+    /// Petal of each pixel (row = y).
     pub label: Array2<usize>,
 }

@@ -33,6 +33,7 @@ pub fn vlt_spider_start_radius_m() -> f64 {
 }
 
 impl VltPupil {
+    /// The VLT UT pupil, its spiders `spider_width_m` wide and rotated by `rotation_deg`.
     pub fn new(spider_width_m: f64, rotation_deg: f64) -> Self {
         let r_s = vlt_spider_start_radius_m();
         let c = r_s * std::f64::consts::FRAC_1_SQRT_2;

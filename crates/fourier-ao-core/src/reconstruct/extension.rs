@@ -25,7 +25,9 @@ pub enum Extension {
     /// The paper's modified Gerchberg routine (Algorithm 1) with `iterations` iterations and the
     /// iterate kept between them.
     Gerchberg {
+        /// Iterations of Algorithm 1.
         iterations: usize,
+        /// The iterate kept between iterations.
         iterate: GerchbergIterate,
     },
 }
@@ -45,6 +47,7 @@ impl Extension {
         },
     ];
 
+    /// The method's name as files and the CLI spell it.
     pub fn name(&self) -> &'static str {
         match self {
             Extension::None => "none",
@@ -158,7 +161,9 @@ pub struct MaskLines {
 /// columns skip the rest (adding zeros changes no value; only the sign of a zero sum can differ).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Support {
+    /// Rows that may hold non-zero slopes.
     pub rows: std::ops::Range<usize>,
+    /// Columns that may hold non-zero slopes.
     pub cols: std::ops::Range<usize>,
 }
 
@@ -183,6 +188,7 @@ impl Support {
 }
 
 impl MaskLines {
+    /// The lines of an `n × n` mask (row-major).
     pub fn new(mask: &[bool], n: usize) -> Self {
         assert!(mask.len() == n * n, "mask is not n×n");
         let lines = |by_row: bool| -> Vec<Line> {
@@ -326,7 +332,7 @@ fn column_sums<T: Real>(v: &[T], n: usize, rows: std::ops::Range<usize>, acc: &m
 /// Periodic condition (Eq. 5): `s_x(m, N) = −Σ_{n<N} s_x(m, n)` on the last column and
 /// `s_y(N, n) = −Σ_{m<N} s_y(m, n)` on the last row, so every row of `s_x` and column of `s_y`
 /// sums to zero. With a window ≥ 1 these cells are padding. Each sum runs in ascending order from
-/// zero, as written ([`row_sums`], [`column_sums`]).
+/// zero, as written (`row_sums`, `column_sums`).
 pub fn periodic_condition<T: Real>(sx: &mut [T], sy: &mut [T], n: usize) {
     periodic_condition_within(sx, sy, n, &Support::full(n));
 }

@@ -28,6 +28,7 @@ pub enum FilterKind {
 }
 
 impl FilterKind {
+    /// Every filter, in the order the CLI lists them.
     pub const ALL: [FilterKind; 5] = [
         FilterKind::Rigaut,
         FilterKind::Hudgin,
@@ -36,6 +37,7 @@ impl FilterKind {
         FilterKind::Antialias,
     ];
 
+    /// The filter's name as files and the CLI spell it.
     pub fn name(self) -> &'static str {
         match self {
             FilterKind::Rigaut => "rigaut",
@@ -101,7 +103,9 @@ pub fn noise_to_signal(mmse: &Mmse, grid: &ReconGrid, f_per_m: f64) -> f64 {
 /// denominator vanishes (modes the model cannot see, e.g. waffle for Fried).
 #[derive(Debug, Clone)]
 pub struct ReconFilter {
+    /// `R̃_x`, FFT order.
     pub rx: Vec<Complex64>,
+    /// `R̃_y`, FFT order.
     pub ry: Vec<Complex64>,
 }
 

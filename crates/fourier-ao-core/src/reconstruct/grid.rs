@@ -25,6 +25,7 @@ pub struct ReconGrid {
 }
 
 impl ReconGrid {
+    /// The grid of `n_lenslets` per side, extension `window` on each side, lenslet pitch `pitch_m`.
     pub fn new(n_lenslets: usize, window: usize, pitch_m: f64) -> Result<Self, ReconError> {
         if n_lenslets < 2 {
             return Err(ReconError::TooFewLenslets(n_lenslets));

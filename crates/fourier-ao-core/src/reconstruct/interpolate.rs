@@ -73,6 +73,7 @@ impl<T: Real> PupilInterpolator<T> {
         self.side
     }
 
+    /// Buffers for one frame.
     pub fn make_scratch(&self) -> InterpolationScratch<T> {
         let (n, nh) = (self.n, self.n * self.samples);
         let z = Complex::new(T::zero(), T::zero());

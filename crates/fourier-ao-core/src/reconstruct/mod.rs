@@ -34,44 +34,69 @@ use std::sync::Arc;
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum ReconError {
     #[error("need at least 2 lenslets, got {0}")]
+    /// Fewer than 2 lenslets per side.
     TooFewLenslets(usize),
     #[error(
         "grid N = nL + 2·window = {n_lenslets} + 2·{window} = {n} is odd; the waffle frequency needs an even N"
     )]
+    /// `N = nL + 2·window` odd.
     OddGrid {
+        /// Lenslets per side.
         n_lenslets: usize,
+        /// Extension window.
         window: usize,
+        /// The grid side.
         n: usize,
     },
     #[error("lenslet pitch must be > 0 m, got {0}")]
+    /// A lenslet pitch ≤ 0.
     BadPitch(f64),
     #[error("valid-lenslet mask is {rows}×{cols}, expected {n_lenslets}×{n_lenslets}")]
+    /// A mask of the wrong shape.
     MaskShape {
+        /// Its rows.
         rows: usize,
+        /// Its columns.
         cols: usize,
+        /// Lenslets per side expected.
         n_lenslets: usize,
     },
     #[error("valid-lenslet mask has no valid lenslet")]
+    /// No valid lenslet.
     EmptyMask,
     #[error("the Gerchberg re-insertion mask must be a non-empty subset of the valid lenslets")]
+    /// A Gerchberg mask that is empty or not within the valid lenslets.
     GerchbergMask,
     #[error("edge correction needs an extension window ≥ 1")]
+    /// Edge correction with window 0.
     EdgeNeedsWindow,
     #[error("MMSE needs γ ≥ 0, noise variance ≥ 0, r0 > 0 and L0 > 0, got {0:?}")]
+    /// Negative or non-finite MMSE statistics.
     BadMmse(Mmse),
     #[error("the anti-alias filter needs r0 and L0 (give the MMSE statistics)")]
+    /// The anti-alias filter without r0 and L0.
     AntialiasNeedsStatistics,
     #[error(
         "the anti-alias filter needs a forward model with an aliasing spectrum (the Shack–Hartmann's)"
     )]
+    /// The anti-alias filter on a model without an aliasing spectrum.
     AntialiasUnsupported,
     #[error("the aliasing gain must be finite, got {0}")]
+    /// A non-finite aliasing gain.
     BadAliasingGain(f64),
     #[error("samples per lenslet must be ≥ {min}, got {got}")]
-    BadSampling { got: usize, min: usize },
+    /// Too few samples per lenslet for the model.
+    BadSampling {
+        /// Samples given.
+        got: usize,
+        /// The fewest allowed.
+        min: usize,
+    },
     #[error("pupil samples per lenslet must be ≥ 1, got {0}")]
+    /// Zero pupil samples per lenslet.
     BadPupilSampling(usize),
     #[error("SVD failed: {0}")]
+    /// The SVD of a dense reconstructor failed.
     Svd(String),
 }
 
@@ -100,6 +125,7 @@ impl ReconError {
 /// across `d`, zero outside valid lenslets) in, a phase estimate out. Implementations own their
 /// per-frame buffers; [`Reconstructor::fresh`] gives another with the same plan.
 pub trait Reconstructor: Send {
+    /// The reconstruction grid.
     fn grid(&self) -> &ReconGrid;
     /// The `nL × nL` valid-lenslet mask.
     fn valid(&self) -> &Array2<bool>;
@@ -124,6 +150,7 @@ pub struct FourierStage {
 }
 
 impl FourierStage {
+    /// A stage of the plan with its own buffers.
     pub fn new(plan: Arc<FourierReconstructor>) -> Self {
         let scratch = plan.make_scratch();
         Self { plan, scratch }

@@ -155,11 +155,14 @@ impl ForwardModel for FriedModel {
 /// A forward model sampled on the `N × N` grid in FFT order (row = `f_y`, column = `f_x`).
 #[derive(Debug, Clone)]
 pub struct SampledModel {
+    /// `G̃_x`.
     pub gx: Vec<Complex64>,
+    /// `G̃_y`.
     pub gy: Vec<Complex64>,
 }
 
 impl SampledModel {
+    /// `model` sampled on `grid`.
     pub fn new(model: &dyn ForwardModel, grid: &ReconGrid) -> Self {
         let n = grid.n();
         let mut gx = Vec::with_capacity(n * n);

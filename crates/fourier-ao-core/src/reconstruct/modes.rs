@@ -19,6 +19,7 @@ pub struct ModeRemoval {
 }
 
 impl ModeRemoval {
+    /// Whether any mode is removed.
     pub fn any(&self) -> bool {
         self.global_waffle || self.local_waffle || self.piston
     }

@@ -120,10 +120,12 @@ impl MvmReconstructor {
         }
     }
 
+    /// Length of the slope vector (x then y).
     pub fn n_slopes(&self) -> usize {
         self.matrix.ncols()
     }
 
+    /// Length of the phase vector.
     pub fn n_phase(&self) -> usize {
         self.matrix.nrows()
     }

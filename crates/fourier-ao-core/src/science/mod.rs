@@ -12,6 +12,7 @@ use std::f64::consts::PI;
 /// A planned science camera for one pupil.
 #[derive(Clone)]
 pub struct ScienceCamera {
+    /// Science wavelength, m.
     pub wavelength_m: f64,
     /// Zero-padding factor (≥ 2 for Nyquist sampling: one PSF pixel = λ/(pad·D)).
     pub pad: usize,
@@ -42,6 +43,7 @@ pub fn check_psf_pad(pad: usize) -> Result<(), crate::param::ParamError> {
 }
 
 impl ScienceCamera {
+    /// A camera of the pupil transmission `pupil` at `wavelength_m`, zero padded `pad` times.
     pub fn new(pupil: &Array2<f64>, wavelength_m: f64, pad: usize) -> Self {
         let n = pupil.nrows() * pad.max(1);
         let fft = Fft2::new(n, &mut FftPlanner::new());
@@ -57,6 +59,7 @@ impl ScienceCamera {
         }
     }
 
+    /// Buffers for one frame.
     pub fn make_scratch(&self) -> CameraScratch {
         let n = self.fft.n();
         CameraScratch {

@@ -5,7 +5,7 @@
 use num_complex::Complex;
 use num_traits::Float;
 
-/// The scalar reference of [`Kernels::mirror_filter`]: row `p` of `dst` from rows `p` and
+/// The scalar reference of [`Kernels::mirror_filter`](super::Kernels::mirror_filter): row `p` of `dst` from rows `p` and
 /// `(n − p) mod n` of `src`, column `q` pairing with `(n − q) mod n`.
 pub fn mirror_filter_scalar<T: Float>(
     a: &[Complex<T>],
@@ -35,8 +35,8 @@ pub(super) fn mirror_in_mirror_order(p: usize, q: usize, n: usize) -> usize {
     }
 }
 
-/// The scalar reference of [`Kernels::mirror_filter_in_place`]: each cell with its mirror
-/// ([`in_place_pair`]), every pair once.
+/// The scalar reference of [`Kernels::mirror_filter_in_place`](super::Kernels::mirror_filter_in_place): each cell with its mirror
+/// (`in_place_pair`), every pair once.
 pub fn mirror_filter_in_place_scalar<T: Float>(
     a: &[Complex<T>],
     b: &[Complex<T>],
@@ -53,8 +53,8 @@ pub fn mirror_filter_in_place_scalar<T: Float>(
     }
 }
 
-/// The scalar reference of [`Kernels::mirror_filter_half`]: row `p` of `dst` from row `p` of
-/// `src` and the mirror cells ([`mirror_in_mirror_order`]).
+/// The scalar reference of [`Kernels::mirror_filter_half`](super::Kernels::mirror_filter_half): row `p` of `dst` from row `p` of
+/// `src` and the mirror cells (`mirror_in_mirror_order`).
 pub fn mirror_filter_half_scalar<T: Float>(
     a: &[Complex<T>],
     b: &[Complex<T>],
@@ -78,7 +78,7 @@ pub(super) fn check_half_shapes<T>(a: &[T], b: &[T], src: &[T], dst: &[T], n: us
 }
 
 /// Cell `(p, q)` (`p ≤ n/2`) of the in-place mirror filter on a spectrum in mirror order and its
-/// mirror ([`mirror_in_mirror_order`]), both from the values before (the cell of
+/// mirror (`mirror_in_mirror_order`), both from the values before (the cell of
 /// [`mirror_cells`], the same operations).
 #[inline(always)]
 pub(super) fn in_place_pair<T: Float>(

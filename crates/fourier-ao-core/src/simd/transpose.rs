@@ -4,7 +4,7 @@
 
 use num_complex::Complex;
 
-/// The scalar reference of [`Kernels::transpose_in_place`]: swaps across the diagonal.
+/// The scalar reference of [`Kernels::transpose_in_place`](super::Kernels::transpose_in_place): swaps across the diagonal.
 pub fn transpose_in_place_scalar<T>(z: &mut [Complex<T>], n: usize) {
     assert!(z.len() == n * n, "transpose: not n×n");
     for i in 0..n {

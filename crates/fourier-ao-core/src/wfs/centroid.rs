@@ -11,6 +11,7 @@ pub struct CentroidEstimator {
     pub threshold_e: f64,
     /// Reference centroids (pixels) of a flat wave-front, per lenslet.
     pub ref_x: Array2<f64>,
+    /// Reference y centroids, pixels, per lenslet.
     pub ref_y: Array2<f64>,
     /// Radians of phase difference across `d` per pixel of centroid shift (`π` for Nyquist pixels,
     /// times the optical-gain calibration).

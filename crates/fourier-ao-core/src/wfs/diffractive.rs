@@ -91,16 +91,22 @@ pub fn check_samples(samples_per_lenslet: usize) -> Result<(), ParamError> {
 /// A planned diffractive SH for one pupil.
 #[derive(Debug, Clone)]
 pub struct DiffractiveSh {
+    /// Lenslets: valid set, illumination.
     pub geometry: LensletGeometry,
+    /// Detector and centroiding settings.
     pub settings: ShSettings,
+    /// The lenslet optics (spot transforms).
     pub optics: SpotOptics,
+    /// The detector (photon and read noise).
     pub detector: Detector,
+    /// The centre-of-gravity estimator with its references.
     pub estimator: CentroidEstimator,
 }
 
 /// Per-frame buffers of the SH.
 #[derive(Debug, Clone)]
 pub struct ShScratch {
+    /// The field and spot buffers.
     pub field: FieldScratch,
     /// `e^{−λ}` of every spot pixel (the Poisson search's first term).
     exp_neg: Vec<f64>,
@@ -142,14 +148,17 @@ impl DiffractiveSh {
         Ok(sh)
     }
 
+    /// Lenslets per side.
     pub fn n_lenslets(&self) -> usize {
         self.geometry.n_lenslets
     }
 
+    /// Pupil grid side, pixels.
     pub fn pupil_px(&self) -> usize {
         self.geometry.pupil_px()
     }
 
+    /// The `nL × nL` valid-lenslet mask.
     pub fn valid(&self) -> &Array2<bool> {
         &self.geometry.valid
     }
@@ -159,6 +168,7 @@ impl DiffractiveSh {
         self.estimator.rad_per_px
     }
 
+    /// Buffers for one frame.
     pub fn make_scratch(&self) -> ShScratch {
         let nd = self.settings.detector_pixels;
         let spots = if self.settings.threshold_relative > 0.0 {

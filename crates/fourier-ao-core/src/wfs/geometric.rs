@@ -86,6 +86,7 @@ pub struct GeometricSh {
 }
 
 impl GeometricSh {
+    /// A geometric SH of `geometry` on the pupil sampling given.
     pub fn new(
         pupil: &Array2<f64>,
         geometry: &LensletGeometry,

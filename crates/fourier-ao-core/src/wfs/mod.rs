@@ -31,11 +31,14 @@ use std::sync::Arc;
 /// the WFS wavelength, zero at invalid lenslets).
 #[derive(Debug, Clone)]
 pub struct Slopes {
+    /// x slopes, row = y.
     pub x: Array2<f64>,
+    /// y slopes, row = y.
     pub y: Array2<f64>,
 }
 
 impl Slopes {
+    /// Zero slopes for `n_lenslets` per side.
     pub fn zeros(n_lenslets: usize) -> Self {
         Self {
             x: Array2::zeros((n_lenslets, n_lenslets)),
@@ -73,6 +76,7 @@ pub struct ShackHartmann {
 }
 
 impl ShackHartmann {
+    /// The loop sensor of `sh` at `wavelength_m`.
     pub fn new(sh: DiffractiveSh, wavelength_m: f64) -> Self {
         let npx = sh.pupil_px();
         Self {
@@ -83,6 +87,7 @@ impl ShackHartmann {
         }
     }
 
+    /// The planned sensor.
     pub fn sh(&self) -> &DiffractiveSh {
         &self.sh
     }

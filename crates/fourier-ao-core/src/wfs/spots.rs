@@ -39,6 +39,7 @@ pub struct SpotOptics {
 pub struct FieldScratch {
     field_re: Vec<f64>,
     field_im: Vec<f64>,
+    /// One lenslet's spot on the detector pixels.
     pub spot: Vec<f64>,
     /// The Nyquist-sampled spot before binning (empty without binning).
     fine: Vec<f64>,
@@ -83,10 +84,12 @@ impl SpotOptics {
         }
     }
 
+    /// Detector pixels per lenslet side.
     pub fn detector_pixels(&self) -> usize {
         self.detector_pixels
     }
 
+    /// Buffers for one frame.
     pub fn make_scratch(&self) -> FieldScratch {
         let nd = self.detector_pixels;
         let npx2 = self.pupil_px * self.pupil_px;

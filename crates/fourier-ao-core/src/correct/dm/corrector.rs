@@ -15,12 +15,15 @@ pub struct DmCorrector {
 /// A DM and the buffers of its surface: the residual `turbulence − Σ aᵢ IFᵢ` of commands, shared
 /// by every corrector that drives a DM.
 pub struct DmSurface {
+    /// The mirror.
     pub dm: Dm,
+    /// The DM's surface on the pupil grid, m.
     pub scratch: Array2<f64>,
     surface_m: Array2<f64>,
 }
 
 impl DmSurface {
+    /// The corrector of `dm`.
     pub fn new(dm: Dm) -> Self {
         let n = dm.pupil_px();
         Self {
@@ -92,6 +95,7 @@ impl DmCorrector {
         })
     }
 
+    /// The mirror.
     pub fn dm(&self) -> &Dm {
         &self.surface.dm
     }

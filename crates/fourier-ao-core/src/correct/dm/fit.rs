@@ -88,6 +88,7 @@ impl DmFit {
         })
     }
 
+    /// Number of actuators fitted (the valid ones).
     pub fn n_actuators(&self) -> usize {
         self.actuators.len()
     }

@@ -19,7 +19,10 @@ pub enum ValidActuators {
     Corners,
     /// Inside `D/2 + 0.7533 d` and outside `ε D/2 − 0.5 d` from the centre (OOPAO's default;
     /// `obstruction` = ε, spiders ignored).
-    Radius { obstruction: f64 },
+    Radius {
+        /// Central obstruction ε, a fraction of the diameter.
+        obstruction: f64,
+    },
 }
 
 /// Influence function at `r_over_pitch` pitches from its actuator: `c^{(r/d)²}`.
@@ -64,7 +67,9 @@ pub fn check_coupling(coupling: f64) -> Result<(), ParamError> {
 pub struct Dm {
     /// Actuators per side, `nL + 1`.
     pub n_side: usize,
+    /// Actuator pitch, m (the lenslet pitch).
     pub pitch_m: f64,
+    /// Influence-function coupling: its value at one pitch from the actuator.
     pub coupling: f64,
     /// `n_side × n_side`, row = y.
     pub valid: Array2<bool>,
@@ -124,6 +129,7 @@ impl Dm {
         })
     }
 
+    /// Number of valid (driven) actuators.
     pub fn n_valid(&self) -> usize {
         self.valid.iter().filter(|&&v| v).count()
     }

@@ -5,9 +5,11 @@ use super::*;
 /// Everything that defines one reconstructor besides its geometry and forward model.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FourierConfig {
+    /// How the slopes are extended beyond the valid lenslets (§2.2).
     pub extension: Extension,
     /// Apply the periodic condition (Eq. 5) after the extension.
     pub periodic: bool,
+    /// Modes removed from the estimate (piston, waffle).
     pub modes: ModeRemoval,
     /// Wiener term of Eq. 3; `None` is least squares (`γ = 0`).
     pub mmse: Option<Mmse>,

@@ -34,8 +34,11 @@ use rustfft::FftPlanner;
 /// (`spectrum[q·N + p]` is frequency row `p`, column `q`).
 #[derive(Clone)]
 pub struct FourierScratch<T: Real = f64> {
+    /// Extended x slopes, `N × N`, rad.
     pub sx: Vec<T>,
+    /// Extended y slopes, `N × N`, rad.
     pub sy: Vec<T>,
+    /// The phase spectrum, transposed layout.
     pub spectrum: AlignedVec<Complex<T>>,
     work: AlignedVec<Complex<T>>,
     grid_out: AlignedVec<Complex<T>>,

@@ -91,6 +91,7 @@ impl<T: Real> FourierReconstructor<T> {
         })
     }
 
+    /// The reconstruction grid.
     pub fn grid(&self) -> &ReconGrid {
         &self.grid
     }
@@ -118,10 +119,12 @@ impl<T: Real> FourierReconstructor<T> {
         Ok(self)
     }
 
+    /// Its configuration.
     pub fn config(&self) -> &FourierConfig {
         &self.config
     }
 
+    /// The `nL × nL` valid-lenslet mask.
     pub fn valid(&self) -> &Array2<bool> {
         &self.valid
     }
@@ -146,6 +149,7 @@ impl<T: Real> FourierReconstructor<T> {
         &self.interpolator
     }
 
+    /// Buffers for one frame.
     pub fn make_scratch(&self) -> FourierScratch<T> {
         let n = self.grid.n();
         let z = Complex::new(T::zero(), T::zero());

@@ -103,7 +103,7 @@ pub fn gerchberg_complex<T: Real>(
 
 /// The real-iterate (packed) routine on slopes already on the grid: the iterate starts as
 /// `s_x + i s_y` on every cell, the measured slopes are re-inserted from `sx, sy` inside the mask,
-/// and the extrapolation is written back outside it ([`real_iterations`]).
+/// and the extrapolation is written back outside it (`real_iterations`).
 pub fn gerchberg_real<T: Real>(
     sx: &mut [T],
     sy: &mut [T],
@@ -140,10 +140,13 @@ pub fn gerchberg_real<T: Real>(
 /// Measured slopes not yet on the grid (for example the `nL × nL` lenslets of a frame), with
 /// where they go: runs `(source index, grid index, length)`.
 pub struct Scattered<'a, T> {
+    /// x slopes in source order.
     pub x: &'a [T],
+    /// y slopes in source order.
     pub y: &'a [T],
     /// Every measured slope: the iterate starts from these, zero on `zero_runs` (the other cells).
     pub all: &'a [(usize, usize, usize)],
+    /// Grid cells without a measurement, as runs.
     pub zero_runs: &'a [std::ops::Range<usize>],
     /// The slopes re-inserted each iteration: `all`, or the trusted ones of a Gerchberg mask (the
     /// cells of `plan.mask.inside`).

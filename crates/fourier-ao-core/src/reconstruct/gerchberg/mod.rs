@@ -31,13 +31,18 @@ pub enum GerchbergIterate {
 /// (`start..end`; a pupil row is one or a few runs) for the loops that copy them.
 #[derive(Debug, Clone)]
 pub struct MaskIndex {
+    /// Indices inside the mask.
     pub inside: Vec<usize>,
+    /// Indices outside the mask.
     pub outside: Vec<usize>,
+    /// `inside` as runs of consecutive indices.
     pub inside_runs: Vec<std::ops::Range<usize>>,
+    /// `outside` as runs of consecutive indices.
     pub outside_runs: Vec<std::ops::Range<usize>>,
 }
 
 impl MaskIndex {
+    /// The index of a row-major mask.
     pub fn new(mask: &[bool]) -> Self {
         let inside: Vec<usize> = (0..mask.len()).filter(|&k| mask[k]).collect();
         let outside: Vec<usize> = (0..mask.len()).filter(|&k| !mask[k]).collect();
@@ -82,7 +87,9 @@ fn pack_runs<T: Real>(runs: &[std::ops::Range<usize>], x: &[T], y: &[T], z: &mut
 /// (transposed layout).
 #[derive(Clone)]
 pub struct GerchbergScratch<T: Real = f64> {
+    /// The x iterate (or `s_x + i s_y` packed).
     pub ex: AlignedVec<Complex<T>>,
+    /// The y iterate.
     pub ey: AlignedVec<Complex<T>>,
     tx: AlignedVec<Complex<T>>,
     ty: AlignedVec<Complex<T>>,
@@ -95,6 +102,7 @@ pub struct GerchbergScratch<T: Real = f64> {
 }
 
 impl<T: Real> GerchbergScratch<T> {
+    /// Buffers for an `n × n` grid.
     pub fn new(n: usize) -> Self {
         let z = AlignedVec::filled(Complex::new(T::zero(), T::zero()), n * n);
         Self {
@@ -122,7 +130,9 @@ pub enum Stop {
     /// When one iteration moves the extrapolated slopes by less than `tolerance` times the rms of
     /// the measured slopes (both rms over their cells), or after `max_iterations`.
     Converged {
+        /// Relative change below which the routine stops.
         tolerance: f64,
+        /// The most iterations it runs.
         max_iterations: usize,
     },
 }

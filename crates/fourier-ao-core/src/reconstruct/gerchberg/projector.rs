@@ -25,6 +25,7 @@ pub struct GerchbergProjector<T: Real = f64> {
 }
 
 impl<T: Real> GerchbergProjector<T> {
+    /// The projector of a sampled forward model.
     pub fn new(g: &SampledModel) -> Self {
         use num_complex::Complex64;
         let n2 = g.gx.len();
@@ -98,10 +99,13 @@ fn real_off_nyquist(mut a: Vec<num_complex::Complex64>, n: usize) -> Vec<num_com
 /// What the Gerchberg routine needs besides the slopes and its buffers: the mask of measured
 /// slopes, the projector and the transform plan, all built once per reconstructor.
 pub struct GerchbergPlan<'a, T: Real = f64> {
+    /// The measured cells.
     pub mask: &'a MaskIndex,
     /// Grid rows outside which the slopes are zero on entry (`0..N` if unknown): the first
     /// forward transform skips the others.
     pub input_rows: std::ops::Range<usize>,
+    /// The projection onto the model's range.
     pub projector: &'a GerchbergProjector<T>,
+    /// The `N × N` transform plan.
     pub fft: &'a Fft2<T>,
 }

@@ -58,11 +58,13 @@ pub struct PyramidSettings {
     pub calibration_modulation: f64,
     /// Apex at the corner of four focal pixels (OOPAO `psfCentering = True`), else on a pixel.
     pub psf_centering: bool,
+    /// How the four pupil images are normalised into slopes-maps.
     pub normalisation: PyramidNormalisation,
     /// Photons incident on a fully lit subaperture per frame.
     pub photons_per_subaperture: f64,
     /// Photon noise, then read noise rounded to whole electrons (OOPAO's order).
     pub noise: bool,
+    /// Read noise, electrons rms per pixel.
     pub read_noise_e: f64,
     /// The response the loop sensor reports as its forward model.
     pub response: PyramidResponse,
@@ -161,6 +163,7 @@ pub struct PyramidWfs {
 }
 
 impl PyramidWfs {
+    /// The loop sensor of `pyramid` at `wavelength_m`.
     pub fn new(pyramid: Pyramid, wavelength_m: f64) -> Self {
         let n = pyramid.pupil_px();
         let model = Arc::new(PyramidModel {
@@ -177,6 +180,7 @@ impl PyramidWfs {
         }
     }
 
+    /// The planned sensor.
     pub fn pyramid(&self) -> &Pyramid {
         &self.pyramid
     }

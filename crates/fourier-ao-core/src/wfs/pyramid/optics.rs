@@ -128,6 +128,7 @@ impl Pyramid {
         &self.geometry
     }
 
+    /// Number of valid pixels per pupil image.
     pub fn n_valid(&self) -> usize {
         self.geometry.valid.iter().filter(|&&v| v).count()
     }
