@@ -15,6 +15,7 @@ const FILE: (&str, &str) = experiment_file!("ext-pyramid-cl");
 const SH: &str = "sh";
 const SH_HUDGIN: &str = "sh hudgin";
 const SH_MAG: &str = "sh magnitude";
+const SH_THRESHOLD: &str = "sh threshold magnitude";
 const R3: &str = "pyramid r3";
 const R3_HUDGIN: &str = "pyramid r3 hudgin";
 const R3_MAG: &str = "pyramid r3 magnitude";
@@ -34,6 +35,7 @@ pub const FIGURE: Figure = Figure {
         SH,
         SH_HUDGIN,
         SH_MAG,
+        SH_THRESHOLD,
         R3,
         R3_HUDGIN,
         R3_MAG,
@@ -96,7 +98,7 @@ fn draw(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
         ..Panel::default()
     };
     left.curves.push(curve_of(
-        "Shack–Hartmann",
+        "Shack–Hartmann, no threshold",
         PALETTE[6],
         &by_magnitude(r, SH, SH_MAG),
         magnitude,
@@ -105,6 +107,12 @@ fn draw(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
         "pyramid R 3",
         PALETTE[0],
         &by_magnitude(r, R3, R3_MAG),
+        magnitude,
+    ));
+    left.curves.push(curve_of(
+        "Shack–Hartmann, 4 e⁻ threshold",
+        PALETTE[3],
+        &by_magnitude(r, SH_THRESHOLD, SH_THRESHOLD),
         magnitude,
     ));
     let r5: Vec<&PointSummary> = r.summary.iter().filter(|s| s.case == R5).collect();
@@ -211,6 +219,16 @@ fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
                 "faintest magnitude with every loop converged: SH {sh}, pyramid R 3 {py}. K Strehl — SH {}; pyramid R 3 {}",
                 row(SH, SH_MAG),
                 row(R3, R3_MAG)
+            ),
+            judge.verdict(py > sh),
+        ));
+    }
+    if let (Some(sh), Some(py)) = (faintest(SH_THRESHOLD, SH_THRESHOLD), faintest(R3, R3_MAG)) {
+        out.push((
+            "The pyramid's faint-end margin holds against an SH whose centre of gravity has a threshold (4 e⁻), which keeps the SH's read noise from throwing its loop off the spots.".into(),
+            format!(
+                "faintest magnitude with every loop converged: thresholded SH {sh}, pyramid R 3 {py}. K Strehl — thresholded SH {}",
+                row(SH_THRESHOLD, SH_THRESHOLD)
             ),
             judge.verdict(py > sh),
         ));
