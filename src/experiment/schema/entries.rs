@@ -83,13 +83,13 @@ impl Entry {
 }
 
 /// The entry of `path`, if the reference has one.
-pub fn entry(path: &str) -> Option<Entry> {
-    entries().into_iter().find(|e| e.path == path)
+pub fn entry(path: &str) -> Option<&'static Entry> {
+    entries().iter().find(|e| e.path == path)
 }
 
 /// The meaning of `path` for a command's `--help` (the same line as the reference's).
-pub fn help(path: &str) -> String {
-    entry(path).map_or_else(String::new, |e| e.meaning)
+pub fn help(path: &str) -> &'static str {
+    entry(path).map_or("", |e| e.meaning.as_str())
 }
 
 /// One line of `entries.toml` as written.
@@ -111,8 +111,13 @@ struct RawFile {
     fields: std::collections::BTreeMap<String, Raw>,
 }
 
-/// Every field's entry (`entries.toml`, compiled in), by path.
-pub fn entries() -> Vec<Entry> {
+/// Every field's entry (`entries.toml`, compiled in, read once), by path.
+pub fn entries() -> &'static [Entry] {
+    static ENTRIES: std::sync::OnceLock<Vec<Entry>> = std::sync::OnceLock::new();
+    ENTRIES.get_or_init(read_entries)
+}
+
+fn read_entries() -> Vec<Entry> {
     let file: RawFile = toml::from_str(include_str!("entries.toml")).expect("entries.toml parses");
     file.fields
         .into_iter()

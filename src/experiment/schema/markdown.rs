@@ -1,8 +1,7 @@
 //! The reference as Markdown: one table per section of the file.
 
 use super::{
-    Allowed, QUICK, SECTIONS, Section, default_of, entry, fields_of, file_with, listed_names,
-    parse_error, type_of, words_of,
+    Allowed, Section, default_of, entry, fields_of, file_default, kind_of, sections, tag_of,
 };
 
 /// The field reference of the experiment file, as Markdown (what `docs/experiments.md` holds
@@ -14,7 +13,7 @@ pub fn markdown() -> String {
          unknown field is an error. Units are SI unless the column says otherwise.\n",
     );
     let mut seen = std::collections::BTreeSet::new();
-    for section in SECTIONS.iter().chain([&QUICK]) {
+    for section in sections() {
         out.push_str(&format!("\n### {}\n\n", section.title));
         out.push_str("| Field | Type | Unit | Default | Allowed | Meaning |\n");
         out.push_str("|---|---|---|---|---|---|\n");
@@ -41,7 +40,7 @@ pub(super) fn path_of(section: &Section, field: &str) -> String {
 
 /// Whether `path` is a table with its own section (listed there, not as a row of its parent).
 fn is_section(path: &str) -> bool {
-    SECTIONS.iter().chain([&QUICK]).any(|s| s.path == path)
+    sections().any(|s| s.path == path)
 }
 
 fn field_row(section: &Section, field: &str) -> Option<String> {
@@ -50,24 +49,21 @@ fn field_row(section: &Section, field: &str) -> Option<String> {
     if entry.is_none() && is_section(&path) {
         return None;
     }
-    let ty = match type_of(section, field) {
-        // A table of its own that a word may also name (`extension = "hudgin"`).
-        t if t == "word" && is_section(&path) => "word or table".to_string(),
-        t => t,
+    let (ty, words) = kind_of(section, field);
+    // A table of its own that a word may also name (`extension = "hudgin"`).
+    let ty = if ty == "word" && is_section(&path) {
+        "word or table".to_string()
+    } else {
+        ty
     };
-    let words = words_of(section, field);
-    let allowed = match entry.as_ref().map(|e| &e.allowed) {
+    let allowed = match entry.map(|e| &e.allowed) {
         Some(Allowed::Any) | None if !words.is_empty() => code_list(&words),
         Some(a) => a.to_string(),
         None => String::new(),
     };
     // The entry's word where it has one (a rule such as `4⌈2πR/4⌉`, or "required"), else what
     // the structs serialise.
-    let default = match entry
-        .as_ref()
-        .map(|e| e.default.as_str())
-        .filter(|d| !d.is_empty())
-    {
+    let default = match entry.map(|e| e.default.as_str()).filter(|d| !d.is_empty()) {
         Some(d) => d.to_string(),
         None => default_of(section, field)
             .map(|d| format!("`{d}`"))
@@ -76,22 +72,19 @@ fn field_row(section: &Section, field: &str) -> Option<String> {
     Some(row(&[
         &format!("`{field}`"),
         &ty,
-        entry.as_ref().map_or("", |e| e.unit()),
+        entry.map_or("", |e| e.unit()),
         &default,
         &allowed,
-        entry
-            .as_ref()
-            .map_or("(undocumented)", |e| e.meaning.as_str()),
+        entry.map_or("(undocumented)", |e| e.meaning.as_str()),
     ]))
 }
 
 /// The row of the tag that selects a tagged table's variant (`shape`, `kind`, `method`).
 fn tag_row(section: &Section) -> Option<String> {
-    let (header, tag_line) = section.header.split_once('\n')?;
-    let tag = tag_line.split('=').next()?.trim();
-    let probe = file_with(&format!("{header}\n{tag} = \"__word\""));
-    let words = listed_names(&parse_error(&probe)?);
-    let default = file_default(&format!("{}.{tag}", section.path)).unwrap_or_default();
+    let (tag, words) = tag_of(section)?;
+    let default = file_default(&format!("{}.{tag}", section.path))
+        .map(|d| format!("`{d}`"))
+        .unwrap_or_default();
     Some(row(&[
         &format!("`{tag}`"),
         "word",
@@ -100,16 +93,6 @@ fn tag_row(section: &Section) -> Option<String> {
         &code_list(&words),
         "Selects the table's variant; the fields below are this variant's.",
     ]))
-}
-
-/// The default file's value at a dotted path, as TOML.
-fn file_default(path: &str) -> Option<String> {
-    let parsed: super::ExperimentFile = toml::from_str(&file_with("")).ok()?;
-    let mut at = toml::Value::try_from(&parsed).ok()?;
-    for key in path.split('.') {
-        at = at.get(key)?.clone();
-    }
-    Some(format!("`{at}`"))
 }
 
 fn code_list(words: &[String]) -> String {

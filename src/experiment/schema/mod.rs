@@ -90,6 +90,11 @@ pub const SECTIONS: [Section; 20] = [
 /// `[quick]` is listed with the top level's tables but after the cases.
 pub const QUICK: Section = sec("quick", "[quick]", "[quick]");
 
+/// Every section in the reference's order: [`SECTIONS`], then [`QUICK`].
+pub fn sections() -> impl Iterator<Item = &'static Section> {
+    SECTIONS.iter().chain(std::iter::once(&QUICK))
+}
+
 const fn sec(path: &'static str, header: &'static str, title: &'static str) -> Section {
     Section {
         path,
@@ -149,38 +154,79 @@ fn setting(section: &Section, field: &str, value: &str) -> String {
     }
 }
 
+/// The parser's message for `field` of `section` set to a word no enumeration has (`None` when
+/// the field takes any string): what the type and the words are read from.
+fn word_probe(section: &Section, field: &str) -> Option<String> {
+    parse_error(&file_with(&setting(section, field, "\"__word\"")))
+}
+
+/// The words an enumeration lists in a probe's message (empty for any other message).
+fn words_in(message: Option<&str>) -> Vec<String> {
+    match message {
+        Some(m) if m.contains("unknown variant") => listed_names(m),
+        _ => Vec::new(),
+    }
+}
+
+/// The type a field takes and, for an enumeration, its words — one probe for both.
+pub fn kind_of(section: &Section, field: &str) -> (String, Vec<String>) {
+    let message = word_probe(section, field);
+    let ty = match message.as_deref() {
+        None => "string",
+        Some(m) if m.contains("unknown variant") => "word",
+        Some(m) => match m.split("expected ").nth(1).unwrap_or("").trim() {
+            e if e.starts_with("f64") => "number",
+            e if e.starts_with("u64") || e.starts_with("usize") => "integer ≥ 0",
+            e if e.starts_with("a boolean") => "bool",
+            e if e.starts_with("a sequence") => "array",
+            e if e.starts_with("an extension name") => "word or table",
+            e if e.starts_with("struct")
+                || e.starts_with("a map")
+                || e.contains("internally tagged") =>
+            {
+                "table"
+            }
+            _ => "value",
+        },
+    };
+    (ty.into(), words_in(message.as_deref()))
+}
+
 /// The type a field takes, from what it rejects.
 pub fn type_of(section: &Section, field: &str) -> String {
-    let Some(m) = parse_error(&file_with(&setting(section, field, "\"__word\""))) else {
-        return "string".into();
-    };
-    if m.contains("unknown variant") {
-        return "word".into();
-    }
-    let expected = m.split("expected ").nth(1).unwrap_or("").trim();
-    match expected {
-        e if e.starts_with("f64") => "number",
-        e if e.starts_with("u64") || e.starts_with("usize") => "integer ≥ 0",
-        e if e.starts_with("a boolean") => "bool",
-        e if e.starts_with("a sequence") => "array",
-        e if e.starts_with("an extension name") => "word or table",
-        e if e.starts_with("struct")
-            || e.starts_with("a map")
-            || e.contains("internally tagged") =>
-        {
-            "table"
-        }
-        _ => "value",
-    }
-    .into()
+    kind_of(section, field).0
 }
 
 /// The words an enumeration field accepts (empty for any other field).
 pub fn words_of(section: &Section, field: &str) -> Vec<String> {
-    match parse_error(&file_with(&setting(section, field, "\"__word\""))) {
-        Some(m) if m.contains("unknown variant") => listed_names(&m),
-        _ => Vec::new(),
+    kind_of(section, field).1
+}
+
+/// The words of the tag that selects a tagged section's variant (`shape`, `kind`, `method`),
+/// with the tag's name; `None` for an untagged section.
+pub fn tag_of(section: &Section) -> Option<(&'static str, Vec<String>)> {
+    let (header, tag_line) = section.header.split_once('\n')?;
+    let tag = tag_line.split('=').next()?.trim();
+    let message = parse_error(&file_with(&format!("{header}\n{tag} = \"__word\"")));
+    Some((tag, words_in(message.as_deref())))
+}
+
+/// The file `body` makes, as the structs serialise it.
+fn serialised(body: &str) -> Option<toml::Value> {
+    let parsed: ExperimentFile = toml::from_str(&file_with(body)).ok()?;
+    toml::Value::try_from(&parsed).ok()
+}
+
+/// The value at a dotted path of a serialised file (an array of tables: its first).
+fn value_at<'a>(file: &'a toml::Value, path: &str) -> Option<&'a toml::Value> {
+    let mut at = file;
+    for key in path.split('.').filter(|k| !k.is_empty()) {
+        at = match at.get(key)? {
+            toml::Value::Array(items) => items.first()?,
+            v => v,
+        };
     }
+    Some(at)
 }
 
 /// A field's default as the file would write it (`None` when the structs leave it unset or
@@ -188,21 +234,17 @@ pub fn words_of(section: &Section, field: &str) -> Vec<String> {
 pub fn default_of(section: &Section, field: &str) -> Option<String> {
     // A table the structs leave out when it is all defaults is asked with one field set that
     // they leave out when default themselves (its own default is the entry's).
-    let serialised = match section.path {
+    let serialise = match section.path {
         "wfs.pyramid" => "\nmodulation_points = 7",
         _ => "",
     };
-    let text = file_with(&format!("{}{serialised}", section.header));
-    let parsed: ExperimentFile = toml::from_str(&text).ok()?;
-    let value = toml::Value::try_from(&parsed).ok()?;
-    let mut at = &value;
-    for key in section.path.split('.').filter(|k| !k.is_empty()) {
-        at = match at.get(key)? {
-            toml::Value::Array(items) => items.first()?,
-            v => v,
-        };
-    }
-    at.get(field).map(show)
+    let file = serialised(&format!("{}{serialise}", section.header))?;
+    value_at(&file, section.path)?.get(field).map(show)
+}
+
+/// The default file's value at a dotted path (a variant's tag), as the file would write it.
+pub fn file_default(path: &str) -> Option<String> {
+    value_at(&serialised("")?, path).map(show)
 }
 
 /// A TOML value on one line (tables inline).

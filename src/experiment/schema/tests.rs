@@ -61,10 +61,6 @@ fn rejected_field(body: &str) -> Option<String> {
     }
 }
 
-fn sections() -> Vec<&'static Section> {
-    SECTIONS.iter().chain([&QUICK]).collect()
-}
-
 #[test]
 fn every_field_of_the_structs_has_an_entry_and_every_entry_a_field() {
     let mut fields = std::collections::BTreeSet::new();
@@ -78,7 +74,7 @@ fn every_field_of_the_structs_has_an_entry_and_every_entry_a_field() {
         entries().iter().map(|e| e.path.clone()).collect();
     let undocumented: Vec<_> = fields
         .iter()
-        .filter(|p| !documented.contains(*p) && !sections().iter().any(|s| s.path == *p))
+        .filter(|p| !documented.contains(*p) && !sections().any(|s| s.path == *p))
         .collect();
     assert!(
         undocumented.is_empty(),
@@ -111,10 +107,7 @@ fn outside(bound: (f64, bool), below: bool, integer: bool) -> Option<String> {
 #[test]
 fn every_range_of_the_reference_is_what_the_validators_enforce() {
     let mut wrong = Vec::new();
-    for s in sections()
-        .into_iter()
-        .filter(|s| !s.header.contains("\"mask\""))
-    {
+    for s in sections().filter(|s| !s.header.contains("\"mask\"")) {
         for f in fields_of(s) {
             let path = path_of(s, &f);
             let Some(e) = entry(&path) else { continue };
@@ -147,10 +140,7 @@ fn every_range_of_the_reference_is_what_the_validators_enforce() {
 #[test]
 fn every_default_of_the_reference_is_accepted() {
     assert_eq!(rejected_field(""), None);
-    for s in sections()
-        .into_iter()
-        .filter(|s| !s.header.contains("\"mask\""))
-    {
+    for s in sections().filter(|s| !s.header.contains("\"mask\"")) {
         for f in fields_of(s) {
             if let Some(d) = default_of(s, &f) {
                 assert_eq!(
@@ -172,10 +162,7 @@ fn every_stated_default_is_the_default() {
         toml::from_str(&file_with(body)).unwrap_or_else(|e| panic!("{body}: {e}"))
     };
     let mut checked = 0;
-    for s in sections()
-        .into_iter()
-        .filter(|s| !s.header.contains("\"mask\""))
-    {
+    for s in sections().filter(|s| !s.header.contains("\"mask\"")) {
         for f in fields_of(s) {
             let Some(e) = entry(&path_of(s, &f)) else {
                 continue;
