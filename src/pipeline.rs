@@ -113,6 +113,10 @@ pub fn run_figure(fig: &Figure, ctx: &Context) -> anyhow::Result<Outcome> {
                 eprintln!("  {:<20} {n}", r.name);
             }
             r.write(&tables)?;
+            #[cfg(feature = "viz")]
+            if ctx.opts.rerun {
+                crate::record::write_probe(&ctx.opts.out_dir, &r)?;
+            }
             eprintln!(
                 "  {:<20} {:>4} rows {:>7.1} s",
                 r.name,

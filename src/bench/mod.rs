@@ -14,6 +14,7 @@ use crate::reconstruct::{
     Extension, FilterKind, FourierConfig, FourierReconstructor, GerchbergIterate, ReconGrid,
 };
 use crate::results::{BenchRow, E2eRow};
+use crate::wfs::PyramidPrecision;
 use faer::Mat;
 use ndarray::Array2;
 use rand::{Rng, SeedableRng};
@@ -347,7 +348,22 @@ pub fn bench_all(spec: &OpsSpec) -> anyhow::Result<Vec<BenchRow>> {
         };
         timers.extend(prepare_mvm(&p64, spec.mvm_exact_max_lenslets, mvm_frames)?);
     }
+    timers.extend(pyramid_timers()?);
     Ok(run_timers(timers, BENCH_PASSES))
+}
+
+/// The pyramid frames of `bench`: 20×20 (4 pixels per subaperture) and 40×40 (6 pixels), the
+/// paper's loop's sizes, at modulation 0, 3 and 5 λ/D.
+pub fn pyramid_timers() -> anyhow::Result<Vec<Timer>> {
+    let mut timers = Vec::new();
+    for (n_sub, p, frames) in [(20, 4, 20), (40, 6, 5)] {
+        for r in [0.0, 3.0, 5.0] {
+            for precision in [PyramidPrecision::F64, PyramidPrecision::F32] {
+                timers.push(prepare_pyramid(n_sub, p, r, precision, frames)?);
+            }
+        }
+    }
+    Ok(timers)
 }
 
 /// Passes over the whole table; each row reports its fastest pass median: on a shared machine
@@ -358,6 +374,8 @@ pub const BENCH_PASSES: usize = 7;
 
 mod e2e;
 mod mvm;
+mod pyramid;
 
 pub use e2e::{E2E_RUNS, bench_e2e};
 pub use mvm::prepare_mvm;
+pub use pyramid::prepare_pyramid;

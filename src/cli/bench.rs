@@ -3,12 +3,13 @@
 
 use super::input_error;
 use clap::Args;
-use fourier_ao::bench::{OpsSpec, bench_all, bench_e2e};
+use fourier_ao::bench::{BENCH_PASSES, OpsSpec, bench_all, bench_e2e, pyramid_timers, run_timers};
 use fourier_ao::experiment::Point;
 use fourier_ao::experiment::spec::SensorKind;
 use fourier_ao::figures::find;
 use fourier_ao::pipeline::figure_plan;
 use fourier_ao::tables::{frame_of, write_frame};
+use fourier_ao::wfs::PyramidPrecision;
 use std::path::Path;
 
 #[derive(Args, Debug)]
@@ -16,6 +17,9 @@ pub struct BenchArgs {
     /// only the end-to-end closed loop (skip the reconstructor table)
     #[arg(long)]
     pub e2e_only: bool,
+    /// only the pyramid sensor's frames, printed (the tables are left as they are)
+    #[arg(long)]
+    pub pyramid_only: bool,
     /// end-to-end loop without photon and read noise (to isolate the WFS noise cost)
     #[arg(long)]
     pub no_noise: bool,
@@ -26,6 +30,22 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
     let spec =
         OpsSpec::from_toml(ops.text, ops.file, quick).map_err(|e| input_error(e.to_string()))?;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    if a.pyramid_only {
+        for r in pool
+            .install(|| -> anyhow::Result<_> { Ok(run_timers(pyramid_timers()?, BENCH_PASSES)) })?
+        {
+            println!(
+                "{:>3}×{:<3} {:<16} {:>3} points {:>5} {:>10.0} µs/frame",
+                r.n_lenslets,
+                r.n_lenslets,
+                r.reconstructor,
+                r.iterations,
+                r.precision,
+                r.us_per_frame
+            );
+        }
+        return Ok(());
+    }
     let rows = if a.e2e_only {
         Vec::new()
     } else {
@@ -110,6 +130,30 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
     let frames = if quick { 100 } else { 500 };
     let label = "sphere-like closed loop gerchberg 2 (diffractive SH; 3 layers)";
     let mut rows = vec![pool.install(|| bench_e2e(&point, label, frames))?];
+    // The paper's closed loop with the 40×40 pyramid of ext-pyramid-cl (R 3, Gerchberg 2), its
+    // focal path in f32 (the study's) and f64.
+    let frames = if quick { 20 } else { 100 };
+    let pyramid = bench_point(
+        "ext-pyramid-cl",
+        &|p| p.case == "pyramid r3" && p.config.reconstructor.extension.iterations() == 2,
+        None,
+    )?;
+    for precision in [PyramidPrecision::F32, PyramidPrecision::F64] {
+        let mut config = pyramid.config.clone();
+        config.wfs.pyramid.precision = precision;
+        let point = pyramid
+            .reconfigured(config)
+            .map_err(|e| input_error(format!("{}: {}", e.field, e.message)))?;
+        let label = format!(
+            "paper closed loop 40x40 pyramid R 3 ({}) gerchberg 2",
+            if precision == PyramidPrecision::F32 {
+                "f32"
+            } else {
+                "f64"
+            }
+        );
+        rows.push(pool.install(|| bench_e2e(&point, &label, frames))?);
+    }
     // The true-scale ELT of ext-elt (80×80 lenslets of 0.5 m, 480-px pupil, 0.4 m spiders),
     // with the paper's diffractive SH and with the geometric SH (the loop without the spots).
     let elt = |p: &Point| {

@@ -17,7 +17,7 @@ use crate::metrics::{PetalMetric, PsdEstimator};
 use crate::optics::PupilSectors;
 use crate::random::SimRng;
 use crate::reconstruct::mvm::{MvmReconstructor, MvmStage, PhasePoints};
-use crate::reconstruct::{FourierReconstructor, FourierStage, Mmse, Reconstructor};
+use crate::reconstruct::{ForwardModel, FourierReconstructor, FourierStage, Mmse, Reconstructor};
 use crate::science::ScienceCamera;
 use crate::wfs::lenslets::valid_by_light_ratio;
 use crate::wfs::{
@@ -80,10 +80,11 @@ fn sensor_with(
             let settings = w
                 .pyramid
                 .settings(w, p.resolved.photons_per_lenslet, sh.noise);
-            Box::new(PyramidWfs::new(
-                memo_pyramid(pupil, w.n_lenslets, settings)?,
-                lambda,
-            ))
+            let sensor = PyramidWfs::new(memo_pyramid(pupil, w.n_lenslets, settings)?, lambda);
+            Box::new(match w.pyramid.tracking() {
+                Some(cadence) => sensor.with_optical_gain_tracking(cadence),
+                None => sensor,
+            })
         }
     })
 }
@@ -153,7 +154,7 @@ pub fn build_fourier(
             ..*m
         };
     }
-    let model = p.config.reconstructor.filter.model(sensor.forward_model());
+    let model = p.config.reconstructor.filter.model(grid_model(p, sensor));
     let geometry = sensor.geometry();
     let recon = FourierReconstructor::new(&r.grid, &geometry.valid, model.as_ref(), &config)?;
     Ok(match p.config.reconstructor.gerchberg_min_illumination {
@@ -163,6 +164,41 @@ pub fn build_fourier(
         }
         None => recon,
     })
+}
+
+/// Forward models measured on a grid in this process, by point system: the pyramid's
+/// `"measured"` model pokes hundreds of frequencies, the same for every seed of a point.
+static MEASURED: std::sync::Mutex<Vec<(u64, Arc<dyn ForwardModel>)>> =
+    std::sync::Mutex::new(Vec::new());
+
+/// The sensor's forward model on the point's grid ([`WaveFrontSensor::forward_model_on`]), a
+/// measured one kept for the other seeds.
+fn grid_model(p: &Point, sensor: &dyn WaveFrontSensor) -> Arc<dyn ForwardModel> {
+    let measured = p.config.wfs.kind == SensorKind::Pyramid
+        && p.config.wfs.pyramid.model == crate::reconstruct::PyramidResponse::Measured;
+    if !measured {
+        return sensor.forward_model();
+    }
+    let key = crate::random::fnv1a(&[
+        format!("{:?}", p.config.wfs).as_bytes(),
+        format!("{:?}", p.config.telescope).as_bytes(),
+        format!("{:?}", p.resolved.grid).as_bytes(),
+    ]);
+    let hit = MEASURED
+        .lock()
+        .ok()
+        .and_then(|m| m.iter().find(|(k, _)| *k == key).map(|(_, v)| v.clone()));
+    if let Some(m) = hit {
+        return m;
+    }
+    let m = sensor.forward_model_on(&p.resolved.grid);
+    if let Ok(mut list) = MEASURED.lock() {
+        if list.len() >= PYRAMIDS_KEPT {
+            list.remove(0);
+        }
+        list.push((key, m.clone()));
+    }
+    m
 }
 
 /// The loop's reconstructor of a point: the Fourier reconstructor, or the dense MVM on the same
@@ -176,7 +212,7 @@ pub fn build_reconstructor(
     Ok(match p.config.reconstructor.kind {
         ReconKind::Fourier => Box::new(FourierStage::new(Arc::new(build_fourier(p, sensor)?))),
         ReconKind::Mvm => {
-            let model = p.config.reconstructor.filter.model(sensor.forward_model());
+            let model = p.config.reconstructor.filter.model(grid_model(p, sensor));
             let mvm = MvmReconstructor::new(
                 model.as_ref(),
                 &r.grid,

@@ -37,6 +37,9 @@ pub mod describe;
 
 pub mod run;
 
+/// A closed-loop job's residual phases at chosen frames, for probes.
+pub mod residuals;
+
 pub mod shard;
 
 pub mod schema;

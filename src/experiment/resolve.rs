@@ -179,6 +179,31 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
         ));
     }
     if w.kind == SensorKind::Pyramid {
+        crate::wfs::pyramid::OpticalGainTracking {
+            camera_every_frames: w.pyramid.og_camera_every_frames,
+            update_every_frames: w.pyramid.og_update_every_frames,
+        }
+        .check()
+        .map_err(|e| FieldError::new(&format!("wfs.pyramid.{}", e.field), e.message))?;
+    }
+    if w.kind == SensorKind::Pyramid && w.pyramid.tracking().is_some() {
+        let mvm = matches!(
+            c.corrector,
+            crate::experiment::spec::CorrectorSpec::Dm {
+                projection: crate::correct::dm::DmProjection::CalibratedMvm,
+                ..
+            }
+        );
+        if r.kind != crate::experiment::spec::ReconKind::Fourier || mvm {
+            return Err(FieldError::new(
+                "wfs.pyramid.optical_gains",
+                "\"modulation-camera\" divides the Fourier reconstructor's final filter, which this \
+                 run does not use: it needs reconstructor.kind = \"fourier\" and a corrector \
+                 other than the calibrated MVM",
+            ));
+        }
+    }
+    if w.kind == SensorKind::Pyramid {
         w.pyramid
             .settings(w, 1.0, false)
             .check(w.n_lenslets * w.pixels_per_lenslet, w.n_lenslets)

@@ -27,6 +27,7 @@ pub mod plot;
 pub mod pupils;
 pub mod pyramid_cl;
 pub mod pyramid_og;
+pub mod pyramid_og_loop;
 pub mod pyramid_ol;
 pub mod pyramid_peer;
 pub mod pyramid_pupils;
@@ -64,6 +65,7 @@ pub const REGISTRY: &[&Figure] = &[
     &pyramid_tf::FIGURE,
     &pyramid_ol::FIGURE,
     &pyramid_og::FIGURE,
+    &pyramid_og_loop::FIGURE,
     &pyramid_cl::FIGURE,
     &pyramid_pupils::FIGURE,
 ];

@@ -55,6 +55,9 @@ pub const FIGURE: Figure = Figure {
     notes,
 };
 
+/// How the probe labels the residuals of the closed loop (`ext-pyramid-og-loop`).
+const CLOSED_LOOP_LABEL: &str = "closed loop";
+
 /// One row of the probe: `(residual, σ, ν, measured, convolutive)`.
 type OgRow = (String, f64, (f64, f64), f64, f64);
 
@@ -85,10 +88,16 @@ fn draw(o: &Outcome, dir: &Path) -> anyhow::Result<()> {
         .into_iter()
         .filter_map(|l| rows.iter().find(|r| r.0 == l).map(|r| (l.clone(), r.1)))
         .collect();
-    let panel = |diagonal: bool| {
+    let closed = |l: &str| l.starts_with(CLOSED_LOOP_LABEL);
+    let panel = |diagonal: bool, loop_residuals: bool| {
         let mut panel = Panel {
             title: format!(
-                "{} (solid: measured; dashed: modulation camera; thin: e^(−σ²))",
+                "{}{}",
+                if loop_residuals {
+                    "the closed loop's residuals, "
+                } else {
+                    "synthetic residuals, "
+                },
                 if diagonal {
                     "diagonal ν_x = ν_y"
                 } else {
@@ -105,14 +114,19 @@ fn draw(o: &Outcome, dir: &Path) -> anyhow::Result<()> {
             y_range: Some((0.0, 1.05)),
             ..Panel::default()
         };
-        for (k, (label, sigma)) in labels.iter().enumerate() {
+        for (k, (label, sigma)) in labels
+            .iter()
+            .filter(|(l, _)| closed(l) == loop_residuals)
+            .enumerate()
+        {
+            let color = PALETTE[(k + if loop_residuals { 5 } else { 0 }) % PALETTE.len()];
             let pick: Vec<_> = rows
                 .iter()
                 .filter(|r| r.0 == *label && (r.2.1 > 0.0) == diagonal)
                 .collect();
-            let mut m = Curve::new(format!("σ {sigma:.2} rad ({label})"), PALETTE[k]);
+            let mut m = Curve::new(format!("σ {sigma:.2} rad ({label})"), color);
             m.points = pick.iter().map(|r| (r.2.0, r.3)).collect();
-            let mut c = Curve::new(String::new(), PALETTE[k]);
+            let mut c = Curve::new(String::new(), color);
             c.points = pick.iter().map(|r| (r.2.0, r.4)).collect();
             c.dashed = true;
             c.markers = false;
@@ -120,15 +134,15 @@ fn draw(o: &Outcome, dir: &Path) -> anyhow::Result<()> {
             panel.curves.push(c);
             panel
                 .hlines
-                .push((String::new(), (-sigma * sigma).exp(), PALETTE[k]));
+                .push((String::new(), (-sigma * sigma).exp(), color));
         }
         panel
     };
     line_figure(
         &dir.join("ext-pyramid-og"),
-        "Pyramid optical gains (40×40, R 3 λ/D, global normalisation) around residual phases of rms σ",
-        &[panel(false), panel(true)],
-        (900, 640),
+        "Pyramid optical gains (40×40, R 3 λ/D) around residuals of rms σ — solid: measured by pokes; dashed: modulation camera; thin: e^(−σ²)",
+        &[panel(false, false), panel(true, false), panel(false, true)],
+        (760, 640),
     )
 }
 
@@ -192,6 +206,39 @@ fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
         out.push((
             "pyramid.md §4: the convolutive model (the modulation camera's image, OOPAO GainSensingCamera's principle) predicts the measured gains, 1–3 % high.".into(),
             format!("convolutive / measured − 1 over {} rows: {:+.1} % to {:+.1} %", ratio.len(), 100.0 * lo, 100.0 * hi),
+            judge.verdict(lo >= -0.05 && hi <= 0.05),
+        ));
+    }
+    let in_loop: Vec<&OgRow> = rows
+        .iter()
+        .filter(|r| r.0.starts_with(CLOSED_LOOP_LABEL))
+        .collect();
+    if !in_loop.is_empty() {
+        let ratio: Vec<f64> = in_loop.iter().map(|r| r.4 / r.3 - 1.0).collect();
+        let (lo, hi) = ratio
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        let low: Vec<String> = in_loop
+            .iter()
+            .filter(|r| r.2 == (0.5, 0.0))
+            .map(|r| {
+                format!(
+                    "{} (σ {:.2} rad): {:.3} measured, {:.3} predicted",
+                    r.0, r.1, r.3, r.4
+                )
+            })
+            .collect();
+        out.push((
+            "Issue 35 item 4 in closed loop: around the loop's own residuals (ext-pyramid-og-loop, g 0.5, magnitude 8 and 12) the pokes measure the optical gains the modulation camera predicts, within 5 %.".into(),
+            format!(
+                "convolutive / measured − 1 over {} rows: {:+.1} % to {:+.1} %; at (0.5, 0): {}",
+                ratio.len(),
+                100.0 * lo,
+                100.0 * hi,
+                low.join("; ")
+            ),
             judge.verdict(lo >= -0.05 && hi <= 0.05),
         ));
     }

@@ -62,6 +62,20 @@ pub fn circle_pyramid(n_sub: usize, p: usize, r: f64, file: &str) -> anyhow::Res
         .map_err(|e| crate::pipeline::input_error(format!("{file}: {e}")))
 }
 
+/// An entity name of `label`: its letters and digits, the rest `_`.
+pub fn slug(label: &str) -> String {
+    label
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect()
+}
+
+/// `log10` of `a` relative to its maximum, floored at `10^-floor_decades` (an image's dynamic range).
+pub fn log10_of_peak(a: &Array2<f64>, floor_decades: f64) -> Array2<f64> {
+    let peak = a.iter().cloned().fold(f64::MIN_POSITIVE, f64::max);
+    a.mapv(|v| (v / peak).max(10f64.powf(-floor_decades)).log10())
+}
+
 /// `phi` less its mean over `pixels`, scaled to an rms of `rms` there.
 pub fn scaled_to_rms(phi: Array2<f64>, pixels: &[(usize, usize)], rms: f64) -> Array2<f64> {
     let np = pixels.len() as f64;
@@ -111,6 +125,16 @@ pub struct ProbeResult {
     pub checked: Vec<RefRow>,
     /// One line per choice made to fit the time (or by `--quick`), printed and kept in the notes.
     pub notes: Vec<String>,
+    /// Maps for the probe's recording (`recordings/<name>/probe.rrd`).
+    pub maps: Vec<ProbeMap>,
+}
+
+/// A map of a probe's recording: its entity path, view title (with the unit) and values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProbeMap {
+    pub entity: String,
+    pub title: String,
+    pub data: Array2<f64>,
 }
 
 impl ProbeResult {
@@ -127,6 +151,15 @@ impl ProbeResult {
 
     pub fn number(&mut self, name: &str, v: Vec<f64>) {
         self.columns.push((name.into(), ProbeColumn::Number(v)));
+    }
+
+    /// Adds a map to the probe's recording.
+    pub fn map(&mut self, entity: &str, title: &str, data: Array2<f64>) {
+        self.maps.push(ProbeMap {
+            entity: entity.into(),
+            title: title.into(),
+            data,
+        });
     }
 
     /// Regression-checks `value` of `label` within `tolerance`.

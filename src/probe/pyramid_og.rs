@@ -34,9 +34,20 @@ struct OgSpec {
     frequencies: Vec<[f64; 2]>,
     #[serde(rename = "residual")]
     residuals: Vec<Residual>,
+    /// Residuals of the closed loop itself: these cases of `ext-pyramid-og-loop` at
+    /// `closed_loop_gain`, its seed 0, at `closed_loop_frames` (loop steps).
+    #[serde(default)]
+    closed_loop_cases: Vec<String>,
+    #[serde(default)]
+    closed_loop_gain: f64,
+    #[serde(default)]
+    closed_loop_frames: Vec<usize>,
     #[serde(default)]
     quick: OgQuick,
 }
+
+/// The loop whose residuals the closed-loop rows measure around.
+const CLOSED_LOOP: (&str, &str) = crate::experiment_file!("ext-pyramid-og-loop");
 
 /// One working residual: the fitting error's rms and an in-band part's, radians over the pupil.
 #[derive(Debug, Clone, Deserialize)]
@@ -95,8 +106,9 @@ fn parse(text: &str, file: &str, quick: bool) -> anyhow::Result<(OgSpec, Vec<Str
         s.screens = q.screens.unwrap_or(s.screens);
         let nyquist = s.n_lenslets as f64 / 2.0;
         s.frequencies.retain(|f| f[0] < nyquist && f[1] < nyquist);
+        s.closed_loop_cases.clear();
         notes.push(format!(
-            "--quick: {0}×{0} subapertures, p {1}, {2} screens, frequencies below {nyquist} cycles per pupil",
+            "--quick: {0}×{0} subapertures, p {1}, {2} screens, frequencies below {nyquist} cycles per pupil, no closed-loop residuals",
             s.n_lenslets, s.pixels_per_lenslet, s.screens
         ));
     }
@@ -180,6 +192,57 @@ fn residual_phase(s: &OgSpec, r: &Residual, k: u64, lit: &[(usize, usize)]) -> A
     part(Some(SpatialBand::Above(fc)), r.fit_rad) + part(in_band, r.in_band_rad)
 }
 
+/// A residual's label, its rms over the pupil (rad) and its screens.
+type ResidualSet = (String, f64, Vec<Array2<f64>>);
+
+/// The closed loop's residuals: for each of `closed_loop_cases`, its point at `closed_loop_gain`
+/// in `ext-pyramid-og-loop`, seed 0, at `closed_loop_frames` (label, rms over the pupil, screens).
+fn closed_loop_sets(s: &OgSpec, lit: &[(usize, usize)]) -> anyhow::Result<Vec<ResidualSet>> {
+    if s.closed_loop_cases.is_empty() {
+        return Ok(Vec::new());
+    }
+    let plan = crate::experiment::Plan::from_toml(CLOSED_LOOP.1, CLOSED_LOOP.0, false, None)
+        .map_err(|e| crate::pipeline::input_error(e.to_string()))?;
+    s.closed_loop_cases
+        .par_iter()
+        .map(|case| {
+            let point = plan
+                .points
+                .iter()
+                .position(|p| {
+                    p.case == *case && (p.config.loop_.gain - s.closed_loop_gain).abs() < 1e-9
+                })
+                .ok_or_else(|| {
+                    field_error(
+                        "ext-pyramid-og.toml",
+                        "closed_loop_cases",
+                        format!("\"{case}\""),
+                        &format!(
+                            "{} has no such case at gain {}",
+                            CLOSED_LOOP.0, s.closed_loop_gain
+                        ),
+                    )
+                })?;
+            let screens =
+                crate::experiment::residuals::residuals_at(&plan, point, 0, &s.closed_loop_frames)?;
+            let var = screens
+                .iter()
+                .map(|phi| {
+                    let np = lit.len() as f64;
+                    let mean = lit.iter().map(|&ij| phi[ij]).sum::<f64>() / np;
+                    lit.iter().map(|&ij| (phi[ij] - mean).powi(2)).sum::<f64>() / np
+                })
+                .sum::<f64>()
+                / screens.len().max(1) as f64;
+            let label = format!(
+                "closed loop: magnitude {}, g {}",
+                plan.points[point].config.source.magnitude, s.closed_loop_gain
+            );
+            Ok((label, var.sqrt(), screens))
+        })
+        .collect()
+}
+
 /// Runs the probe.
 pub fn run(text: &str, file: &str, quick: bool) -> anyhow::Result<ProbeResult> {
     let (s, notes) = parse(text, file, quick)?;
@@ -197,16 +260,19 @@ pub fn run(text: &str, file: &str, quick: bool) -> anyhow::Result<ProbeResult> {
         .map(|(ij, _)| ij)
         .collect();
     let nus: Vec<(f64, f64)> = s.frequencies.iter().map(|f| (f[0], f[1])).collect();
-    // Screens per residual, and the calibration (flat) response.
-    let screens: Vec<Vec<Array2<f64>>> = s
+    // Screens per residual (label, rms, screens), and the calibration (flat) response.
+    let mut sets: Vec<ResidualSet> = s
         .residuals
         .iter()
         .map(|r| {
-            (0..s.screens)
+            let screens = (0..s.screens)
                 .map(|k| residual_phase(&s, r, k, &lit))
-                .collect()
+                .collect();
+            (r.label(), r.sigma_rad(), screens)
         })
         .collect();
+    sets.extend(closed_loop_sets(&s, &lit)?);
+    let screens: Vec<&Vec<Array2<f64>>> = sets.iter().map(|set| &set.2).collect();
     let tf = |base: Option<&Array2<f64>>, nu| {
         let mut p = pyr.clone();
         measure_transfer(&mut p, base, nu, s.amplitude_rad, s.interior)
@@ -215,8 +281,8 @@ pub fn run(text: &str, file: &str, quick: bool) -> anyhow::Result<ProbeResult> {
     };
     let flat: Vec<f64> = nus.par_iter().map(|&nu| tf(None, nu)).collect();
     let n_nu = nus.len();
-    let jobs: Vec<(usize, usize, usize)> = (0..s.residuals.len())
-        .flat_map(|l| (0..s.screens as usize).flat_map(move |k| (0..n_nu).map(move |i| (l, k, i))))
+    let jobs: Vec<(usize, usize, usize)> = (0..sets.len())
+        .flat_map(|l| (0..screens[l].len()).flat_map(move |k| (0..n_nu).map(move |i| (l, k, i))))
         .collect();
     let sky: Vec<f64> = jobs
         .par_iter()
@@ -239,9 +305,23 @@ pub fn run(text: &str, file: &str, quick: bool) -> anyhow::Result<ProbeResult> {
     let w = |omega: &Array2<f64>, nu| convolutive_w(omega, apex, px, nu).abs();
     let mut r = ProbeResult::new(&s.name);
     r.notes = notes;
+    // The recording: the modulation camera, flat and around each residual (mean of its screens).
+    let title = |what: &str| format!("modulation camera, {what}: log10 [peak]");
+    r.map(
+        "modulation_camera/flat",
+        &title("flat wavefront"),
+        super::log10_of_peak(&omega_flat, 5.0),
+    );
+    for ((label, sigma, _), omega) in sets.iter().zip(&omega_sky) {
+        r.map(
+            &format!("modulation_camera/{}", super::slug(label)),
+            &title(&format!("{label} (σ {sigma:.2} rad)")),
+            super::log10_of_peak(omega, 5.0),
+        );
+    }
     let (mut label, mut sigma, mut nx, mut ny) = (vec![], vec![], vec![], vec![]);
     let (mut og, mut og_sd, mut conv) = (vec![], vec![], vec![]);
-    for (l, res) in s.residuals.iter().enumerate() {
+    for (l, (res_label, res_sigma, _)) in sets.iter().enumerate() {
         for (i, &nu) in nus.iter().enumerate() {
             let v: Vec<f64> = jobs
                 .iter()
@@ -252,16 +332,23 @@ pub fn run(text: &str, file: &str, quick: bool) -> anyhow::Result<ProbeResult> {
             let st = Stat::of(&v);
             let (mean, sd) = (st.mean, st.std);
             let predicted = w(&omega_sky[l], nu) / w(&omega_flat, nu);
-            let key = format!("{} | {}, {}", res.label(), nu.0, nu.1);
-            r.check(&key, "og_measured", mean, (1e-3 * mean).max(1e-4));
+            let key = format!("{res_label} | {}, {}", nu.0, nu.1);
+            // The closed loop's residuals come out of a loop that rounding moves (its trajectory
+            // after tens of frames): 1 % for those rows, 0.1 % for the synthetic screens.
+            let tolerance = if res_label.starts_with("closed loop") {
+                1e-2
+            } else {
+                1e-3
+            };
+            r.check(&key, "og_measured", mean, (tolerance * mean).max(1e-4));
             r.check(
                 &key,
                 "og_convolutive",
                 predicted,
-                (1e-3 * predicted).max(1e-4),
+                (tolerance * predicted).max(1e-4),
             );
-            label.push(res.label());
-            sigma.push(res.sigma_rad());
+            label.push(res_label.clone());
+            sigma.push(*res_sigma);
             nx.push(nu.0);
             ny.push(nu.1);
             og.push(mean);

@@ -168,6 +168,21 @@ pub fn run(text: &str, file: &str, quick: bool) -> anyhow::Result<ProbeResult> {
     r.number("closed_form_y", m(PyramidResponse::ClosedForm, true));
     r.number("oomao_1d_x", m(PyramidResponse::Oomao1d, false));
     r.number("gradient_x", m(PyramidResponse::Gradient, false));
+    // The recording: each pyramid's detector frame and modulation camera, flat wavefront.
+    let n = s.n_lenslets * s.pixels_per_lenslet;
+    for (pyr, radius) in pyramids.iter().zip(&s.modulations_lambda_over_d) {
+        let (mut p, flat) = (pyr.clone(), ndarray::Array2::zeros((n, n)));
+        r.map(
+            &format!("detector/r{}", super::slug(&radius.to_string())),
+            &format!("R {radius} λ/D: detector frame, flat wavefront [photons]"),
+            p.detector_frame(&flat),
+        );
+        r.map(
+            &format!("modulation_camera/r{}", super::slug(&radius.to_string())),
+            &format!("R {radius} λ/D: modulation camera, log10 [peak]"),
+            super::log10_of_peak(&p.modulation_camera(&flat), 5.0),
+        );
+    }
     for (j, &(k, i)) in jobs.iter().enumerate() {
         let (line, nu) = nus[i];
         let label = format!(

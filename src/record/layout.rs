@@ -161,3 +161,15 @@ pub fn summary_blueprint(entries: &[SummaryEntry]) -> Blueprint {
     }
     blueprint(Vertical::new(rows).with_row_shares(shares))
 }
+
+/// A probe's layout: one map view per `(title, entity)`, in a grid of up to four columns.
+pub fn probe_blueprint(views: &[(&str, &str)]) -> Blueprint {
+    let maps: Vec<ContainerLike> = views
+        .iter()
+        .map(|(t, e)| map(t, &format!("/{e}")))
+        .collect();
+    let columns = maps.len().clamp(1, 4) as u32;
+    blueprint(Vertical::new([Grid::new(maps)
+        .with_grid_columns(columns)
+        .into()]))
+}

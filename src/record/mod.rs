@@ -13,10 +13,12 @@
 pub mod inspect;
 pub mod job;
 pub mod layout;
+pub mod probe;
 pub mod summary;
 
 pub use job::{JobMeta, JobRecorder, snapshot_steps};
 pub use layout::JobContents;
+pub use probe::write_probe;
 pub use summary::write_summary;
 
 use ndarray::Array2;

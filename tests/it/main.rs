@@ -11,6 +11,7 @@ mod outputs;
 mod physics;
 mod pupils;
 mod pyramid;
+mod pyramid_loop;
 mod reconstruct;
 mod regression;
 mod slurm;

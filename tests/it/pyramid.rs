@@ -2,9 +2,10 @@
 //! default options, light ratio 0.5, on OOPAO's own circular pupil, OOPAO's signs): valid pixels,
 //! η, the reference's rms, a 0.1 λ/D tilt and a cosine.
 
+use crate::pyramid_loop::PYRAMID_LOOP;
 use fourier_ao::random::SimRng;
 use fourier_ao::wfs::pyramid::modulation_points;
-use fourier_ao::wfs::{Pyramid, PyramidSettings};
+use fourier_ao::wfs::{Pyramid, PyramidPrecision, PyramidSettings};
 use ndarray::Array2;
 use rand::SeedableRng;
 use std::f64::consts::PI;
@@ -23,8 +24,13 @@ fn oopao_circle(n: usize) -> Array2<f64> {
 }
 
 fn pyramid(n_sub: usize, p: usize, r: f64) -> Pyramid {
+    pyramid_in(n_sub, p, r, PyramidPrecision::F64)
+}
+
+fn pyramid_in(n_sub: usize, p: usize, r: f64, precision: PyramidPrecision) -> Pyramid {
     let settings = PyramidSettings {
         modulation_lambda_over_d: r,
+        precision,
         ..PyramidSettings::default()
     };
     Pyramid::new(&oopao_circle(n_sub * p), n_sub, settings).unwrap()
@@ -243,78 +249,6 @@ fn the_loop_sensor_measures_opd_in_the_harness_sign_with_its_models_gain() {
     assert_eq!(wfs.slope_noise_var_rad2(), 0.0);
 }
 
-/// A 20 × 20 pyramid closed loop of the experiment file (magnitude 8, R = 3, Gerchberg 2).
-const PYRAMID_LOOP: &str = r#"
-name = "pyramid-loop"
-seeds = 1
-stream = "closed-loop"
-[wfs]
-kind = "pyramid"
-n_lenslets = 20
-pixels_per_lenslet = 4
-[wfs.pyramid]
-modulation_lambda_over_d = 3.0
-[source]
-magnitude = 8.0
-[loop]
-mode = "closed"
-gain = 0.5
-delay_frames = 1
-warmup_frames = 100
-exposure_frames = 50
-[reconstructor]
-extension = { method = "gerchberg", iterations = 2 }
-window = 3
-periodic = true
-[outputs]
-rerun = false
-"#;
-
-#[test]
-fn wfs_kind_pyramid_closes_the_loop_of_an_experiment_file() {
-    let records = crate::common::run_plan_text("pyramid-loop.toml", PYRAMID_LOOP, 1);
-    let o = &records[0].output;
-    // The uncorrected first frame has no K Strehl to speak of; the loop brings it above 0.8.
-    assert!(o.strehl[0] < 0.1, "first frame {}", o.strehl[0]);
-    assert!(o.long_strehl > 0.8, "K Strehl {}", o.long_strehl);
-}
-
-#[test]
-fn bad_pyramid_options_are_one_line_errors_naming_the_field() {
-    let dir = crate::common::fresh_tmpdir("pyramid", "bad");
-    for (from, to, field) in [
-        (
-            "modulation_lambda_over_d = 3.0",
-            "modulation_lambda_over_d = 45.0",
-            "wfs.pyramid.modulation_lambda_over_d",
-        ),
-        (
-            "modulation_lambda_over_d = 3.0",
-            "modulation_lambda_over_d = 3.0\nseparation_px = 3",
-            "wfs.pyramid.separation_px",
-        ),
-        (
-            "pixels_per_lenslet = 4",
-            "pixels_per_lenslet = 5",
-            "wfs.pixels_per_lenslet",
-        ),
-        (
-            "modulation_lambda_over_d = 3.0",
-            "modulation_lambda_over_d = 3.0\nmodulation_points = 0",
-            "wfs.pyramid.modulation_points",
-        ),
-    ] {
-        let text = PYRAMID_LOOP.replace(from, to);
-        let (code, err) = crate::common::run_experiment_text(&dir, "bad.toml", &text);
-        assert_eq!(code, Some(2), "{field}: {err}");
-        assert_eq!(err.trim().lines().count(), 1, "{err}");
-        assert!(
-            err.contains(field) && err.contains("bad.toml"),
-            "{field}: {err}"
-        );
-    }
-}
-
 /// The phases of `tests/data/pyramid/phases.csv` for `n_sub` subapertures on `n` pixels:
 /// `Σ a cos(2π(u·col + v·row)/n + c)` (`tools/versus-oopao/pyramid_slopes.py`).
 fn parity_phases(n_sub: usize, n: usize) -> Vec<Array2<f64>> {
@@ -342,38 +276,45 @@ fn parity_phases(n_sub: usize, n: usize) -> Vec<Array2<f64>> {
 fn slopes_equal_oopaos_pyramid_on_twenty_random_phases() {
     // Issue 35, P1: the same valid map and slopes-maps within 1e-6 of the signal rms (the largest
     // difference of any pixel), 20×20 and 40×40, modulation 0, 3 and 5 λ/D (OOPAO 1.0.0 works in
-    // float32: the differences seen are 4–6e-8, 2–3e-7 of the rms).
-    for (n_sub, p) in [(20, 4), (40, 6)] {
-        let n = n_sub * p;
-        let phases = parity_phases(n_sub, n);
-        assert_eq!(phases.len(), 20);
-        for r in [0.0, 3.0, 5.0] {
-            let tag = format!("{n_sub}_{r}");
-            let want = crate::common::load_npy(&format!("pyramid/slopes_{tag}.npy"));
-            let valid = crate::common::load_npy(&format!("pyramid/valid_{tag}.npy"));
-            let mut pyr = pyramid(n_sub, p, r);
-            let ours = pyr.geometry().valid.mapv(|v| if v { 1.0 } else { 0.0 });
-            assert_eq!(ours, valid, "{tag}: valid map");
-            let mut rng = SimRng::seed_from_u64(0);
-            let (mut worst, mut sum2, mut count) = (0.0f64, 0.0, 0.0);
-            for (k, phi) in phases.iter().enumerate() {
-                let s = pyr.measure_oopao(phi, &mut rng);
-                for ((i, j), &ok) in pyr.geometry().valid.indexed_iter() {
-                    if !ok {
-                        continue;
+    // float32: the differences seen are 4–6e-8, 2–3e-7 of the rms). The f32 focal path is held
+    // to 3e-6 of the rms (seen: 2–11e-7).
+    for (precision, tolerance) in [(PyramidPrecision::F64, 1e-6), (PyramidPrecision::F32, 3e-6)] {
+        for (n_sub, p) in [(20, 4), (40, 6)] {
+            let n = n_sub * p;
+            let phases = parity_phases(n_sub, n);
+            assert_eq!(phases.len(), 20);
+            for r in [0.0, 3.0, 5.0] {
+                let tag = format!("{n_sub}_{r}");
+                let name = format!("{tag} {precision:?}");
+                let want = crate::common::load_npy(&format!("pyramid/slopes_{tag}.npy"));
+                let valid = crate::common::load_npy(&format!("pyramid/valid_{tag}.npy"));
+                let mut pyr = pyramid_in(n_sub, p, r, precision);
+                let ours = pyr.geometry().valid.mapv(|v| if v { 1.0 } else { 0.0 });
+                assert_eq!(ours, valid, "{name}: valid map");
+                let mut rng = SimRng::seed_from_u64(0);
+                let (mut worst, mut sum2, mut count) = (0.0f64, 0.0, 0.0);
+                for (k, phi) in phases.iter().enumerate() {
+                    let s = pyr.measure_oopao(phi, &mut rng);
+                    for ((i, j), &ok) in pyr.geometry().valid.indexed_iter() {
+                        if !ok {
+                            continue;
+                        }
+                        let row = k * 2 * n_sub;
+                        let (wx, wy) = (want[[row + i, j]], want[[row + n_sub + i, j]]);
+                        worst = worst
+                            .max((s.x[[i, j]] - wx).abs())
+                            .max((s.y[[i, j]] - wy).abs());
+                        sum2 += wx * wx + wy * wy;
+                        count += 2.0;
                     }
-                    let row = k * 2 * n_sub;
-                    let (wx, wy) = (want[[row + i, j]], want[[row + n_sub + i, j]]);
-                    worst = worst
-                        .max((s.x[[i, j]] - wx).abs())
-                        .max((s.y[[i, j]] - wy).abs());
-                    sum2 += wx * wx + wy * wy;
-                    count += 2.0;
                 }
+                let rms = (sum2 / count).sqrt();
+                eprintln!("{name}: max |ours − OOPAO| {worst:.2e}, signal rms {rms:.4}");
+                assert!(
+                    worst / rms < tolerance,
+                    "{name}: {worst:e} of a signal rms {rms}"
+                );
             }
-            let rms = (sum2 / count).sqrt();
-            eprintln!("{tag}: max |ours − OOPAO| {worst:.2e}, signal rms {rms:.4}");
-            assert!(worst / rms < 1e-6, "{tag}: {worst:e} of a signal rms {rms}");
         }
     }
 }
@@ -483,7 +424,7 @@ fn reconstruct_takes_pyramid_signals_and_the_closed_form_beats_the_gradient() {
 }
 
 #[test]
-fn the_pyramids_row_skipping_transform_equals_the_full_one_bit_for_bit() {
+fn fft2s_row_skipping_transform_equals_the_full_one_bit_for_bit() {
     use fourier_ao::fft::Fft2;
     use num_complex::Complex64;
     use rand::Rng;

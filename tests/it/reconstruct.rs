@@ -1128,3 +1128,35 @@ fn extensions_on_lines_match_a_plain_scan_bit_for_bit() {
     assert_eq!(sx, hx);
     assert_eq!(sy, hy);
 }
+
+#[test]
+fn a_final_filter_factor_scales_the_phase_and_leaves_the_gerchberg_extension_as_it_is() {
+    // pyramid.md §4: optical-gain compensation is one multiply in the final filter; the Gerchberg
+    // projector, built from the model, does not see it.
+    let nl = 16;
+    let grid = ReconGrid::new(nl, 4, 0.5).unwrap();
+    let c = nl as f64 / 2.0;
+    let valid = Array2::from_shape_fn((nl, nl), |(i, j)| {
+        (i as f64 + 0.5 - c).hypot(j as f64 + 0.5 - c) < c - 0.3
+    });
+    let r = recon(&grid, &valid, FilterKind::Rigaut, &config(gerch(2), false));
+    let mut rng = ChaCha8Rng::seed_from_u64(40);
+    let mut draw = || -> Vec<f64> { (0..nl * nl).map(|_| rng.random_range(-1.0..1.0)).collect() };
+    let (sx, sy) = (draw(), draw());
+    let n = grid.n();
+    let run = |r: &FourierReconstructor| {
+        let mut s = r.make_scratch();
+        let mut out = vec![0.0; r.n_valid()];
+        r.reconstruct_valid_points(&sx, &sy, &mut s, &mut out);
+        (out, s.sx.clone(), s.sy.clone())
+    };
+    let (base, bx, by) = run(&r);
+    let (same, _, _) = run(&r.with_final_filter_factor(&vec![1.0; n * n]));
+    assert_eq!(base, same, "a unit factor is the filter as built");
+    let (doubled, dx, dy) = run(&r.with_final_filter_factor(&vec![2.0; n * n]));
+    assert_eq!((bx, by), (dx, dy), "the extended slopes do not change");
+    let rms = (base.iter().map(|v| v * v).sum::<f64>() / base.len() as f64).sqrt();
+    for (a, b) in base.iter().zip(&doubled) {
+        assert!((b - 2.0 * a).abs() < 1e-12 * rms, "{b} against 2 × {a}");
+    }
+}

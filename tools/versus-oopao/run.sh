@@ -17,11 +17,25 @@
 #       ext-pyramid-peer (issue 35): the same loop with OOPAO's Pyramid (20 × 20, 4 px, R = 3 λ/D)
 #       on the circle fourier-ao runs on, SEEDS (default 4) seeds, about 3 minutes; OUT defaults
 #       to results/tables/versus_oopao_pyramid.csv.
+#   tools/versus-oopao/run.sh pyramid-speed [OUT]
+#       OOPAO's pyramid frame time (pyramid_speed.py: 20×20 and 40×40, R 0/3/5, one thread and
+#       the machine's two), beside `fourier-ao bench`'s pyramid-wfs rows; run right after `bench`
+#       on the same machine; about 2 minutes. OUT defaults to
+#       results/tables/versus_oopao_pyramid_speed.csv.
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd); repo=$(cd "$here/../.." && pwd)
 venv=${OOPAO_VENV:-$HOME/.cache/fourier-ao/oopao-venv}
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
 "$venv/bin/pip" install -q oopao==1.0.0 scipy
+if [ "${1:-}" = pyramid-speed ]; then
+  out=${2:-$repo/results/tables/versus_oopao_pyramid_speed.csv}
+  work=$(mktemp -d)
+  (cd "$work" && OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 NUMEXPR_NUM_THREADS=1 \
+    "$venv/bin/python" "$here/pyramid_speed.py" "$work/one.csv" 1)
+  (cd "$work" && "$venv/bin/python" "$here/pyramid_speed.py" "$work/two.csv" 2)
+  { cat "$work/one.csv"; tail -n +2 "$work/two.csv"; } > "$out"
+  exit 0
+fi
 if [ "${1:-}" = pyramid ]; then
   seeds=${2:-4}
   out=${3:-$repo/results/tables/versus_oopao_pyramid.csv}

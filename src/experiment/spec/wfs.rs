@@ -1,8 +1,8 @@
 //! `[wfs]`: the wave-front sensor of an experiment and the pyramid's options.
 
 use crate::reconstruct::{ForwardModel, PyramidModel, PyramidResponse, ShackHartmannModel};
-use crate::wfs::pyramid::realised_modulation;
-use crate::wfs::{PyramidNormalisation, PyramidSettings};
+use crate::wfs::pyramid::{OpticalGainTracking, realised_modulation};
+use crate::wfs::{PyramidNormalisation, PyramidPrecision, PyramidSettings};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -107,6 +107,51 @@ pub struct PyramidSpec {
     /// comparison `"oomao-1d"` (OOMAO's separable filter) and `"gradient"` (the slope limit).
     #[serde(skip_serializing_if = "is_closed_form")]
     pub model: PyramidResponse,
+    /// The focal path's precision: `"f64"` (the reference) or `"f32"` (faster).
+    #[serde(skip_serializing_if = "is_f64")]
+    pub precision: PyramidPrecision,
+    /// Optical-gain compensation: `"none"`, or `"modulation-camera"` (the final filter divided
+    /// by the gains the modulation camera's images predict, updated during the run).
+    #[serde(skip_serializing_if = "is_no_compensation")]
+    pub optical_gains: OpticalGainCompensation,
+    /// Frames between two modulation-camera images.
+    #[serde(skip_serializing_if = "is_default_camera_every")]
+    pub og_camera_every_frames: usize,
+    /// Frames between two updates of the final filter.
+    #[serde(skip_serializing_if = "is_default_update_every")]
+    pub og_update_every_frames: usize,
+}
+
+/// `wfs.pyramid.optical_gains`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OpticalGainCompensation {
+    /// The filter of the calibration (flat wavefront) throughout.
+    #[default]
+    None,
+    /// The modulation camera's convolutive prediction, `R/OG(f)` (pyramid.md §4).
+    ModulationCamera,
+}
+
+/// Default frames between two modulation-camera images.
+pub const OG_CAMERA_EVERY_FRAMES: usize = 5;
+/// Default frames between two optical-gain updates of the final filter.
+pub const OG_UPDATE_EVERY_FRAMES: usize = 50;
+
+fn is_no_compensation(c: &OpticalGainCompensation) -> bool {
+    *c == OpticalGainCompensation::None
+}
+
+fn is_default_camera_every(v: &usize) -> bool {
+    *v == OG_CAMERA_EVERY_FRAMES
+}
+
+fn is_default_update_every(v: &usize) -> bool {
+    *v == OG_UPDATE_EVERY_FRAMES
+}
+
+fn is_f64(p: &PyramidPrecision) -> bool {
+    *p == PyramidPrecision::F64
 }
 
 fn is_closed_form(m: &PyramidResponse) -> bool {
@@ -126,6 +171,10 @@ impl Default for PyramidSpec {
             psf_centering: d.psf_centering,
             normalisation: d.normalisation,
             model: d.response,
+            precision: d.precision,
+            optical_gains: OpticalGainCompensation::None,
+            og_camera_every_frames: OG_CAMERA_EVERY_FRAMES,
+            og_update_every_frames: OG_UPDATE_EVERY_FRAMES,
         }
     }
 }
@@ -133,6 +182,16 @@ impl Default for PyramidSpec {
 impl PyramidSpec {
     fn is_default(&self) -> bool {
         *self == Self::default()
+    }
+
+    /// The optical-gain tracking the file asks for.
+    pub fn tracking(&self) -> Option<OpticalGainTracking> {
+        (self.optical_gains == OpticalGainCompensation::ModulationCamera).then_some(
+            OpticalGainTracking {
+                camera_every_frames: self.og_camera_every_frames,
+                update_every_frames: self.og_update_every_frames,
+            },
+        )
     }
 
     /// The sensor's settings for `photons` incident per subaperture and the detector of `w`.
@@ -150,6 +209,7 @@ impl PyramidSpec {
             noise,
             read_noise_e: w.read_noise_e,
             response: self.model,
+            precision: self.precision,
         }
     }
 }

@@ -6,6 +6,7 @@ use crate::probe::ProbeResult;
 use std::fmt::Write;
 
 const CLOSED: &str = "closed-form";
+const MEASURED: &str = "measured";
 const GERCH: &str = "gerchberg 10 + PC";
 
 /// The white bands entirely above `r` (their lower edge at or above it).
@@ -113,6 +114,49 @@ pub fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
             judge.verdict(g1pc < 0.7 * g1 && g10 < 0.7 * g1),
         ));
     }
+    // 6. Small modulation: the filter measured by pokes.
+    let radii = p.distinct_numbers("modulation_lambda_over_d");
+    let measured_at = |r: f64| {
+        bands
+            .iter()
+            .all(|b| !err(p, r, b, MEASURED, GERCH).is_nan())
+    };
+    if let (Some(&r1), Some(&r0)) = (
+        radii
+            .iter()
+            .find(|&&x| x > 0.0 && x <= 1.0 && measured_at(x)),
+        radii.iter().find(|&&x| x == 0.0 && measured_at(x)),
+    ) {
+        let gap = bands
+            .iter()
+            .map(|b| err(p, r1, b, MEASURED, GERCH) / err(p, r1, b, CLOSED, GERCH) - 1.0)
+            .fold(0.0f64, |a, x| if x.abs() > a.abs() { x } else { a });
+        let models = p.distinct_texts("model");
+        let floor = bands
+            .iter()
+            .flat_map(|b| variants.iter().map(move |v| (b, v)))
+            .flat_map(|(b, v)| models.iter().map(move |m| err(p, r0, b, m, v)))
+            .filter(|e| !e.is_nan())
+            .fold(f64::INFINITY, f64::min);
+        let row = |r: f64, m: &str| {
+            bands
+                .iter()
+                .map(|b| format!("{:.0}", 100.0 * err(p, r, b, m, GERCH)))
+                .collect::<Vec<_>>()
+                .join("/")
+        };
+        out.push((
+            format!("Issue 35 item 3 (R ≲ 1): at R = {r1} the filter measured by pokes on the grid and the 2-D closed form reconstruct alike (within 2 %); unmodulated (R = 0) no shift-invariant filter reconstructs the pyramid's signals — every model and extension leaves more than half of the phase."),
+            format!(
+                "{GERCH}, R = {r1}: measured / closed form − 1 at most {:+.1} % over the bands; R = 0: lowest error of any model and extension {:.0} %, per band [%] closed form {}, measured {} (the measured filter removes the closed form's 44 % gain error, and with it the damping of the part no linear filter explains)",
+                100.0 * gap,
+                100.0 * floor,
+                row(r0, CLOSED),
+                row(r0, MEASURED)
+            ),
+            judge.verdict(gap.abs() <= 0.02 && floor > 0.5),
+        ));
+    }
     // 5. The edge ring.
     if let Some(top) = high.last() {
         let all = err(p, r, top, CLOSED, GERCH);
@@ -140,6 +184,9 @@ pub fn notes(o: &Outcome) -> String {
     let mut s = String::from("\n");
     for r in radii {
         for m in p.distinct_texts("model") {
+            if bands.iter().all(|b| err(p, r, b, &m, GERCH).is_nan()) {
+                continue;
+            }
             let _ = writeln!(
                 s,
                 "Relative rms error [%], R = {r} λ/D, model {m} (mean of the screens; interior r < 0.7 in brackets for Gerchberg 10 + PC):\n\n| variant | {} |\n|---|{}",

@@ -18,7 +18,7 @@ const FILE: (&str, &str) = experiment_file!("ext-pyramid-ol");
 pub const FIGURE: Figure = Figure {
     id: "ext-pyramid-ol",
     title: "ext-pyramid-ol — the paper's §5 claim: Gerchberg on pyramid signals, open loop",
-    what: "40×40 pyramid R 3 and 10, noise-free open loop: relative error by band for every extension with the 2-D closed form, OOMAO's 1-D filter and the gradient",
+    what: "40×40 pyramid R 0, 1, 3 and 10, noise-free open loop: relative error by band for every extension with the 2-D closed form, OOMAO's 1-D filter, the gradient and (R ≤ 1) the filter measured by pokes",
     file: FILE.0,
     text: FILE.1,
     source: Source::Probe(run),
@@ -110,7 +110,7 @@ fn draw(o: &Outcome, dir: &Path) -> anyhow::Result<()> {
     for &r in &radii {
         let mut a = base(
             format!("R = {r} λ/D: extensions, 2-D closed form (dashed: Gerchberg without PC)"),
-            (0.5, 60.0),
+            (0.5, 150.0),
             false,
         );
         for v in &variants {
@@ -131,10 +131,18 @@ fn draw(o: &Outcome, dir: &Path) -> anyhow::Result<()> {
             ("gradient", "gerchberg 10 + PC"),
             ("closed-form", "hudgin + PC"),
             ("gradient", "hudgin + PC"),
+            ("measured", "gerchberg 10 + PC"),
         ]
         .into_iter()
         .enumerate()
         {
+            let bands = white_bands(p);
+            if bands
+                .first()
+                .is_none_or(|(band, _, _)| value(p, "relative_error", r, band, m, v).is_none())
+            {
+                continue;
+            }
             b.curves.push(curve(
                 p,
                 format!("{m}, {v}"),

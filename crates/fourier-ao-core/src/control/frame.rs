@@ -38,6 +38,9 @@ fn frame_step(
         lane.corrector
             .residual(&lane.commands, &f.turbulence_m, &mut lane.residual_m);
         sensor.measure(&lane.residual_m, rng, &mut f.slopes);
+        if let Some(factor) = sensor.final_filter_factor(lane.reconstructor.grid()) {
+            lane.reconstructor.set_final_filter_factor(&factor);
+        }
     }
     let wfs_s = lap(&mut t);
     let mut estimate = Estimate::new(
@@ -206,7 +209,24 @@ pub fn run(
             frame_step(lane, &mut f, sensor, science, rng, &mut **obs);
         }
     }
-    finish(lanes, science, params, &psd_turbulence, shared)
+    let optical_gains = match (sensor.optical_gains(), lanes.first()) {
+        (Some(og), Some(lane)) => along_x(og, lane.reconstructor.grid()),
+        _ => Vec::new(),
+    };
+    let mut out = finish(lanes, science, params, &psd_turbulence, shared);
+    if let Some(first) = out.first_mut() {
+        first.optical_gains = optical_gains;
+    }
+    out
+}
+
+/// `(ν_x cycles per pupil, v)` of a grid quantity (`N × N`, natural layout) along `ν_y = 0`, from
+/// 0 to the Nyquist frequency.
+fn along_x(v: &[f64], grid: &ReconGrid) -> Vec<(f64, f64)> {
+    let diameter_m = grid.n_lenslets as f64 * grid.pitch_m;
+    (0..=grid.n() / 2)
+        .map(|q| (grid.freq_per_m(q).abs() * diameter_m, v[q]))
+        .collect()
 }
 
 /// Long-exposure products of each lane; shared stage times split evenly between the lanes.

@@ -28,7 +28,7 @@ use crate::correct::{Corrector, Estimate, IdealCorrector, opd_per_rad_m};
 use crate::metrics::{PetalMetric, PsdEstimator, masked_variance};
 use crate::param::{ParamError, require};
 use crate::random::SimRng;
-use crate::reconstruct::Reconstructor;
+use crate::reconstruct::{ReconGrid, Reconstructor};
 use crate::science::{CameraScratch, ScienceCamera};
 use crate::wfs::{GeometricSh, LensletGeometry, Slopes, WaveFrontSensor};
 use ndarray::Array2;

@@ -97,6 +97,13 @@ pub struct RunOutput {
     pub psd_turbulence: Vec<(f64, f64)>,
     /// The first exposure frame's slopes, when asked.
     pub snapshot: Option<Snapshot>,
+    /// The sensor's last optical-gain estimate along `ν_x` (`ν_y = 0`), `(ν cycles per pupil,
+    /// OG)`, when it tracks them (the pyramid's modulation camera).
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Vec::is_empty")
+    )]
+    pub optical_gains: Vec<(f64, f64)>,
     /// Wall time per stage.
     pub times: StageTimes,
 }

@@ -141,6 +141,12 @@ pub trait Reconstructor: Send {
     fn extended_slopes(&self) -> (&[f64], &[f64]);
     /// A reconstructor of the same plan with its own buffers.
     fn fresh(&self) -> Box<dyn Reconstructor>;
+    /// Multiplies the final filter by `factor` (`N × N`, natural layout, real and even), relative
+    /// to the filter as built — a sensor's optical-gain compensation. `false` where the
+    /// reconstructor has no per-frequency filter (it is left as it is).
+    fn set_final_filter_factor(&mut self, _factor: &[f64]) -> bool {
+        false
+    }
 }
 
 /// The Fourier reconstructor with its buffers.
@@ -184,5 +190,10 @@ impl Reconstructor for FourierStage {
 
     fn fresh(&self) -> Box<dyn Reconstructor> {
         Box::new(FourierStage::new(self.plan.clone()))
+    }
+
+    fn set_final_filter_factor(&mut self, factor: &[f64]) -> bool {
+        self.plan = Arc::new(self.plan.with_final_filter_factor(factor));
+        true
     }
 }

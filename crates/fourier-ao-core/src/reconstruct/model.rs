@@ -220,13 +220,17 @@ pub enum PyramidResponse {
     Oomao1d,
     /// The slope-sensor limit `(2/π) νx/R`, unsaturated.
     Gradient,
+    /// Measured by pokes on the sensor at the reconstruction grid's frequencies
+    /// ([`crate::wfs::pyramid::MeasuredPyramidModel`]); where a model is needed without the
+    /// sensor at hand (the analytic noise terms), the closed form stands in.
+    Measured,
 }
 
 impl PyramidResponse {
     /// `W_x(ν)` of this response for a modulation radius `r` λ/D.
     pub fn w(self, nu_x: f64, nu_y: f64, r: f64) -> f64 {
         match self {
-            PyramidResponse::ClosedForm => pyramid_w(nu_x, nu_y, r),
+            PyramidResponse::ClosedForm | PyramidResponse::Measured => pyramid_w(nu_x, nu_y, r),
             PyramidResponse::Oomao1d => {
                 if r <= 0.0 || nu_x.abs() >= r {
                     if nu_x == 0.0 { 0.0 } else { nu_x.signum() }

@@ -18,10 +18,11 @@ pub use centroid::centre_of_gravity;
 pub use diffractive::{DiffractiveSh, ShScratch, ShSettings};
 pub use geometric::{GeometricSh, geometric_slopes};
 pub use lenslets::{LensletGeometry, valid_from_pupil};
-pub use pyramid::{Pyramid, PyramidNormalisation, PyramidSettings, PyramidWfs};
+pub use pyramid::{Pyramid, PyramidNormalisation, PyramidPrecision, PyramidSettings, PyramidWfs};
 pub use spots::MAX_SPOT_SIDE;
 
 use crate::random::SimRng;
+use crate::reconstruct::ReconGrid;
 use crate::reconstruct::model::{ForwardModel, ShackHartmannModel};
 use ndarray::Array2;
 use std::f64::consts::PI;
@@ -61,10 +62,26 @@ pub trait WaveFrontSensor: Send {
     fn geometry(&self) -> &LensletGeometry;
     /// The forward model `G̃` of its slopes (what the "rigaut" filter reconstructs with).
     fn forward_model(&self) -> Arc<dyn ForwardModel>;
+    /// The forward model on `grid`: [`Self::forward_model`], except for a sensor whose model is
+    /// measured at the grid's frequencies (the pyramid's `"measured"`), which measures it there.
+    fn forward_model_on(&self, _grid: &ReconGrid) -> Arc<dyn ForwardModel> {
+        self.forward_model()
+    }
     /// Analytic slope-noise variance, rad² (0 for a noise-free sensor), for the MMSE term.
     fn slope_noise_var_rad2(&self) -> f64;
     /// Slopes of `opd_m` (metres on the pupil grid) into `slopes`.
     fn measure(&mut self, opd_m: &Array2<f64>, rng: &mut SimRng, slopes: &mut Slopes);
+    /// A new factor for the reconstructor's final filter on `grid` (`N × N`, natural layout), when
+    /// the sensor tracks its optical gains and has a new estimate after this frame's measurement
+    /// (the pyramid's modulation camera, `pyramid.md` §4); `None` otherwise.
+    fn final_filter_factor(&mut self, _grid: &ReconGrid) -> Option<Vec<f64>> {
+        None
+    }
+    /// The last optical-gain estimate on the reconstruction grid (`N × N`, natural layout), when
+    /// the sensor tracks them.
+    fn optical_gains(&self) -> Option<&[f64]> {
+        None
+    }
 }
 
 /// The diffractive SH as a loop sensor: OPD → phase at the WFS wavelength → spots → slopes.

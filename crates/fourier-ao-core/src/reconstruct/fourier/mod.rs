@@ -27,6 +27,7 @@ use crate::fft::{
 use ndarray::Array2;
 use num_complex::{Complex, Complex64};
 use rustfft::FftPlanner;
+use std::sync::Arc;
 
 /// Per-frame buffers. After [`FourierReconstructor::reconstruct`], `sx`/`sy` hold the extended
 /// slopes (`N × N`, radians) and `spectrum` the phase spectrum scaled so that the phase on the grid
@@ -95,6 +96,9 @@ pub struct FourierReconstructor<T: Real = f64> {
     /// `H(k) = ½(φ̃(k) + conj φ̃(−k))` (`Re` of the phase, done in the Fourier domain), on the half
     /// plane (transposed rows `q ≤ N/2`) only: `a' = ½(a + conj b(−k))`, `b' = ½(b + conj a(−k))`.
     half_filter: MirrorFilter<T>,
+    /// The `a`, `b` of `filter` as built (`f64`, transposed layout), which
+    /// [`Self::with_final_filter_factor`] scales.
+    final_filter: Arc<(Vec<Complex64>, Vec<Complex64>)>,
     interpolator: PupilInterpolator<T>,
 }
 

@@ -30,16 +30,7 @@ impl<T: Real> FourierReconstructor<T> {
             a.push(hk * (r.rx[k] - i * r.ry[k]) * 0.5 * norm);
             b.push(hk * (r.rx[k] + i * r.ry[k]) * 0.5 * norm);
         }
-        let mirror = |kt: usize| ((n - kt / n) % n) * n + (n - kt % n) % n;
-        let h_rows = (n / 2 + 1) * n;
-        let a_half: Vec<Complex<T>> = (0..h_rows)
-            .map(|kt| complex((a[kt] + b[mirror(kt)].conj()) * 0.5))
-            .collect();
-        let b_half: Vec<Complex<T>> = (0..h_rows)
-            .map(|kt| complex((b[kt] + a[mirror(kt)].conj()) * 0.5))
-            .collect();
-        let a: Vec<Complex<T>> = a.into_iter().map(complex).collect();
-        let b: Vec<Complex<T>> = b.into_iter().map(complex).collect();
+        let (filter, half_filter) = packed_filters(&a, &b, n);
         let padded = grid.pad(valid);
         let mask: Vec<bool> = padded.iter().copied().collect();
         let mask_index = MaskIndex::new(&mask);
@@ -85,10 +76,33 @@ impl<T: Real> FourierReconstructor<T> {
             fft,
             half_inverse,
             projector: GerchbergProjector::new(&g),
-            filter: MirrorFilter::new(&a, &b, n),
-            half_filter: MirrorFilter::new(&a_half, &b_half, n),
+            filter,
+            half_filter,
+            final_filter: Arc::new((a, b)),
             interpolator: PupilInterpolator::new(grid, valid, config.pupil_samples_per_lenslet),
         })
+    }
+
+    /// This plan with its final filter multiplied by `factor` (`N × N` in natural layout, row
+    /// `f_y`, column `f_x`; real and even, `factor(k) = factor(−k)`), of the filter the plan was
+    /// built with: optical-gain compensation `R/OG(f)` (reference `pyramid.md` §4). The Gerchberg
+    /// projector is left as it is: a real factor per frequency does not change the range of the
+    /// forward model it projects on.
+    pub fn with_final_filter_factor(&self, factor: &[f64]) -> Self {
+        let n = self.grid.n();
+        assert_eq!(factor.len(), n * n, "a factor per grid cell");
+        let (a, b) = &*self.final_filter;
+        let scale = |v: &[Complex64]| -> Vec<Complex64> {
+            (0..n * n)
+                .map(|kt| v[kt] * factor[transposed_index(kt, n)])
+                .collect()
+        };
+        let (filter, half_filter) = packed_filters(&scale(a), &scale(b), n);
+        Self {
+            filter,
+            half_filter,
+            ..self.clone()
+        }
     }
 
     /// The reconstruction grid.
@@ -186,4 +200,27 @@ fn forward_rows(
         }
     }
     rows
+}
+
+/// The whole-plane filter of `a`, `b` (transposed layout) and its half-plane form followed by the
+/// Hermitian projection, `a' = ½(a + conj b(−k))`, `b' = ½(b + conj a(−k))`.
+fn packed_filters<T: Real>(
+    a: &[Complex64],
+    b: &[Complex64],
+    n: usize,
+) -> (MirrorFilter<T>, MirrorFilter<T>) {
+    let mirror = |kt: usize| ((n - kt / n) % n) * n + (n - kt % n) % n;
+    let h_rows = (n / 2 + 1) * n;
+    let a_half: Vec<Complex<T>> = (0..h_rows)
+        .map(|kt| complex((a[kt] + b[mirror(kt)].conj()) * 0.5))
+        .collect();
+    let b_half: Vec<Complex<T>> = (0..h_rows)
+        .map(|kt| complex((b[kt] + a[mirror(kt)].conj()) * 0.5))
+        .collect();
+    let a: Vec<Complex<T>> = a.iter().map(|&z| complex(z)).collect();
+    let b: Vec<Complex<T>> = b.iter().map(|&z| complex(z)).collect();
+    (
+        MirrorFilter::new(&a, &b, n),
+        MirrorFilter::new(&a_half, &b_half, n),
+    )
 }

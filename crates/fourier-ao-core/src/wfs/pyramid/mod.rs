@@ -10,18 +10,24 @@
 //! sampling `nD/nL` px per λ/D), the modulation tilt `R·(cos θᵢ Tx + sin θᵢ Ty)` with
 //! `Tx = linspace(−π, π, N)` (so the radius is `R·N/(N − 1)` λ/D), `4⌈2πR/4⌉` points.
 
+mod focal;
 mod gains;
+mod measured;
 mod optics;
+mod tracking;
 mod transfer;
 
-pub use gains::convolutive_w;
+pub use gains::{FocalCumulative, convolutive_w};
+pub use measured::{MEASURED_INTERIOR, MEASURED_POKE_RAD, MeasuredPyramidModel};
 pub use optics::Pyramid;
+pub use tracking::{OPTICAL_GAIN_RANGE, OpticalGainTracking, optical_gain};
 pub use transfer::measure_transfer;
 
 use super::lenslets::LensletGeometry;
 use super::{Slopes, WaveFrontSensor};
 use crate::param::{ParamError, require};
 use crate::random::SimRng;
+use crate::reconstruct::ReconGrid;
 use crate::reconstruct::model::{ForwardModel, PyramidModel, PyramidResponse};
 use ndarray::Array2;
 use std::f64::consts::PI;
@@ -39,6 +45,19 @@ pub enum PyramidNormalisation {
     GlobalMean,
     /// `n` = the photons incident on a fully lit subaperture (`'slopesMaps_incidence_flux'`).
     IncidenceFlux,
+}
+
+/// The precision of the pyramid's focal path (its transforms and fields); the detector, the
+/// intensities and the slopes are `f64` in both. `"f64"` or `"f32"` in an experiment file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum PyramidPrecision {
+    /// Double precision (the reference; parity with OOPAO to 1e-6 of the signal rms).
+    #[default]
+    F64,
+    /// Single precision: rustfft's AVX kernels run twice the lanes (OOPAO's own precision).
+    F32,
 }
 
 /// What the pyramid is built with.
@@ -68,6 +87,8 @@ pub struct PyramidSettings {
     pub read_noise_e: f64,
     /// The response the loop sensor reports as its forward model.
     pub response: PyramidResponse,
+    /// The focal path's precision.
+    pub precision: PyramidPrecision,
 }
 
 impl Default for PyramidSettings {
@@ -85,6 +106,7 @@ impl Default for PyramidSettings {
             noise: false,
             read_noise_e: 0.0,
             response: PyramidResponse::ClosedForm,
+            precision: PyramidPrecision::F64,
         }
     }
 }
@@ -160,6 +182,7 @@ pub struct PyramidWfs {
     wavelength_m: f64,
     phase_rad: Array2<f64>,
     model: Arc<PyramidModel>,
+    tracker: Option<tracking::OgTracker>,
 }
 
 impl PyramidWfs {
@@ -177,7 +200,15 @@ impl PyramidWfs {
             wavelength_m,
             phase_rad: Array2::zeros((n, n)),
             model,
+            tracker: None,
         }
+    }
+
+    /// The sensor with optical-gain tracking from its modulation camera at `cadence`: the loop
+    /// divides the reconstructor's final filter by the estimated optical gains.
+    pub fn with_optical_gain_tracking(mut self, cadence: OpticalGainTracking) -> Self {
+        self.tracker = Some(tracking::OgTracker::new(&mut self.pyramid, cadence));
+        self
     }
 
     /// The planned sensor.
@@ -193,6 +224,16 @@ impl WaveFrontSensor for PyramidWfs {
 
     fn forward_model(&self) -> Arc<dyn ForwardModel> {
         self.model.clone()
+    }
+
+    fn forward_model_on(&self, grid: &ReconGrid) -> Arc<dyn ForwardModel> {
+        match self.model.response {
+            PyramidResponse::Measured => Arc::new(MeasuredPyramidModel::measure(
+                &mut self.pyramid.clone(),
+                grid,
+            )),
+            _ => self.model.clone(),
+        }
     }
 
     /// The noise law of the global normalisation, per valid pixel and axis (reference
@@ -217,6 +258,17 @@ impl WaveFrontSensor for PyramidWfs {
         self.phase_rad.zip_mut_with(opd_m, |p, &o| *p = k * o);
         let phase = std::mem::take(&mut self.phase_rad);
         self.pyramid.measure(&phase, rng, slopes);
+        if let Some(t) = &mut self.tracker {
+            t.after_measure(&mut self.pyramid, &phase);
+        }
         self.phase_rad = phase;
+    }
+
+    fn final_filter_factor(&mut self, grid: &ReconGrid) -> Option<Vec<f64>> {
+        self.tracker.as_mut()?.factor(grid)
+    }
+
+    fn optical_gains(&self) -> Option<&[f64]> {
+        self.tracker.as_ref().and_then(|t| t.last())
     }
 }

@@ -1,8 +1,10 @@
 //! The pyramid's optics: modulation, focal mask, detector, the four pupil images and their
 //! slopes-maps (reference `pyramid.md` §1.1–1.5).
 
-use super::{PyramidNormalisation, PyramidSettings, modulation_points, realised_modulation};
-use crate::fft::{Fft2, Fft2Scratch};
+use super::focal::{Focal, FocalPath, Modulation};
+use super::{
+    PyramidNormalisation, PyramidPrecision, PyramidSettings, modulation_points, realised_modulation,
+};
 use crate::param::{ParamError, require};
 use crate::random::SimRng;
 use crate::wfs::Slopes;
@@ -12,15 +14,7 @@ use ndarray::Array2;
 use num_complex::Complex64;
 use rand::Rng;
 use rand_distr::StandardNormal;
-use rustfft::FftPlanner;
 use std::f64::consts::PI;
-
-/// The optics of one modulation: the pupil field factor of each point (amplitude, tilt and the
-/// centring phasor) on the `N × N` pupil.
-#[derive(Clone)]
-struct Modulation {
-    points: Vec<Vec<Complex64>>,
-}
 
 /// A modulated pyramid on a pupil of `nL·p` pixels.
 #[derive(Clone)]
@@ -32,22 +26,19 @@ pub struct Pyramid {
     lo: usize,
     hi: usize,
     settings: PyramidSettings,
-    fft: Fft2<f64>,
-    /// The pyramid's phase mask on the `M × M` focal plane, `e^{iθ}`.
-    mask: Vec<Complex64>,
+    /// Pupil field → the four pupil images, in the settings' precision.
+    focal: Focal,
     pupil: Array2<f64>,
-    modulation: Modulation,
+    /// Modulation points in use.
+    n_points: usize,
     geometry: LensletGeometry,
     /// Reference slopes-maps (OOPAO signs), flat wavefront at the working modulation.
     reference: (Array2<f64>, Array2<f64>),
     /// Mean `I1 + … + I4` over the valid pixels per incident subaperture flux, flat wavefront.
     eta: f64,
-    /// Per-frame work space: the phase's phasor, the field, its transform scratch, the focal
-    /// intensity and the binned detector frame.
-    phasor: Vec<Complex64>,
-    field: Vec<Complex64>,
-    scratch: Fft2Scratch<f64>,
-    intensity: Vec<f64>,
+    /// Per-frame work space: the intensity behind the pyramid (transposed layout) and the binned
+    /// detector frame.
+    intensity_t: Vec<f64>,
     detector: Vec<f64>,
 }
 
@@ -69,9 +60,11 @@ impl Pyramid {
         let m = n_det * p;
         let c = n_det / 2;
         let (lo, hi) = (c - s / 2 - n_sub, c + s / 2);
-        let fft = Fft2::new(m, &mut FftPlanner::new());
-        let scratch = fft.make_scratch();
-        let mask = pyramid_mask(m, p, n_sub, s, settings.psf_centering);
+        let mask = pyramid_mask_phase(m, p, n_sub, s, settings.psf_centering);
+        let focal = match settings.precision {
+            PyramidPrecision::F64 => Focal::F64(FocalPath::new(m, n, &mask)),
+            PyramidPrecision::F32 => Focal::F32(FocalPath::new(m, n, &mask)),
+        };
         let calibration = settings.calibration_modulation.min(n as f64 / 2.0 - 1.0);
         let mut pyr = Self {
             n_sub,
@@ -80,10 +73,9 @@ impl Pyramid {
             n_det,
             lo,
             hi,
-            fft,
-            mask,
+            focal,
             pupil: pupil.clone(),
-            modulation: Modulation { points: Vec::new() },
+            n_points: 0,
             geometry: LensletGeometry {
                 n_lenslets: n_sub,
                 samples_per_lenslet: p,
@@ -92,15 +84,12 @@ impl Pyramid {
             },
             reference: (Array2::zeros((n_sub, n_sub)), Array2::zeros((n_sub, n_sub))),
             eta: 0.0,
-            phasor: vec![Complex64::new(0.0, 0.0); n * n],
-            field: vec![Complex64::new(0.0, 0.0); m * m],
-            scratch,
-            intensity: vec![0.0; m * m],
+            intensity_t: vec![0.0; m * m],
             detector: vec![0.0; n_det * n_det],
             settings,
         };
         // Valid pixels from the flat wavefront at the calibration modulation (OOPAO's order).
-        pyr.modulation = pyr.modulation_of(calibration, None);
+        pyr.set_modulation(calibration, None);
         let flat = Array2::zeros((n, n));
         pyr.image(&flat);
         let sum = quadrant_sum(&pyr.quadrants());
@@ -111,7 +100,7 @@ impl Pyramid {
             "leaves no valid pixel".into()
         })?;
         // The working modulation, its reference and η.
-        pyr.modulation = pyr.modulation_of(
+        pyr.set_modulation(
             pyr.settings.modulation_lambda_over_d,
             pyr.settings.modulation_points,
         );
@@ -140,7 +129,7 @@ impl Pyramid {
 
     /// Modulation points in use.
     pub fn n_points(&self) -> usize {
-        self.modulation.points.len()
+        self.n_points
     }
 
     /// Pupil pixels across, `N = nL·p`.
@@ -199,8 +188,11 @@ impl Pyramid {
         out.y.zip_mut_with(&s.y, |o, &v| *o = -v);
     }
 
-    /// The field factor of each modulation point: `√(flux/n)·e^{i TTᵢ}` times the centring phasor.
-    fn modulation_of(&self, r: f64, points: Option<usize>) -> Modulation {
+    /// Sets the modulation. Point `i`'s pupil field factor is `√(flux/n)·e^{i TTᵢ}` times the
+    /// centring phasor; the tilt `R(cos θᵢ Tx + sin θᵢ Ty)` and the centring phasor are products of
+    /// a factor per column and one per row, which [`Modulation`] keeps apart. Points `i` and
+    /// `n − i` share `cos θ` exactly (the second takes the first's cosine and negated sine).
+    fn set_modulation(&mut self, r: f64, points: Option<usize>) {
         let n = self.pupil.nrows();
         let count = points.unwrap_or_else(|| modulation_points(r)).max(1);
         let flux_px = self.settings.photons_per_subaperture / (self.p * self.p) as f64;
@@ -209,60 +201,62 @@ impl Pyramid {
         // `e^{−iπ(M+1)(j+k)/M}` puts the focal plane's zero frequency on the corner of four pixels
         // at the array's centre (OOPAO `psfCentering`); `e^{−iπ(j+k)}` on the centre pixel (its
         // `fftshift`).
-        let centring = |j: usize, k: usize| {
-            let m = self.m as f64;
-            let per_px = if self.settings.psf_centering {
-                PI * (m + 1.0) / m
-            } else {
-                PI
-            };
-            Complex64::from_polar(1.0, -per_px * (j + k) as f64)
+        let per_px = if self.settings.psf_centering {
+            PI * (self.m as f64 + 1.0) / self.m as f64
+        } else {
+            PI
         };
-        let points = (0..count)
+        let centring = |j: usize| -per_px * (j + off) as f64;
+        let amplitude: Vec<f64> = self
+            .pupil
+            .iter()
+            .map(|t| (flux_px * t / count as f64).sqrt())
+            .collect();
+        let factor = |trig: f64| -> Vec<Complex64> {
+            (0..n)
+                .map(|k| Complex64::from_polar(1.0, r * trig * ramp(k) + centring(k)))
+                .collect()
+        };
+        let tilts: Vec<(f64, f64)> = (0..count)
             .map(|i| {
-                let theta = 2.0 * PI * i as f64 / count as f64;
-                let (c, s) = (theta.cos(), theta.sin());
-                let mut v = Vec::with_capacity(n * n);
-                for row in 0..n {
-                    for col in 0..n {
-                        let amp = (flux_px * self.pupil[[row, col]] / count as f64).sqrt();
-                        let tilt = r * (c * ramp(col) + s * ramp(row));
-                        v.push(Complex64::from_polar(amp, tilt) * centring(row + off, col + off));
-                    }
-                }
-                v
+                let j = if 2 * i > count { count - i } else { i };
+                let theta = 2.0 * PI * j as f64 / count as f64;
+                let sign = if j == i { 1.0 } else { -1.0 };
+                (theta.cos(), sign * theta.sin())
             })
             .collect();
-        Modulation { points }
+        let mut groups: Vec<(f64, Vec<f64>)> = Vec::new();
+        for &(c, s) in &tilts {
+            match groups.iter_mut().find(|g| g.0 == c) {
+                Some(g) => g.1.push(s),
+                None => groups.push((c, vec![s])),
+            }
+        }
+        let modulation = Modulation {
+            amplitude,
+            groups: groups
+                .iter()
+                .map(|(c, sines)| (factor(*c), sines.iter().map(|&s| factor(s)).collect()))
+                .collect(),
+        };
+        self.n_points = count;
+        self.focal.set_modulation(&modulation);
     }
 
     /// The modulation camera: the focal-plane intensity of `phase_rad` summed over the modulation
     /// points, before the pyramid (`M × M`, unit sum), in the mask's layout (apex at
     /// [`Pyramid::apex_px`]).
     pub fn modulation_camera(&mut self, phase_rad: &Array2<f64>) -> Array2<f64> {
-        let (n, m) = (self.pupil.nrows(), self.m);
-        let off = m / 2 - n / 2;
-        let mut omega = Array2::<f64>::zeros((m, m));
-        for (z, &phi) in self.phasor.iter_mut().zip(phase_rad.iter()) {
-            *z = Complex64::from_polar(1.0, phi);
-        }
-        for point in &self.modulation.points {
-            self.field.fill(Complex64::new(0.0, 0.0));
-            for row in 0..n {
-                for col in 0..n {
-                    self.field[(row + off) * m + off + col] =
-                        point[row * n + col] * self.phasor[row * n + col];
-                }
-            }
-            self.fft
-                .forward_rows(&mut self.field, &mut self.scratch, off..off + n);
-            omega.zip_mut_with(
-                &ndarray::ArrayView2::from_shape((m, m), &self.field).expect("M²"),
-                |o, f| *o += f.norm_sqr(),
-            );
-        }
+        let omega = self.focal.modulation_camera(phase_rad);
         let total = omega.sum();
         omega / total
+    }
+
+    /// The noise-free detector frame of `phase_rad` (photons, `nD × nD`): the four pupil images.
+    pub fn detector_frame(&mut self, phase_rad: &Array2<f64>) -> Array2<f64> {
+        self.image(phase_rad);
+        let nd = self.n_det;
+        Array2::from_shape_vec((nd, nd), self.detector.clone()).expect("nD × nD")
     }
 
     /// Where the pyramid's apex sits on the focal grid, in pixels from pixel 0's centre (the corner
@@ -280,43 +274,15 @@ impl Pyramid {
 
     /// The detector frame (photons, `nD × nD`) of `phase_rad`, noise-free, into `self.detector`.
     fn image(&mut self, phase_rad: &Array2<f64>) {
-        let (n, m) = (self.pupil.nrows(), self.m);
-        let off = m / 2 - n / 2;
-        for (z, &phi) in self.phasor.iter_mut().zip(phase_rad.iter()) {
-            *z = Complex64::from_polar(1.0, phi);
-        }
-        self.intensity.fill(0.0);
-        // rustfft's transforms are unnormalised: the round trip scales the field by M².
-        let scale = 1.0 / (m as f64).powi(4);
-        for point in &self.modulation.points {
-            self.field.fill(Complex64::new(0.0, 0.0));
-            for row in 0..n {
-                let dst = &mut self.field[(row + off) * m + off..(row + off) * m + off + n];
-                for ((d, &a), &ph) in dst
-                    .iter_mut()
-                    .zip(&point[row * n..(row + 1) * n])
-                    .zip(&self.phasor[row * n..(row + 1) * n])
-                {
-                    *d = a * ph;
-                }
-            }
-            // Only the pupil's rows are lit: the first pass skips the others.
-            self.fft
-                .forward_rows(&mut self.field, &mut self.scratch, off..off + n);
-            for (f, k) in self.field.iter_mut().zip(&self.mask) {
-                *f *= k;
-            }
-            self.fft.inverse(&mut self.field, &mut self.scratch);
-            for (i, f) in self.intensity.iter_mut().zip(&self.field) {
-                *i += f.norm_sqr() * scale;
-            }
-        }
-        // Bin p × p into the detector.
-        let (p, nd) = (self.p, self.n_det);
+        self.intensity_t.fill(0.0);
+        self.focal
+            .add_images_transposed(phase_rad, &mut self.intensity_t);
+        // Bin p × p into the detector (the intensity is in transposed layout: row c, column r).
+        let (m, p, nd) = (self.m, self.p, self.n_det);
         self.detector.fill(0.0);
-        for r in 0..m {
-            for c in 0..m {
-                self.detector[(r / p) * nd + c / p] += self.intensity[r * m + c];
+        for c in 0..m {
+            for r in 0..m {
+                self.detector[(r / p) * nd + c / p] += self.intensity_t[c * m + r];
             }
         }
     }
@@ -377,25 +343,18 @@ fn quadrant_sum([a, b, c, d]: &Quadrants) -> Array2<f64> {
     a + b + c + d
 }
 
-/// The pyramid's phase mask `e^{iθ}` on the `M × M` focal plane, `θ = −p (nL + s)/2 (|x| + |y|)`
+/// The pyramid's phase mask `e^{iθ}` on the `M × M` focal plane is `θ = −p (nL + s)/2 (|x| + |y|)`
 /// with `x = (2π/M)(k − (M − 1)/2)` (apex between four pixels) or `(2π/M)(k − M/2)` (on a pixel):
-/// each facet a tilt that moves its pupil image by `±(nL + s)/2` detector pixels.
-fn pyramid_mask(m: usize, p: usize, n_sub: usize, s: usize, centred: bool) -> Vec<Complex64> {
+/// each facet a tilt that moves its pupil image by `±(nL + s)/2` detector pixels. The mask is the
+/// product of one factor per axis; this is the phase of that factor, `−p (nL + s)/2 |x_k|`.
+fn pyramid_mask_phase(m: usize, p: usize, n_sub: usize, s: usize, centred: bool) -> Vec<f64> {
     let slope = p as f64 * (n_sub + s) as f64 / 2.0;
     let centre = if centred {
         (m as f64 - 1.0) / 2.0
     } else {
         m as f64 / 2.0
     };
-    let x = |k: usize| 2.0 * PI / m as f64 * (k as f64 - centre);
-    let mut mask = Vec::with_capacity(m * m);
-    for j in 0..m {
-        for k in 0..m {
-            mask.push(Complex64::from_polar(
-                1.0,
-                -slope * (x(k).abs() + x(j).abs()),
-            ));
-        }
-    }
-    mask
+    (0..m)
+        .map(|k| -slope * (2.0 * PI / m as f64 * (k as f64 - centre)).abs())
+        .collect()
 }

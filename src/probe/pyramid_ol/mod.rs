@@ -9,13 +9,16 @@ use crate::atmosphere::PhaseScreen;
 use crate::atmosphere::psd::von_karman_psd;
 use crate::pipeline::input_error;
 use crate::random::stream_rng;
-use crate::reconstruct::model::{PyramidModel, PyramidResponse};
+use crate::reconstruct::model::{ForwardModel, PyramidModel, PyramidResponse};
 use crate::reconstruct::{Extension, FourierConfig, FourierReconstructor, ModeRemoval, ReconGrid};
 use crate::results::Stat;
+use crate::wfs::pyramid::MeasuredPyramidModel;
 use crate::wfs::{Pyramid, Slopes};
 use ndarray::Array2;
 use rayon::prelude::*;
 use serde::Deserialize;
+
+mod maps;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -38,10 +41,29 @@ struct OlSpec {
     /// diameters.
     von_karman_outer_scale_diameters: Option<f64>,
     models: Vec<PyramidResponse>,
+    /// The `"measured"` model (pokes at every frequency of the grid) only up to this modulation,
+    /// where the closed form fails.
+    #[serde(default = "default_measured_up_to")]
+    measured_up_to_lambda_over_d: f64,
     #[serde(rename = "variant")]
     variants: Vec<Variant>,
     #[serde(default)]
     quick: OlQuick,
+}
+
+fn default_measured_up_to() -> f64 {
+    1.0
+}
+
+impl OlSpec {
+    /// The models run at modulation `r`.
+    fn models_at(&self, r: f64) -> Vec<PyramidResponse> {
+        self.models
+            .iter()
+            .copied()
+            .filter(|&m| m != PyramidResponse::Measured || r <= self.measured_up_to_lambda_over_d)
+            .collect()
+    }
 }
 
 /// One extension set-up.
@@ -189,20 +211,63 @@ fn linear_slopes(pyr: &mut Pyramid, phi: &Array2<f64>) -> Slopes {
     }
 }
 
+fn grid_of(s: &OlSpec, file: &str, v: &Variant) -> anyhow::Result<ReconGrid> {
+    ReconGrid::new(s.n_lenslets, v.window, 1.0)
+        .map_err(|e| input_error(format!("{file}: variant '{}': {e}", v.label)))
+}
+
+/// The measured model of `pyr` on each window of the variants (when `"measured"` runs at its
+/// modulation `r`).
+fn measured_models(
+    s: &OlSpec,
+    file: &str,
+    pyr: &Pyramid,
+    r: f64,
+) -> anyhow::Result<Vec<(usize, MeasuredPyramidModel)>> {
+    if !s.models_at(r).contains(&PyramidResponse::Measured) {
+        return Ok(Vec::new());
+    }
+    let mut windows: Vec<&Variant> = Vec::new();
+    for v in &s.variants {
+        if !windows.iter().any(|w| w.window == v.window) {
+            windows.push(v);
+        }
+    }
+    windows
+        .par_iter()
+        .map(|v| {
+            let grid = grid_of(s, file, v)?;
+            Ok((
+                v.window,
+                MeasuredPyramidModel::measure(&mut pyr.clone(), &grid),
+            ))
+        })
+        .collect()
+}
+
 fn reconstructor(
     s: &OlSpec,
     file: &str,
     pyr: &Pyramid,
     model: PyramidResponse,
     v: &Variant,
+    measured: &[(usize, MeasuredPyramidModel)],
 ) -> anyhow::Result<FourierReconstructor<f64>> {
-    let grid = ReconGrid::new(s.n_lenslets, v.window, 1.0)
-        .map_err(|e| input_error(format!("{file}: variant '{}': {e}", v.label)))?;
-    let model = PyramidModel {
-        response: model,
-        n_sub: s.n_lenslets,
-        modulation_lambda_over_d: pyr.realised_modulation(),
-        eta: pyr.eta(),
+    let grid = grid_of(s, file, v)?;
+    let model: Box<dyn ForwardModel> = match model {
+        PyramidResponse::Measured => Box::new(
+            measured
+                .iter()
+                .find(|(w, _)| *w == v.window)
+                .map(|(_, m)| m.clone())
+                .expect("measured on every variant's window"),
+        ),
+        response => Box::new(PyramidModel {
+            response,
+            n_sub: s.n_lenslets,
+            modulation_lambda_over_d: pyr.realised_modulation(),
+            eta: pyr.eta(),
+        }),
     };
     let config = FourierConfig {
         extension: v.extension,
@@ -212,7 +277,7 @@ fn reconstructor(
         antialias: None,
         pupil_samples_per_lenslet: s.pixels_per_lenslet,
     };
-    FourierReconstructor::new(&grid, &pyr.geometry().valid, &model, &config)
+    FourierReconstructor::new(&grid, &pyr.geometry().valid, model.as_ref(), &config)
         .map_err(|e| input_error(format!("{file}: variant '{}': {e}", v.label)))
 }
 
@@ -229,16 +294,23 @@ pub fn run(text: &str, file: &str, quick: bool) -> anyhow::Result<ProbeResult> {
         .par_iter()
         .map(|&r| circle_pyramid(s.n_lenslets, s.pixels_per_lenslet, r, file))
         .collect::<anyhow::Result<_>>()?;
-    // Reconstructors per (R, model, variant).
-    let mut recs = Vec::new();
-    for pyr in &pyramids {
-        for &m in &s.models {
-            for v in &s.variants {
-                recs.push(reconstructor(&s, file, pyr, m, v)?);
-            }
-        }
-    }
-    let per_r = s.models.len() * s.variants.len();
+    // Reconstructors per R, (model, variant) in order; each measured model pokes its grid.
+    let recs: Vec<Vec<FourierReconstructor<f64>>> = pyramids
+        .iter()
+        .zip(&s.modulations_lambda_over_d)
+        .map(|(pyr, &r)| {
+            let measured = measured_models(&s, file, pyr, r)?;
+            let cases: Vec<(PyramidResponse, &Variant)> = s
+                .models_at(r)
+                .into_iter()
+                .flat_map(|m| s.variants.iter().map(move |v| (m, v)))
+                .collect();
+            cases
+                .par_iter()
+                .map(|&(m, v)| reconstructor(&s, file, pyr, m, v, &measured))
+                .collect::<anyhow::Result<Vec<_>>>()
+        })
+        .collect::<anyhow::Result<_>>()?;
     let pixels = error_pixels(&pyramids[0], n, s.interior);
     let all: Vec<(usize, usize)> = pixels.iter().map(|&(i, j, _)| (i, j)).collect();
     let inner: Vec<(usize, usize)> = pixels
@@ -256,7 +328,7 @@ pub fn run(text: &str, file: &str, quick: bool) -> anyhow::Result<ProbeResult> {
             let mut pyr = pyramids[k].clone();
             let phi = test_phase(&s, bands[b], i, &all);
             let sl = linear_slopes(&mut pyr, &phi);
-            recs[k * per_r..(k + 1) * per_r]
+            recs[k]
                 .iter()
                 .map(|r| {
                     let est = r.reconstruct_pupil(&sl.x, &sl.y);
@@ -268,7 +340,9 @@ pub fn run(text: &str, file: &str, quick: bool) -> anyhow::Result<ProbeResult> {
                 .collect()
         })
         .collect();
-    tabulate(&s, &bands, &jobs, &errors, notes)
+    let mut r = tabulate(&s, &bands, &jobs, &errors, notes)?;
+    maps::record_maps(&mut r, &s, &pyramids, &recs, &bands, &all);
+    Ok(r)
 }
 
 /// One row per (R, band, model, variant): the mean over screens.
@@ -285,7 +359,7 @@ fn tabulate(
     let (mut err, mut spread, mut inner) = (vec![], vec![], vec![]);
     for (k, &radius) in s.modulations_lambda_over_d.iter().enumerate() {
         for (b, bd) in bands.iter().enumerate() {
-            for (mi, m) in s.models.iter().enumerate() {
+            for (mi, m) in s.models_at(radius).iter().enumerate() {
                 for (vi, v) in s.variants.iter().enumerate() {
                     let col = mi * s.variants.len() + vi;
                     let e: Vec<(f64, f64)> = jobs
@@ -330,6 +404,7 @@ pub fn model_name(m: PyramidResponse) -> &'static str {
         PyramidResponse::ClosedForm => "closed-form",
         PyramidResponse::Oomao1d => "oomao-1d",
         PyramidResponse::Gradient => "gradient",
+        PyramidResponse::Measured => "measured",
     }
 }
 
@@ -379,7 +454,7 @@ mod tests {
                     "phase_rms_rad = 2",
                 ),
                 ("[13.0, 19.0]", "[13.0, 40.0]", "bands = [13, 40]"),
-                ("\"gradient\"]", "\"sinc\"]", "sinc"),
+                ("\"measured\"]", "\"sinc\"]", "sinc"),
             ],
         );
     }
