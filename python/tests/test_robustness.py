@@ -87,6 +87,9 @@ def test_ctrl_c_interrupts_a_long_call():
     KeyboardInterrupt when SIGINT arrives a fraction of a second into it."""
     code, out = run_python("""
         import os, signal, threading, time, numpy as np, fourier_ao
+        # Python's own Ctrl-C handler, also where the parent process ignores SIGINT (a job
+        # started in the background of a non-interactive shell inherits SIGINT ignored).
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         r = fourier_ao.FourierReconstructor(np.ones((512, 512), bool), iterations=1000,
                                             pixels_per_lenslet=2)
         sx = np.random.default_rng(0).normal(size=(512, 512))
