@@ -107,21 +107,31 @@ fn memo_pyramid(
         &n_sub.to_le_bytes(),
         format!("{settings:?}").as_bytes(),
     ]);
-    let hit = PYRAMIDS
+    memoised(&PYRAMIDS, key, || Pyramid::new(pupil, n_sub, settings))
+}
+
+/// The value of `key` in `store`, else `make()`'s, kept (the oldest dropped past
+/// [`PYRAMIDS_KEPT`]); a poisoned lock only skips the memo.
+fn memoised<T: Clone, E>(
+    store: &std::sync::Mutex<Vec<(u64, T)>>,
+    key: u64,
+    make: impl FnOnce() -> Result<T, E>,
+) -> Result<T, E> {
+    let hit = store
         .lock()
         .ok()
-        .and_then(|m| m.iter().find(|(k, _)| *k == key).map(|(_, p)| p.clone()));
-    if let Some(p) = hit {
-        return Ok(p);
+        .and_then(|m| m.iter().find(|(k, _)| *k == key).map(|(_, v)| v.clone()));
+    if let Some(v) = hit {
+        return Ok(v);
     }
-    let p = Pyramid::new(pupil, n_sub, settings)?;
-    if let Ok(mut m) = PYRAMIDS.lock() {
+    let v = make()?;
+    if let Ok(mut m) = store.lock() {
         if m.len() >= PYRAMIDS_KEPT {
             m.remove(0);
         }
-        m.push((key, p.clone()));
+        m.push((key, v.clone()));
     }
-    Ok(p)
+    Ok(v)
 }
 
 /// The science path (K-band camera, PSD estimator, the pupil as the residual's mask).
@@ -184,20 +194,9 @@ fn grid_model(p: &Point, sensor: &dyn WaveFrontSensor) -> Arc<dyn ForwardModel> 
         format!("{:?}", p.config.telescope).as_bytes(),
         format!("{:?}", p.resolved.grid).as_bytes(),
     ]);
-    let hit = MEASURED
-        .lock()
-        .ok()
-        .and_then(|m| m.iter().find(|(k, _)| *k == key).map(|(_, v)| v.clone()));
-    if let Some(m) = hit {
-        return m;
-    }
-    let m = sensor.forward_model_on(&p.resolved.grid);
-    if let Ok(mut list) = MEASURED.lock() {
-        if list.len() >= PYRAMIDS_KEPT {
-            list.remove(0);
-        }
-        list.push((key, m.clone()));
-    }
+    let Ok(m) = memoised::<_, std::convert::Infallible>(&MEASURED, key, || {
+        Ok(sensor.forward_model_on(&p.resolved.grid))
+    });
     m
 }
 

@@ -6,7 +6,7 @@ use super::plot::{Curve, PALETTE, Panel, line_figure};
 use super::{Claim, Figure, Judge, Outcome, Source};
 use crate::experiment_file;
 use crate::probe::ProbeResult;
-use crate::probe::pyramid_og::run;
+use crate::probe::pyramid_og::{CLOSED_LOOP_LABEL, run};
 use std::fmt::Write;
 use std::path::Path;
 
@@ -54,9 +54,6 @@ pub const FIGURE: Figure = Figure {
     claims,
     notes,
 };
-
-/// How the probe labels the residuals of the closed loop (`ext-pyramid-og-loop`).
-const CLOSED_LOOP_LABEL: &str = "closed loop";
 
 /// One row of the probe: `(residual, σ, ν, measured, convolutive)`.
 type OgRow = (String, f64, (f64, f64), f64, f64);

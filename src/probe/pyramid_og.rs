@@ -46,6 +46,9 @@ struct OgSpec {
     quick: OgQuick,
 }
 
+/// How the rows around the closed loop's residuals are labelled (their label's start).
+pub const CLOSED_LOOP_LABEL: &str = "closed loop";
+
 /// The loop whose residuals the closed-loop rows measure around.
 const CLOSED_LOOP: (&str, &str) = crate::experiment_file!("ext-pyramid-og-loop");
 
@@ -235,7 +238,7 @@ fn closed_loop_sets(s: &OgSpec, lit: &[(usize, usize)]) -> anyhow::Result<Vec<Re
                 .sum::<f64>()
                 / screens.len().max(1) as f64;
             let label = format!(
-                "closed loop: magnitude {}, g {}",
+                "{CLOSED_LOOP_LABEL}: magnitude {}, g {}",
                 plan.points[point].config.source.magnitude, s.closed_loop_gain
             );
             Ok((label, var.sqrt(), screens))
@@ -335,7 +338,7 @@ pub fn run(text: &str, file: &str, quick: bool) -> anyhow::Result<ProbeResult> {
             let key = format!("{res_label} | {}, {}", nu.0, nu.1);
             // The closed loop's residuals come out of a loop that rounding moves (its trajectory
             // after tens of frames): 1 % for those rows, 0.1 % for the synthetic screens.
-            let tolerance = if res_label.starts_with("closed loop") {
+            let tolerance = if res_label.starts_with(CLOSED_LOOP_LABEL) {
                 1e-2
             } else {
                 1e-3
