@@ -164,8 +164,13 @@ pub enum Health {
         residual_nm: f64,
         turbulence_nm: f64,
     },
-    /// The residual of the exposure's last quarter is more than 1.5× that of its first.
-    Growing { first_nm: f64, last_nm: f64 },
+    /// The residual of the exposure's last quarter is more than 1.5× that of its first, times
+    /// the turbulence's own change between them (`turbulence_ratio`).
+    Growing {
+        first_nm: f64,
+        last_nm: f64,
+        turbulence_ratio: f64,
+    },
 }
 
 impl Health {
@@ -179,7 +184,8 @@ impl Health {
     }
 }
 
-/// A quarter of the exposure whose residual has grown by this factor is still diverging.
+/// A quarter of the exposure whose residual has grown by this factor (times the turbulence's own
+/// growth over the same frames, where it grew) is still diverging.
 pub const GROWTH: f64 = 1.5;
 
 /// The health of one closed-loop run from its residual series (every frame, nm): the frames
@@ -204,9 +210,26 @@ pub fn health(r: &JobRecord) -> Health {
         }
     }
     let q = (exposure.len() / 4).max(1);
-    let (first_nm, last_nm) = (mean(&exposure[..q]), mean(&exposure[exposure.len() - q..]));
-    if last_nm > GROWTH * first_nm {
-        return Health::Growing { first_nm, last_nm };
+    let quarters = |s: &[f64]| (mean(&s[..q]), mean(&s[s.len() - q..]));
+    let (first_nm, last_nm) = quarters(exposure);
+    // A fast wind carries stronger and weaker turbulence across the pupil within one exposure:
+    // the residual is judged against the turbulence of the same frames (records that predate the
+    // turbulence series are judged alone).
+    let turbulence = &r.output.turbulence_rms_nm;
+    let turbulence_ratio = if turbulence.len() == series.len() {
+        let (a, b) = quarters(&turbulence[l.warmup_frames..]);
+        if a > 0.0 { b / a } else { 1.0 }
+    } else {
+        1.0
+    };
+    // Weaker turbulence does not make the test stricter: the residual's fitting and noise floor
+    // do not follow the turbulence's rms, which its low orders dominate.
+    if last_nm > GROWTH * turbulence_ratio.max(1.0) * first_nm {
+        return Health::Growing {
+            first_nm,
+            last_nm,
+            turbulence_ratio,
+        };
     }
     Health::Converged
 }
@@ -225,9 +248,14 @@ pub fn verdicts(plan: &Plan, records: &[JobRecord]) -> Vec<String> {
                 "the closed loop diverged: residual {residual_nm:.0} nm rms over the exposure \
                  against {turbulence_nm:.0} nm of turbulence before the first correction"
             ),
-            Health::Growing { first_nm, last_nm } => format!(
+            Health::Growing {
+                first_nm,
+                last_nm,
+                turbulence_ratio,
+            } => format!(
                 "the closed loop is still diverging: residual {first_nm:.0} nm rms over the \
-                 exposure's first quarter, {last_nm:.0} nm over its last"
+                 exposure's first quarter, {last_nm:.0} nm over its last (the turbulence × \
+                 {turbulence_ratio:.2})"
             ),
         };
         let causes = plan.points.get(r.point).map(causes).unwrap_or_default();

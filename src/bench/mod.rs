@@ -349,7 +349,11 @@ pub fn bench_all(spec: &OpsSpec) -> anyhow::Result<Vec<BenchRow>> {
         timers.extend(prepare_mvm(&p64, spec.mvm_exact_max_lenslets, mvm_frames)?);
     }
     timers.extend(pyramid_timers()?);
-    Ok(run_timers(timers, BENCH_PASSES))
+    let (control, estimates) = control_timers(frames)?;
+    timers.extend(control);
+    let mut rows = run_timers(timers, BENCH_PASSES);
+    rows.extend(estimates);
+    Ok(rows)
 }
 
 /// The pyramid frames of `bench`: 20×20 (4 pixels per subaperture) and 40×40 (6 pixels), the
@@ -372,10 +376,12 @@ pub fn pyramid_timers() -> anyhow::Result<Vec<Timer>> {
 /// apart differ by up to 50 % on a row).
 pub const BENCH_PASSES: usize = 7;
 
+mod control;
 mod e2e;
 mod mvm;
 mod pyramid;
 
+pub use control::control_timers;
 pub use e2e::{E2E_RUNS, bench_e2e};
 pub use mvm::prepare_mvm;
 pub use pyramid::prepare_pyramid;

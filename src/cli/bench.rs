@@ -3,7 +3,9 @@
 
 use super::input_error;
 use clap::Args;
-use fourier_ao::bench::{BENCH_PASSES, OpsSpec, bench_all, bench_e2e, pyramid_timers, run_timers};
+use fourier_ao::bench::{
+    BENCH_PASSES, OpsSpec, bench_all, bench_e2e, control_timers, pyramid_timers, run_timers,
+};
 use fourier_ao::experiment::Point;
 use fourier_ao::experiment::spec::SensorKind;
 use fourier_ao::figures::find;
@@ -20,6 +22,9 @@ pub struct BenchArgs {
     /// only the pyramid sensor's frames, printed (the tables are left as they are)
     #[arg(long)]
     pub pyramid_only: bool,
+    /// only the Fourier controllers' frames and estimates, printed (the tables are left as they are)
+    #[arg(long)]
+    pub control_only: bool,
     /// end-to-end loop without photon and read noise (to isolate the WFS noise cost)
     #[arg(long)]
     pub no_noise: bool,
@@ -41,6 +46,27 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
                 r.reconstructor,
                 r.iterations,
                 r.precision,
+                r.us_per_frame
+            );
+        }
+        return Ok(());
+    }
+    if a.control_only {
+        let rows = pool.install(|| -> anyhow::Result<_> {
+            let (timers, estimates) = control_timers(spec.frames)?;
+            Ok(run_timers(timers, BENCH_PASSES)
+                .into_iter()
+                .chain(estimates)
+                .collect::<Vec<_>>())
+        })?;
+        for r in rows {
+            println!(
+                "{:>3}×{:<3} {:<22} {} layer(s) {:>6} modes {:>10.2} µs/frame",
+                r.n_lenslets,
+                r.n_lenslets,
+                r.reconstructor,
+                r.iterations,
+                r.n_modes,
                 r.us_per_frame
             );
         }

@@ -9,7 +9,8 @@ use super::spec::{
     CorrectorSpec, DEFAULT_STROKE_M, DmValidRule, ReconKind, SensorKind, svd_truncation,
 };
 use crate::atmosphere::{FrozenFlow, Turbulence, WithStaticOpd};
-use crate::control::{Controller, Lane, SciencePath};
+use crate::control::spectral::pol::PolPath;
+use crate::control::{Controller, FourierController, Lane, SciencePath};
 use crate::correct::calibration::MvmDmCorrector;
 use crate::correct::dm::{Dm, DmCorrector, DmProjection, ValidActuators};
 use crate::correct::{Corrector, IdealCorrector, NoCorrector};
@@ -293,12 +294,34 @@ pub fn build_lane(
     sensor: &dyn WaveFrontSensor,
     calibration_dir: Option<&Path>,
 ) -> anyhow::Result<Lane> {
+    let reconstructor = build_reconstructor(p, sensor)?;
+    let controller = build_controller(p, &*reconstructor)?;
     Ok(Lane::new(
-        build_reconstructor(p, sensor)?,
+        reconstructor,
         build_corrector(p, sensor, calibration_dir)?,
-        Controller::for_loop(&p.config.loop_),
+        controller,
         p.resolved.pupil_px,
     ))
+}
+
+/// The loop's controller: the paper's integrator, or a controller per Fourier mode on the
+/// reconstruction grid (OFC and PFC with their pseudo-open-loop path: a noise-free geometric SH of
+/// the loop's lenslets and a copy of its reconstructor).
+fn build_controller(p: &Point, reconstructor: &dyn Reconstructor) -> anyhow::Result<Controller> {
+    let l = &p.config.loop_;
+    let c = &p.config.controller;
+    if !c.is_fourier() {
+        return Ok(Controller::for_loop(l));
+    }
+    let law = FourierController::new(c, &p.resolved.grid, l.gain, l.delay_frames, l.frame_s());
+    let pol = if law.needs_pol() {
+        let (pupil, lenslets) = pupil_and_lenslets(p)?;
+        let sensor = GeometricSh::new(&pupil, &lenslets, p.resolved.wfs_wavelength_m(), 0.0);
+        Some(PolPath::new(sensor, reconstructor.fresh()))
+    } else {
+        None
+    };
+    Ok(Controller::fourier(law, l.delay_frames, pol))
 }
 
 /// The petal label of every pupil pixel, for pupils split by spiders.

@@ -161,6 +161,8 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
     c.loop_
         .validate()
         .map_err(|e| FieldError::param("loop", e))?;
+    c.check_controller()
+        .map_err(|(field, why)| FieldError::new(&field, why))?;
     crate::science::check_psf_pad(c.science.psf_pad)
         .map_err(|e| FieldError::param("science", e))?;
     let pitch_m = t.diameter_m / w.n_lenslets as f64;

@@ -11,6 +11,7 @@ pub mod cl_psf;
 pub mod cl_stability;
 pub mod cl_strehl;
 pub mod common;
+pub mod control_wind;
 pub mod conventions;
 pub mod dm;
 pub mod dm_peer;
@@ -68,6 +69,7 @@ pub const REGISTRY: &[&Figure] = &[
     &pyramid_og_loop::FIGURE,
     &pyramid_cl::FIGURE,
     &pyramid_pupils::FIGURE,
+    &control_wind::FIGURE,
 ];
 
 /// The figure of an id.

@@ -3,6 +3,7 @@
 mod calibration;
 mod cli;
 mod common;
+mod control;
 mod dm;
 mod fuzz_cases;
 mod harness;

@@ -28,7 +28,7 @@ pub struct Section {
 }
 
 /// The tables of an experiment file, in the order of the optical path.
-pub const SECTIONS: [Section; 20] = [
+pub const SECTIONS: [Section; 21] = [
     sec("", "", "Top level"),
     sec("telescope", "[telescope]", "[telescope]"),
     sec(
@@ -83,6 +83,7 @@ pub const SECTIONS: [Section; 20] = [
         "[corrector] kind = \"dm\"",
     ),
     sec("loop", "[loop]", "[loop]"),
+    sec("controller", "[controller]", "[controller]"),
     sec("outputs", "[outputs]", "[outputs]"),
     sec("case", "[[case]]", "[[case]]"),
 ];

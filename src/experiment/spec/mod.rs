@@ -14,13 +14,17 @@
 //! [reconstructor]  # kind, filter, extension, window, periodic, waffle filters, gamma
 //! [corrector]      # kind ("ideal": the paper's no-DM loop)
 //! [loop]           # mode, gain, delay_frames, warmup_frames, exposure_frames, frame_stride, frame_rate_hz
+//! [controller]     # kind ("integrator": the paper's; "leaky", "ofc", "pfc" per Fourier mode), leak,
+//!                  # update_every_frames, telemetry_frames, psd_frames, max_gain, gain_rate, layers,
+//!                  # max_wind_m_per_s, wind_step_m_per_s, min_likelihood
 //! [outputs]        # rerun, log_every, psf, psd, eta, loop_eta, snapshot
 //! ```
 
+mod controller;
 mod wfs;
 
 use crate::atmosphere::AtmosphereSpec;
-use crate::control::LoopParams;
+use crate::control::{ControllerSpec, LoopParams};
 use crate::correct::calibration::SvdTruncation;
 use crate::correct::dm::DmProjection;
 use crate::optics::PupilShape;
@@ -303,6 +307,9 @@ pub struct PointConfig {
     pub corrector: CorrectorSpec,
     #[serde(default, rename = "loop")]
     pub loop_: LoopSpec,
+    /// The controller (left out when it is the paper's integrator, so older points keep their keys).
+    #[serde(default, skip_serializing_if = "ControllerSpec::is_default")]
+    pub controller: ControllerSpec,
     #[serde(default)]
     pub outputs: OutputSpec,
 }
@@ -349,6 +356,8 @@ pub struct ExperimentFile {
     #[serde(default, rename = "loop")]
     pub loop_: LoopSpec,
     #[serde(default)]
+    pub controller: ControllerSpec,
+    #[serde(default)]
     pub outputs: OutputSpec,
     #[serde(default)]
     pub sweep: BTreeMap<String, Vec<toml::Value>>,
@@ -370,6 +379,7 @@ impl ExperimentFile {
             reconstructor: self.reconstructor.clone(),
             corrector: self.corrector.clone(),
             loop_: self.loop_,
+            controller: self.controller.clone(),
             outputs: self.outputs.clone(),
         }
     }

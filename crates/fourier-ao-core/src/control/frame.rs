@@ -49,6 +49,13 @@ fn frame_step(
         f.opd_per_rad_m,
         f.slopes.as_slices(),
     );
+    lane.controller.control_spectrum(
+        &mut estimate,
+        &f.turbulence_m,
+        &lane.residual_m,
+        &f.slopes,
+        rng,
+    );
     let increment = lane.corrector.increment(&mut estimate);
     lane.controller.update(increment, &mut lane.commands);
     // The observer sees the reconstructor's pupil estimate, the snapshot its extended slopes,
@@ -188,10 +195,12 @@ pub fn run(
     };
     let k_wfs = 2.0 * PI / science.wfs_wavelength_m;
     let mut psd_turbulence: Vec<f64> = Vec::new();
+    let mut turbulence_rms_nm = Vec::with_capacity(params.warmup_frames + params.exposure_frames);
     let mut shared = StageTimes::default();
     for step in 0..params.warmup_frames + params.exposure_frames {
         let mut t = Instant::now();
         turbulence.opd_m(step * params.stride(), &mut f.turbulence_m);
+        turbulence_rms_nm.push(masked_variance(&f.turbulence_m, &science.mask).sqrt() * 1e9);
         shared.atmosphere_s += lap(&mut t);
         f.step = step;
         f.exposing = step >= params.warmup_frames;
@@ -214,6 +223,9 @@ pub fn run(
         _ => Vec::new(),
     };
     let mut out = finish(lanes, science, params, &psd_turbulence, shared);
+    for o in &mut out {
+        o.turbulence_rms_nm.clone_from(&turbulence_rms_nm);
+    }
     if let Some(first) = out.first_mut() {
         first.optical_gains = optical_gains;
     }
@@ -264,9 +276,34 @@ fn finish(
                 out.psd_residual = science.psd.radial(&lane.psd_sum);
                 out.psd_turbulence = science.psd.radial(&psd_t);
             }
+            out.control = lane
+                .controller
+                .spectral()
+                .map(|law| control_summary(law, params));
             out.times.atmosphere_s += shared.atmosphere_s * share;
             out.times.wfs_s += shared.wfs_s * share;
             out
         })
         .collect()
+}
+
+/// What a Fourier controller ends a run with.
+fn control_summary(law: &FourierController, params: &LoopParams) -> ControlSummary {
+    let n = law.modes().n();
+    let g = law.gains();
+    let r = law.report();
+    let frames = (params.warmup_frames + params.exposure_frames).max(1) as f64;
+    ControlSummary {
+        gain_map: (0..n * n).map(|i| g[(i % n) * n + i / n]).collect(),
+        grid_n: n,
+        layers: r
+            .layers
+            .iter()
+            .map(|l| (l.v_m_per_s.0, l.v_m_per_s.1, l.likelihood))
+            .collect(),
+        predicted_modes: r.predicted_modes,
+        controlled_modes: r.controlled_modes,
+        estimates: r.estimates,
+        estimate_s_per_frame: r.estimate_s / frames,
+    }
 }

@@ -15,13 +15,17 @@ mod lane;
 mod noise;
 mod output;
 mod params;
+pub mod spectral;
 
 pub use controller::{Controller, DelayLine};
 pub use frame::run;
 pub use lane::{Lane, SciencePath};
 pub use noise::loop_noise_propagation;
-pub use output::{FrameObserver, FrameView, NoObserver, Products, RunOutput, Snapshot, StageTimes};
+pub use output::{
+    ControlSummary, FrameObserver, FrameView, NoObserver, Products, RunOutput, Snapshot, StageTimes,
+};
 pub use params::{LoopMode, LoopParams};
+pub use spectral::{ControllerKind, ControllerSpec, FourierController};
 
 use crate::atmosphere::{NoTurbulence, Turbulence};
 use crate::correct::{Corrector, Estimate, IdealCorrector, opd_per_rad_m};

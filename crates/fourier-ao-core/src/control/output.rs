@@ -63,6 +63,13 @@ pub struct RunOutput {
     pub strehl: Vec<f64>,
     /// Residual rms over the pupil, nm, piston removed, every frame.
     pub residual_rms_nm: Vec<f64>,
+    /// The turbulence's rms over the pupil, nm, piston removed, every frame (the same for every
+    /// lane): what the residual is judged against when the turbulence itself drifts.
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Vec::is_empty")
+    )]
+    pub turbulence_rms_nm: Vec<f64>,
     /// `rms_k P_k` of the residual's petal pistons, nm, every frame (pupils with spiders).
     #[cfg_attr(
         feature = "serde",
@@ -104,6 +111,12 @@ pub struct RunOutput {
         serde(default, skip_serializing_if = "Vec::is_empty")
     )]
     pub optical_gains: Vec<(f64, f64)>,
+    /// A Fourier controller's state at the end of the run (gains, layers, cost).
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Option::is_none")
+    )]
+    pub control: Option<ControlSummary>,
     /// Wall time per stage.
     pub times: StageTimes,
 }
@@ -131,4 +144,24 @@ pub struct Snapshot {
     pub measured_x_rad: Vec<f64>,
     /// Extended x slopes, `N × N` row-major, rad.
     pub extended_x_rad: Vec<f64>,
+}
+
+/// A Fourier controller's state at the end of a run.
+#[derive(Debug, Clone, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ControlSummary {
+    /// Integrator gain per bin (`N × N`, natural layout: row `k_y`, column `k_x`, FFT order).
+    pub gain_map: Vec<f64>,
+    /// Grid side `N`.
+    pub grid_n: usize,
+    /// Identified layers, `(v_x, v_y m/s, likelihood)` (PFC).
+    pub layers: Vec<(f64, f64, f64)>,
+    /// Canonical modes run by a predictor (PFC) and with a non-zero gain or a predictor.
+    pub predicted_modes: usize,
+    /// Canonical modes controlled.
+    pub controlled_modes: usize,
+    /// Estimates made, and their wall time per loop frame, s.
+    pub estimates: usize,
+    /// Wall time of the estimates divided by the frames run, s.
+    pub estimate_s_per_frame: f64,
 }

@@ -64,6 +64,28 @@ impl<'a> Estimate<'a> {
         self.pupil_opd_m
     }
 
+    /// Runs the reconstructor and lets a Fourier controller turn its spectrum into the command
+    /// spectrum (with this frame's pseudo-open-loop spectrum `pol`) before any corrector reads it.
+    /// `false` when the reconstructor has no spectrum.
+    pub fn control(
+        &mut self,
+        law: &mut crate::control::FourierController,
+        pol: Option<&[num_complex::Complex64]>,
+    ) -> bool {
+        self.reconstruct();
+        debug_assert!(
+            !self.ready,
+            "the spectrum is edited before the pupil phase is formed"
+        );
+        match self.recon.spectrum_mut() {
+            Some(s) => {
+                law.step(s, pol);
+                true
+            }
+            None => false,
+        }
+    }
+
     /// Metres of OPD per radian of the reconstructor's phase (`λ_WFS/2π`).
     pub fn opd_per_rad_m(&self) -> f64 {
         self.opd_per_rad_m

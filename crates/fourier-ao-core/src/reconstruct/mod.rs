@@ -137,6 +137,11 @@ pub trait Reconstructor: Send {
     /// The last frame's phase spectrum on the `N × N` grid (transposed layout, scaled so the grid
     /// phase is `Re(IDFT)`), for correctors that project in the Fourier domain.
     fn spectrum(&self) -> &[Complex64];
+    /// The last frame's spectrum, writable (a Fourier controller replaces it by its command before
+    /// the phase is formed); `None` where the reconstructor has no spectrum.
+    fn spectrum_mut(&mut self) -> Option<&mut [Complex64]> {
+        None
+    }
     /// The slopes the last frame's filter saw (`N × N`, extended where the method extends).
     fn extended_slopes(&self) -> (&[f64], &[f64]);
     /// A reconstructor of the same plan with its own buffers.
@@ -182,6 +187,10 @@ impl Reconstructor for FourierStage {
 
     fn spectrum(&self) -> &[Complex64] {
         &self.scratch.spectrum
+    }
+
+    fn spectrum_mut(&mut self) -> Option<&mut [Complex64]> {
+        Some(&mut self.scratch.spectrum)
     }
 
     fn extended_slopes(&self) -> (&[f64], &[f64]) {

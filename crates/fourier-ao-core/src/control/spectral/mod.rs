@@ -1,0 +1,166 @@
+//! Control in the Fourier domain (fourier-control.md): the reconstructor's phase spectrum on the
+//! extended grid is this frame's error `e_k(t)`; a controller per mode turns it into the command
+//! spectrum `u_k(t)` before the inverse transform, and the corrector receives the phase of `u`.
+//! Laws: a leaky integrator (one gain, the bootstrap of the others), OFC (one gain per mode from
+//! its POL PSD, [`ofc`]) and PFC (a Kalman predictor per mode from the identified wind layers,
+//! [`kalman`], [`identify`]). Hermitian symmetry is kept: coefficients are computed on one bin of
+//! each `±k` pair and mirrored conjugate; bins that are their own pair (piston, the Nyquist
+//! lines, [`ModeGrid`]) take real gains and no rotation; piston has gain 0.
+
+mod estimate;
+pub mod identify;
+pub mod kalman;
+pub mod modes;
+pub mod ofc;
+pub mod pol;
+mod spec;
+pub mod telemetry;
+
+pub use identify::Layer;
+pub use modes::ModeGrid;
+pub use spec::{ControllerKind, ControllerSpec, MAX_DELAY_FRAMES};
+
+use crate::reconstruct::ReconGrid;
+use kalman::ModePredictor;
+use num_complex::Complex64;
+use std::collections::VecDeque;
+use telemetry::Telemetry;
+
+/// What the controller found at its last estimate (for the run's outputs).
+#[derive(Debug, Clone, Default)]
+pub struct ControlReport {
+    /// Estimates made.
+    pub estimates: usize,
+    /// Wall time of all estimates, s.
+    pub estimate_s: f64,
+    /// The identified layers (PFC).
+    pub layers: Vec<Layer>,
+    /// Canonical modes run by a predictor (PFC).
+    pub predicted_modes: usize,
+    /// Canonical modes controlled (non-zero gain or a predictor).
+    pub controlled_modes: usize,
+}
+
+/// A controller acting per Fourier mode on the reconstruction grid.
+#[derive(Debug, Clone)]
+pub struct FourierController {
+    modes: ModeGrid,
+    spec: ControllerSpec,
+    delay: usize,
+    frame_s: f64,
+    /// Integrator gain per bin (`N²`; the leaky law, OFC, and PFC's modes without a predictor).
+    gains: Vec<f64>,
+    /// PFC: the predictor of each canonical position (`None`: that mode integrates).
+    predictors: Vec<Option<Box<ModePredictor>>>,
+    /// `u(t − d) … u(t − 1)`, oldest first (`N²` each).
+    history: VecDeque<Vec<Complex64>>,
+    /// The POL frames of the canonical modes (OFC, PFC).
+    telemetry: Option<Telemetry>,
+    /// This frame's POL of the canonical modes.
+    pol: Vec<Complex64>,
+
+    frame: usize,
+    report: ControlReport,
+}
+
+impl FourierController {
+    /// The controller of `spec` on `grid`'s bins, bootstrapped as an integrator of `gain`, for a
+    /// loop of `delay` frames at `frame_s` seconds per frame.
+    pub fn new(
+        spec: &ControllerSpec,
+        grid: &ReconGrid,
+        gain: f64,
+        delay: usize,
+        frame_s: f64,
+    ) -> Self {
+        let modes = ModeGrid::new(grid);
+        let n2 = modes.len();
+        let mut gains = vec![gain; n2];
+        gains[modes.piston()] = 0.0;
+        let telemetry = matches!(spec.kind, ControllerKind::Ofc | ControllerKind::Pfc)
+            .then(|| Telemetry::new(modes.canonical().len(), spec.telemetry_frames));
+        let zero = Complex64::new(0.0, 0.0);
+        Self {
+            predictors: vec![None; modes.canonical().len()],
+            history: (0..delay.max(1)).map(|_| vec![zero; n2]).collect(),
+            modes,
+            spec: spec.clone(),
+            delay: delay.max(1),
+            frame_s,
+            gains,
+            telemetry,
+            pol: Vec::new(),
+
+            frame: 0,
+            report: ControlReport::default(),
+        }
+    }
+
+    /// The grid's modes.
+    pub fn modes(&self) -> &ModeGrid {
+        &self.modes
+    }
+
+    /// The integrator gain of each bin (`N²`, transposed layout).
+    pub fn gains(&self) -> &[f64] {
+        &self.gains
+    }
+
+    /// What the last estimate found.
+    pub fn report(&self) -> &ControlReport {
+        &self.report
+    }
+
+    /// Whether the law needs the pseudo-open-loop spectrum each frame ([`pol::PolPath`]).
+    pub fn needs_pol(&self) -> bool {
+        self.telemetry.is_some()
+    }
+
+    /// One frame: `spectrum` holds this frame's reconstruction `e(t)` (`N²`, transposed layout,
+    /// radians) and is replaced by the command `u(t)`; `pol` is this frame's pseudo-open-loop
+    /// spectrum (same layout), which OFC and PFC need.
+    pub fn step(&mut self, spectrum: &mut [Complex64], pol: Option<&[Complex64]>) {
+        self.modes.hermitise(spectrum);
+        if let (Some(t), Some(z)) = (&mut self.telemetry, pol) {
+            let m = &self.modes;
+            self.pol.clear();
+            self.pol.extend(m.canonical().iter().map(|&i| {
+                let j = m.conjugate(i);
+                if i == j {
+                    z[i]
+                } else {
+                    (z[i] + z[j].conj()) * 0.5
+                }
+            }));
+            t.push(self.pol.iter().copied());
+        }
+        self.frame += 1;
+        let due = self.frame.is_multiple_of(self.spec.update_every_frames);
+        if due && self.telemetry.as_ref().is_some_and(Telemetry::full) {
+            let t0 = std::time::Instant::now();
+            self.estimate();
+            self.report.estimate_s += t0.elapsed().as_secs_f64();
+            self.report.estimates += 1;
+        }
+        // u(t − d) is recycled as u(t): each ±k pair is read before it is written
+        let mut u = self.history.pop_front().expect("delay ≥ 1");
+        let last = self.history.back();
+        let leak = self.spec.leak;
+        for (pos, &i) in self.modes.canonical().iter().enumerate() {
+            let e = spectrum[i];
+            let v = match &mut self.predictors[pos] {
+                Some(p) => p.step(self.pol[pos]),
+                None => last.map_or(u[i], |l| l[i]) * leak + e * self.gains[i],
+            };
+            let j = self.modes.conjugate(i);
+            if i == j {
+                u[i] = v;
+            } else {
+                u[i] = v;
+                u[j] = v.conj();
+            }
+        }
+        spectrum.copy_from_slice(&u);
+        self.history.push_back(u);
+    }
+}
