@@ -67,9 +67,19 @@ fn winds(r: &ExperimentResult, case: &str) -> Vec<f64> {
 
 /// The case's point at wind `v` with the highest mean K Strehl (the scan's best gain).
 fn best_at<'a>(r: &'a ExperimentResult, case: &str, v: f64) -> Option<&'a PointSummary> {
+    best_where(r, case, |s| (wind(s) - v).abs() < 1e-9)
+}
+
+/// The case's point among those `at` selects with the highest mean K Strehl (a gain scan's best;
+/// the only point of a controller without a scan).
+pub(super) fn best_where<'a>(
+    r: &'a ExperimentResult,
+    case: &str,
+    at: impl Fn(&PointSummary) -> bool,
+) -> Option<&'a PointSummary> {
     r.summary
         .iter()
-        .filter(|s| s.case == case && (wind(s) - v).abs() < 1e-9)
+        .filter(|s| s.case == case && at(s))
         .max_by(|a, b| a.long_strehl.mean.total_cmp(&b.long_strehl.mean))
 }
 
@@ -148,7 +158,7 @@ fn draw(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
 }
 
 /// `a − b` in K-Strehl points, paired by seed.
-fn gap(r: &ExperimentResult, a: &PointSummary, b: &PointSummary) -> Option<Stat> {
+pub(super) fn gap(r: &ExperimentResult, a: &PointSummary, b: &PointSummary) -> Option<Stat> {
     paired_difference(&strehl_by_seed(r, a), &strehl_by_seed(r, b))
 }
 

@@ -11,6 +11,7 @@ pub mod cl_psf;
 pub mod cl_stability;
 pub mod cl_strehl;
 pub mod common;
+pub mod control_magnitude;
 pub mod control_wind;
 pub mod conventions;
 pub mod dm;
@@ -70,6 +71,7 @@ pub const REGISTRY: &[&Figure] = &[
     &pyramid_cl::FIGURE,
     &pyramid_pupils::FIGURE,
     &control_wind::FIGURE,
+    &control_magnitude::FIGURE,
 ];
 
 /// The figure of an id.
