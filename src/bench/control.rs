@@ -70,7 +70,13 @@ fn trained(
     };
     let mut e = vec![Complex64::new(0.0, 0.0); n2];
     let mut z = Vec::new();
-    for t in 0..spec.telemetry_frames {
+    // the leaky integrator has no telemetry to fill
+    let frames = if c.needs_pol() {
+        spec.telemetry_frames
+    } else {
+        1
+    };
+    for t in 0..frames {
         z = pol_at(t, &mut rng);
         e.iter_mut().for_each(|v| *v = Complex64::new(0.0, 0.0));
         c.step(&mut e, Some(&z));

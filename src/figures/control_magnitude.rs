@@ -2,8 +2,8 @@
 //! against the guide star's magnitude, and OFC's gain per mode (`experiments/ext-control-magnitude.toml`).
 
 use super::common::{seeds_note, signed_points};
-use super::control_wind::{best_where, gap};
 use super::plot::{Curve, PALETTE, Panel, line_figure};
+use super::scan::{self, best_curve, gain_cell, gap, sorted_points, values};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment, pct};
 use crate::experiment_file;
 use crate::results::{ExperimentResult, PointSummary, Stat};
@@ -36,14 +36,11 @@ fn magnitude(s: &PointSummary) -> f64 {
 }
 
 fn magnitudes(r: &ExperimentResult) -> Vec<f64> {
-    let mut v: Vec<f64> = r.summary.iter().map(magnitude).collect();
-    v.sort_by(f64::total_cmp);
-    v.dedup();
-    v
+    values(r, INT, magnitude)
 }
 
 fn best_at<'a>(r: &'a ExperimentResult, case: &str, m: f64) -> Option<&'a PointSummary> {
-    best_where(r, case, |s| (magnitude(s) - m).abs() < 1e-9)
+    scan::best_at(r, case, magnitude, m)
 }
 
 /// OFC's gain averaged over the seeds' last estimates and over rings of `|k|` (cycles per pupil of
@@ -93,13 +90,7 @@ fn draw(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
     .into_iter()
     .enumerate()
     {
-        let mut c = Curve::new(label, PALETTE[k]);
-        for m in magnitudes(r) {
-            if let Some(s) = best_at(r, case, m) {
-                c.points.push((m, s.long_strehl.mean));
-                c.band.push((m, s.long_strehl.lo(), s.long_strehl.hi()));
-            }
-        }
+        let mut c = best_curve(r, label, PALETTE[k], case, magnitude, |s| s.long_strehl);
         c.dashed = case == INT;
         strehl.curves.push(c);
     }
@@ -183,13 +174,7 @@ fn notes(o: &Outcome) -> String {
         "\n| case | magnitude | gain | K Strehl [%] | residual [nm] | layers found (seed 0) [m/s] | diverged runs |\n|---|---|---|---|---|---|---|\n",
     );
     for case in [INT, OFC, PFC] {
-        let mut pts: Vec<_> = r.summary.iter().filter(|s| s.case == case).collect();
-        pts.sort_by(|a, b| {
-            (magnitude(a), a.first.config.loop_.gain)
-                .partial_cmp(&(magnitude(b), b.first.config.loop_.gain))
-                .expect("finite")
-        });
-        for p in pts {
+        for p in sorted_points(r, case, magnitude) {
             let layers = p
                 .first
                 .output
@@ -202,11 +187,7 @@ fn notes(o: &Outcome) -> String {
                         .collect::<Vec<_>>()
                         .join(" ")
                 });
-            let gain = if case == INT {
-                format!("{:.2}", p.first.config.loop_.gain)
-            } else {
-                "per mode".into()
-            };
+            let gain = gain_cell(p, case == INT);
             let _ = writeln!(
                 s,
                 "| {case} | {:.0} | {gain} | {} | {:.1} ± {:.1} | {layers} | {} |",

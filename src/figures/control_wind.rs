@@ -2,8 +2,9 @@
 //! single gain, optimized-gain Fourier control and predictive Fourier control against the wind,
 //! for one and two frames of loop delay (`experiments/ext-control-wind.toml`).
 
-use super::common::{by_seed, paired_difference, seeds_note, signed_points, strehl_by_seed};
+use super::common::{by_seed, seeds_note, signed_points};
 use super::plot::{Curve, PALETTE, Panel, line_figure};
+use super::scan::{self, best_curve, gain_cell, gap, sorted_points, values};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment, pct};
 use crate::experiment_file;
 use crate::results::{ExperimentResult, PointSummary, Stat};
@@ -54,33 +55,12 @@ fn velocity(s: &PointSummary) -> (f64, f64) {
 }
 
 fn winds(r: &ExperimentResult, case: &str) -> Vec<f64> {
-    let mut v: Vec<f64> = r
-        .summary
-        .iter()
-        .filter(|s| s.case == case)
-        .map(wind)
-        .collect();
-    v.sort_by(f64::total_cmp);
-    v.dedup();
-    v
+    values(r, case, wind)
 }
 
 /// The case's point at wind `v` with the highest mean K Strehl (the scan's best gain).
 fn best_at<'a>(r: &'a ExperimentResult, case: &str, v: f64) -> Option<&'a PointSummary> {
-    best_where(r, case, |s| (wind(s) - v).abs() < 1e-9)
-}
-
-/// The case's point among those `at` selects with the highest mean K Strehl (a gain scan's best;
-/// the only point of a controller without a scan).
-pub(super) fn best_where<'a>(
-    r: &'a ExperimentResult,
-    case: &str,
-    at: impl Fn(&PointSummary) -> bool,
-) -> Option<&'a PointSummary> {
-    r.summary
-        .iter()
-        .filter(|s| s.case == case && at(s))
-        .max_by(|a, b| a.long_strehl.mean.total_cmp(&b.long_strehl.mean))
+    scan::best_at(r, case, wind, v)
 }
 
 fn curve(
@@ -90,15 +70,7 @@ fn curve(
     case: &str,
     y: impl Fn(&PointSummary) -> Stat,
 ) -> Curve {
-    let mut c = Curve::new(label, color);
-    for v in winds(r, case) {
-        if let Some(s) = best_at(r, case, v) {
-            let st = y(s);
-            c.points.push((v, st.mean));
-            c.band.push((v, st.lo(), st.hi()));
-        }
-    }
-    c
+    best_curve(r, label, color, case, wind, y)
 }
 
 fn draw(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
@@ -155,11 +127,6 @@ fn draw(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
         &panels,
         (600, 560),
     )
-}
-
-/// `a − b` in K-Strehl points, paired by seed.
-pub(super) fn gap(r: &ExperimentResult, a: &PointSummary, b: &PointSummary) -> Option<Stat> {
-    paired_difference(&strehl_by_seed(r, a), &strehl_by_seed(r, b))
 }
 
 /// The largest distance (m/s, per axis) between an identified layer and the simulated one over
@@ -266,13 +233,7 @@ fn notes(o: &Outcome) -> String {
     );
     for (_, int, ofc, pfc) in CASES {
         for case in [int, ofc, pfc] {
-            let mut pts: Vec<_> = r.summary.iter().filter(|s| s.case == case).collect();
-            pts.sort_by(|a, b| {
-                (wind(a), a.first.config.loop_.gain)
-                    .partial_cmp(&(wind(b), b.first.config.loop_.gain))
-                    .expect("finite")
-            });
-            for p in pts {
+            for p in sorted_points(r, case, wind) {
                 let control = p.first.output.control.as_ref();
                 let layer = control
                     .and_then(|c| c.layers.first())
@@ -280,11 +241,7 @@ fn notes(o: &Outcome) -> String {
                 let modes = control.map_or("—".to_string(), |c| {
                     format!("{} of {}", c.predicted_modes, c.controlled_modes)
                 });
-                let gain = if case == int {
-                    format!("{:.2}", p.first.config.loop_.gain)
-                } else {
-                    "per mode".into()
-                };
+                let gain = gain_cell(p, case == int);
                 let _ = writeln!(
                     s,
                     "| {case} | {:.0} | {gain} | {} | {:.1} ± {:.1} | {layer} | {modes} | {} |",

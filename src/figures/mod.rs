@@ -35,6 +35,7 @@ pub mod pyramid_peer;
 pub mod pyramid_pupils;
 pub mod pyramid_tf;
 pub mod run;
+pub mod scan;
 pub mod table1;
 
 use crate::experiment::Plan;

@@ -33,32 +33,36 @@ impl DelayLine {
 
     /// Queues `value` and copies the one that is due into `commands` (a delayed command).
     pub fn push_set(&mut self, value: &[f64], commands: &mut [f64]) {
-        let mut buf = self.spare.pop().unwrap_or_else(|| vec![0.0; value.len()]);
-        buf.copy_from_slice(value);
-        self.queue.push_back(buf);
-        if self.queue.len() >= self.delay {
-            let due = self.queue.pop_front().expect("non-empty");
-            commands.copy_from_slice(&due);
-            self.spare.push(due);
-        }
+        self.cycle(
+            value.len(),
+            |b| b.copy_from_slice(value),
+            |due| commands.copy_from_slice(due),
+        );
     }
 
     /// Queues `gain·increment` and adds the update that is due into `commands`.
     pub fn push(&mut self, increment: &[f64], gain: f64, commands: &mut [f64]) {
-        let mut buf = self
-            .spare
-            .pop()
-            .unwrap_or_else(|| vec![0.0; increment.len()]);
-        for (b, &r) in buf.iter_mut().zip(increment) {
-            *b = r * gain;
-        }
+        self.cycle(
+            increment.len(),
+            |b| {
+                b.iter_mut()
+                    .zip(increment)
+                    .for_each(|(b, &r)| *b = r * gain)
+            },
+            |due| commands.iter_mut().zip(due).for_each(|(c, &u)| *c += u),
+        );
+    }
+
+    /// One frame of the line: a recycled buffer of `len` filled by `fill` joins the queue, and
+    /// the entry that is due (if any) is handed to `apply` and recycled.
+    fn cycle(&mut self, len: usize, fill: impl FnOnce(&mut [f64]), apply: impl FnOnce(&[f64])) {
+        let mut buf = self.spare.pop().unwrap_or_else(|| vec![0.0; len]);
+        fill(&mut buf);
         self.queue.push_back(buf);
         if self.queue.len() >= self.delay {
-            let update = self.queue.pop_front().expect("non-empty");
-            for (c, &u) in commands.iter_mut().zip(&update) {
-                *c += u;
-            }
-            self.spare.push(update);
+            let due = self.queue.pop_front().expect("non-empty");
+            apply(&due);
+            self.spare.push(due);
         }
     }
 }

@@ -195,12 +195,15 @@ pub fn run(
     };
     let k_wfs = 2.0 * PI / science.wfs_wavelength_m;
     let mut psd_turbulence: Vec<f64> = Vec::new();
-    let mut turbulence_rms_nm = Vec::with_capacity(params.warmup_frames + params.exposure_frames);
+    let mut turbulence_rms_nm = Vec::new();
     let mut shared = StageTimes::default();
     for step in 0..params.warmup_frames + params.exposure_frames {
         let mut t = Instant::now();
         turbulence.opd_m(step * params.stride(), &mut f.turbulence_m);
-        turbulence_rms_nm.push(masked_variance(&f.turbulence_m, &science.mask).sqrt() * 1e9);
+        if closed {
+            // what a closed loop's convergence is judged against (open loops have none)
+            turbulence_rms_nm.push(masked_variance(&f.turbulence_m, &science.mask).sqrt() * 1e9);
+        }
         shared.atmosphere_s += lap(&mut t);
         f.step = step;
         f.exposing = step >= params.warmup_frames;

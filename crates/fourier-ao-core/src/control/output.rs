@@ -63,8 +63,8 @@ pub struct RunOutput {
     pub strehl: Vec<f64>,
     /// Residual rms over the pupil, nm, piston removed, every frame.
     pub residual_rms_nm: Vec<f64>,
-    /// The turbulence's rms over the pupil, nm, piston removed, every frame (the same for every
-    /// lane): what the residual is judged against when the turbulence itself drifts.
+    /// The turbulence's rms over the pupil, nm, piston removed, every frame of a closed loop
+    /// (empty in open loop): what the residual is judged against when the turbulence drifts.
     #[cfg_attr(
         feature = "serde",
         serde(default, skip_serializing_if = "Vec::is_empty")

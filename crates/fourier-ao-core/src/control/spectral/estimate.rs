@@ -5,9 +5,9 @@
 //! describe stays an integrator.
 
 use super::identify::{ModePeaks, SearchParams, find_peaks, identify_layers};
-use super::kalman::{ModePredictor, kalman_gains};
+use super::kalman::{ModePredictor, kalman_gains, replay_error};
 use super::ofc::{bin_phasors, optimal_gain};
-use super::telemetry::{Welch, bin_frequency, noise_floor};
+use super::telemetry::{Welch, bin_frequency, high_band, noise_floor};
 use super::{ControllerKind, FourierController};
 use num_complex::Complex64;
 use std::f64::consts::PI;
@@ -40,12 +40,11 @@ impl FourierController {
         let first = self.report.estimates == 0;
         let rate = if first { 1.0 } else { self.spec.gain_rate };
         let canonical = self.modes.canonical().to_vec();
-
         let mut series = Vec::new();
         let mut stats = Vec::with_capacity(canonical.len());
         let mut controlled = 0;
-        for &i in &canonical {
-            t.series(stats.len(), &mut series);
+        for (pos, &i) in canonical.iter().enumerate() {
+            t.series(pos, &mut series);
             let mut psd = vec![0.0; bins];
             welch.psd(&series, &mut psd);
             let floor = noise_floor(&psd);
@@ -163,8 +162,7 @@ impl FourierController {
 
 /// Spread (standard deviation) of a periodogram's high band about its median `floor`.
 fn high_band_spread(psd: &[f64], floor: f64) -> f64 {
-    let l = psd.len();
-    let band = &psd[3 * l / 8..=(l - 3 * l / 8).min(l - 1)];
+    let band = high_band(psd);
     (band.iter().map(|p| (p - floor).powi(2)).sum::<f64>() / band.len() as f64).sqrt()
 }
 
@@ -193,24 +191,12 @@ fn component_powers(psd: &[f64], floor: f64, rot: &[f64], z: &[Complex64], noise
         .collect()
 }
 
-/// The mean square of `e(t) = z(t) − u(t − d)` under the leaky integrator `u ← c·u + g·e` replayed
-/// on the POL series `z`, after [`SETTLE_FRAMES`].
+/// The replayed error ([`replay_error`]) of the leaky integrator `u ← c·u + g·e`, after
+/// [`SETTLE_FRAMES`].
 fn integrator_error(z: &[Complex64], gain: f64, leak: f64, delay: usize) -> f64 {
-    let mut u = std::collections::VecDeque::from(vec![Complex64::new(0.0, 0.0); delay]);
-    let mut last = Complex64::new(0.0, 0.0);
-    let (mut sum, mut n) = (0.0, 0usize);
-    for (t, &zt) in z.iter().enumerate() {
-        let e = zt - u.pop_front().expect("delay ≥ 1");
-        if t >= SETTLE_FRAMES {
-            sum += e.norm_sqr();
-            n += 1;
-        }
-        last = last * leak + e * gain;
-        u.push_back(last);
-    }
-    if n == 0 {
-        f64::INFINITY
-    } else {
-        sum / n as f64
-    }
+    let mut u = Complex64::new(0.0, 0.0);
+    replay_error(z, delay, SETTLE_FRAMES, |_, e| {
+        u = u * leak + e * gain;
+        u
+    })
 }

@@ -44,6 +44,18 @@ pub struct SearchParams {
     pub min_likelihood: f64,
 }
 
+impl SearchParams {
+    /// Velocities per axis of the search grid, `2·max/step + 1`.
+    fn side(&self) -> usize {
+        (2.0 * self.max_m_per_s / self.step_m_per_s).round() as usize + 1
+    }
+
+    /// The velocity of (fractional) grid index `i` along an axis, m/s.
+    fn velocity(&self, i: f64) -> f64 {
+        -self.max_m_per_s + i * self.step_m_per_s
+    }
+}
+
 /// Up to `max_peaks` peaks of a two-sided periodogram (FFT order): local maxima above
 /// `floor + 3·spread` with `|f| ≥ min_f`, located between bins by a 3-point parabola.
 pub fn find_peaks(psd: &[f64], floor: f64, spread: f64, min_f: f64, max_peaks: usize) -> Vec<f64> {
@@ -77,13 +89,12 @@ fn predicted_f(modes: &ModeGrid, bin: usize, v: (f64, f64), frame_s: f64) -> f64
 /// over the tolerance); a velocity possible in fewer than 40 % of those modes scores 0 (Poyneer's
 /// rule). Row-major `(v_y, v_x)`, side `2·max/step + 1`.
 pub fn likelihood_map(modes: &ModeGrid, peaks: &[ModePeaks], s: &SearchParams) -> Vec<f64> {
-    let side = (2.0 * s.max_m_per_s / s.step_m_per_s).round() as usize + 1;
-    let v_of = |i: usize| -s.max_m_per_s + i as f64 * s.step_m_per_s;
+    let side = s.side();
     let with_peaks = peaks.iter().filter(|p| !p.f.is_empty()).count().max(1);
     let mut map = vec![0.0; side * side];
     for iy in 0..side {
         for ix in 0..side {
-            let v = (v_of(ix), v_of(iy));
+            let v = (s.velocity(ix as f64), s.velocity(iy as f64));
             let (mut possible, mut matched) = (0usize, 0.0);
             for p in peaks.iter().filter(|p| !p.f.is_empty()) {
                 let f = predicted_f(modes, p.bin, v, s.frame_s);
@@ -113,8 +124,7 @@ pub fn identify_layers(
     mut peaks: Vec<ModePeaks>,
     s: &SearchParams,
 ) -> Vec<Layer> {
-    let side = (2.0 * s.max_m_per_s / s.step_m_per_s).round() as usize + 1;
-    let v_of = |i: f64| -s.max_m_per_s + i * s.step_m_per_s;
+    let side = s.side();
     let mut layers = Vec::new();
     while layers.len() < s.max_layers {
         let map = likelihood_map(modes, &peaks, s);
@@ -137,7 +147,7 @@ pub fn identify_layers(
                 }
             }
         }
-        let v = (v_of(cx / wsum), v_of(cy / wsum));
+        let v = (s.velocity(cx / wsum), s.velocity(cy / wsum));
         layers.push(Layer {
             v_m_per_s: v,
             likelihood: top,

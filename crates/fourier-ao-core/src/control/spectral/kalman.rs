@@ -120,24 +120,34 @@ impl ModePredictor {
     /// skipping the first `skip` frames) — the loop's residual plus the noise, measured on
     /// telemetry. The state is left where the series ends.
     pub fn prediction_error(&mut self, z: &[Complex64], delay: usize, skip: usize) -> f64 {
-        let mut sum = 0.0;
-        let mut n = 0usize;
-        let mut pending = std::collections::VecDeque::with_capacity(delay + 1);
-        for (t, &zt) in z.iter().enumerate() {
-            if pending.len() == delay {
-                let u: Complex64 = pending.pop_front().expect("delay ≥ 1");
-                if t >= skip {
-                    sum += (zt - u).norm_sqr();
-                    n += 1;
-                }
-            }
-            pending.push_back(self.step(zt));
+        replay_error(z, delay, skip, |zt, _| self.step(zt))
+    }
+}
+
+/// The mean square of `e(t) = z(t) − u(t − d)` over the POL series `z` (from frame `skip` on)
+/// under a law that gives the command `u(t) = law(z(t), e(t))` (commands before the series: 0) —
+/// what the law would have left, residual plus noise, replayed on telemetry.
+pub fn replay_error(
+    z: &[Complex64],
+    delay: usize,
+    skip: usize,
+    mut law: impl FnMut(Complex64, Complex64) -> Complex64,
+) -> f64 {
+    let mut pending =
+        std::collections::VecDeque::from(vec![Complex64::new(0.0, 0.0); delay.max(1)]);
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (t, &zt) in z.iter().enumerate() {
+        let e = zt - pending.pop_front().expect("delay ≥ 1");
+        if t >= skip {
+            sum += e.norm_sqr();
+            n += 1;
         }
-        if n == 0 {
-            f64::INFINITY
-        } else {
-            sum / n as f64
-        }
+        pending.push_back(law(zt, e));
+    }
+    if n == 0 {
+        f64::INFINITY
+    } else {
+        sum / n as f64
     }
 }
 

@@ -58,7 +58,6 @@ pub struct FourierController {
     telemetry: Option<Telemetry>,
     /// This frame's POL of the canonical modes.
     pol: Vec<Complex64>,
-
     frame: usize,
     report: ControlReport,
 }
@@ -90,7 +89,6 @@ impl FourierController {
             gains,
             telemetry,
             pol: Vec::new(),
-
             frame: 0,
             report: ControlReport::default(),
         }
@@ -124,14 +122,8 @@ impl FourierController {
         if let (Some(t), Some(z)) = (&mut self.telemetry, pol) {
             let m = &self.modes;
             self.pol.clear();
-            self.pol.extend(m.canonical().iter().map(|&i| {
-                let j = m.conjugate(i);
-                if i == j {
-                    z[i]
-                } else {
-                    (z[i] + z[j].conj()) * 0.5
-                }
-            }));
+            self.pol
+                .extend(m.canonical().iter().map(|&i| m.hermitian_part(z, i)));
             t.push(self.pol.iter().copied());
         }
         self.frame += 1;
@@ -153,10 +145,8 @@ impl FourierController {
                 None => last.map_or(u[i], |l| l[i]) * leak + e * self.gains[i],
             };
             let j = self.modes.conjugate(i);
-            if i == j {
-                u[i] = v;
-            } else {
-                u[i] = v;
+            u[i] = v;
+            if i != j {
                 u[j] = v.conj();
             }
         }

@@ -98,9 +98,19 @@ impl ModeGrid {
                 }
                 continue;
             }
-            let h = (s[i] + s[j].conj()) * 0.5;
+            let h = self.hermitian_part(s, i);
             s[i] = h;
             s[j] = h.conj();
+        }
+    }
+
+    /// `½(s(k) + conj s(−k))` at bin `i` (its own value on a bin that is its own pair).
+    pub fn hermitian_part(&self, s: &[num_complex::Complex64], i: usize) -> num_complex::Complex64 {
+        let j = self.conjugate[i];
+        if i == j {
+            s[i]
+        } else {
+            (s[i] + s[j].conj()) * 0.5
         }
     }
 }

@@ -133,11 +133,16 @@ impl Welch {
 /// the Nyquist bin (`|f| ≥ 3/8` cycles per frame, where the atmosphere of a loop at a realistic
 /// rate has no power; Poyneer's split). The noise variance is `bins ×` this level.
 pub fn noise_floor(psd: &[f64]) -> f64 {
-    let l = psd.len();
-    let (lo, hi) = (3 * l / 8, l - 3 * l / 8);
-    let mut band: Vec<f64> = psd[lo..=hi.min(l - 1)].to_vec();
+    let mut band = high_band(psd).to_vec();
     band.sort_by(f64::total_cmp);
     band[band.len() / 2]
+}
+
+/// The bins of a periodogram (FFT order) centred on the Nyquist bin, a quarter of them
+/// (`|f| ≥ 3/8` cycles per frame).
+pub fn high_band(psd: &[f64]) -> &[f64] {
+    let l = psd.len();
+    &psd[3 * l / 8..=(l - 3 * l / 8).min(l - 1)]
 }
 
 /// Frequency of FFT-order bin `j` of `bins`, cycles per frame, in `[−½, ½)`.
