@@ -139,11 +139,10 @@ fn memoised<T: Clone, E>(
 pub fn build_science(p: &Point, pupil: &Array2<f64>) -> SciencePath {
     let r = &p.resolved;
     SciencePath {
-        camera: Some(ScienceCamera::new(
-            pupil,
-            r.science_wavelength_m(),
-            p.config.science.psf_pad,
-        )),
+        camera: Some(
+            ScienceCamera::new(pupil, r.science_wavelength_m(), p.config.science.psf_pad)
+                .with_coronagraph(p.config.science.coronagraph),
+        ),
         psd: PsdEstimator::new(pupil.nrows(), r.pixel_m),
         mask: pupil.clone(),
         petals: petal_sectors(p).map(|s| PetalMetric::new(pupil, &s)),

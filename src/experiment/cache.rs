@@ -5,6 +5,7 @@
 
 use super::plan::{Plan, Point};
 use super::spec::{CorrectorSpec, DEFAULT_STROKE_M, PointConfig};
+use crate::control::ControllerKind;
 use crate::correct::dm::DmProjection;
 use crate::random::fnv1a;
 use std::path::{Path, PathBuf};
@@ -18,7 +19,10 @@ pub const MODEL_VERSION: &str = "fourier-ao model 4";
 
 /// Configuration text that determines a job's numbers (recording options excluded). The calibrated
 /// MVM's stroke is written as used (the default when not given), so that a record computed under
-/// an earlier default is never taken for one of today's.
+/// an earlier default is never taken for one of today's. Two changes of the model since model 4
+/// are marked on the records they concern, so those alone are computed again: a wind scaled above
+/// 1 (its screens are sized for the scaled wind; they wrapped around before) and PFC (its
+/// predictors run in closed-loop form, with a supervisor).
 fn physics_text(c: &PointConfig) -> String {
     let mut c = c.clone();
     c.outputs.rerun = false;
@@ -31,7 +35,14 @@ fn physics_text(c: &PointConfig) -> String {
     {
         stroke_m.get_or_insert(DEFAULT_STROKE_M);
     }
-    serde_json::to_string(&c).expect("serialisable")
+    let mut text = serde_json::to_string(&c).expect("serialisable");
+    if c.atmosphere.wind_scale > 1.0 {
+        text += " screens sized for the scaled wind";
+    }
+    if c.controller.kind == ControllerKind::Pfc {
+        text += " pfc: closed-loop form, supervisor";
+    }
+    text
 }
 
 /// A job's key: the model version, the random stream, its physics and its seed.

@@ -93,8 +93,15 @@ pub fn job_bytes(
         .atmosphere
         .layers
         .iter()
-        .map(|l| l.wind_speed_m_per_s)
-        .fold(0.0, f64::max);
+        .flat_map(|l| {
+            [
+                Some(l.wind_speed_m_per_s),
+                l.wind_change.map(|w| w.wind_speed_m_per_s),
+            ]
+        })
+        .flatten()
+        .fold(0.0, f64::max)
+        * c.atmosphere.wind_scale.max(1.0);
     let travel = (v_max / pixel_m * c.loop_.frame_s() * steps).ceil();
     let side = if (npx + travel).is_finite() && npx + travel < 1e7 {
         screen_size(npx as usize + travel as usize + 8).max(2 * npx as usize) as f64

@@ -163,8 +163,9 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
         .map_err(|e| FieldError::param("loop", e))?;
     c.check_controller()
         .map_err(|(field, why)| FieldError::new(&field, why))?;
-    crate::science::check_psf_pad(c.science.psf_pad)
-        .map_err(|e| FieldError::param("science", e))?;
+    c.science
+        .check(c.outputs.psf)
+        .map_err(|(field, why)| FieldError::new(&field, why))?;
     let pitch_m = t.diameter_m / w.n_lenslets as f64;
     let grid = ReconGrid::new(w.n_lenslets, r.window, pitch_m).map_err(FieldError::recon)?;
     if w.kind == SensorKind::Diffractive {

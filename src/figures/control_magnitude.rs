@@ -3,7 +3,7 @@
 
 use super::common::{seeds_note, signed_points};
 use super::plot::{Curve, PALETTE, Panel, line_figure};
-use super::scan::{self, best_curve, gain_cell, gap, sorted_points, values};
+use super::scan::{self, gain_cell, gap, sorted_points, values};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment, pct};
 use crate::experiment_file;
 use crate::results::{ExperimentResult, PointSummary, Stat};
@@ -82,18 +82,7 @@ fn draw(r: &ExperimentResult, dir: &Path) -> anyhow::Result<()> {
         y_range: Some((0.0, 1.0)),
         ..Panel::default()
     };
-    for (k, (label, case)) in [
-        ("integrator, best gain of the scan", INT),
-        ("OFC", OFC),
-        ("PFC", PFC),
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        let mut c = best_curve(r, label, PALETTE[k], case, magnitude, |s| s.long_strehl);
-        c.dashed = case == INT;
-        strehl.curves.push(c);
-    }
+    strehl.curves = scan::controller_curves(r, [INT, OFC, PFC], magnitude);
     let mut gains = Panel {
         title: "OFC's gain per mode (mean over rings of |k| and seeds)".into(),
         x_label: "|k| [cycles per pupil]".into(),

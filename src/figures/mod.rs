@@ -11,7 +11,10 @@ pub mod cl_psf;
 pub mod cl_stability;
 pub mod cl_strehl;
 pub mod common;
+pub mod control_budget;
+pub mod control_contrast;
 pub mod control_magnitude;
+pub mod control_robust;
 pub mod control_wind;
 pub mod conventions;
 pub mod dm;
@@ -73,6 +76,9 @@ pub const REGISTRY: &[&Figure] = &[
     &pyramid_pupils::FIGURE,
     &control_wind::FIGURE,
     &control_magnitude::FIGURE,
+    &control_contrast::FIGURE,
+    &control_robust::FIGURE,
+    &control_budget::FIGURE,
 ];
 
 /// The figure of an id.

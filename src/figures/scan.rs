@@ -75,3 +75,24 @@ pub fn gain_cell(p: &PointSummary, scanned: bool) -> String {
 pub fn gap(r: &ExperimentResult, a: &PointSummary, b: &PointSummary) -> Option<Stat> {
     paired_difference(&strehl_by_seed(r, a), &strehl_by_seed(r, b))
 }
+
+/// The best-of-scan curves of the three controllers' cases `[integrator, OFC, PFC]` against `x`
+/// (the integrator dashed), `y` the long-exposure K Strehl.
+pub fn controller_curves(
+    r: &ExperimentResult,
+    cases: [&str; 3],
+    x: impl Fn(&PointSummary) -> f64 + Copy,
+) -> Vec<Curve> {
+    ["integrator, best gain of the scan", "OFC", "PFC"]
+        .into_iter()
+        .zip(cases)
+        .enumerate()
+        .map(|(k, (label, case))| {
+            let mut c = best_curve(r, label, super::plot::PALETTE[k], case, x, |s| {
+                s.long_strehl
+            });
+            c.dashed = k == 0;
+            c
+        })
+        .collect()
+}

@@ -201,6 +201,36 @@ fn bad_controller_settings_are_one_line_errors_naming_the_field() {
             "mode = \"open\"",
             "controller.kind",
         ),
+        (
+            "pfc",
+            "update_every_frames = 256",
+            "update_every_frames = 256\ngiven_layers = [[nan, 1.0]]",
+            "controller.given_layers",
+        ),
+        (
+            "pfc",
+            "[reconstructor]",
+            "boiling_fraction = 1.5\n[reconstructor]",
+            "atmosphere.boiling_fraction",
+        ),
+        (
+            "pfc",
+            "[reconstructor]",
+            "boiling_fraction = 0.5\nboiling_time_s = 0.0\n[reconstructor]",
+            "atmosphere.boiling_time_s",
+        ),
+        (
+            "pfc",
+            "wind_direction_deg = 30.0 }",
+            "wind_direction_deg = 30.0, wind_change = { at_s = -1.0, wind_speed_m_per_s = 5.0, wind_direction_deg = 0.0 } }",
+            "atmosphere.layers.wind_change",
+        ),
+        (
+            "ofc",
+            "[loop]",
+            "[science]\ncoronagraph = \"perfect\"\n[loop]",
+            "science.coronagraph",
+        ),
     ] {
         let (code, err) =
             crate::common::run_experiment_text(&dir, "bad.toml", &with(kind, &[(from, to)]));
@@ -211,4 +241,44 @@ fn bad_controller_settings_are_one_line_errors_naming_the_field() {
             "{field}: {line}"
         );
     }
+}
+
+#[test]
+fn pfc_beats_the_integrator_on_an_oblique_layer_and_a_reversed_layer_hurts_it() {
+    // An oblique wind (45°) puts the servo lag on the diagonal, where the loop's response to a
+    // command is furthest from 1: the predictors' closed-loop form must hold there too.
+    let oblique = |kind: &str, extra: &[(&str, &str)]| {
+        let mut e = vec![
+            ("magnitude = 10.0", "magnitude = 8.0"),
+            ("wind_direction_deg = 30.0", "wind_direction_deg = 45.0"),
+        ];
+        e.extend_from_slice(extra);
+        let r =
+            crate::common::run_plan_text(&format!("ctl-oblique-{kind}.toml"), &with(kind, &e), 1);
+        r[0].output.residual_var_wfs_rad2
+    };
+    let v = 15.0 * std::f64::consts::FRAC_1_SQRT_2;
+    let given = |sign: f64| {
+        format!(
+            "update_every_frames = 256\ngiven_layers = [[{}, {}]]\nreplay_guard = false",
+            sign * v,
+            sign * v
+        )
+    };
+    let integrator = oblique("integrator", &[]);
+    let pfc = oblique("pfc", &[]);
+    let (right, reversed) = (given(1.0), given(-1.0));
+    let truth = oblique("pfc", &[("update_every_frames = 256", right.as_str())]);
+    let wrong = oblique("pfc", &[("update_every_frames = 256", reversed.as_str())]);
+    eprintln!(
+        "residual variance [rad²]: integrator {integrator:.4}, pfc {pfc:.4}, given {truth:.4}, reversed {wrong:.4}"
+    );
+    assert!(
+        pfc < integrator,
+        "pfc {pfc} against the integrator's {integrator}"
+    );
+    assert!(
+        truth < wrong,
+        "the true layer {truth} against the reversed one {wrong}"
+    );
 }

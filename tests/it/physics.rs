@@ -163,6 +163,7 @@ fn frozen_flow_translation_equals_a_shifted_screen() {
             altitude_m: 0.0,
             wind_speed_m_per_s: 0.25 * dx / frame_s,
             wind_direction_deg: 0.0,
+            wind_change: None,
         }],
         subharmonics: false,
         ..AtmosphereSpec::default()

@@ -9,7 +9,7 @@
 //!                  # read_noise_e, noise, threshold_e, threshold_relative,
 //!                  # pixel_scale_lambda_over_d, throughput
 //! [source]         # magnitude (in the WFS band)
-//! [science]        # band, psf_pad
+//! [science]        # band, psf_pad, coronagraph
 //! [atmosphere]     # r0_m, r0_wavelength_m, outer_scale_m, layers, subharmonics
 //! [reconstructor]  # kind, filter, extension, window, periodic, waffle filters, gamma
 //! [corrector]      # kind ("ideal": the paper's no-DM loop)
@@ -30,6 +30,7 @@ use crate::correct::dm::DmProjection;
 use crate::optics::PupilShape;
 use crate::reconstruct::extension::DEFAULT_GERCHBERG_ITERATIONS;
 use crate::reconstruct::{Extension, FilterKind, GerchbergIterate};
+use crate::science::Coronagraph;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -91,6 +92,26 @@ pub struct ScienceSpec {
     pub band: String,
     /// PSF zero padding (≥ 1; 2 is Nyquist sampling).
     pub psf_pad: usize,
+    /// `"none"` (default) or `"perfect"`: the accumulated image (`outputs.psf`) is then the raw
+    /// contrast behind a perfect coronagraph, and the PSF-based Strehl ratios are not given.
+    #[serde(skip_serializing_if = "Coronagraph::is_none")]
+    pub coronagraph: Coronagraph,
+}
+
+impl ScienceSpec {
+    /// The camera's ranges; `psf` says whether the run accumulates the image. `Err((field, why))`.
+    pub fn check(&self, psf: bool) -> Result<(), (String, String)> {
+        crate::science::check_psf_pad(self.psf_pad)
+            .map_err(|e| (format!("science.{}", e.field), e.message))?;
+        if !self.coronagraph.is_none() && !psf {
+            return Err((
+                "science.coronagraph".into(),
+                "needs outputs.psf = true (the coronagraphic image is the accumulated image)"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl Default for ScienceSpec {
@@ -98,6 +119,7 @@ impl Default for ScienceSpec {
         Self {
             band: "K".into(),
             psf_pad: 2,
+            coronagraph: Coronagraph::None,
         }
     }
 }

@@ -1,11 +1,12 @@
 //! Von Kármán turbulence: the spectrum and its statistics, phase screens (FFT with sub-harmonics)
 //! and frozen-flow layers (paper Table 1: r0 = 15 cm, L0 = 30 m, 3 layers, median wind 10 m/s).
 
+pub mod boiling;
 pub mod layers;
 pub mod psd;
 pub mod screen;
 
-pub use layers::{AtmosphereSpec, FrozenFlow, LayerSpec, TurbulenceBand};
+pub use layers::{AtmosphereSpec, FrozenFlow, LayerSpec, TurbulenceBand, WindChange};
 pub use psd::{von_karman_psd, von_karman_structure_function, von_karman_variance};
 pub use screen::{PhaseScreen, SpatialBand};
 

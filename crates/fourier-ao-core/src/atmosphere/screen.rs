@@ -77,14 +77,35 @@ impl PhaseScreen {
         band: SpatialBand,
         rng: &mut impl Rng,
     ) -> Self {
+        Self::von_karman_weighted(n, dx_m, r0_m, outer_scale_m, subharmonics, band, None, rng)
+    }
+
+    /// [`PhaseScreen::von_karman_band`] with its power times `share` where
+    /// `|fx|, |fy| < below_cycles_per_m` (the same draws): `weight = Some((below, share))`.
+    #[allow(clippy::too_many_arguments)] // the screen's statistics, its band and the weight
+    pub fn von_karman_weighted(
+        n: usize,
+        dx_m: f64,
+        r0_m: f64,
+        outer_scale_m: f64,
+        subharmonics: bool,
+        band: SpatialBand,
+        weight: Option<(f64, f64)>,
+        rng: &mut impl Rng,
+    ) -> Self {
         let df = 1.0 / (n as f64 * dx_m);
+        let w = |fx: f64, fy: f64| match weight {
+            Some((fc, share)) if fx.abs() < fc && fy.abs() < fc => share,
+            _ => 1.0,
+        };
+        let psd = |fx: f64, fy: f64| {
+            let p = von_karman_psd((fx * fx + fy * fy).sqrt(), r0_m, outer_scale_m);
+            if weight.is_some() { p * w(fx, fy) } else { p }
+        };
         let mut phase = fft_screen(
             n,
             df,
-            &|fx, fy| {
-                band.keeps(fx, fy)
-                    .then(|| von_karman_psd((fx * fx + fy * fy).sqrt(), r0_m, outer_scale_m))
-            },
+            &|fx, fy| band.keeps(fx, fy).then(|| psd(fx, fy)),
             rng,
         );
         if subharmonics {
@@ -99,9 +120,7 @@ impl PhaseScreen {
                         if (i == 0 && j == 0) || !band.keeps(fx, fy) {
                             continue;
                         }
-                        let amp = von_karman_psd((fx * fx + fy * fy).sqrt(), r0_m, outer_scale_m)
-                            .sqrt()
-                            * dfp;
+                        let amp = psd(fx, fy).sqrt() * dfp;
                         let cn = Complex64::new(a, b) * amp;
                         // Separable phasor: e^{2πi fx x} e^{2πi fy y}.
                         let ex: Vec<Complex64> = (0..n)
@@ -261,7 +280,7 @@ fn bicubic_window(
 }
 
 /// Keys cubic-convolution weights for the samples at offsets −1, 0, 1, 2 of a fractional position `t`.
-fn keys_weights(t: f64) -> [f64; 4] {
+pub(super) fn keys_weights(t: f64) -> [f64; 4] {
     let a = -0.5;
     let k = |x: f64| {
         let x = x.abs();
@@ -274,4 +293,29 @@ fn keys_weights(t: f64) -> [f64; 4] {
         }
     };
     [k(t + 1.0), k(t), k(1.0 - t), k(2.0 - t)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// A share of 0 below `fc` is the band above `fc`: the weight scales the same draws.
+    #[test]
+    fn a_zero_weight_below_the_edge_is_the_band_above_it() {
+        let (n, dx, fc) = (32, 0.1, 1.5);
+        let draw = |weight: Option<(f64, f64)>, band| {
+            let mut rng = crate::random::SimRng::seed_from_u64(5);
+            PhaseScreen::von_karman_weighted(n, dx, 0.15, 30.0, true, band, weight, &mut rng)
+        };
+        let a = draw(Some((fc, 0.0)), SpatialBand::Full);
+        let b = draw(None, SpatialBand::Above(fc));
+        let worst = (&a.phase_rad - &b.phase_rad)
+            .mapv(f64::abs)
+            .fold(0.0, |x: f64, y| x.max(*y));
+        assert!(worst < 1e-12, "{worst}");
+        let full = draw(None, SpatialBand::Full);
+        let same = draw(Some((fc, 1.0)), SpatialBand::Full);
+        assert_eq!(full.phase_rad, same.phase_rad);
+    }
 }

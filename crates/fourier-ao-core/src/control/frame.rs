@@ -268,9 +268,12 @@ fn finish(
                 out.marechal = (-(lane.var_sum / n) * k_sci * k_sci).exp();
                 if let Some(mut psf) = lane.psf_sum.take() {
                     psf.mapv_inplace(|v| v / n);
-                    out.long_strehl_peak = Some(camera.strehl_peak(&psf));
-                    out.long_strehl_otf =
-                        Some(camera.strehl_otf_abs(&psf, &mut camera.make_scratch()));
+                    // behind a coronagraph the image is the raw contrast, not a PSF
+                    if camera.coronagraph.is_none() {
+                        out.long_strehl_peak = Some(camera.strehl_peak(&psf));
+                        out.long_strehl_otf =
+                            Some(camera.strehl_otf_abs(&psf, &mut camera.make_scratch()));
+                    }
                     out.psf = Some(psf);
                 }
             }
@@ -299,14 +302,24 @@ fn control_summary(law: &FourierController, params: &LoopParams) -> ControlSumma
     ControlSummary {
         gain_map: (0..n * n).map(|i| g[(i % n) * n + i / n]).collect(),
         grid_n: n,
-        layers: r
-            .layers
+        layers: triples(&r.layers),
+        layer_history: r
+            .layer_history
             .iter()
-            .map(|l| (l.v_m_per_s.0, l.v_m_per_s.1, l.likelihood))
+            .map(|(frame, layers)| (*frame, triples(layers)))
             .collect(),
         predicted_modes: r.predicted_modes,
         controlled_modes: r.controlled_modes,
+        reverted_modes: r.reverted_modes,
         estimates: r.estimates,
         estimate_s_per_frame: r.estimate_s / frames,
     }
+}
+
+/// `(v_x, v_y m/s, likelihood)` of each layer.
+fn triples(layers: &[crate::control::spectral::Layer]) -> Vec<LayerTriple> {
+    layers
+        .iter()
+        .map(|l| (l.v_m_per_s.0, l.v_m_per_s.1, l.likelihood))
+        .collect()
 }

@@ -22,7 +22,8 @@ pub use frame::run;
 pub use lane::{Lane, SciencePath};
 pub use noise::loop_noise_propagation;
 pub use output::{
-    ControlSummary, FrameObserver, FrameView, NoObserver, Products, RunOutput, Snapshot, StageTimes,
+    ControlSummary, FrameObserver, FrameView, LayerTriple, NoObserver, Products, RunOutput,
+    Snapshot, StageTimes,
 };
 pub use params::{LoopMode, LoopParams};
 pub use spectral::{ControllerKind, ControllerSpec, FourierController};

@@ -95,7 +95,8 @@ pub struct RunOutput {
     pub marechal: f64,
     /// Mean residual variance over the exposure, rad² at the WFS wavelength.
     pub residual_var_wfs_rad2: f64,
-    /// Long-exposure PSF (diffraction-limited peak = 1), when asked.
+    /// Long-exposure image (diffraction-limited peak = 1), when asked: the PSF, or the raw
+    /// contrast behind the camera's coronagraph.
     #[cfg_attr(feature = "serde", serde(skip))]
     pub psf: Option<Array2<f64>>,
     /// Radially averaged residual and turbulent PSDs, `(f cycles/m, rad² m² at the WFS wavelength)`.
@@ -146,6 +147,9 @@ pub struct Snapshot {
     pub extended_x_rad: Vec<f64>,
 }
 
+/// A layer as a run reports it: `(v_x, v_y m/s, likelihood)`.
+pub type LayerTriple = (f64, f64, f64);
+
 /// A Fourier controller's state at the end of a run.
 #[derive(Debug, Clone, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -155,11 +159,20 @@ pub struct ControlSummary {
     /// Grid side `N`.
     pub grid_n: usize,
     /// Identified layers, `(v_x, v_y m/s, likelihood)` (PFC).
-    pub layers: Vec<(f64, f64, f64)>,
+    pub layers: Vec<LayerTriple>,
+    /// Every estimate's layers, `(frame, layers)` as in `layers` (PFC).
+    #[cfg_attr(
+        feature = "serde",
+        serde(default, skip_serializing_if = "Vec::is_empty")
+    )]
+    pub layer_history: Vec<(usize, Vec<LayerTriple>)>,
     /// Canonical modes run by a predictor (PFC) and with a non-zero gain or a predictor.
     pub predicted_modes: usize,
     /// Canonical modes controlled.
     pub controlled_modes: usize,
+    /// Predicted modes the supervisor returned to their integrator, over the run (PFC).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub reverted_modes: usize,
     /// Estimates made, and their wall time per loop frame, s.
     pub estimates: usize,
     /// Wall time of the estimates divided by the frames run, s.

@@ -1,6 +1,6 @@
 //! Science camera (paper §4: K band, 2.179 µm): PSFs with zero padding, long exposures, Strehl
 //! ratio by the OTF (on-axis) definition and from the PSF peak, Maréchal cross-check and the
-//! azimuthal contrast profile.
+//! azimuthal contrast profile; a perfect coronagraph for raw contrast.
 
 use crate::fastmath::phasors;
 use crate::fft::Fft2;
@@ -9,6 +9,28 @@ use num_complex::Complex64;
 use rustfft::FftPlanner;
 use std::f64::consts::PI;
 
+/// What stands before the camera's focal plane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+pub enum Coronagraph {
+    /// No coronagraph: the image is the PSF.
+    #[default]
+    None,
+    /// The perfect coronagraph of Cavarroc et al. (2006): the projection of the pupil field on
+    /// the unaberrated pupil mode is removed, `E_c = A e^{iφ} − (⟨A e^{iφ}, A⟩ / ⟨A, A⟩) A`, so
+    /// a flat wave leaves no light; the image is the raw contrast in units of the
+    /// non-coronagraphic diffraction-limited peak.
+    Perfect,
+}
+
+impl Coronagraph {
+    /// Whether there is none (the default, left out of serialised files).
+    pub fn is_none(&self) -> bool {
+        *self == Coronagraph::None
+    }
+}
+
 /// A planned science camera for one pupil.
 #[derive(Clone)]
 pub struct ScienceCamera {
@@ -16,6 +38,9 @@ pub struct ScienceCamera {
     pub wavelength_m: f64,
     /// Zero-padding factor (≥ 2 for Nyquist sampling: one PSF pixel = λ/(pad·D)).
     pub pad: usize,
+    /// The coronagraph in front of the accumulated image ([`Self::add_psf`]); the Strehl ratios
+    /// are those of the non-coronagraphic beam.
+    pub coronagraph: Coronagraph,
     pupil: Array2<f64>,
     fft: Fft2,
     /// Diffraction-limited on-axis value `|Σ A|²`, for Strehl normalisation.
@@ -52,11 +77,18 @@ impl ScienceCamera {
         Self {
             wavelength_m,
             pad: pad.max(1),
+            coronagraph: Coronagraph::None,
             pupil: pupil.clone(),
             fft,
             dl_on_axis: sum * sum,
             pupil_energy: energy,
         }
+    }
+
+    /// The same camera behind `coronagraph`.
+    pub fn with_coronagraph(mut self, coronagraph: Coronagraph) -> Self {
+        self.coronagraph = coronagraph;
+        self
     }
 
     /// Buffers for one frame.
@@ -98,8 +130,8 @@ impl ScienceCamera {
         (re * re + im * im) / self.dl_on_axis
     }
 
-    /// PSF (centred, `fftshift`ed) in units of the diffraction-limited peak: `PSF(0)` is the
-    /// on-axis Strehl.
+    /// Image (centred, `fftshift`ed) in units of the diffraction-limited peak: without a
+    /// coronagraph the PSF, `PSF(0)` the on-axis Strehl; behind the perfect one the raw contrast.
     pub fn psf(&self, opd_m: &Array2<f64>, s: &mut CameraScratch) -> Array2<f64> {
         let n = self.fft.n();
         let mut out = Array2::zeros((n, n));
@@ -117,6 +149,9 @@ impl ScienceCamera {
         let opd = opd_m.as_slice().expect("standard layout");
         let k = 2.0 * PI / self.wavelength_m;
         phasors(amp, opd, k, &mut s.re, &mut s.im);
+        if self.coronagraph == Coronagraph::Perfect {
+            self.remove_coherent(&mut s.re, &mut s.im);
+        }
         for i in 0..np {
             for j in 0..np {
                 s.field[i * n + j] = Complex64::new(s.re[i * np + j], s.im[i * np + j]);
@@ -126,6 +161,22 @@ impl ScienceCamera {
         let h = n / 2;
         for ((i, j), a) in acc.indexed_iter_mut() {
             *a += s.field[((i + h) % n) * n + (j + h) % n].norm_sqr() / self.dl_on_axis;
+        }
+    }
+
+    /// The perfect coronagraph on the pupil field `A e^{iφ}` (`re`, `im`): subtracts its
+    /// projection on `A`, `c = Σ A·E / Σ A²`.
+    fn remove_coherent(&self, re: &mut [f64], im: &mut [f64]) {
+        let amp = self.pupil.as_slice().expect("standard layout");
+        let (mut cr, mut ci) = (0.0, 0.0);
+        for ((a, r), i) in amp.iter().zip(re.iter()).zip(im.iter()) {
+            cr += a * r;
+            ci += a * i;
+        }
+        let (cr, ci) = (cr / self.pupil_energy, ci / self.pupil_energy);
+        for ((a, r), i) in amp.iter().zip(re.iter_mut()).zip(im.iter_mut()) {
+            *r -= cr * a;
+            *i -= ci * a;
         }
     }
 
@@ -143,7 +194,8 @@ impl ScienceCamera {
     /// the OTF — so it is never below the on-axis Strehl of the same image and equals 1 for a
     /// flat wave. For the paper's conventions (issue 14), beside [`Self::strehl_of_psf`].
     pub fn strehl_otf_abs(&self, psf: &Array2<f64>, s: &mut CameraScratch) -> f64 {
-        let dl = self.psf(&Array2::zeros(self.pupil.dim()), s);
+        let dl = (self.clone().with_coronagraph(Coronagraph::None))
+            .psf(&Array2::zeros(self.pupil.dim()), s);
         self.otf_abs_sum(psf, s) / self.otf_abs_sum(&dl, s)
     }
 
@@ -173,15 +225,44 @@ impl ScienceCamera {
 /// Azimuthal mean of a centred PSF (diffraction-limited peak = 1, sampled `pad` pixels per λ/D)
 /// in rings of ¼ λ/D out to `max_lambda_over_d`: `(radius λ/D, mean intensity)`.
 pub fn contrast_profile(psf: &Array2<f64>, pad: usize, max_lambda_over_d: f64) -> Vec<(f64, f64)> {
+    ring_means(psf, pad, max_lambda_over_d, 4.0, |_, _| true)
+}
+
+/// [`contrast_profile`] within `±half_width_deg` of the axis at `axis_deg` (from +x towards +y)
+/// on both sides of the centre, in rings of ½ λ/D: the profile along (or across) the wind.
+pub fn wedge_profile(
+    psf: &Array2<f64>,
+    pad: usize,
+    max_lambda_over_d: f64,
+    axis_deg: f64,
+    half_width_deg: f64,
+) -> Vec<(f64, f64)> {
+    let (ax, ay) = (axis_deg.to_radians().cos(), axis_deg.to_radians().sin());
+    let cos_half = half_width_deg.to_radians().cos();
+    ring_means(psf, pad, max_lambda_over_d, 2.0, |x, y| {
+        let r = x.hypot(y);
+        r > 0.0 && (x * ax + y * ay).abs() >= cos_half * r
+    })
+}
+
+/// Means of a centred image over rings of `1/per` λ/D out to `max_lambda_over_d`, over the pixels
+/// at `(x, y)` (pixels from the centre, `x` along columns) that `keep` accepts.
+fn ring_means(
+    psf: &Array2<f64>,
+    pad: usize,
+    max_lambda_over_d: f64,
+    per: f64,
+    keep: impl Fn(f64, f64) -> bool,
+) -> Vec<(f64, f64)> {
     let n = psf.nrows();
     let c = (n / 2) as f64;
-    let per = 4.0; // rings per λ/D
     let bins = (max_lambda_over_d * per) as usize;
     let (mut sum, mut cnt) = (vec![0.0; bins], vec![0usize; bins]);
     for ((i, j), v) in psf.indexed_iter() {
-        let r = ((i as f64 - c).powi(2) + (j as f64 - c).powi(2)).sqrt() / pad as f64;
+        let (x, y) = (j as f64 - c, i as f64 - c);
+        let r = (y.powi(2) + x.powi(2)).sqrt() / pad as f64;
         let b = (r * per) as usize;
-        if b < bins {
+        if b < bins && keep(x, y) {
             sum[b] += v;
             cnt[b] += 1;
         }
@@ -196,3 +277,6 @@ pub fn contrast_profile(psf: &Array2<f64>, pad: usize, max_lambda_over_d: f64) -
 pub fn marechal(var_rad2: f64) -> f64 {
     (-var_rad2).exp()
 }
+
+#[cfg(test)]
+mod tests;

@@ -4,7 +4,7 @@
 //! loop's residual plus the noise: what that law would have left), so a mode the layers do not
 //! describe stays an integrator.
 
-use super::identify::{ModePeaks, SearchParams, find_peaks, identify_layers};
+use super::identify::{Layer, ModePeaks, SearchParams, find_peaks, identify_layers};
 use super::kalman::{ModePredictor, kalman_gains, replay_error};
 use super::ofc::{bin_phasors, optimal_gain};
 use super::telemetry::{Welch, bin_frequency, high_band, noise_floor};
@@ -17,6 +17,8 @@ use std::f64::consts::PI;
 const POLE_RADII: [f64; 4] = [0.95, 0.98, 0.995, 0.998];
 /// Frames replayed before an error is counted (the predictor's own transient).
 const SETTLE_FRAMES: usize = 64;
+/// The smallest measurement noise a predictor assumes, as a share of its mode's power.
+const MIN_NOISE_SHARE: f64 = 1e-2;
 /// Peaks kept per mode.
 const PEAKS_PER_MODE: usize = 3;
 
@@ -107,7 +109,18 @@ impl FourierController {
                 f: p.f.iter().copied().filter(|f| f.abs() >= s.min_f).collect(),
             })
             .collect();
-        let layers = identify_layers(&self.modes, for_layers, &s);
+        let given = &self.spec.given_layers;
+        let layers = if given.is_empty() {
+            identify_layers(&self.modes, for_layers, &s)
+        } else {
+            given
+                .iter()
+                .map(|v| Layer {
+                    v_m_per_s: (v[0], v[1]),
+                    likelihood: 1.0,
+                })
+                .collect()
+        };
         let Some(t) = &self.telemetry else { return };
         let mut series = Vec::new();
         let mut predicted = 0;
@@ -126,7 +139,7 @@ impl FourierController {
                 .iter()
                 .map(|l| -2.0 * PI * (kx * l.v_m_per_s.0 + ky * l.v_m_per_s.1) * self.frame_s)
                 .collect();
-            for &f in &peaks[pos].f {
+            for &f in peaks[pos].f.iter().filter(|_| given.is_empty()) {
                 let w = 2.0 * PI * f;
                 if rot.len() + 1 < super::kalman::MAX_COMPONENTS
                     && rot.iter().all(|r| (r - w).abs() > 2.0 * PI * s.tolerance_f)
@@ -141,7 +154,7 @@ impl FourierController {
                 let alpha: Vec<Complex64> = std::iter::once(Complex64::new(a, 0.0))
                     .chain(rot.iter().map(|&w| Complex64::from_polar(a, w)))
                     .collect();
-                let (k, _) = kalman_gains(&alpha, &powers, st.noise.max(1e-30));
+                let (k, _) = kalman_gains(&alpha, &powers, noise_floor_of(st.noise, &powers));
                 let mut p = ModePredictor::new(&alpha, &k, self.delay);
                 let err = p.prediction_error(history, self.delay, SETTLE_FRAMES);
                 if best.as_ref().is_none_or(|(b, _)| err < *b) {
@@ -149,12 +162,14 @@ impl FourierController {
                 }
             }
             if let Some((err, p)) = best
-                && err < integrator
+                && (err < integrator || !self.spec.replay_guard)
             {
                 self.predictors[pos] = Some(Box::new(p));
+                self.watch[pos] = (err, err);
                 predicted += 1;
             }
         }
+        self.report.layer_history.push((self.frame, layers.clone()));
         self.report.layers = layers;
         self.report.predicted_modes = predicted;
     }
@@ -199,4 +214,13 @@ fn integrator_error(z: &[Complex64], gain: f64, leak: f64, delay: usize) -> f64 
         u = u * leak + e * gain;
         u
     })
+}
+
+/// The measurement noise a mode's Kalman filter assumes: the telemetry's floor, at least
+/// [`MIN_NOISE_SHARE`] of the mode's modelled power (a noise-free telemetry would make the
+/// filter trust a model the aperture only approximates).
+fn noise_floor_of(noise: f64, powers: &[f64]) -> f64 {
+    noise
+        .max(MIN_NOISE_SHARE * powers.iter().sum::<f64>())
+        .max(1e-30)
 }

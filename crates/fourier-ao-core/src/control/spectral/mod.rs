@@ -6,6 +6,14 @@
 //! [`kalman`], [`identify`]). Hermitian symmetry is kept: coefficients are computed on one bin of
 //! each `±k` pair and mirrored conjugate; bins that are their own pair (piston, the Nyquist
 //! lines, [`ModeGrid`]) take real gains and no rotation; piston has gain 0.
+//!
+//! PFC's predictors run in closed-loop form: a mode's disturbance is this frame's error plus the
+//! command that made this frame's correction, `z̃ = e + u(t − d)`, and the predictor's output is
+//! the command. Fed the telemetry's slope-space pseudo-open loop instead (`open_loop_prediction`),
+//! a predictor is an open-loop controller: every error of the reconstruct-and-apply path stays
+//! uncorrected, and those lie along the wind. A supervisor returns a predicted mode to its
+//! integrator when its running `|e|²` outgrows the replay's forecast [`SUPERVISOR_FACTOR`] times;
+//! a mode the replay rejects, or with no OFC gain (unseen), keeps its integrator.
 
 mod estimate;
 pub mod identify;
@@ -35,11 +43,21 @@ pub struct ControlReport {
     pub estimate_s: f64,
     /// The identified layers (PFC).
     pub layers: Vec<Layer>,
+    /// Every estimate's layers with the frame it was made at (PFC): how the identification
+    /// follows a changing wind.
+    pub layer_history: Vec<(usize, Vec<Layer>)>,
     /// Canonical modes run by a predictor (PFC).
     pub predicted_modes: usize,
     /// Canonical modes controlled (non-zero gain or a predictor).
     pub controlled_modes: usize,
+    /// Predicted modes the supervisor returned to their integrator, over the run.
+    pub reverted_modes: usize,
 }
+
+/// Frames of the supervisor's running mean of a predicted mode's `|e|²`.
+const SUPERVISOR_FRAMES: f64 = 50.0;
+/// A predicted mode whose running `|e|²` exceeds its forecast this many times is reverted.
+const SUPERVISOR_FACTOR: f64 = 4.0;
 
 /// A controller acting per Fourier mode on the reconstruction grid.
 #[derive(Debug, Clone)]
@@ -52,6 +70,10 @@ pub struct FourierController {
     gains: Vec<f64>,
     /// PFC: the predictor of each canonical position (`None`: that mode integrates).
     predictors: Vec<Option<Box<ModePredictor>>>,
+    /// PFC: per predicted mode, the error its replay foresaw and the running mean of `|e|²` the
+    /// loop measures (the supervisor's watch: a mode whose error outgrows the forecast
+    /// [`SUPERVISOR_FACTOR`] times returns to its integrator until the next estimate).
+    watch: Vec<(f64, f64)>,
     /// `u(t − d) … u(t − 1)`, oldest first (`N²` each).
     history: VecDeque<Vec<Complex64>>,
     /// The POL frames of the canonical modes (OFC, PFC).
@@ -73,14 +95,15 @@ impl FourierController {
         frame_s: f64,
     ) -> Self {
         let modes = ModeGrid::new(grid);
-        let n2 = modes.len();
+        let (n2, nc) = (modes.len(), modes.canonical().len());
         let mut gains = vec![gain; n2];
         gains[modes.piston()] = 0.0;
         let telemetry = matches!(spec.kind, ControllerKind::Ofc | ControllerKind::Pfc)
             .then(|| Telemetry::new(modes.canonical().len(), spec.telemetry_frames));
         let zero = Complex64::new(0.0, 0.0);
         Self {
-            predictors: vec![None; modes.canonical().len()],
+            predictors: vec![None; nc],
+            watch: vec![(0.0, 0.0); nc],
             history: (0..delay.max(1)).map(|_| vec![zero; n2]).collect(),
             modes,
             spec: spec.clone(),
@@ -140,8 +163,17 @@ impl FourierController {
         let leak = self.spec.leak;
         for (pos, &i) in self.modes.canonical().iter().enumerate() {
             let e = spectrum[i];
+            let w = &mut self.watch[pos];
+            w.1 += (e.norm_sqr() - w.1) / SUPERVISOR_FRAMES;
+            if self.predictors[pos].is_some() && w.1 > SUPERVISOR_FACTOR * w.0 {
+                self.predictors[pos] = None;
+                self.report.reverted_modes += 1;
+            }
             let v = match &mut self.predictors[pos] {
-                Some(p) => p.step(self.pol[pos]),
+                // closed-loop form: the disturbance is this frame's error plus the command
+                // that made this frame's correction, `z̃ = e + u(t − d)`
+                Some(p) if self.spec.open_loop_prediction => p.step(self.pol[pos]),
+                Some(p) => p.step(e + u[i]),
                 None => last.map_or(u[i], |l| l[i]) * leak + e * self.gains[i],
             };
             let j = self.modes.conjugate(i);

@@ -3,9 +3,9 @@
 //! a noise-free geometric SH of the same lenslets), reconstructed by the loop's own Fourier
 //! reconstructor: `z = R(s + S·c)`, the disturbance as an open-loop reconstructor would see it,
 //! independent of the controller wherever the geometric SH models the sensor (exactly for the
-//! geometric SH). On the spectrum alone (`e + u(t − d)`) the part of a command outside the pupil,
-//! which no sensor sees, and the extension's estimate of the residual would both feed a law's own
-//! output back to it.
+//! geometric SH). It is the controller's telemetry (PSDs, identification, replays); the
+//! predictors themselves run on the spectrum's `e + u(t − d)`, which also carries the command
+//! outside the pupil that no sensor sees: telemetry formed from it would feed a law its own output.
 
 use crate::random::SimRng;
 use crate::reconstruct::Reconstructor;

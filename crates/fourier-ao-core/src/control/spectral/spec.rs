@@ -49,6 +49,25 @@ pub struct ControllerSpec {
     pub wind_step_m_per_s: f64,
     /// PFC: a layer is accepted when at least this share of the modes' peaks match it.
     pub min_likelihood: f64,
+    /// PFC: the layers' velocities `[v_x, v_y]` m/s taken as known instead of identified (the
+    /// wind from another instrument; a wrong one shows the mis-identification failure). The
+    /// model is then these layers and the slow part only, without the modes' own peaks.
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Vec::is_empty"))]
+    pub given_layers: Vec<[f64; 2]>,
+    /// PFC: keep a mode's predictor only where its replayed error beats OFC's integrator
+    /// (default true; false runs the predictor on every controlled mode).
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "is_true"))]
+    pub replay_guard: bool,
+    /// PFC: feed the predictors the telemetry's pseudo-open loop and apply their prediction as
+    /// the command (open-loop form; default false: the closed-loop form, fed this frame's error
+    /// plus the command that made its correction) — the ablation of the closed-loop form.
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "std::ops::Not::not"))]
+    pub open_loop_prediction: bool,
+}
+
+#[cfg(feature = "serde")]
+fn is_true(v: &bool) -> bool {
+    *v
 }
 
 impl Default for ControllerSpec {
@@ -65,6 +84,9 @@ impl Default for ControllerSpec {
             max_wind_m_per_s: 40.0,
             wind_step_m_per_s: 0.5,
             min_likelihood: 0.4,
+            given_layers: Vec::new(),
+            replay_guard: true,
+            open_loop_prediction: false,
         }
     }
 }
@@ -167,6 +189,18 @@ impl ControllerSpec {
                 format!(
                     "must be in (0, max_wind_m_per_s], got {}",
                     self.wind_step_m_per_s
+                )
+            },
+        )?;
+        require(
+            self.given_layers.len() < super::kalman::MAX_COMPONENTS
+                && self.given_layers.iter().flatten().all(|v| v.is_finite()),
+            "given_layers",
+            || {
+                format!(
+                    "takes 0 to {} finite [v_x, v_y] pairs, got {:?}",
+                    super::kalman::MAX_COMPONENTS - 1,
+                    self.given_layers
                 )
             },
         )?;

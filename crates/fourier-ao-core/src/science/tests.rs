@@ -1,0 +1,72 @@
+//! The perfect coronagraph on fields whose answer is known in closed form.
+
+use super::*;
+
+/// `J₁(x)` by its power series (small `x`).
+fn bessel_j1(x: f64) -> f64 {
+    let (mut term, mut sum) = (x / 2.0, 0.0);
+    for m in 0..20 {
+        sum += term;
+        let m = m as f64;
+        term *= -(x / 2.0).powi(2) / ((m + 1.0) * (m + 2.0));
+    }
+    sum
+}
+
+fn square_camera(n: usize, pad: usize) -> ScienceCamera {
+    ScienceCamera::new(&Array2::ones((n, n)), 1e-6, pad).with_coronagraph(Coronagraph::Perfect)
+}
+
+#[test]
+fn a_flat_wave_leaves_no_light() {
+    let cam = square_camera(16, 2);
+    let img = cam.psf(&Array2::from_elem((16, 16), 3e-7), &mut cam.make_scratch());
+    assert!(
+        img.iter().all(|v| *v < 1e-28),
+        "max {}",
+        img.fold(0.0, |a: f64, b| a.max(*b))
+    );
+}
+
+#[test]
+fn a_cosine_ripple_leaves_its_two_speckles_at_j1_squared() {
+    // φ = a cos(2π·5x/D) on a square pupil: e^{iφ} = Σ iⁿ Jₙ(a) e^{inθ}; the coronagraph removes
+    // the J₀ term, the first speckles sit 5 λ/D (10 pixels at pad 2) off axis at J₁(a)².
+    let (n, pad, a_rad, cycles) = (32, 2, 0.1, 5.0);
+    let cam = square_camera(n, pad);
+    let k = 2.0 * PI / cam.wavelength_m;
+    let opd = Array2::from_shape_fn((n, n), |(_, j)| {
+        a_rad * (2.0 * PI * cycles * j as f64 / n as f64).cos() / k
+    });
+    let img = cam.psf(&opd, &mut cam.make_scratch());
+    let c = n * pad / 2;
+    let want = bessel_j1(a_rad).powi(2);
+    for j in [c - 10, c + 10] {
+        assert!(
+            (img[[c, j]] / want - 1.0).abs() < 1e-9,
+            "{} vs {want}",
+            img[[c, j]]
+        );
+    }
+    assert!(img[[c, c]] < 1e-28, "on axis {}", img[[c, c]]);
+    // Without the coronagraph the same field's peak is J₀(a)² (the Strehl).
+    let plain = cam.clone().with_coronagraph(Coronagraph::None);
+    let psf = plain.psf(&opd, &mut plain.make_scratch());
+    let j0 = 1.0 - a_rad.powi(2) / 4.0 + a_rad.powi(4) / 64.0 - a_rad.powi(6) / 2304.0;
+    assert!((psf[[c, c]] / (j0 * j0) - 1.0).abs() < 1e-9);
+}
+
+#[test]
+fn a_wedge_profile_sees_a_bar_along_its_axis_only() {
+    // A bright bar along +x through the centre of a 64² image at pad 2.
+    let n = 64;
+    let img = Array2::from_shape_fn((n, n), |(i, _)| if i == n / 2 { 1.0 } else { 0.0 });
+    let along = wedge_profile(&img, 2, 10.0, 0.0, 20.0);
+    let across = wedge_profile(&img, 2, 10.0, 90.0, 20.0);
+    assert!(along.iter().filter(|p| p.0 > 1.0).all(|p| p.1 > 0.0));
+    assert!(across.iter().all(|p| p.1 == 0.0));
+    // the azimuthal mean dilutes the bar over each ring
+    let all = contrast_profile(&img, 2, 10.0);
+    let rings = all.iter().filter(|p| p.0 > 1.0);
+    assert!(rings.clone().all(|p| p.1 < 0.5) && rings.clone().any(|p| p.1 > 0.0));
+}
