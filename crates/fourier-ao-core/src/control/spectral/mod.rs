@@ -12,7 +12,7 @@
 //! the command. Fed the telemetry's slope-space pseudo-open loop instead (`open_loop_prediction`),
 //! a predictor is an open-loop controller: every error of the reconstruct-and-apply path stays
 //! uncorrected, and those lie along the wind. A supervisor returns a predicted mode to its
-//! integrator when its running `|e|²` outgrows the replay's forecast [`SUPERVISOR_FACTOR`] times;
+//! integrator when its running `|e|²` outgrows the replay's forecast 4 times;
 //! a mode the replay rejects, or with no OFC gain (unseen), keeps its integrator.
 
 mod estimate;
