@@ -244,9 +244,10 @@ fn bad_controller_settings_are_one_line_errors_naming_the_field() {
 }
 
 #[test]
-fn pfc_beats_the_integrator_on_an_oblique_layer_and_a_reversed_layer_hurts_it() {
-    // An oblique wind (45°) puts the servo lag on the diagonal, where the loop's response to a
-    // command is furthest from 1: the predictors' closed-loop form must hold there too.
+fn pfc_beats_the_integrator_and_its_open_loop_form_on_an_oblique_layer() {
+    // An oblique wind (45°) puts the servo lag on the diagonal frequencies, where the
+    // reconstruct-and-apply path errs most: the predictors' closed-loop form must hold there, and
+    // a reversed layer must cost more than the true one.
     let oblique = |kind: &str, extra: &[(&str, &str)]| {
         let mut e = vec![
             ("magnitude = 10.0", "magnitude = 8.0"),
@@ -265,17 +266,26 @@ fn pfc_beats_the_integrator_on_an_oblique_layer_and_a_reversed_layer_hurts_it() 
             sign * v
         )
     };
+    let at = "update_every_frames = 256";
     let integrator = oblique("integrator", &[]);
     let pfc = oblique("pfc", &[]);
+    let open = oblique(
+        "pfc",
+        &[(at, "update_every_frames = 256\nopen_loop_prediction = true")],
+    );
     let (right, reversed) = (given(1.0), given(-1.0));
-    let truth = oblique("pfc", &[("update_every_frames = 256", right.as_str())]);
-    let wrong = oblique("pfc", &[("update_every_frames = 256", reversed.as_str())]);
+    let truth = oblique("pfc", &[(at, right.as_str())]);
+    let wrong = oblique("pfc", &[(at, reversed.as_str())]);
     eprintln!(
-        "residual variance [rad²]: integrator {integrator:.4}, pfc {pfc:.4}, given {truth:.4}, reversed {wrong:.4}"
+        "residual variance [rad²]: integrator {integrator:.4}, pfc {pfc:.4}, open-loop form {open:.4}, given {truth:.4}, reversed {wrong:.4}"
     );
     assert!(
         pfc < integrator,
         "pfc {pfc} against the integrator's {integrator}"
+    );
+    assert!(
+        pfc < open,
+        "the closed-loop form {pfc} against the open-loop form {open}"
     );
     assert!(
         truth < wrong,
