@@ -4,7 +4,7 @@
 
 use super::common::{by_seed, paired_difference, seeds_note};
 use super::plot::{Curve, Heat, PALETTE, Panel, heat_figure, line_figure};
-use super::scan::{self, gain_cell, sorted_points, values};
+use super::scan::{self, gain_cell, sorted_points, values, wind_speed as speed};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment, pct};
 use crate::experiment::JobRecord;
 use crate::experiment_file;
@@ -38,11 +38,6 @@ pub const FIGURE: Figure = Figure {
     claims,
     notes,
 };
-
-fn speed(s: &PointSummary) -> f64 {
-    let a = &s.first.config.atmosphere;
-    a.layers[0].wind_speed_m_per_s * a.wind_scale
-}
 
 fn wind_deg(r: &ExperimentResult) -> f64 {
     r.records[0].config.atmosphere.layers[0].wind_direction_deg

@@ -78,14 +78,8 @@ fn point<'a>(r: &'a ExperimentResult, case: &str) -> Option<&'a PointSummary> {
 
 /// The wind change of the run: `(frame of the change, new velocity m/s)`.
 fn change(x: &JobRecord) -> Option<(f64, (f64, f64))> {
-    let l = &x.config.atmosphere.layers[0];
-    let c = l.wind_change?;
-    let t = c.wind_direction_deg.to_radians();
-    let v = (
-        c.wind_speed_m_per_s * t.cos(),
-        c.wind_speed_m_per_s * t.sin(),
-    );
-    Some((c.at_s / x.config.loop_.frame_s(), v))
+    let c = x.config.atmosphere.layers[0].wind_change?;
+    Some((c.at_s / x.config.loop_.frame_s(), c.velocity_m_per_s()))
 }
 
 /// Seconds from the wind change to the first estimate with a layer within [`FOUND_M_PER_S`] of

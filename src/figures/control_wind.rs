@@ -4,7 +4,7 @@
 
 use super::common::{by_seed, seeds_note, signed_points};
 use super::plot::{Curve, PALETTE, Panel, line_figure};
-use super::scan::{self, best_curve, gain_cell, gap, sorted_points, values};
+use super::scan::{self, best_curve, gain_cell, gap, sorted_points, values, wind_speed as wind};
 use super::{Claim, Figure, Judge, Outcome, Source, expect_experiment, pct};
 use crate::experiment_file;
 use crate::results::{ExperimentResult, PointSummary, Stat};
@@ -40,12 +40,6 @@ pub const FIGURE: Figure = Figure {
     claims,
     notes,
 };
-
-/// The point's wind speed, m/s.
-fn wind(s: &PointSummary) -> f64 {
-    let a = &s.first.config.atmosphere;
-    a.layers[0].wind_speed_m_per_s * a.wind_scale
-}
 
 /// The simulated layer's velocity `(v_x, v_y)`, m/s.
 fn velocity(s: &PointSummary) -> (f64, f64) {

@@ -6,6 +6,12 @@ use super::common::{paired_difference, strehl_by_seed};
 use super::plot::Curve;
 use crate::results::{ExperimentResult, PointSummary, Stat};
 
+/// The point's (first layer's) wind speed, m/s, `wind_scale` applied.
+pub fn wind_speed(s: &PointSummary) -> f64 {
+    let a = &s.first.config.atmosphere;
+    a.layers[0].wind_speed_m_per_s * a.wind_scale
+}
+
 /// The distinct values of `x` over the points of `case`, ascending.
 pub fn values(r: &ExperimentResult, case: &str, x: impl Fn(&PointSummary) -> f64) -> Vec<f64> {
     let mut v: Vec<f64> = r.summary.iter().filter(|s| s.case == case).map(x).collect();

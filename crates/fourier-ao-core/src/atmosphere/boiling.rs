@@ -131,8 +131,8 @@ impl Boiling {
             self.field[*i] = *c;
         }
         self.fft.inverse(&mut self.field, &mut self.scratch);
-        let coarse = Array2::from_shape_fn((m, m), |(i, j)| self.field[i * m + j].re);
-        self.phase_rad = upsample_bicubic(&coarse, self.q, self.n_px);
+        let field = &self.field;
+        self.phase_rad = upsample_bicubic(|i, j| field[i * m + j].re, m, self.q, self.n_px);
     }
 
     /// Adds the boiling OPD of frame `step` (m, `opd_per_rad` metres per radian) to `out`. The
@@ -151,10 +151,15 @@ impl Boiling {
     }
 }
 
-/// The `n × n` pupil-grid samples of a periodic coarse image `q` pupil pixels per coarse pixel,
-/// pixel `(0, 0)` on coarse pixel `(1, 1)`: separable Keys bicubic (exact at `q = 1`).
-fn upsample_bicubic(coarse: &Array2<f64>, q: usize, n: usize) -> Array2<f64> {
-    let m = coarse.nrows();
+/// The `n × n` pupil-grid samples of a periodic `m × m` coarse image (`coarse(row, column)`), `q`
+/// pupil pixels per coarse pixel, pixel `(0, 0)` on coarse pixel `(1, 1)`: separable Keys bicubic
+/// (exact at `q = 1`). Only the coarse pixels under the window are read.
+fn upsample_bicubic(
+    coarse: impl Fn(usize, usize) -> f64,
+    m: usize,
+    q: usize,
+    n: usize,
+) -> Array2<f64> {
     let taps = |k: usize| {
         let (i, t) = (1 + k / q, (k % q) as f64 / q as f64);
         (i, super::screen::keys_weights(t))
@@ -166,7 +171,7 @@ fn upsample_bicubic(coarse: &Array2<f64>, q: usize, n: usize) -> Array2<f64> {
         for j in 0..n {
             let (i, w) = taps(j);
             along_x[[r, j]] = (0..4)
-                .map(|b| w[b] * coarse[[r % m, at(i + b - 1)]])
+                .map(|b| w[b] * coarse(r % m, at(i + b - 1)))
                 .sum::<f64>();
         }
     }
@@ -270,12 +275,13 @@ mod tests {
             (2.0 * PI * 2.0 * x / m as f64).cos() + (2.0 * PI * y / m as f64).sin()
         };
         let coarse = Array2::from_shape_fn((m, m), |(i, j)| f(j as f64, i as f64));
-        let fine = upsample_bicubic(&coarse, q, n);
+        let at = |i: usize, j: usize| coarse[[i, j]];
+        let fine = upsample_bicubic(at, m, q, n);
         let worst = fine
             .indexed_iter()
             .map(|((k, j), v)| (v - f(1.0 + j as f64 / q as f64, 1.0 + k as f64 / q as f64)).abs())
             .fold(0.0, f64::max);
         assert!(worst < 0.01, "worst {worst}");
-        assert_eq!(upsample_bicubic(&coarse, 1, 8)[[2, 3]], coarse[[3, 4]]);
+        assert_eq!(upsample_bicubic(at, m, 1, 8)[[2, 3]], coarse[[3, 4]]);
     }
 }

@@ -49,6 +49,13 @@ impl LayerSpec {
     }
 }
 
+impl WindChange {
+    /// The wind velocity after the change, m/s.
+    pub fn velocity_m_per_s(&self) -> (f64, f64) {
+        polar(self.wind_speed_m_per_s, self.wind_direction_deg)
+    }
+}
+
 /// `(v cos θ, v sin θ)` for a speed and a direction in degrees.
 fn polar(speed: f64, direction_deg: f64) -> (f64, f64) {
     let t = direction_deg.to_radians();
@@ -282,7 +289,7 @@ impl Path {
         match layer.wind_change {
             Some(c) => Self {
                 v1,
-                v2: px(polar(c.wind_speed_m_per_s, c.wind_direction_deg)),
+                v2: px(c.velocity_m_per_s()),
                 change: c.at_s / unit_s,
             },
             None => Self {

@@ -98,9 +98,9 @@ impl PhaseScreen {
             Some((fc, share)) if fx.abs() < fc && fy.abs() < fc => share,
             _ => 1.0,
         };
+        // without a weight the factor is 1, which leaves every value bit for bit
         let psd = |fx: f64, fy: f64| {
-            let p = von_karman_psd((fx * fx + fy * fy).sqrt(), r0_m, outer_scale_m);
-            if weight.is_some() { p * w(fx, fy) } else { p }
+            von_karman_psd((fx * fx + fy * fy).sqrt(), r0_m, outer_scale_m) * w(fx, fy)
         };
         let mut phase = fft_screen(
             n,

@@ -142,6 +142,17 @@ impl ScienceCamera {
     /// Adds [`Self::psf`] of `opd_m` into `acc` (`psf_side²`), without allocating: the
     /// long-exposure accumulation.
     pub fn add_psf(&self, opd_m: &Array2<f64>, s: &mut CameraScratch, acc: &mut Array2<f64>) {
+        self.add_image(opd_m, self.coronagraph, s, acc);
+    }
+
+    /// [`Self::add_psf`] behind `coronagraph` (whatever the camera's own).
+    fn add_image(
+        &self,
+        opd_m: &Array2<f64>,
+        coronagraph: Coronagraph,
+        s: &mut CameraScratch,
+        acc: &mut Array2<f64>,
+    ) {
         let n = self.fft.n();
         let np = self.pupil.nrows();
         s.field.fill(Complex64::new(0.0, 0.0));
@@ -149,7 +160,7 @@ impl ScienceCamera {
         let opd = opd_m.as_slice().expect("standard layout");
         let k = 2.0 * PI / self.wavelength_m;
         phasors(amp, opd, k, &mut s.re, &mut s.im);
-        if self.coronagraph == Coronagraph::Perfect {
+        if coronagraph == Coronagraph::Perfect {
             self.remove_coherent(&mut s.re, &mut s.im);
         }
         for i in 0..np {
@@ -194,8 +205,14 @@ impl ScienceCamera {
     /// the OTF — so it is never below the on-axis Strehl of the same image and equals 1 for a
     /// flat wave. For the paper's conventions (issue 14), beside [`Self::strehl_of_psf`].
     pub fn strehl_otf_abs(&self, psf: &Array2<f64>, s: &mut CameraScratch) -> f64 {
-        let dl = (self.clone().with_coronagraph(Coronagraph::None))
-            .psf(&Array2::zeros(self.pupil.dim()), s);
+        let n = self.fft.n();
+        let mut dl = Array2::zeros((n, n));
+        self.add_image(
+            &Array2::zeros(self.pupil.dim()),
+            Coronagraph::None,
+            s,
+            &mut dl,
+        );
         self.otf_abs_sum(psf, s) / self.otf_abs_sum(&dl, s)
     }
 

@@ -163,11 +163,13 @@ impl FourierController {
         let leak = self.spec.leak;
         for (pos, &i) in self.modes.canonical().iter().enumerate() {
             let e = spectrum[i];
-            let w = &mut self.watch[pos];
-            w.1 += (e.norm_sqr() - w.1) / SUPERVISOR_FRAMES;
-            if self.predictors[pos].is_some() && w.1 > SUPERVISOR_FACTOR * w.0 {
-                self.predictors[pos] = None;
-                self.report.reverted_modes += 1;
+            if self.predictors[pos].is_some() {
+                let w = &mut self.watch[pos];
+                w.1 += (e.norm_sqr() - w.1) / SUPERVISOR_FRAMES;
+                if w.1 > SUPERVISOR_FACTOR * w.0 {
+                    self.predictors[pos] = None;
+                    self.report.reverted_modes += 1;
+                }
             }
             let v = match &mut self.predictors[pos] {
                 // closed-loop form: the disturbance is this frame's error plus the command
