@@ -9,7 +9,7 @@
 use super::cache::interaction_key;
 use super::plan::Point;
 use crate::correct::calibration::{CommandMatrix, InteractionMatrix, SvdTruncation};
-use crate::correct::dm::Dm;
+use crate::correct::dm::Mirror;
 use crate::io::{npy, write_atomic};
 use crate::param::ParamError;
 use crate::wfs::WaveFrontSensor;
@@ -45,7 +45,7 @@ type Memo = Mutex<HashMap<String, Arc<OnceLock<Result<Arc<CommandMatrix>, String
 /// matrix).
 pub fn command_matrix(
     p: &Point,
-    dm: &Dm,
+    dm: &dyn Mirror,
     valid: &Array2<bool>,
     sensor: &dyn Fn() -> anyhow::Result<Box<dyn WaveFrontSensor>>,
     stroke_m: f64,
@@ -100,7 +100,7 @@ fn field_error(e: ParamError) -> String {
 /// The interaction matrix from `path` if it is there and sound (then `true`), else measured
 /// (and written).
 fn interaction_matrix(
-    dm: &Dm,
+    dm: &dyn Mirror,
     valid: &Array2<bool>,
     sensor: &dyn Fn() -> anyhow::Result<Box<dyn WaveFrontSensor>>,
     stroke_m: f64,
@@ -125,7 +125,7 @@ fn interaction_matrix(
     Ok((im, false))
 }
 
-fn load(path: &Path, dm: &Dm, valid: &Array2<bool>) -> Result<InteractionMatrix, String> {
+fn load(path: &Path, dm: &dyn Mirror, valid: &Array2<bool>) -> Result<InteractionMatrix, String> {
     let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
     let a = npy::parse(&bytes).map_err(|e| e.to_string())?.data;
     let matrix = faer::Mat::from_fn(a.nrows(), a.ncols(), |i, j| a[[i, j]]);

@@ -9,7 +9,7 @@
 //! mirror's own shape; in the loop it sees `turbulence − Σ aᵢ IFᵢ` and `a ← a + g M s` drives the
 //! residual to zero (the same convention as every other corrector here).
 
-use super::dm::{Dm, DmSurface};
+use super::dm::{Dm, DmSurface, Mirror};
 use super::{Corrector, Estimate};
 use crate::param::{ParamError, require};
 use crate::random::SimRng;
@@ -61,7 +61,7 @@ impl InteractionMatrix {
     /// noise-free (the caller builds it so; a noisy sensor gives a noisy matrix).
     pub fn push_pull(
         sensor: &mut dyn WaveFrontSensor,
-        dm: &Dm,
+        dm: &dyn Mirror,
         stroke_m: f64,
     ) -> Result<Self, ParamError> {
         require(stroke_m > 0.0 && stroke_m.is_finite(), "stroke_m", || {
@@ -69,28 +69,33 @@ impl InteractionMatrix {
         })?;
         let g = sensor.geometry();
         let nl = g.n_lenslets;
-        require(dm.n_side == nl + 1, "n_lenslets", || {
-            format!(
-                "the DM has {} actuators per side, the sensor {nl} lenslets",
-                dm.n_side
-            )
-        })?;
+        require(
+            dm.pupil_px() == nl * g.samples_per_lenslet,
+            "n_lenslets",
+            || {
+                format!(
+                    "the DM's pupil grid has {} pixels per side, the sensor {}",
+                    dm.pupil_px(),
+                    nl * g.samples_per_lenslet
+                )
+            },
+        )?;
         let (lenslets, actuators) = indices(dm, &g.valid);
         let ns = lenslets.len();
         let mut matrix = Mat::<f64>::zeros(2 * ns, actuators.len());
-        let mut commands = Array2::<f64>::zeros((dm.n_side, dm.n_side));
+        let mut commands = vec![0.0; dm.n_commands()];
         let mut scratch = dm.make_scratch();
         let mut opd = Array2::<f64>::zeros((dm.pupil_px(), dm.pupil_px()));
         let (mut push, mut pull) = (Slopes::zeros(nl), Slopes::zeros(nl));
         // The sensor is noise-free: the generator is never drawn from in a meaningful way.
         let mut rng = SimRng::seed_from_u64(0);
         for (j, &a) in actuators.iter().enumerate() {
-            commands[[a / dm.n_side, a % dm.n_side]] = stroke_m;
-            dm.opd_m(commands.view(), &mut scratch, &mut opd);
+            commands[a] = stroke_m;
+            dm.surface_m(&commands, &mut scratch, &mut opd);
             sensor.measure(&opd, &mut rng, &mut push);
             opd.mapv_inplace(|v| -v);
             sensor.measure(&opd, &mut rng, &mut pull);
-            commands[[a / dm.n_side, a % dm.n_side]] = 0.0;
+            commands[a] = 0.0;
             let (px, py) = push.as_slices();
             let (qx, qy) = pull.as_slices();
             for (i, &k) in lenslets.iter().enumerate() {
@@ -110,7 +115,7 @@ impl InteractionMatrix {
     /// geometry or a damaged one is never used.
     pub fn from_matrix(
         matrix: Mat<f64>,
-        dm: &Dm,
+        dm: &dyn Mirror,
         valid: &Array2<bool>,
     ) -> Result<Self, ParamError> {
         let (lenslets, actuators) = indices(dm, valid);
@@ -129,14 +134,13 @@ impl InteractionMatrix {
     }
 }
 
-/// The valid lenslets of `valid` (`m·nL + q`) and the valid actuators of `dm` (`k·(nL+1) + l`),
-/// row-major: the rows and columns of an interaction matrix.
-fn indices(dm: &Dm, valid: &Array2<bool>) -> (Vec<usize>, Vec<usize>) {
+/// The valid lenslets of `valid` (`m·nL + q`) and the driven commands of `dm` (for the Fried
+/// DM, actuator `k·(nL+1) + l`), ascending: the rows and columns of an interaction matrix.
+fn indices(dm: &dyn Mirror, valid: &Array2<bool>) -> (Vec<usize>, Vec<usize>) {
     let nl = valid.nrows();
-    let n = dm.n_side;
     (
         (0..nl * nl).filter(|&k| valid[[k / nl, k % nl]]).collect(),
-        (0..n * n).filter(|&k| dm.valid[[k / n, k % n]]).collect(),
+        dm.driven(),
     )
 }
 
@@ -192,34 +196,34 @@ impl CommandMatrix {
 
 /// The calibrated MVM as the loop's corrector: the increment is `M s` of the frame's measured
 /// slopes (the reconstructor is not run for it), the residual `turbulence − Σ aᵢ IFᵢ`.
-pub struct MvmDmCorrector {
-    surface: DmSurface,
+pub struct MvmDmCorrector<M: Mirror = Dm> {
+    surface: DmSurface<M>,
     matrix: std::sync::Arc<CommandMatrix>,
     input: Mat<f64>,
     output: Mat<f64>,
     increment: Vec<f64>,
 }
 
-impl MvmDmCorrector {
+impl<M: Mirror> MvmDmCorrector<M> {
     /// The MVM corrector of `dm` with its command matrix (error when their sizes differ).
-    pub fn new(dm: Dm, matrix: std::sync::Arc<CommandMatrix>) -> Result<Self, ParamError> {
+    pub fn new(dm: M, matrix: std::sync::Arc<CommandMatrix>) -> Result<Self, ParamError> {
         require(
             matrix.matrix.nrows() == matrix.actuators.len()
-                && matrix.actuators.iter().all(|&a| a < dm.n_side * dm.n_side),
+                && matrix.actuators.iter().all(|&a| a < dm.n_commands()),
             "corrector",
             || "the command matrix does not fit the DM".into(),
         )?;
         Ok(Self {
             input: Mat::zeros(matrix.matrix.ncols(), 1),
             output: Mat::zeros(matrix.matrix.nrows(), 1),
-            increment: vec![0.0; dm.n_side * dm.n_side],
+            increment: vec![0.0; dm.n_commands()],
             surface: DmSurface::new(dm),
             matrix,
         })
     }
 }
 
-impl Corrector for MvmDmCorrector {
+impl<M: Mirror> Corrector for MvmDmCorrector<M> {
     fn n_commands(&self) -> usize {
         self.increment.len()
     }

@@ -1,5 +1,6 @@
 //! The DM as the loop's corrector: commands, the surface they make, and the residual.
 
+use super::mirror::Mirror;
 use super::*;
 
 /// The DM as the loop's corrector: the commands are the `n_side²` actuator strokes (metres of
@@ -14,17 +15,17 @@ pub struct DmCorrector {
 
 /// A DM and the buffers of its surface: the residual `turbulence − Σ aᵢ IFᵢ` of commands, shared
 /// by every corrector that drives a DM.
-pub struct DmSurface {
+pub struct DmSurface<M: Mirror = Dm> {
     /// The mirror.
-    pub dm: Dm,
+    pub dm: M,
     /// The DM's surface on the pupil grid, m.
     pub scratch: Array2<f64>,
     surface_m: Array2<f64>,
 }
 
-impl DmSurface {
+impl<M: Mirror> DmSurface<M> {
     /// The corrector of `dm`.
-    pub fn new(dm: Dm) -> Self {
+    pub fn new(dm: M) -> Self {
         let n = dm.pupil_px();
         Self {
             scratch: dm.make_scratch(),
@@ -40,9 +41,8 @@ impl DmSurface {
         turbulence_m: &Array2<f64>,
         residual_m: &mut Array2<f64>,
     ) {
-        let n = self.dm.n_side;
-        let a = ArrayView2::from_shape((n, n), commands).expect("n_side² commands");
-        self.dm.opd_m(a, &mut self.scratch, &mut self.surface_m);
+        self.dm
+            .surface_m(commands, &mut self.scratch, &mut self.surface_m);
         ndarray::Zip::from(residual_m)
             .and(turbulence_m)
             .and(&self.surface_m)

@@ -162,8 +162,10 @@ impl Dm {
 
 mod corrector;
 mod fit;
+mod mirror;
 mod projection;
 
 pub use corrector::{DmCorrector, DmSurface};
 pub use fit::{DmFit, FitWork, fitting_residual_variance};
+pub use mirror::Mirror;
 pub use projection::{DmProjection, FourierProjector};
