@@ -210,7 +210,9 @@ impl<T: Real> State<T> {
                 self.phase = phase;
                 dm.fit_into(&self.pupil, out)
             }
-            DmProjection::Deconvolution | DmProjection::FourierLeastSquares => {
+            DmProjection::Deconvolution
+            | DmProjection::FourierLeastSquares
+            | DmProjection::Sampling => {
                 if set.tip_tilt {
                     return Err(
                         "projection: the tip/tilt step (tip_tilt=True, the single-frame \

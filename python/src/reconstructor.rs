@@ -307,8 +307,9 @@ impl FourierReconstructorPy {
     /// One frame projected on `dm` (a `FriedDm` of the same lenslets): (nL+1)×(nL+1) commands
     /// (rad of phase at the WFS wavelength; × λ/2π for metres), zero at undriven actuators.
     /// projection: "fourier-least-squares" (the least-squares fit in the Fourier domain, one
-    /// extra inverse transform), "deconvolution" (the phase divided by the DM transfer) or
-    /// "least-squares" (the weighted fit of the pupil-grid phase by the influence functions).
+    /// extra inverse transform), "deconvolution" (the phase divided by the DM transfer),
+    /// "sampling" (the phase at the actuators divided by Hd(0)) or "least-squares" (the
+    /// weighted fit of the pupil-grid phase by the influence functions).
     #[pyo3(signature = (sx, sy, dm, projection = "fourier-least-squares", out = None))]
     fn commands<'py>(
         &self,
@@ -322,10 +323,11 @@ impl FourierReconstructorPy {
         let projection = match projection {
             "fourier-least-squares" => DmProjection::FourierLeastSquares,
             "deconvolution" => DmProjection::Deconvolution,
+            "sampling" => DmProjection::Sampling,
             "least-squares" => DmProjection::LeastSquares,
             other => {
                 return Err(value_error(format!(
-                    "projection: '{other}' is not 'fourier-least-squares', 'deconvolution' or 'least-squares'"
+                    "projection: '{other}' is not 'fourier-least-squares', 'deconvolution', 'sampling' or 'least-squares'"
                 )));
             }
         };

@@ -377,11 +377,13 @@ pub fn pyramid_timers() -> anyhow::Result<Vec<Timer>> {
 pub const BENCH_PASSES: usize = 7;
 
 mod control;
+mod dm;
 mod e2e;
 mod mvm;
 mod pyramid;
 
 pub use control::control_timers;
+pub use dm::{DmBenchRow, dm_rows};
 pub use e2e::{E2E_RUNS, bench_e2e};
 pub use mvm::prepare_mvm;
 pub use pyramid::prepare_pyramid;

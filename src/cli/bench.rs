@@ -25,6 +25,10 @@ pub struct BenchArgs {
     /// only the Fourier controllers' frames and estimates, printed (the tables are left as they are)
     #[arg(long)]
     pub control_only: bool,
+    /// only the DM projections onto lattice mirrors against the dense MVM, printed and written to
+    /// tables/bench_dm.csv
+    #[arg(long)]
+    pub dm_only: bool,
     /// end-to-end loop without photon and read noise (to isolate the WFS noise cost)
     #[arg(long)]
     pub no_noise: bool,
@@ -47,6 +51,36 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
                 r.iterations,
                 r.precision,
                 r.us_per_frame
+            );
+        }
+        return Ok(());
+    }
+    if a.dm_only {
+        let frames = if quick { 20 } else { 200 };
+        let rows = pool.install(|| fourier_ao::bench::dm_rows(frames))?;
+        write_frame(&mut frame_of(&rows)?, &out.join("tables").join("bench_dm"))?;
+        println!(
+            "{:>3}  {:<24} {:<14} {:>10} {:>10} {:>10} {:>10} {:>9}",
+            "nL",
+            "mirror (commands)",
+            "projection",
+            "FTR µs",
+            "proj. µs",
+            "surface µs",
+            "MVM µs",
+            "MVM/FTR+p"
+        );
+        for r in rows {
+            println!(
+                "{:>3}  {:<24} {:<14} {:>10.0} {:>10.0} {:>10.0} {:>10.0} {:>9.1}",
+                r.n_lenslets,
+                r.mirror,
+                r.projection,
+                r.ftr_us,
+                r.projection_us,
+                r.surface_us,
+                r.mvm_us,
+                r.mvm_us / (r.ftr_us + r.projection_us)
             );
         }
         return Ok(());

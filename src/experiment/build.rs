@@ -12,8 +12,11 @@ use crate::atmosphere::{FrozenFlow, Turbulence, WithStaticOpd};
 use crate::control::spectral::pol::PolPath;
 use crate::control::{Controller, FourierController, Lane, SciencePath};
 use crate::correct::calibration::MvmDmCorrector;
-use crate::correct::dm::{Dm, DmCorrector, DmProjection, ValidActuators};
+use crate::correct::dm::{
+    Dm, DmCorrector, DmProjection, LatticeCorrector, LatticeDm, Mirror, ValidActuators,
+};
 use crate::correct::{Corrector, IdealCorrector, NoCorrector};
+use crate::experiment::spec::dm::lattice_spec;
 use crate::metrics::{PetalMetric, PsdEstimator};
 use crate::optics::PupilSectors;
 use crate::random::SimRng;
@@ -246,15 +249,42 @@ pub fn build_corrector(
             stroke_m,
             svd_threshold,
             svd_drop,
+            stitch_petals,
+            ..
         } => {
             let t = &p.config.telescope;
+            let g = sensor.geometry();
+            let calibrate = |dm: &dyn Mirror| {
+                command_matrix(
+                    p,
+                    dm,
+                    &g.valid,
+                    &|| noise_free_sensor(p),
+                    stroke_m.unwrap_or(DEFAULT_STROKE_M),
+                    svd_truncation(svd_threshold, svd_drop),
+                    calibration_dir,
+                )
+            };
+            if let Some(spec) = lattice_spec(&p.config, p.resolved.pitch_m) {
+                let pupil = pupil_transmission(t, p.resolved.pupil_px);
+                let dm = LatticeDm::new(&spec, &pupil, t.diameter_m)?;
+                if projection == DmProjection::CalibratedMvm {
+                    let matrix = calibrate(&dm)?;
+                    return Ok(Box::new(MvmDmCorrector::new(dm, matrix)?));
+                }
+                return Ok(Box::new(LatticeCorrector::new(
+                    dm,
+                    &pupil,
+                    projection,
+                    stitch_petals,
+                )?));
+            }
             let rule = match valid {
                 DmValidRule::Corners => ValidActuators::Corners,
                 DmValidRule::Radius => ValidActuators::Radius {
                     obstruction: t.pupil.obstruction_fraction(t.diameter_m),
                 },
             };
-            let g = sensor.geometry();
             let dm = Dm::fried(
                 &g.valid,
                 g.samples_per_lenslet,
@@ -263,15 +293,7 @@ pub fn build_corrector(
                 rule,
             )?;
             if projection == DmProjection::CalibratedMvm {
-                let matrix = command_matrix(
-                    p,
-                    &dm,
-                    &g.valid,
-                    &|| noise_free_sensor(p),
-                    stroke_m.unwrap_or(DEFAULT_STROKE_M),
-                    svd_truncation(svd_threshold, svd_drop),
-                    calibration_dir,
-                )?;
+                let matrix = calibrate(&dm)?;
                 return Ok(Box::new(MvmDmCorrector::new(dm, matrix)?));
             }
             let pupil = pupil_transmission(&p.config.telescope, p.resolved.pupil_px);

@@ -73,6 +73,11 @@ pub fn psf_path(job: &Path) -> PathBuf {
     job.with_extension("psf.npy")
 }
 
+/// The residual's 2-D PSD beside a job record.
+pub fn psd_2d_path(job: &Path) -> PathBuf {
+    job.with_extension("psd2d.npy")
+}
+
 /// Cache file of a point's exact η (keyed by what η depends on: pupil, sensor, source, frame
 /// rate, r0 and reconstructor).
 pub fn eta_path(out: &Path, p: &Point) -> anyhow::Result<PathBuf> {
@@ -105,7 +110,7 @@ pub fn interaction_key(p: &Point, stroke_m: f64) -> String {
         } => (*coupling, *valid),
         _ => (0.0, Default::default()),
     };
-    let text = serde_json::json!({
+    let mut text = serde_json::json!({
         "telescope": c.telescope,
         "wfs": c.wfs,
         "source": c.source,
@@ -113,8 +118,27 @@ pub fn interaction_key(p: &Point, stroke_m: f64) -> String {
         "coupling": coupling,
         "valid": valid,
         "stroke_m": stroke_m,
-    })
-    .to_string();
+    });
+    // A lattice mirror adds its layout (the Fried DM's key is unchanged).
+    if let CorrectorSpec::Dm {
+        layout,
+        pitch_m,
+        rotation_deg,
+        margin_pitches,
+        slave_seams,
+        ..
+    } = &c.corrector
+        && !layout.is_fried()
+    {
+        text["layout"] = serde_json::json!({
+            "layout": layout,
+            "pitch_m": pitch_m,
+            "rotation_deg": rotation_deg,
+            "margin_pitches": margin_pitches,
+            "slave_seams": slave_seams,
+        });
+    }
+    let text = text.to_string();
     format!(
         "{:016x}",
         fnv1a(&[MODEL_VERSION.as_bytes(), b"push-pull", text.as_bytes()])
@@ -173,7 +197,8 @@ pub fn missing_jobs(plan: &Plan, out: &Path) -> anyhow::Result<Missing> {
     for &seed in &plan.seeds {
         for p in &plan.points {
             let path = job_path(&dir, plan, &p.config, seed);
-            let psf_ok = !p.config.outputs.psf || psf_path(&path).exists();
+            let psf_ok = (!p.config.outputs.psf || psf_path(&path).exists())
+                && (!p.config.outputs.psd_2d || psd_2d_path(&path).exists());
             if !(path.exists() && psf_ok) {
                 missing
                     .jobs

@@ -267,6 +267,18 @@ impl Plan {
                     field: "telescope.pupil.file".into(),
                     message: m,
                 })?;
+                if let crate::experiment::spec::CorrectorSpec::Dm { layout, .. } =
+                    &mut config.corrector
+                {
+                    crate::experiment::spec::dm::load_actuator_file(layout, file).map_err(|m| {
+                        ConfigError::Field {
+                            file: file.into(),
+                            line: line_of(text, "layout"),
+                            field: "corrector.layout.file".into(),
+                            message: m,
+                        }
+                    })?;
+                }
                 if quick {
                     reduce(
                         &mut config.loop_.warmup_frames,

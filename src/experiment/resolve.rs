@@ -5,6 +5,7 @@
 //! is rasterised here too (the lenslet count needs it), memoised for the builders.
 
 use super::spec::{PointConfig, ReconKind, SensorKind, TelescopeSpec};
+use crate::experiment::spec::dm::check_lattice;
 use crate::optics::PupilShape;
 use crate::optics::photometry::{Band, band_named, checked_photons_per_frame};
 use crate::param::ParamError;
@@ -165,6 +166,7 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
         .map_err(|(field, why)| FieldError::new(&field, why))?;
     c.science
         .check(c.outputs.psf)
+        .and_then(|_| c.outputs.check())
         .map_err(|(field, why)| FieldError::new(&field, why))?;
     let pitch_m = t.diameter_m / w.n_lenslets as f64;
     let grid = ReconGrid::new(w.n_lenslets, r.window, pitch_m).map_err(FieldError::recon)?;
@@ -326,6 +328,8 @@ pub fn resolve(c: &PointConfig) -> Result<Resolved, FieldError> {
         crate::correct::dm::check_coupling(coupling)
             .map_err(|e| FieldError::param("corrector", e))?;
         check_calibration(projection, stroke_m, svd_threshold, svd_drop)?;
+        let pupil = || pupil_transmission(&c.telescope, w.n_lenslets * w.pixels_per_lenslet);
+        check_lattice(c, pitch_m, &pupil).map_err(|(f, m)| FieldError::new(&f, m))?;
     }
     let noisy = matches!(w.kind, SensorKind::Diffractive | SensorKind::Pyramid) && w.noise;
     if !(r.gamma >= 0.0 && r.gamma.is_finite()) {

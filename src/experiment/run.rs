@@ -11,7 +11,7 @@
 use super::build::{
     build_atmosphere, build_fourier, build_lane, build_science, build_sensor, pupil_and_lenslets,
 };
-use super::cache::{calibration_dir, eta_path, job_dir, job_path, psf_path};
+use super::cache::{calibration_dir, eta_path, job_dir, job_path, psd_2d_path, psf_path};
 use super::groups::{Assignment, groups};
 use super::plan::Plan;
 use super::spec::PointConfig;
@@ -51,6 +51,9 @@ pub struct JobRecord {
     pub wall_s: f64,
     #[serde(skip)]
     pub psf: Option<Array2<f64>>,
+    /// The residual's 2-D PSD (FFT order), when `outputs.psd_2d`.
+    #[serde(skip)]
+    pub psd_2d: Option<Array2<f64>>,
     /// The analytic error budget of the point (fitting + aliasing in open loop; plus servo lag and
     /// noise through the integrator with the point's η in closed loop), derived after the run.
     #[serde(skip)]
@@ -125,12 +128,15 @@ pub fn recording_path(out: &Path, plan: &Plan, point: usize, seed: u64) -> PathB
     ))
 }
 
-fn load_cached(path: &Path, want_psf: bool) -> Option<JobRecord> {
+fn load_cached(path: &Path, want_psf: bool, want_psd_2d: bool) -> Option<JobRecord> {
     let text = std::fs::read_to_string(path).ok()?;
     let mut rec: JobRecord = serde_json::from_str(&text).ok()?;
+    let array = |p: PathBuf| Some(npy::parse(&std::fs::read(p).ok()?).ok()?.data);
     if want_psf {
-        let bytes = std::fs::read(psf_path(path)).ok()?;
-        rec.psf = Some(npy::parse(&bytes).ok()?.data);
+        rec.psf = Some(array(psf_path(path))?);
+    }
+    if want_psd_2d {
+        rec.psd_2d = Some(array(psd_2d_path(path))?);
     }
     Some(rec)
 }
@@ -151,6 +157,9 @@ fn identify(rec: &mut JobRecord, plan: &Plan, point: usize) {
 fn store(path: &Path, rec: &JobRecord) -> anyhow::Result<()> {
     if let Some(psf) = &rec.psf {
         write_atomic(&psf_path(path), &npy::to_bytes(psf))?;
+    }
+    if let Some(psd) = &rec.psd_2d {
+        write_atomic(&psd_2d_path(path), &npy::to_bytes(psd))?;
     }
     write_atomic(path, serde_json::to_string(rec)?.as_bytes())?;
     Ok(())
@@ -291,7 +300,7 @@ fn run_group(
         let cached = if opts.record_cached && opts.lacks_recording(plan, point, seed) {
             None
         } else {
-            load_cached(&path, c.outputs.psf)
+            load_cached(&path, c.outputs.psf, c.outputs.psd_2d)
         };
         match cached {
             Some(mut rec) => {
@@ -378,6 +387,10 @@ fn run_group(
             )
         });
         let psf = output.psf.take();
+        let psd_2d = output
+            .psd_residual_2d
+            .take()
+            .filter(|_| pt.config.outputs.psd_2d);
         if let Some(rec) = recorder {
             rec.finish(&output, psf.as_ref())?;
         }
@@ -395,6 +408,7 @@ fn run_group(
             slope_noise_var_rad2: noise_var,
             wall_s: share,
             psf,
+            psd_2d,
             budget: None,
         };
         store(&path, &rec).with_context(|| format!("writing cache {}", path.display()))?;

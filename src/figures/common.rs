@@ -68,6 +68,17 @@ pub fn flat_curve(label: &str, color: plotters::style::RGBColor, st: Stat, max_i
     c
 }
 
+/// `K Strehl [%] | residual rms [nm]` cells of a table row, mean ± 95 % CI.
+pub fn strehl_rms_cells(p: &PointSummary) -> String {
+    format!(
+        "{:.2} ± {:.2} | {:.1} ± {:.1}",
+        100.0 * p.long_strehl.mean,
+        100.0 * p.long_strehl.ci95,
+        p.residual_rms_nm.mean,
+        p.residual_rms_nm.ci95
+    )
+}
+
 pub fn seeds_note(r: &ExperimentResult) -> String {
     format!("mean of {} seeds, 95 % CI", r.n_seeds())
 }

@@ -61,7 +61,8 @@ pub const FIGURE: Figure = Figure {
     notes,
 };
 
-fn coupling(s: &PointSummary) -> Option<f64> {
+/// The DM coupling of a point (`None` without a DM).
+pub(super) fn coupling(s: &PointSummary) -> Option<f64> {
     match s.first.config.corrector {
         CorrectorSpec::Dm { coupling, .. } => Some(coupling),
         _ => None,

@@ -82,7 +82,7 @@ fn single<'a>(r: &'a ExperimentResult, case: &str) -> Option<&'a PointSummary> {
 }
 
 /// Mean over seeds of a point's per-frame petal rms (nm), frames of the whole run.
-fn petal_series(r: &ExperimentResult, p: &PointSummary) -> Vec<(f64, f64)> {
+pub(super) fn petal_series(r: &ExperimentResult, p: &PointSummary) -> Vec<(f64, f64)> {
     let recs = r.records_of(p.point);
     let n = recs
         .iter()

@@ -18,10 +18,12 @@ pub mod control_robust;
 pub mod control_wind;
 pub mod conventions;
 pub mod dm;
+pub mod dm_hex;
 pub mod dm_peer;
 pub mod dm_pupils;
 pub mod dm_stability;
 pub mod elt;
+pub mod elt_m4;
 pub mod extended_slopes;
 pub mod ol_noise;
 pub mod ol_psd;
@@ -67,6 +69,8 @@ pub const REGISTRY: &[&Figure] = &[
     &dm_stability::FIGURE,
     &dm_peer::FIGURE,
     &dm_pupils::FIGURE,
+    &dm_hex::FIGURE,
+    &elt_m4::FIGURE,
     &pyramid_peer::FIGURE,
     &pyramid_tf::FIGURE,
     &pyramid_ol::FIGURE,

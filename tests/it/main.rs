@@ -5,6 +5,8 @@ mod cli;
 mod common;
 mod control;
 mod dm;
+mod dm_lattice;
+mod dm_lattice_cli;
 mod fuzz_cases;
 mod harness;
 mod health;

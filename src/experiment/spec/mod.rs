@@ -21,6 +21,7 @@
 //! ```
 
 mod controller;
+pub mod dm;
 mod wfs;
 
 use crate::atmosphere::AtmosphereSpec;
@@ -158,6 +159,29 @@ pub enum CorrectorSpec {
         /// Calibrated MVM: drop this many of the smallest singular values instead.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         svd_drop: Option<usize>,
+        /// Where the actuators sit: `"fried"` (default, the lenslet corners), `"triangular"`,
+        /// `"m4-like"` or `{ file = "actuators.npy" }` (`N × 2`, metres about the centre).
+        #[serde(default, skip_serializing_if = "dm::LayoutSpec::is_fried")]
+        layout: dm::LayoutSpec,
+        /// Lattice layouts: nearest-neighbour pitch, m (default: one actuator per lenslet area,
+        /// `d·√(2/√3)`; a file's median nearest-neighbour distance). `coupling` is the
+        /// influence at this pitch.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pitch_m: Option<f64>,
+        /// Lattice layouts: clocking, degrees counter-clockwise.
+        #[serde(default, skip_serializing_if = "is_zero")]
+        rotation_deg: f64,
+        /// Lattice layouts: keep an actuator within this many pitches of a lit pupil pixel
+        /// (default 1).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        margin_pitches: Option<f64>,
+        /// M4-like: one command for each pair of actuators facing each other across a seam.
+        #[serde(default, skip_serializing_if = "is_false")]
+        slave_seams: bool,
+        /// M4-like: set each petal's piston in every increment so that the increment is
+        /// continuous across the seams (the pistons a sensor behind the spiders cannot see).
+        #[serde(default, skip_serializing_if = "is_false")]
+        stitch_petals: bool,
     },
 }
 
@@ -176,6 +200,14 @@ pub fn svd_truncation(svd_threshold: Option<f64>, svd_drop: Option<usize>) -> Sv
         Some(n) => SvdTruncation::Drop(n),
         None => SvdTruncation::MinRatio(svd_threshold.unwrap_or(DEFAULT_SVD_THRESHOLD)),
     }
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+fn is_false(v: &bool) -> bool {
+    !*v
 }
 
 fn is_default_projection(p: &DmProjection) -> bool {
@@ -268,12 +300,25 @@ pub struct OutputSpec {
     pub psf: bool,
     /// Accumulate residual and turbulent PSDs.
     pub psd: bool,
+    /// Keep the residual's 2-D PSD beside the record (needs `psd`).
+    #[serde(skip_serializing_if = "is_false")]
+    pub psd_2d: bool,
     /// Exact noise-propagation coefficient of the reconstructor (once per sweep point).
     pub eta: bool,
     /// Closed-loop noise propagation measured through the loop (per seed).
     pub loop_eta: bool,
     /// Keep the measured and extended slopes of the first exposure frame.
     pub snapshot: bool,
+}
+
+impl OutputSpec {
+    /// The outputs' dependencies. `Err((field, why))`.
+    pub fn check(&self) -> Result<(), (String, String)> {
+        if self.psd_2d && !self.psd {
+            return Err(("outputs.psd_2d".into(), "needs outputs.psd = true".into()));
+        }
+        Ok(())
+    }
 }
 
 impl Default for OutputSpec {
@@ -283,6 +328,7 @@ impl Default for OutputSpec {
             log_every: 25,
             psf: false,
             psd: false,
+            psd_2d: false,
             eta: false,
             loop_eta: false,
             snapshot: false,

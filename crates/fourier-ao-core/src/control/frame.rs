@@ -280,6 +280,9 @@ fn finish(
             if !lane.psd_sum.is_empty() {
                 lane.psd_sum.iter_mut().for_each(|v| *v /= n);
                 out.psd_residual = science.psd.radial(&lane.psd_sum);
+                let side = (lane.psd_sum.len() as f64).sqrt() as usize;
+                out.psd_residual_2d =
+                    Array2::from_shape_vec((side, side), lane.psd_sum.clone()).ok();
                 out.psd_turbulence = science.psd.radial(&psd_t);
             }
             out.control = lane

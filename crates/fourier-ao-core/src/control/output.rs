@@ -103,6 +103,10 @@ pub struct RunOutput {
     pub psd_residual: Vec<(f64, f64)>,
     /// The turbulence's radial PSD, same units as `psd_residual`.
     pub psd_turbulence: Vec<(f64, f64)>,
+    /// The residual's 2-D PSD (FFT order, rad² m² at the WFS wavelength, step
+    /// [`crate::metrics::PsdEstimator::df`]), when the PSDs are accumulated.
+    #[cfg_attr(feature = "serde", serde(skip))]
+    pub psd_residual_2d: Option<Array2<f64>>,
     /// The first exposure frame's slopes, when asked.
     pub snapshot: Option<Snapshot>,
     /// The sensor's last optical-gain estimate along `ν_x` (`ν_y = 0`), `(ν cycles per pupil,

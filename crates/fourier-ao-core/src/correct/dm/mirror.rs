@@ -1,7 +1,7 @@
 //! The mirror as its users see it: a command vector, the commands that are driven, and the
-//! surface they make on the pupil grid. The Fried-geometry [`Dm`] implements it; the loop's
-//! residual and the calibrated MVM's push–pull depend on nothing else, so a mirror whose
-//! actuators sit elsewhere is one more implementation.
+//! surface they make on the pupil grid. The Fried-geometry [`Dm`] and the lattice mirrors
+//! ([`super::lattice::LatticeDm`]) both implement it, so the loop's residual and the calibrated
+//! MVM's push–pull do not depend on where the actuators sit.
 
 use super::Dm;
 use ndarray::{Array2, ArrayView2};

@@ -162,10 +162,20 @@ impl Dm {
 
 mod corrector;
 mod fit;
+pub mod lattice;
+#[cfg(feature = "mvm")]
+mod lattice_corrector;
+pub mod layout;
 mod mirror;
 mod projection;
+#[cfg(feature = "mvm")]
+mod stitch;
 
 pub use corrector::{DmCorrector, DmSurface};
 pub use fit::{DmFit, FitWork, fitting_residual_variance};
+pub use lattice::{LatticeDm, LatticeSpec};
+#[cfg(feature = "mvm")]
+pub use lattice_corrector::LatticeCorrector;
+pub use layout::{ActuatorLayout, Petals};
 pub use mirror::Mirror;
 pub use projection::{DmProjection, FourierProjector};

@@ -20,6 +20,10 @@ pub enum DmProjection {
     /// `â = Φ̂ ĥ(u)/Σ_m |ĥ(u + m)|²` (`ĥ` the continuous influence spectrum, `u` in cycles per
     /// pitch).
     FourierLeastSquares,
+    /// (P2 of `non-cartesian-dm.md`) The estimate sampled at the actuators divided by the
+    /// flat-command gain `Hd(0)`: the cheap baseline, right at DC, attenuated as `Hd(f)/Hd(0)`
+    /// at high frequencies.
+    Sampling,
     /// Not a projection of the Fourier estimate: the slopes → commands matrix calibrated on the
     /// sensor by push–pull and inverted by a truncated SVD (`correct::calibration`, feature
     /// `mvm`), what OOPAO and OOMAO users run.
@@ -66,6 +70,7 @@ impl FourierProjector {
             let u = signed_index(k, n) as f64 / n as f64;
             match projection {
                 DmProjection::Deconvolution => 1.0 / transfer_1d(u, coupling),
+                DmProjection::Sampling => 1.0 / transfer_1d(0.0, coupling),
                 _ => fourier_ls_gain_1d(u, coupling),
             }
         };
