@@ -1,6 +1,7 @@
-//! Timing of the DM projections (issue 40): per frame, the FTR with its pupil-grid phase, each
-//! projection of that phase onto a mirror's commands, the mirror's surface, and the dense MVM of
-//! the same command count (a random matrix of the true shape: commands × slopes), one thread.
+//! Timing of the DM projections (issue 40): per frame, the FTR with the phase its projection
+//! reads (the pupil grid for least squares, the actuators for collocation and sampling), each
+//! projection onto a mirror's commands, the mirror's surface, and the dense MVM of the same
+//! command count (a random matrix of the true shape: commands × slopes), one thread.
 
 use super::*;
 use crate::correct::dm::{DmProjection, LatticeCorrector, LatticeDm, Mirror};
@@ -15,7 +16,8 @@ pub struct DmBenchRow {
     pub mirror: String,
     pub projection: String,
     pub commands: usize,
-    /// Slopes → FTR → phase on the pupil grid, µs.
+    /// Slopes → FTR → the phase the projection reads (the pupil grid for least squares, the
+    /// actuators for collocation and sampling), µs.
     pub ftr_us: f64,
     /// The projection of that phase onto the commands, µs.
     pub projection_us: f64,
@@ -71,10 +73,28 @@ fn time_point(p: &Point, frames: usize) -> anyhow::Result<DmBenchRow> {
         .unzip();
     let npx = pupil.nrows();
     let mut phase = Array2::<f64>::zeros((npx, npx));
-    let ftr_us = time_us(frames, || {
-        recon.reconstruct(&sx, &sy);
-        recon.phase_pupil(phase.as_slice_mut().expect("standard layout"));
-    });
+    recon.reconstruct(&sx, &sy);
+    recon.phase_pupil(phase.as_slice_mut().expect("standard layout"));
+    let grid = &p.resolved.grid;
+    let mut sampler = crate::correct::dm::SpectrumSampler::new(
+        grid.n(),
+        grid.window,
+        p.resolved.pitch_m,
+        p.config.telescope.diameter_m,
+        &dm.positions_m,
+    );
+    let mut at_actuators = vec![0.0; dm.n_actuators()];
+    let ftr_us = if projection == DmProjection::LeastSquares {
+        time_us(frames, || {
+            recon.reconstruct(&sx, &sy);
+            recon.phase_pupil(phase.as_slice_mut().expect("standard layout"));
+        })
+    } else {
+        time_us(frames, || {
+            recon.reconstruct(&sx, &sy);
+            sampler.sample(recon.spectrum(), 1.0, &mut at_actuators);
+        })
+    };
     let projection_us = time_us(frames, || {
         std::hint::black_box(corrector.project(&phase));
     });

@@ -272,12 +272,10 @@ pub fn build_corrector(
                     let matrix = calibrate(&dm)?;
                     return Ok(Box::new(MvmDmCorrector::new(dm, matrix)?));
                 }
-                return Ok(Box::new(LatticeCorrector::new(
-                    dm,
-                    &pupil,
-                    projection,
-                    stitch_petals,
-                )?));
+                let grid = &p.resolved.grid;
+                let corrector = LatticeCorrector::new(dm, &pupil, projection, stitch_petals)?
+                    .with_spectrum(grid.n(), grid.window, p.resolved.pitch_m, t.diameter_m);
+                return Ok(Box::new(corrector));
             }
             let rule = match valid {
                 DmValidRule::Corners => ValidActuators::Corners,

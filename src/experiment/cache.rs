@@ -39,6 +39,15 @@ fn physics_text(c: &PointConfig) -> String {
     if c.atmosphere.wind_scale > 1.0 {
         text += " screens sized for the scaled wind";
     }
+    if let CorrectorSpec::Dm {
+        layout,
+        projection: DmProjection::Deconvolution | DmProjection::Sampling,
+        ..
+    } = &c.corrector
+        && !layout.is_fried()
+    {
+        text += " lattice: the phase at the actuators from the spectrum padded to a smooth size";
+    }
     if c.controller.kind == ControllerKind::Pfc {
         text += " pfc: closed-loop form, supervisor";
     }

@@ -355,7 +355,8 @@ fn notes(o: &Outcome) -> String {
             let n = n_actuators(r, p).map_or("—".into(), |n| n.to_string());
             let _ = writeln!(
                 s,
-                "| {case} | {c} | {n} | {} | {fried} |",
+                "| {} | {c} | {n} | {} | {fried} |",
+                case.replace(" | ", ", "),
                 strehl_rms_cells(p)
             );
         }

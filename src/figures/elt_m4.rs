@@ -273,7 +273,8 @@ fn notes(o: &Outcome) -> String {
             .map_or("—".into(), |x| format!("{:.1} ± {:.1}", x.mean, x.ci95));
         let _ = writeln!(
             s,
-            "| {c} | {n_act} | {n_cmd} | {} | {petal} | {mvm} |",
+            "| {} | {n_act} | {n_cmd} | {} | {petal} | {mvm} |",
+            c.replace(" | ", ", "),
             strehl_rms_cells(p)
         );
     }

@@ -392,3 +392,71 @@ fn stitching_sets_the_petal_pistons_by_continuity_across_the_seams() {
         "stitched {stitched:e} of {injected:e}"
     );
 }
+
+#[test]
+fn the_phase_at_the_actuators_from_the_spectrum_is_the_pupil_grid_phase() {
+    // The loop's collocation and sampling read the FTR phase at the actuators from the spectrum
+    // (2× Fourier grid, cubic convolution); the pupil-grid phase (6 px per lenslet, bilinear)
+    // is the same band-limited function. A von Kármán screen through the 40×40 SH and the FTR.
+    use fourier_ao::atmosphere::PhaseScreen;
+    use fourier_ao::correct::dm::SpectrumSampler;
+    let (nl, p) = (40, 6);
+    let pupil = Array2::ones((nl * p, nl * p));
+    let (g, mut sh) = sensor(&pupil, nl);
+    let grid = ReconGrid::new(nl, 3, 0.2).unwrap();
+    let model = ShackHartmannModel {
+        samples_per_lenslet: p,
+    };
+    let plan = Arc::new(
+        FourierReconstructor::new(&grid, &g.valid, &model, &FourierConfig::default()).unwrap(),
+    );
+    let mut recon = FourierStage::new(plan);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let screen = PhaseScreen::von_karman(4 * nl * p, 8.0 / 240.0, 0.15, 30.0, false, &mut rng);
+    let opd = screen
+        .phase_rad
+        .slice(ndarray::s![0..240, 0..240])
+        .mapv(|v| v * WFS_M / (2.0 * std::f64::consts::PI));
+    let mut s = Slopes::zeros(nl);
+    sh.measure(&opd, &mut rng, &mut s);
+    let (sx, sy) = s.as_slices();
+    recon.reconstruct(sx, sy);
+    let mut est = Array2::zeros((240, 240));
+    recon.phase_pupil(est.as_slice_mut().unwrap());
+    let dm = LatticeDm::new(&spec(triangular(15.0), 0.3), &pupil, 8.0).unwrap();
+    // Interior actuators (the pupil-grid phase is clamped beyond its edge).
+    let inner: Vec<usize> = (0..dm.n_actuators())
+        .filter(|&k| dm.positions_m[k].0.abs().max(dm.positions_m[k].1.abs()) < 3.8)
+        .collect();
+    let mut from_spectrum = vec![0.0; dm.n_actuators()];
+    SpectrumSampler::new(grid.n(), 3, 0.2, 8.0, &dm.positions_m).sample(
+        recon.spectrum(),
+        1.0,
+        &mut from_spectrum,
+    );
+    let px = |c: f64| ((c + 4.0) * 30.0 - 0.5).clamp(0.0, 238.999);
+    let bilinear = |(x, y): (f64, f64)| {
+        let (u, v) = (px(x), px(y));
+        let (j, i) = (u.floor() as usize, v.floor() as usize);
+        let (fu, fv) = (u - j as f64, v - i as f64);
+        (1.0 - fv) * ((1.0 - fu) * est[[i, j]] + fu * est[[i, j + 1]])
+            + fv * ((1.0 - fu) * est[[i + 1, j]] + fu * est[[i + 1, j + 1]])
+    };
+    // Piston: the pupil-grid phase has it removed.
+    let d: Vec<f64> = inner
+        .iter()
+        .map(|&k| from_spectrum[k] - bilinear(dm.positions_m[k]))
+        .collect();
+    let mean = d.iter().sum::<f64>() / d.len() as f64;
+    let err = (d.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / d.len() as f64).sqrt();
+    let rms = {
+        let v: Vec<f64> = inner.iter().map(|&k| bilinear(dm.positions_m[k])).collect();
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+    };
+    println!(
+        "spectrum vs pupil grid at the actuators: {:.4} of the rms",
+        err / rms
+    );
+    assert!(err < 0.02 * rms, "{err} of {rms}");
+}

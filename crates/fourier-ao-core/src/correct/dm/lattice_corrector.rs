@@ -10,9 +10,12 @@
 //!   least-squares sense when seam actuators are slaved);
 //! - **sampling** (P2, the cheap baseline): `aᵢ = φ(xᵢ)/Hd(0)`.
 //!
-//! `φ(xᵢ)` is the estimate on the pupil grid interpolated bilinearly at the actuator.
+//! `φ(xᵢ)` is the estimate on the pupil grid interpolated bilinearly at the actuator, or, in the
+//! loop ([`LatticeCorrector::with_spectrum`]), the reconstructor's spectrum interpolated at the
+//! actuator directly ([`SpectrumSampler`]).
 
 use super::lattice::LatticeDm;
+use super::sampler::SpectrumSampler;
 use super::stitch::PetalStitch;
 use super::{Corrector, DmProjection, DmSurface, Estimate};
 use crate::param::{ParamError, require};
@@ -129,6 +132,8 @@ pub struct LatticeCorrector {
     increment: Vec<f64>,
     /// Per-petal piston control (`None` when not asked, or without petals).
     stitch: Option<PetalStitch>,
+    /// Collocation and sampling in the loop: the phase at the actuators from the spectrum.
+    sampler: Option<SpectrumSampler>,
 }
 
 impl LatticeCorrector {
@@ -164,6 +169,7 @@ impl LatticeCorrector {
             samples: vec![0.0; dm.n_actuators()],
             increment: vec![0.0; dm.n_dof],
             stitch: None,
+            sampler: None,
             surface: DmSurface::new(dm),
             solver,
         };
@@ -172,6 +178,29 @@ impl LatticeCorrector {
             c.stitch = PetalStitch::new(&dm, &mut |map| c.project(map).to_vec());
         }
         Ok(c)
+    }
+
+    /// Collocation and sampling read the reconstructor's phase at the actuators from its
+    /// spectrum (grid `grid_n`, window `window`, lenslet pitch `pitch_m`, lenslet array side
+    /// `extent_m`) instead of the pupil-grid phase; least squares needs the pupil grid.
+    pub fn with_spectrum(
+        mut self,
+        grid_n: usize,
+        window: usize,
+        pitch_m: f64,
+        extent_m: f64,
+    ) -> Self {
+        if !matches!(self.solver, Solver::LeastSquares { .. }) {
+            let dm = &self.surface.dm;
+            self.sampler = Some(SpectrumSampler::new(
+                grid_n,
+                window,
+                pitch_m,
+                extent_m,
+                &dm.positions_m,
+            ));
+        }
+        self
     }
 
     /// The mirror.
@@ -189,6 +218,15 @@ impl LatticeCorrector {
 
     /// The commands of a pupil-grid estimate `opd_m` into the increment.
     pub fn project(&mut self, opd_m: &Array2<f64>) -> &[f64] {
+        if !matches!(self.solver, Solver::LeastSquares { .. }) {
+            sample_at_actuators(&self.surface.dm, opd_m, &mut self.samples);
+        }
+        self.solve(opd_m)
+    }
+
+    /// The commands of the phase at the actuators in `samples` (collocation and sampling),
+    /// or of the pupil-grid estimate (least squares).
+    fn solve(&mut self, opd_m: &Array2<f64>) -> &[f64] {
         let dm = &self.surface.dm;
         match &mut self.solver {
             Solver::LeastSquares {
@@ -204,7 +242,6 @@ impl LatticeCorrector {
                 spd.solve(&mut self.increment);
             }
             Solver::Collocation { spd, rows } => {
-                sample_at_actuators(dm, opd_m, &mut self.samples);
                 self.increment.fill(0.0);
                 for (row, &s) in rows.iter().zip(&self.samples) {
                     for &(d, b) in row {
@@ -214,7 +251,6 @@ impl LatticeCorrector {
                 spd.solve(&mut self.increment);
             }
             Solver::Sampling { flat_gain, per_dof } => {
-                sample_at_actuators(dm, opd_m, &mut self.samples);
                 self.increment.fill(0.0);
                 per_dof.fill(0.0);
                 for (&d, &s) in dm.dof.iter().zip(&self.samples) {
@@ -311,6 +347,14 @@ impl Corrector for LatticeCorrector {
     }
 
     fn increment<'e>(&'e mut self, estimate: &'e mut Estimate<'_>) -> &'e [f64] {
+        if let Some(s) = &mut self.sampler {
+            let scale = estimate.opd_per_rad_m();
+            let spectrum = estimate.reconstructor().spectrum();
+            if !spectrum.is_empty() {
+                s.sample(spectrum, scale, &mut self.samples);
+                return self.solve(&Array2::zeros((0, 0)));
+            }
+        }
         let opd = estimate.pupil_opd_m();
         self.project(opd)
     }

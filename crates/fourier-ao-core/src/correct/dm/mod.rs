@@ -169,6 +169,8 @@ pub mod layout;
 mod mirror;
 mod projection;
 #[cfg(feature = "mvm")]
+mod sampler;
+#[cfg(feature = "mvm")]
 mod stitch;
 
 pub use corrector::{DmCorrector, DmSurface};
@@ -179,3 +181,5 @@ pub use lattice_corrector::LatticeCorrector;
 pub use layout::{ActuatorLayout, Petals};
 pub use mirror::Mirror;
 pub use projection::{DmProjection, FourierProjector};
+#[cfg(feature = "mvm")]
+pub use sampler::SpectrumSampler;
