@@ -46,7 +46,7 @@ fn physics_text(c: &PointConfig) -> String {
     } = &c.corrector
         && !layout.is_fried()
     {
-        text += " lattice: the phase at the actuators from the spectrum padded to a smooth size";
+        text += " lattice: the phase at the actuators from the spectrum padded to a smooth size (Keys weights of the screens)";
     }
     if c.controller.kind == ControllerKind::Pfc {
         text += " pfc: closed-loop form, supervisor";

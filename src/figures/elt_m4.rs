@@ -165,15 +165,13 @@ fn draw(r: &ExperimentResult, stem: &Path) -> anyhow::Result<()> {
     )
 }
 
-/// Commands of a point's mirror (`None` without one).
+/// Actuators and commands of a point's mirror (`None` without one).
 fn commands(r: &ExperimentResult, s: &PointSummary) -> Option<(usize, usize)> {
     let p = r.plan.points.get(s.point)?;
     let spec = lattice_spec(&p.config, p.resolved.pitch_m)?;
     let pupil =
         crate::experiment::resolve::pupil_transmission(&p.config.telescope, p.resolved.pupil_px);
-    let dm =
-        crate::correct::dm::LatticeDm::new(&spec, &pupil, p.config.telescope.diameter_m).ok()?;
-    Some((dm.n_actuators(), dm.n_dof))
+    crate::correct::dm::LatticeDm::counts(&spec, &pupil, p.config.telescope.diameter_m).ok()
 }
 
 fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {

@@ -261,16 +261,7 @@ fn cached_matrices(out: &std::path::Path) -> Vec<std::path::PathBuf> {
 
 /// Long-exposure Strehl of the single job in an output folder's table.
 fn strehl_of(out: &std::path::Path) -> String {
-    let t = std::fs::read_to_string(out.join("tables").join("calibrated.csv")).unwrap();
-    let header: Vec<&str> = t.lines().next().unwrap().split(',').collect();
-    let col = header.iter().position(|h| *h == "strehl_k").unwrap();
-    t.lines()
-        .nth(1)
-        .unwrap()
-        .split(',')
-        .nth(col)
-        .unwrap()
-        .to_owned()
+    crate::common::first_strehl(out, "calibrated")
 }
 
 #[test]

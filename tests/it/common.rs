@@ -52,6 +52,20 @@ pub fn run_plan_text(
     .unwrap()
 }
 
+/// The long-exposure K Strehl of the first job in `out/tables/<table>.csv`, as written.
+pub fn first_strehl(out: &Path, table: &str) -> String {
+    let t = std::fs::read_to_string(out.join("tables").join(format!("{table}.csv"))).unwrap();
+    let header: Vec<&str> = t.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "strehl_k").unwrap();
+    t.lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .nth(col)
+        .unwrap()
+        .to_owned()
+}
+
 pub fn data_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data")
 }

@@ -206,13 +206,11 @@ fn sensor(pupil: &Array2<f64>, nl: usize) -> (LensletGeometry, GeometricSh) {
 
 const WFS_M: f64 = 0.55e-6;
 
-#[test]
-fn a_poke_through_the_sh_and_the_ftr_comes_back() {
-    // §4.5: 40×40 lenslets over a full square, c = 0.3, triangular at equal density; the poke
-    // near the centre measured, reconstructed and projected by least squares.
+/// The 40×40 geometric SH over a full 8 m square (6 px per lenslet) and its FTR (window 3).
+fn full_square_ftr() -> (Array2<f64>, GeometricSh, FourierStage, ReconGrid) {
     let (nl, p) = (40, 6);
     let pupil = Array2::ones((nl * p, nl * p));
-    let (g, mut sh) = sensor(&pupil, nl);
+    let (g, sh) = sensor(&pupil, nl);
     let grid = ReconGrid::new(nl, 3, 0.2).unwrap();
     let model = ShackHartmannModel {
         samples_per_lenslet: p,
@@ -220,7 +218,31 @@ fn a_poke_through_the_sh_and_the_ftr_comes_back() {
     let plan = Arc::new(
         FourierReconstructor::new(&grid, &g.valid, &model, &FourierConfig::default()).unwrap(),
     );
-    let mut recon = FourierStage::new(plan);
+    (pupil, sh, FourierStage::new(plan), grid)
+}
+
+/// `opd_m` through the SH and the FTR: the pupil-grid phase, radians at the WFS wavelength.
+fn ftr_phase(
+    sh: &mut GeometricSh,
+    recon: &mut FourierStage,
+    opd_m: &Array2<f64>,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> Array2<f64> {
+    let nl = sh.geometry().n_lenslets;
+    let mut s = Slopes::zeros(nl);
+    sh.measure(opd_m, rng, &mut s);
+    let (sx, sy) = s.as_slices();
+    recon.reconstruct(sx, sy);
+    let mut est = Array2::zeros(opd_m.dim());
+    recon.phase_pupil(est.as_slice_mut().unwrap());
+    est
+}
+
+#[test]
+fn a_poke_through_the_sh_and_the_ftr_comes_back() {
+    // §4.5: 40×40 lenslets over a full square, c = 0.3, triangular at equal density; the poke
+    // near the centre measured, reconstructed and projected by least squares.
+    let (pupil, mut sh, mut recon, _) = full_square_ftr();
     for projection in [
         DmProjection::LeastSquares,
         DmProjection::Deconvolution,
@@ -236,15 +258,11 @@ fn a_poke_through_the_sh_and_the_ftr_comes_back() {
         let stroke = 1e-7;
         let mut a = vec![0.0; dm.n_dof];
         a[k] = stroke;
-        let mut opd = Array2::zeros((nl * p, nl * p));
+        let mut opd = Array2::zeros(pupil.dim());
         dm.surface_m(&a, &mut Array2::zeros((0, 0)), &mut opd);
-        let mut s = Slopes::zeros(nl);
-        sh.measure(&opd, &mut rand_chacha::ChaCha8Rng::seed_from_u64(0), &mut s);
-        let (sx, sy) = s.as_slices();
-        recon.reconstruct(sx, sy);
-        let mut est = Array2::zeros((nl * p, nl * p));
-        recon.phase_pupil(est.as_slice_mut().unwrap());
-        est.mapv_inplace(|v| v * WFS_M / (2.0 * std::f64::consts::PI));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let est = ftr_phase(&mut sh, &mut recon, &opd, &mut rng)
+            .mapv(|v| v * WFS_M / (2.0 * std::f64::consts::PI));
         let positions = dm.positions_m.clone();
         let mut c = LatticeCorrector::new(dm, &pupil, projection, false).unwrap();
         let back = c.project(&est);
@@ -400,29 +418,14 @@ fn the_phase_at_the_actuators_from_the_spectrum_is_the_pupil_grid_phase() {
     // is the same band-limited function. A von Kármán screen through the 40×40 SH and the FTR.
     use fourier_ao::atmosphere::PhaseScreen;
     use fourier_ao::correct::dm::SpectrumSampler;
-    let (nl, p) = (40, 6);
-    let pupil = Array2::ones((nl * p, nl * p));
-    let (g, mut sh) = sensor(&pupil, nl);
-    let grid = ReconGrid::new(nl, 3, 0.2).unwrap();
-    let model = ShackHartmannModel {
-        samples_per_lenslet: p,
-    };
-    let plan = Arc::new(
-        FourierReconstructor::new(&grid, &g.valid, &model, &FourierConfig::default()).unwrap(),
-    );
-    let mut recon = FourierStage::new(plan);
+    let (pupil, mut sh, mut recon, grid) = full_square_ftr();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let screen = PhaseScreen::von_karman(4 * nl * p, 8.0 / 240.0, 0.15, 30.0, false, &mut rng);
+    let screen = PhaseScreen::von_karman(960, 8.0 / 240.0, 0.15, 30.0, false, &mut rng);
     let opd = screen
         .phase_rad
         .slice(ndarray::s![0..240, 0..240])
         .mapv(|v| v * WFS_M / (2.0 * std::f64::consts::PI));
-    let mut s = Slopes::zeros(nl);
-    sh.measure(&opd, &mut rng, &mut s);
-    let (sx, sy) = s.as_slices();
-    recon.reconstruct(sx, sy);
-    let mut est = Array2::zeros((240, 240));
-    recon.phase_pupil(est.as_slice_mut().unwrap());
+    let est = ftr_phase(&mut sh, &mut recon, &opd, &mut rng);
     let dm = LatticeDm::new(&spec(triangular(15.0), 0.3), &pupil, 8.0).unwrap();
     // Interior actuators (the pupil-grid phase is clamped beyond its edge).
     let inner: Vec<usize> = (0..dm.n_actuators())

@@ -2,12 +2,12 @@
 //! it holds, and bad lattices (NaN, duplicates, no actuator near the pupil, a bad pitch, coupling,
 //! layout name or an option without its layout) are one-line errors with exit code 2.
 
+use crate::common::first_strehl;
 use fourier_ao::correct::dm::layout::triangular_lattice;
 use ndarray::Array2;
 
 #[test]
 fn an_actuator_file_runs_like_its_layout_and_bad_lattices_exit_2() {
-    use std::process::Command;
     let dir = crate::common::fresh_tmpdir("dm_lattice", "file");
     // The triangular layout of a 12-lenslet, 8 m loop written out as a file (d = 2/3 m).
     let pitch = 8.0 / 12.0 * (2.0 / 3f64.sqrt()).sqrt();
@@ -36,35 +36,19 @@ fn an_actuator_file_runs_like_its_layout_and_bad_lattices_exit_2() {
         );
         std::fs::write(&file, body).unwrap();
         let out = dir.join(format!("out-{name}"));
-        let o = Command::new(env!("CARGO_BIN_EXE_fourier-ao"))
-            .args(["run", file.to_str().unwrap(), "--no-rerun", "--out"])
-            .arg(&out)
-            .output()
-            .unwrap();
-        (o, out)
+        let (code, err) = crate::common::run_experiment_file(&out, &file, &["--no-rerun"]);
+        (code, err, out)
     };
-    let rms = |out: &std::path::Path| {
-        let t = std::fs::read_to_string(out.join("tables/lattice.csv")).unwrap();
-        let head: Vec<&str> = t.lines().next().unwrap().split(',').collect();
-        let k = head.iter().position(|h| *h == "strehl_k").unwrap();
-        t.lines()
-            .nth(1)
-            .unwrap()
-            .split(',')
-            .nth(k)
-            .unwrap()
-            .to_string()
-    };
-    let (o, a) = run("layout.toml", "layout = \"triangular\"");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let (o, b) = run(
+    let (code, err, a) = run("layout.toml", "layout = \"triangular\"");
+    assert_eq!(code, Some(0), "{err}");
+    let (code, err, b) = run(
         "file.toml",
         &format!("layout = {{ file = \"tri.npy\" }}\npitch_m = {pitch}"),
     );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(code, Some(0), "{err}");
     assert_eq!(
-        rms(&a),
-        rms(&b),
+        first_strehl(&a, "lattice"),
+        first_strehl(&b, "lattice"),
         "a file of the lattice runs like the lattice"
     );
     for (name, corrector, field, needle) in [
@@ -117,9 +101,8 @@ fn an_actuator_file_runs_like_its_layout_and_bad_lattices_exit_2() {
             "m4-like",
         ),
     ] {
-        let (o, _) = run(name, corrector);
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        let (code, err, _) = run(name, corrector);
+        assert_eq!(code, Some(2), "{name}: {err}");
         assert_eq!(err.trim().lines().count(), 1, "{name}: {err}");
         assert!(err.contains(field) && err.contains(needle), "{name}: {err}");
     }

@@ -472,18 +472,7 @@ fn a_pupil_read_from_npy_runs_like_the_shape_it_holds_and_bad_masks_exit_2() {
             .unwrap();
         (o, out)
     };
-    let strehl = |out: &std::path::Path| {
-        let t = std::fs::read_to_string(out.join("tables/mask.csv")).unwrap();
-        let head: Vec<&str> = t.lines().next().unwrap().split(',').collect();
-        let k = head.iter().position(|h| *h == "strehl_k").unwrap();
-        t.lines()
-            .nth(1)
-            .unwrap()
-            .split(',')
-            .nth(k)
-            .unwrap()
-            .to_string()
-    };
+    let strehl = |out: &std::path::Path| crate::common::first_strehl(out, "mask");
     let (o, a) = run("shape.toml", "{ shape = \"vlt\", rotation_deg = 30.0 }");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (o, b) = run("file.toml", "{ shape = \"mask\", file = \"vlt.npy\" }");

@@ -195,7 +195,6 @@ pub fn check_lattice(
 ) -> Result<(), (String, String)> {
     use crate::correct::dm::DmProjection;
     let super::CorrectorSpec::Dm {
-        coupling,
         projection,
         layout,
         pitch_m,
@@ -263,7 +262,6 @@ pub fn check_lattice(
     crate::correct::dm::LatticeDm::select(&spec, &pupil(), c.telescope.diameter_m)
         .map(|_| ())
         .map_err(|e| (format!("corrector.{}", e.field), e.message))?;
-    let _ = coupling;
     Ok(())
 }
 

@@ -280,7 +280,7 @@ fn bicubic_window(
 }
 
 /// Keys cubic-convolution weights for the samples at offsets −1, 0, 1, 2 of a fractional position `t`.
-pub(super) fn keys_weights(t: f64) -> [f64; 4] {
+pub(crate) fn keys_weights(t: f64) -> [f64; 4] {
     let a = -0.5;
     let k = |x: f64| {
         let x = x.abs();

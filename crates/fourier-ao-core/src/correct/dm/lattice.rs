@@ -106,10 +106,7 @@ impl LatticeDm {
             .iter()
             .map(|&(x, y)| petals.map_or(0, |q| q.petal_at(x, y)))
             .collect();
-        let (dof, n_dof) = match (petals, spec.slave_seams) {
-            (Some(q), true) => slave_pairs(&positions_m, &q, p),
-            _ => ((0..positions_m.len()).collect(), positions_m.len()),
-        };
+        let (dof, n_dof) = commands_of(spec, &positions_m);
         let mut dm = Self {
             positions_m,
             petal,
@@ -124,6 +121,17 @@ impl LatticeDm {
         };
         dm.patches = (0..dm.positions_m.len()).map(|k| dm.patch(k)).collect();
         Ok(dm)
+    }
+
+    /// The actuators and commands the mirror of `spec` would have, without forming its
+    /// influence functions (for tables).
+    pub fn counts(
+        spec: &LatticeSpec,
+        pupil: &Array2<f64>,
+        extent_m: f64,
+    ) -> Result<(usize, usize), ParamError> {
+        let positions_m = Self::select(spec, pupil, extent_m)?;
+        Ok((positions_m.len(), commands_of(spec, &positions_m).1))
     }
 
     /// Number of actuators.
@@ -325,6 +333,14 @@ pub fn seam_pairs(pos: &[(f64, f64)], petals: &Petals, p: f64) -> Vec<(usize, us
             (k < j && partner[j] == Some(k)).then_some((k, j))
         })
         .collect()
+}
+
+/// The command of each actuator and their number: one each, or one per slaved seam pair.
+fn commands_of(spec: &LatticeSpec, positions_m: &[(f64, f64)]) -> (Vec<usize>, usize) {
+    match (spec.layout.petals(), spec.slave_seams) {
+        (Some(q), true) => slave_pairs(positions_m, &q, spec.layout.pitch_m()),
+        _ => ((0..positions_m.len()).collect(), positions_m.len()),
+    }
 }
 
 /// OOPAO's slaving: the two actuators of each seam pair share one command. Returns the command

@@ -29,7 +29,6 @@ use std::collections::BTreeMap;
 struct SparseSpd {
     llt: faer::sparse::linalg::solvers::Llt<usize, f64>,
     rhs: Mat<f64>,
-    nnz: usize,
 }
 
 impl SparseSpd {
@@ -64,7 +63,6 @@ impl SparseSpd {
         Ok(Self {
             llt,
             rhs: Mat::zeros(n, 1),
-            nnz: triplets.len(),
         })
     }
 
@@ -120,7 +118,7 @@ enum Solver {
         spd: SparseSpd,
         rows: Vec<Vec<(usize, f64)>>,
     },
-    /// `a = φ(x)/Hd(0)`, averaged over the actuators of a command.
+    /// `a = φ(x)/Hd(0)`, averaged over the actuators of a command (`per_dof` of them).
     Sampling { flat_gain: f64, per_dof: Vec<f64> },
 }
 
@@ -154,10 +152,16 @@ impl LatticeCorrector {
         let solver = match projection {
             DmProjection::LeastSquares => least_squares(&dm, pupil)?,
             DmProjection::Deconvolution => collocation(&dm)?,
-            DmProjection::Sampling => Solver::Sampling {
-                flat_gain: dm.flat_gain(),
-                per_dof: vec![0.0; dm.n_dof],
-            },
+            DmProjection::Sampling => {
+                let mut per_dof = vec![0.0; dm.n_dof];
+                for &d in &dm.dof {
+                    per_dof[d] += 1.0;
+                }
+                Solver::Sampling {
+                    flat_gain: dm.flat_gain(),
+                    per_dof,
+                }
+            }
             other => {
                 return Err(ParamError {
                     field: "projection",
@@ -208,14 +212,6 @@ impl LatticeCorrector {
         &self.surface.dm
     }
 
-    /// Stored entries of the factored matrix (0 for sampling): the projection's size.
-    pub fn matrix_entries(&self) -> usize {
-        match &self.solver {
-            Solver::LeastSquares { spd, .. } | Solver::Collocation { spd, .. } => spd.nnz,
-            Solver::Sampling { .. } => 0,
-        }
-    }
-
     /// The commands of a pupil-grid estimate `opd_m` into the increment.
     pub fn project(&mut self, opd_m: &Array2<f64>) -> &[f64] {
         if !matches!(self.solver, Solver::LeastSquares { .. }) {
@@ -252,10 +248,8 @@ impl LatticeCorrector {
             }
             Solver::Sampling { flat_gain, per_dof } => {
                 self.increment.fill(0.0);
-                per_dof.fill(0.0);
                 for (&d, &s) in dm.dof.iter().zip(&self.samples) {
                     self.increment[d] += s / *flat_gain;
-                    per_dof[d] += 1.0;
                 }
                 for (a, n) in self.increment.iter_mut().zip(per_dof.iter()) {
                     *a /= n;

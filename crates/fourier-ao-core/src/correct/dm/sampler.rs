@@ -5,6 +5,7 @@
 //! skips the interpolation to the pupil pixel grid, which at 80×80 costs 50× the reconstructor's
 //! own transforms; collocation and sampling need the phase at the actuators only.
 
+use crate::atmosphere::screen::keys_weights;
 use crate::fft::{Fft2, Fft2Scratch, signed_index};
 use num_complex::Complex64;
 use rustfft::FftPlanner;
@@ -30,18 +31,6 @@ fn is_smooth(mut m: usize) -> bool {
         }
     }
     m == 1
-}
-
-/// Keys' cubic convolution kernel (a = −½): interpolating, third-order accurate.
-fn keys(t: f64) -> f64 {
-    let t = t.abs();
-    if t < 1.0 {
-        (1.5 * t - 2.5) * t * t + 1.0
-    } else if t < 2.0 {
-        ((-0.5 * t + 2.5) * t - 4.0) * t + 2.0
-    } else {
-        0.0
-    }
 }
 
 impl SpectrumSampler {
@@ -108,14 +97,13 @@ impl SpectrumSampler {
         let f = fine as i64;
         for (o, &(u, v)) in out.iter_mut().zip(&self.coords) {
             let (j0, i0) = (u.floor() as i64, v.floor() as i64);
-            let (fu, fv) = (u - j0 as f64, v - i0 as f64);
+            let (wu, wv) = (keys_weights(u - j0 as f64), keys_weights(v - i0 as f64));
             let mut acc = 0.0;
-            for di in -1..=2i64 {
-                let wi = keys(fv - di as f64);
+            for (di, wi) in (-1..=2i64).zip(wv) {
                 let row = (i0 + di).rem_euclid(f) as usize * fine;
-                for dj in -1..=2i64 {
+                for (dj, wj) in (-1..=2i64).zip(wu) {
                     let col = (j0 + dj).rem_euclid(f) as usize;
-                    acc += wi * keys(fu - dj as f64) * self.out[row + col].re;
+                    acc += wi * wj * self.out[row + col].re;
                 }
             }
             *o = acc * scale;
