@@ -32,6 +32,10 @@ pub struct BenchArgs {
     /// end-to-end loop without photon and read noise (to isolate the WFS noise cost)
     #[arg(long)]
     pub no_noise: bool,
+    /// end-to-end loops whose label contains this text only (e.g. `sphere`, `ELT`, `pyramid`);
+    /// the table is printed, not written
+    #[arg(long, value_name = "TEXT")]
+    pub e2e_loop: Option<String>,
 }
 
 pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
@@ -106,7 +110,7 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
         }
         return Ok(());
     }
-    let rows = if a.e2e_only {
+    let rows = if a.e2e_only || a.e2e_loop.is_some() {
         Vec::new()
     } else {
         pool.install(|| bench_all(&spec))?
@@ -189,7 +193,16 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
     let point = bench_point("fig-cl-psf", &|p| p.case.starts_with("gerchberg"), None)?;
     let frames = if quick { 100 } else { 500 };
     let label = "sphere-like closed loop gerchberg 2 (diffractive SH; 3 layers)";
-    let mut rows = vec![pool.install(|| bench_e2e(&point, label, frames))?];
+    // Times one loop unless `--e2e-loop` leaves it out.
+    let wanted = |label: &str| {
+        a.e2e_loop
+            .as_ref()
+            .is_none_or(|f| label.contains(f.as_str()))
+    };
+    let mut rows = Vec::new();
+    if wanted(label) {
+        rows.push(pool.install(|| bench_e2e(&point, label, frames))?);
+    }
     // The paper's closed loop with the 40×40 pyramid of ext-pyramid-cl (R 3, Gerchberg 2), its
     // focal path in f32 (the study's) and f64.
     let frames = if quick { 20 } else { 100 };
@@ -212,7 +225,9 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
                 "f64"
             }
         );
-        rows.push(pool.install(|| bench_e2e(&point, &label, frames))?);
+        if wanted(&label) {
+            rows.push(pool.install(|| bench_e2e(&point, &label, frames))?);
+        }
     }
     // The true-scale ELT of ext-elt (80×80 lenslets of 0.5 m, 480-px pupil, 0.4 m spiders),
     // with the paper's diffractive SH and with the geometric SH (the loop without the spots).
@@ -227,7 +242,9 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
     ] {
         let point = bench_point("ext-elt", &elt, Some(kind))?;
         let label = format!("ELT 39 m 80x80 closed loop gerchberg 2 ({sensor}; spiders 0.4 m)");
-        rows.push(pool.install(|| bench_e2e(&point, &label, frames))?);
+        if wanted(&label) {
+            rows.push(pool.install(|| bench_e2e(&point, &label, frames))?);
+        }
     }
     // The OOPAO SPHERE-like loop of ext-dm-peer on its DM: the calibrated MVM (its interaction
     // matrix and SVD timed when first built, on this thread) and the Fourier path.
@@ -235,6 +252,9 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
     for case in ["calibrated MVM", "fourier gerchberg 2"] {
         let point = bench_point("ext-dm-peer", &|p| p.case == case, None)?;
         let label = format!("oopao sphere-like closed loop, DM c 0.35, {case}");
+        if !wanted(&label) {
+            continue;
+        }
         let mut row = pool.install(|| bench_e2e(&point, &label, frames))?;
         if case == "calibrated MVM"
             && let Some(t) = fourier_ao::experiment::calibrate::last_times()
@@ -248,7 +268,9 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
         }
         rows.push(row);
     }
-    write_frame(&mut frame_of(&rows)?, &out.join("tables").join("bench_e2e"))?;
+    if a.e2e_loop.is_none() {
+        write_frame(&mut frame_of(&rows)?, &out.join("tables").join("bench_e2e"))?;
+    }
     for e in &rows {
         println!(
             "\nend-to-end {}: {:.0} frames/s (atmosphere {:.2} ms, WFS {:.2} ms, reconstruction {:.2} ms, science {:.2} ms per frame)",

@@ -102,12 +102,20 @@ impl PsdEstimator {
 /// Variance of `values` over `mask` (> 0), mean removed.
 pub fn masked_variance(values: &Array2<f64>, mask: &Array2<f64>) -> f64 {
     let (mut s, mut s2, mut c) = (0.0, 0.0, 0.0);
-    for (v, m) in values.iter().zip(mask) {
-        if *m > 0.0 {
+    let mut add = |v: f64, m: f64| {
+        if m > 0.0 {
             s += v;
             s2 += v * v;
             c += 1.0;
         }
+    };
+    // Slices where the layouts allow (the same sums in the same order, without the iterator's
+    // per-element layout dispatch).
+    match (values.as_slice(), mask.as_slice()) {
+        (Some(v), Some(m)) if v.len() == m.len() => {
+            v.iter().zip(m).for_each(|(&v, &m)| add(v, m));
+        }
+        _ => values.iter().zip(mask).for_each(|(&v, &m)| add(v, m)),
     }
     if c == 0.0 {
         0.0

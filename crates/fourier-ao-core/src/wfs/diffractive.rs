@@ -3,7 +3,7 @@
 //! wave-front and a gain calibration so that slopes are phase differences across `d` in radians.
 
 use super::centroid::{CentroidEstimator, centre_of_gravity};
-use super::detector::Detector;
+use super::detector::{Detector, ReadoutScratch};
 use super::lenslets::LensletGeometry;
 use super::spots::{FieldScratch, MAX_SPOT_SIDE, SpotOptics};
 use crate::param::{ParamError, require};
@@ -108,8 +108,8 @@ pub struct DiffractiveSh {
 pub struct ShScratch {
     /// The field and spot buffers.
     pub field: FieldScratch,
-    /// `e^{−λ}` of every spot pixel (the Poisson search's first term).
-    exp_neg: Vec<f64>,
+    /// The detector's read-out buffers.
+    readout: ReadoutScratch,
     /// Every valid lenslet's read-out spot (the relative threshold needs the frame's maximum).
     spots: Vec<f64>,
 }
@@ -178,7 +178,7 @@ impl DiffractiveSh {
         };
         ShScratch {
             field: self.optics.make_scratch(),
-            exp_neg: vec![0.0; nd * nd],
+            readout: ReadoutScratch::default(),
             spots: vec![0.0; spots],
         }
     }
@@ -290,7 +290,7 @@ impl DiffractiveSh {
             }
             self.optics.spot_from_field(m, q, &mut s.field);
             self.detector
-                .read_out(&mut s.field.spot, &mut s.exp_neg, rng);
+                .read_out(&mut s.field.spot, &mut s.readout, rng);
             if relative {
                 // Centroided below, once the frame's maximum is known.
                 s.spots[n * nd * nd..(n + 1) * nd * nd].copy_from_slice(&s.field.spot);
