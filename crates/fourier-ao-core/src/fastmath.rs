@@ -82,6 +82,28 @@ fn phasors_generic(amp: &[f64], phase: &[f64], scale: f64, re: &mut [f64], im: &
     }
 }
 
+/// The runs of non-zero entries of `a` (a pupil's lit pixels), each cut at the multiples of
+/// `split` (so that a run never straddles two blocks of `split` entries).
+pub fn nonzero_runs(a: &[f64], split: usize) -> Vec<std::ops::Range<usize>> {
+    let mut runs = Vec::new();
+    let mut start = None;
+    for (i, &v) in a.iter().enumerate() {
+        if start.is_some() && i % split == 0 {
+            runs.extend(start.take().map(|s| s..i));
+        }
+        match (v != 0.0, start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                runs.push(s..i);
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    runs.extend(start.map(|s| s..a.len()));
+    runs
+}
+
 /// `e^{−λ}` for `λ ∈ [0, 745)` without branches (vectorisable): `2^{−k} e^{−r}`, `r` reduced by a
 /// two-part `ln 2` to `|r| ≤ ½ ln 2`, Taylor series to `r¹³` (truncation < 10⁻¹⁷); within 2 ulp
 /// of libm (tested). Larger `λ` (never a pixel's photon count) gives 0, like libm underflowing.
@@ -181,5 +203,14 @@ mod tests {
         assert!(worst < 4.5e-16, "worst relative error {worst:e}");
         assert_eq!(exp_neg(0.0), 1.0);
         assert_eq!(exp_neg(800.0), 0.0);
+    }
+
+    #[test]
+    fn nonzero_runs_cover_the_non_zero_entries_cut_at_the_blocks() {
+        let a = [0.0, 1.0, 2.0, 0.0, 3.0, 4.0, 5.0, 6.0, 0.0, 7.0];
+        assert_eq!(nonzero_runs(&a, usize::MAX), vec![1..3, 4..8, 9..10]);
+        assert_eq!(nonzero_runs(&a, 3), vec![1..3, 4..6, 6..8, 9..10]);
+        assert_eq!(nonzero_runs(&[0.0; 4], 2), vec![]);
+        assert_eq!(nonzero_runs(&[1.0; 4], 2), vec![0..2, 2..4]);
     }
 }

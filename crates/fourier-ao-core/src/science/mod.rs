@@ -2,7 +2,7 @@
 //! ratio by the OTF (on-axis) definition and from the PSF peak, Maréchal cross-check and the
 //! azimuthal contrast profile; a perfect coronagraph for raw contrast.
 
-use crate::fastmath::phasors;
+use crate::fastmath::{nonzero_runs, phasors};
 use crate::fft::Fft2;
 use ndarray::Array2;
 use num_complex::Complex64;
@@ -46,6 +46,8 @@ pub struct ScienceCamera {
     /// Diffraction-limited on-axis value `|Σ A|²`, for Strehl normalisation.
     dl_on_axis: f64,
     pupil_energy: f64,
+    /// The runs of lit pupil pixels, cut at the on-axis Strehl's summation blocks.
+    lit: Vec<std::ops::Range<usize>>,
 }
 
 /// Buffers for one PSF.
@@ -56,6 +58,9 @@ pub struct CameraScratch {
     im: Vec<f64>,
     fft: crate::fft::Fft2Scratch,
 }
+
+/// Pixels summed alone, in order, before their sum joins the on-axis Strehl's total.
+const STREHL_BLOCK: usize = 512;
 
 /// Largest PSF zero padding (the PSF grid is `pad·n_px` across).
 pub const MAX_PSF_PAD: usize = 8;
@@ -82,6 +87,13 @@ impl ScienceCamera {
             fft,
             dl_on_axis: sum * sum,
             pupil_energy: energy,
+            lit: nonzero_runs(
+                pupil
+                    .as_standard_layout()
+                    .as_slice()
+                    .expect("standard layout"),
+                STREHL_BLOCK,
+            ),
         }
     }
 
@@ -114,16 +126,44 @@ impl ScienceCamera {
 
     /// Instantaneous Strehl, OTF (on-axis) definition: `|Σ A e^{iφ}|² / |Σ A|²` (sensitive to tilt).
     pub fn strehl_on_axis(&self, opd_m: &Array2<f64>) -> f64 {
-        const CHUNK: usize = 512;
         let k = 2.0 * PI / self.wavelength_m;
         let amp = self.pupil.as_slice().expect("standard layout");
         let opd = opd_m.as_slice().expect("standard layout");
-        let (mut bre, mut bim) = ([0.0; CHUNK], [0.0; CHUNK]);
+        let (mut bre, mut bim) = ([0.0; STREHL_BLOCK], [0.0; STREHL_BLOCK]);
+        // Sequential sums in a fixed order: each block of STREHL_BLOCK pixels summed alone, then
+        // the blocks in turn; dark pixels (zero terms, which never change a non-zero sum) skipped.
         let (mut re, mut im) = (0.0, 0.0);
-        for (a, o) in amp.chunks(CHUNK).zip(opd.chunks(CHUNK)) {
+        let (mut block_re, mut block_im) = (-0.0, -0.0);
+        let mut block = None;
+        for r in &self.lit {
+            let b = r.start / STREHL_BLOCK;
+            if block.is_some_and(|cur| cur != b) {
+                re += block_re;
+                im += block_im;
+                (block_re, block_im) = (-0.0, -0.0);
+            }
+            block = Some(b);
+            let (cr, ci) = (&mut bre[..r.len()], &mut bim[..r.len()]);
+            phasors(&amp[r.clone()], &opd[r.clone()], k, cr, ci);
+            cr.iter().for_each(|v| block_re += v);
+            ci.iter().for_each(|v| block_im += v);
+        }
+        re += block_re;
+        im += block_im;
+        (re * re + im * im) / self.dl_on_axis
+    }
+
+    /// The on-axis Strehl over every pixel, dark ones included: the reference
+    /// [`Self::strehl_on_axis`] reproduces.
+    pub fn strehl_on_axis_reference(&self, opd_m: &Array2<f64>) -> f64 {
+        let k = 2.0 * PI / self.wavelength_m;
+        let amp = self.pupil.as_slice().expect("standard layout");
+        let opd = opd_m.as_slice().expect("standard layout");
+        let (mut bre, mut bim) = ([0.0; STREHL_BLOCK], [0.0; STREHL_BLOCK]);
+        let (mut re, mut im) = (0.0, 0.0);
+        for (a, o) in amp.chunks(STREHL_BLOCK).zip(opd.chunks(STREHL_BLOCK)) {
             let (cr, ci) = (&mut bre[..a.len()], &mut bim[..a.len()]);
             phasors(a, o, k, cr, ci);
-            // Sequential sums (fixed order); pixels outside the pupil add exact zeros.
             re += cr.iter().sum::<f64>();
             im += ci.iter().sum::<f64>();
         }

@@ -70,3 +70,32 @@ fn a_wedge_profile_sees_a_bar_along_its_axis_only() {
     let rings = all.iter().filter(|p| p.0 > 1.0);
     assert!(rings.clone().all(|p| p.1 < 0.5) && rings.clone().any(|p| p.1 > 0.0));
 }
+
+/// The on-axis Strehl over the lit pixels has the bits of the sum over every pixel, on an
+/// obstructed pupil with spider-like dark rows and fractional edge pixels.
+#[test]
+fn on_axis_strehl_over_lit_pixels_matches_the_full_sum_bit_for_bit() {
+    let n = 100;
+    let pupil = Array2::from_shape_fn((n, n), |(i, j)| {
+        let (x, y) = (j as f64 - 49.5, i as f64 - 49.5);
+        let r = (x * x + y * y).sqrt();
+        if !(7.0..=49.0).contains(&r) || i == 50 {
+            0.0
+        } else if r > 48.0 {
+            0.5
+        } else {
+            1.0
+        }
+    });
+    let cam = ScienceCamera::new(&pupil, 2.2e-6, 2);
+    for scale in [0.0, 1e-7, 1e-6] {
+        let opd = Array2::from_shape_fn((n, n), |(i, j)| {
+            scale * (((i * 7919 + j * 104_729) % 1000) as f64 / 500.0 - 1.0)
+        });
+        assert_eq!(
+            cam.strehl_on_axis(&opd).to_bits(),
+            cam.strehl_on_axis_reference(&opd).to_bits(),
+            "scale {scale}"
+        );
+    }
+}

@@ -8,7 +8,7 @@
 //! of the lenslet's `P × P` field, photon conserving before the crop) and
 //! `ν_p = (p − (n_det − 1)/2)/M` cycles per pupil sample (rows = y).
 
-use crate::fastmath::phasors;
+use crate::fastmath::{nonzero_runs, phasors};
 use ndarray::Array2;
 use num_complex::Complex64;
 use std::f64::consts::PI;
@@ -32,6 +32,8 @@ pub struct SpotOptics {
     dft_t_im: Vec<f64>,
     /// Field amplitude per pupil pixel, `sqrt(photons per pixel)·transmission`.
     amplitude: Array2<f64>,
+    /// The runs of lit pixels (non-zero amplitude); the field elsewhere stays zero.
+    lit: Vec<std::ops::Range<usize>>,
 }
 
 /// The complex field `A e^{iφ}` on the whole pupil grid (real, imaginary parts) and one spot.
@@ -71,6 +73,8 @@ impl SpotOptics {
         let dft: Vec<Complex64> = (0..nd * p).map(|i| w(i / p, i % p)).collect();
         let dft_t: Vec<Complex64> = (0..p * nd).map(|i| w(i % nd, i / nd)).collect();
         let per_px = photons_per_lenslet / (p * p) as f64;
+        let amplitude = pupil.mapv(|t| (t * per_px).sqrt());
+        let lit = nonzero_runs(amplitude.as_slice().expect("standard layout"), usize::MAX);
         Self {
             n_lenslets,
             pupil_px: npx,
@@ -80,7 +84,8 @@ impl SpotOptics {
             dft_im: dft.iter().map(|z| z.im).collect(),
             dft_t_re: dft_t.iter().map(|z| z.re).collect(),
             dft_t_im: dft_t.iter().map(|z| z.im).collect(),
-            amplitude: pupil.mapv(|t| (t * per_px).sqrt()),
+            amplitude,
+            lit,
         }
     }
 
@@ -107,11 +112,15 @@ impl SpotOptics {
     }
 
     /// The field `A e^{iφ}` of a phase (radians at the WFS wavelength) on the whole pupil grid
-    /// into `s` (one vectorised pass).
+    /// into `s` (vectorised passes over the lit pixels; the dark ones hold zeros, which give the
+    /// spots the bits of `0·e^{iφ}`: a zero term never changes a sum that has a non-zero one).
     pub fn fill_field(&self, phase_rad: &Array2<f64>, s: &mut FieldScratch) {
         let amp = self.amplitude.as_slice().expect("standard layout");
         let ph = phase_rad.as_slice().expect("standard layout");
-        phasors(amp, ph, 1.0, &mut s.field_re, &mut s.field_im);
+        for r in &self.lit {
+            let (re, im) = (&mut s.field_re[r.clone()], &mut s.field_im[r.clone()]);
+            phasors(&amp[r.clone()], &ph[r.clone()], 1.0, re, im);
+        }
     }
 
     /// Spot of lenslet `(m, q)` (photons per pixel) from the field already in `s`, into `s.spot`.
@@ -216,6 +225,46 @@ impl SpotOptics {
             }
             for b in 0..nd {
                 spot[a * nd + b] = (sr[b] * sr[b] + si[b] * si[b]) * norm;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Spots from the field over the lit pixels have the bits of spots from the field over every
+    /// pixel (`0·e^{iφ}` where dark), with and without binning.
+    #[test]
+    fn spots_from_the_lit_field_match_the_full_field_bit_for_bit() {
+        let (nl, p) = (10, 6);
+        let npx = nl * p;
+        let pupil = Array2::from_shape_fn((npx, npx), |(i, j)| {
+            let r = ((j as f64 - 29.5).powi(2) + (i as f64 - 29.5).powi(2)).sqrt();
+            if !(5.0..=29.0).contains(&r) {
+                0.0
+            } else if r > 28.0 {
+                0.3
+            } else {
+                1.0
+            }
+        });
+        let phase = Array2::from_shape_fn((npx, npx), |(i, j)| {
+            ((i * 7919 + j * 104_729) % 1000) as f64 * 0.006 - 3.0
+        });
+        for binning in [1, 2] {
+            let optics = SpotOptics::new(&pupil, nl, 6, 226.0, binning);
+            let (mut lit, mut full) = (optics.make_scratch(), optics.make_scratch());
+            optics.fill_field(&phase, &mut lit);
+            let amp = optics.amplitude.as_slice().expect("standard layout");
+            let ph = phase.as_slice().expect("standard layout");
+            phasors(amp, ph, 1.0, &mut full.field_re, &mut full.field_im);
+            for (m, q) in (0..nl).flat_map(|m| (0..nl).map(move |q| (m, q))) {
+                optics.spot_from_field(m, q, &mut lit);
+                optics.spot_from_field(m, q, &mut full);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&lit.spot), bits(&full.spot), "lenslet ({m}, {q})");
             }
         }
     }
