@@ -360,6 +360,12 @@ pub struct E2eRow {
     /// The calibrated MVM's push–pull interaction matrix and its SVD, seconds (MVM rows only).
     pub interaction_matrix_s: Option<f64>,
     pub svd_s: Option<f64>,
+    /// The loop's reconstructor alone on one of its frames of slopes (median ms over repeated
+    /// frames): what the reconstruction stage is compared with (none where the calibrated MVM
+    /// maps the slopes to commands itself).
+    pub reconstructor_ms: Option<f64>,
+    /// Its phase put on the pupil grid alone (the Fourier interpolation and piston), median ms.
+    pub pupil_phase_ms: Option<f64>,
 }
 
 impl Tabular for E2eRow {
@@ -373,6 +379,8 @@ impl Tabular for E2eRow {
         "science_ms",
         "interaction_matrix_s",
         "svd_s",
+        "reconstructor_ms",
+        "pupil_phase_ms",
     ];
     fn cells(&self) -> Vec<Cell> {
         vec![
@@ -385,6 +393,8 @@ impl Tabular for E2eRow {
             Cell::F(self.science_ms),
             Cell::OptF(self.interaction_matrix_s),
             Cell::OptF(self.svd_s),
+            Cell::OptF(self.reconstructor_ms),
+            Cell::OptF(self.pupil_phase_ms),
         ]
     }
 }

@@ -33,6 +33,7 @@ fn e2e_once(point: &Point, label: &str, frames: usize) -> anyhow::Result<E2eRow>
     let mut sensor = build_sensor(&p, &pupil, &lenslets)?;
     let science = build_science(&p, &pupil);
     let lane = build_lane(&p, sensor.as_ref(), None)?;
+    let mut alone = lane.reconstructor.fresh();
     let mut atm = build_atmosphere(&p, frames + 1, &mut ChaCha8Rng::seed_from_u64(4));
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let t = Instant::now();
@@ -48,6 +49,25 @@ fn e2e_once(point: &Point, label: &str, frames: usize) -> anyhow::Result<E2eRow>
     );
     let wall = t.elapsed().as_secs_f64();
     let tm = out[0].times;
+    // The reconstructor alone on the slopes of the first turbulence frame (not where the
+    // calibrated MVM maps the slopes to commands itself).
+    let (reconstructor_ms, pupil_phase_ms) = if calibrated_mvm(&p) {
+        (None, None)
+    } else {
+        let npx = science.mask.nrows();
+        let mut turbulence_m = Array2::zeros((npx, npx));
+        atm.opd_m(0, &mut turbulence_m);
+        let mut slopes = crate::wfs::Slopes::zeros(sensor.geometry().n_lenslets);
+        sensor.measure(&turbulence_m, &mut rng, &mut slopes);
+        let (sx, sy) = slopes.as_slices();
+        let mut pupil_phase = vec![0.0; npx * npx];
+        (
+            Some(median_ms(ALONE_FRAMES, || alone.reconstruct(sx, sy))),
+            Some(median_ms(ALONE_FRAMES, || {
+                alone.phase_pupil(&mut pupil_phase)
+            })),
+        )
+    };
     let ms = |s: f64| s / frames as f64 * 1e3;
     Ok(E2eRow {
         config: label.into(),
@@ -59,5 +79,35 @@ fn e2e_once(point: &Point, label: &str, frames: usize) -> anyhow::Result<E2eRow>
         science_ms: ms(tm.science_s),
         interaction_matrix_s: None,
         svd_s: None,
+        reconstructor_ms,
+        pupil_phase_ms,
     })
+}
+
+/// Whether the point's corrector is the calibrated MVM.
+fn calibrated_mvm(p: &Point) -> bool {
+    matches!(
+        p.config.corrector,
+        crate::experiment::spec::CorrectorSpec::Dm {
+            projection: crate::correct::dm::DmProjection::CalibratedMvm,
+            ..
+        }
+    )
+}
+
+/// Frames of the reconstructor timed alone after each end-to-end run.
+const ALONE_FRAMES: usize = 200;
+
+/// Median milliseconds of `frames` calls of `f` (after as many unmeasured calls).
+fn median_ms(frames: usize, mut f: impl FnMut()) -> f64 {
+    (0..frames).for_each(|_| f());
+    let mut t: Vec<f64> = (0..frames)
+        .map(|_| {
+            let t0 = Instant::now();
+            f();
+            t0.elapsed().as_secs_f64() * 1e3
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t[frames / 2]
 }

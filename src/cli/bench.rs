@@ -276,6 +276,12 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
             "\nend-to-end {}: {:.0} frames/s (atmosphere {:.2} ms, WFS {:.2} ms, reconstruction {:.2} ms, science {:.2} ms per frame)",
             e.config, e.frames_per_s, e.atmosphere_ms, e.wfs_ms, e.reconstruction_ms, e.science_ms
         );
+        if let (Some(r), Some(pp)) = (e.reconstructor_ms, e.pupil_phase_ms) {
+            println!(
+                "  alone: the reconstructor {r:.3} ms, its phase on the pupil grid {pp:.3} ms (stage ÷ reconstructor {:.1})",
+                e.reconstruction_ms / r
+            );
+        }
         if let (Some(im), Some(svd)) = (e.interaction_matrix_s, e.svd_s) {
             println!("  calibration: interaction matrix {im:.1} s, SVD {svd:.1} s (one core)");
         }

@@ -318,4 +318,49 @@ mod tests {
         let same = draw(Some((fc, 1.0)), SpatialBand::Full);
         assert_eq!(full.phase_rad, same.phase_rad);
     }
+    /// The window has, pixel for pixel, the bits of the Keys sum
+    /// written out (x taps first, then y taps, then scaled and added), inside the screen and
+    /// across its periodic edge.
+    #[test]
+    fn the_window_matches_the_keys_sum_bit_for_bit() {
+        let n = 24;
+        let screen = PhaseScreen {
+            phase_rad: Array2::from_shape_fn((n, n), |(i, j)| {
+                ((i * 7919 + j * 104_729) % 1000) as f64 / 250.0 - 2.0
+            }),
+            dx_m: 0.1,
+        };
+        let (rows, cols) = (9, 11);
+        for (x0, y0) in [(3.25, 4.75), (-1.6, 20.3), (17.9, -2.1)] {
+            let mut out = Array2::from_elem((rows, cols), 0.125);
+            screen.add_window(x0, y0, 0.7, &mut out, &mut Vec::new());
+            let (wx, wy) = (
+                keys_weights(x0 - f64::floor(x0)),
+                keys_weights(y0 - f64::floor(y0)),
+            );
+            let at = |i: i64, j: i64| {
+                screen.phase_rad[[
+                    i.rem_euclid(n as i64) as usize,
+                    j.rem_euclid(n as i64) as usize,
+                ]]
+            };
+            let (ix, iy) = (x0.floor() as i64, y0.floor() as i64);
+            for (r, c) in (0..rows).flat_map(|r| (0..cols).map(move |c| (r, c))) {
+                let t = |a: i64| {
+                    let (y, x) = (iy + r as i64 + a - 1, ix + c as i64 - 1);
+                    wx[0] * at(y, x)
+                        + wx[1] * at(y, x + 1)
+                        + wx[2] * at(y, x + 2)
+                        + wx[3] * at(y, x + 3)
+                };
+                let v = wy[0] * t(0) + wy[1] * t(1) + wy[2] * t(2) + wy[3] * t(3);
+                let want: f64 = 0.125 + 0.7 * v;
+                assert_eq!(
+                    out[[r, c]].to_bits(),
+                    want.to_bits(),
+                    "({r}, {c}) at ({x0}, {y0})"
+                );
+            }
+        }
+    }
 }
