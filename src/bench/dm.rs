@@ -49,12 +49,28 @@ pub fn dm_rows(frames: usize) -> anyhow::Result<Vec<DmBenchRow>> {
         }) else {
             continue;
         };
-        rows.push(time_point(p, frames)?);
+        rows.push(time_point(p, frames, "")?);
+        // At ELT scale also on the grid a real-time computer would choose: a window giving N
+        // small prime factors (4: N = 88 = 2³·11 instead of 86 = 2·43) and the real iterate.
+        if id == "ext-elt-m4" && case.ends_with("deconvolution") {
+            let mut config = p.config.clone();
+            config.reconstructor.window = 4;
+            config.reconstructor.extension = Extension::Gerchberg {
+                iterations: 2,
+                iterate: GerchbergIterate::Real,
+            };
+            let rtc = p
+                .reconfigured(config)
+                .map_err(|e| anyhow::anyhow!("{}: {}", e.field, e.message))?;
+            rows.push(time_point(&rtc, frames, ", N 88, real iterate")?);
+        }
     }
     Ok(rows)
 }
 
-fn time_point(p: &Point, frames: usize) -> anyhow::Result<DmBenchRow> {
+/// One row; `ftr_note` is appended to the projection's name (a reconstructor other than the
+/// study's).
+fn time_point(p: &Point, frames: usize, ftr_note: &str) -> anyhow::Result<DmBenchRow> {
     let (pupil, lenslets) = pupil_and_lenslets(p)?;
     let sensor = build_sensor(p, &pupil, &lenslets)?;
     let mut recon = build_reconstructor(p, sensor.as_ref())?;
@@ -121,7 +137,7 @@ fn time_point(p: &Point, frames: usize) -> anyhow::Result<DmBenchRow> {
     Ok(DmBenchRow {
         n_lenslets: nl,
         mirror: format!("{} ({})", p.case.split(" | ").next().unwrap_or(""), n_cmd),
-        projection: format!("{projection:?}"),
+        projection: format!("{projection:?}{ftr_note}"),
         commands: n_cmd,
         ftr_us,
         projection_us,

@@ -64,7 +64,7 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
         let rows = pool.install(|| fourier_ao::bench::dm_rows(frames))?;
         write_frame(&mut frame_of(&rows)?, &out.join("tables").join("bench_dm"))?;
         println!(
-            "{:>3}  {:<24} {:<14} {:>10} {:>10} {:>10} {:>10} {:>9}",
+            "{:>3}  {:<24} {:<34} {:>10} {:>10} {:>10} {:>10} {:>9}",
             "nL",
             "mirror (commands)",
             "projection",
@@ -76,7 +76,7 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
         );
         for r in rows {
             println!(
-                "{:>3}  {:<24} {:<14} {:>10.0} {:>10.0} {:>10.0} {:>10.0} {:>9.1}",
+                "{:>3}  {:<24} {:<34} {:>10.0} {:>10.0} {:>10.0} {:>10.0} {:>9.1}",
                 r.n_lenslets,
                 r.mirror,
                 r.projection,
