@@ -107,15 +107,8 @@ pub fn readme(outcomes: &Outcomes, judge: &Judge, out: &Path, figs: &Path) -> an
     let mut differing = Vec::new();
     for (f, o) in outcomes {
         for (n, s) in numbers_of(f, o) {
-            let v = judge.number(&n, &s);
-            let _ = writeln!(
-                md,
-                "| {} | `{}` | {:.1} % | {} | {v} |",
-                f.id,
-                n.quantity,
-                n.paper * 100.0,
-                pct(&s)
-            );
+            let (row, v) = number_row(f, &n, &s, judge);
+            let _ = writeln!(md, "{row}");
             if v.starts_with("differs") {
                 differing.push((n, s));
             }
@@ -132,25 +125,7 @@ pub fn readme(outcomes: &Outcomes, judge: &Judge, out: &Path, figs: &Path) -> an
                 "\n# Beyond the paper\n\nStudies the paper does not make, on the same simulation (ids `ext-*`); their claims are ours, checked against theory.\n"
             );
         }
-        let _ = writeln!(md, "\n## {} (`reproduce {}`)\n", f.title, f.id);
-        for img in f.images {
-            if img.ends_with(".png") {
-                let _ = writeln!(md, "![{}]({img})\n", img.trim_end_matches(".png"));
-            } else {
-                let _ = writeln!(md, "See [{img}]({img}).\n");
-            }
-        }
-        let claims = (f.claims)(o, judge);
-        if !claims.is_empty() {
-            let head = if ext { "claim" } else { "paper's claim" };
-            let _ = writeln!(md, "| {head} | ours | verdict |\n|---|---|---|");
-            // A `|` inside a cell (|ν|, |TF|) would end it.
-            let cell = |t: &str| t.replace('|', "\\|");
-            for (c, ours, v) in claims {
-                let _ = writeln!(md, "| {} | {} | {} |", cell(&c), cell(&ours), cell(&v));
-            }
-        }
-        md.push_str(&(f.notes)(o));
+        md.push_str(&section(f, o, judge));
     }
     if !beyond {
         md.push_str(include_str!("figures/choices.md"));
@@ -158,16 +133,151 @@ pub fn readme(outcomes: &Outcomes, judge: &Judge, out: &Path, figs: &Path) -> an
     if !differing.is_empty() {
         md.push_str("\n## Where we differ from the paper, and why as far as we know\n\n");
         for (n, s) in differing {
-            let _ = writeln!(
-                md,
-                "- **`{}`**: paper {:.1} %, ours {} — {}.",
-                n.quantity,
-                100.0 * n.paper,
-                pct(&s),
-                known_difference(n.quantity)
-            );
+            let _ = writeln!(md, "{}", differ_bullet(&n, &s));
         }
     }
     write_atomic(&figs.join("README.md"), md.as_bytes())?;
     Ok(())
+}
+
+/// A figure's row of the paper's numbers and its verdict.
+fn number_row(f: &Figure, n: &PaperNumber, s: &Stat, judge: &Judge) -> (String, String) {
+    let v = judge.number(n, s);
+    let row = format!(
+        "| {} | `{}` | {:.1} % | {} | {v} |",
+        f.id,
+        n.quantity,
+        n.paper * 100.0,
+        pct(s)
+    );
+    (row, v)
+}
+
+/// A bullet of "where we differ".
+fn differ_bullet(n: &PaperNumber, s: &Stat) -> String {
+    format!(
+        "- **`{}`**: paper {:.1} %, ours {} — {}.",
+        n.quantity,
+        100.0 * n.paper,
+        pct(s),
+        known_difference(n.quantity)
+    )
+}
+
+/// A figure's section: its heading, images, claims with verdicts and notes.
+fn section(f: &Figure, o: &Outcome, judge: &Judge) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "\n## {} (`reproduce {}`)\n", f.title, f.id);
+    for img in f.images {
+        if img.ends_with(".png") {
+            let _ = writeln!(md, "![{}]({img})\n", img.trim_end_matches(".png"));
+        } else {
+            let _ = writeln!(md, "See [{img}]({img}).\n");
+        }
+    }
+    let claims = (f.claims)(o, judge);
+    if !claims.is_empty() {
+        let head = if f.id.starts_with("ext-") {
+            "claim"
+        } else {
+            "paper's claim"
+        };
+        let _ = writeln!(md, "| {head} | ours | verdict |\n|---|---|---|");
+        // A `|` inside a cell (|ν|, |TF|) would end it.
+        let cell = |t: &str| t.replace('|', "\\|");
+        for (c, ours, v) in claims {
+            let _ = writeln!(md, "| {} | {} | {} |", cell(&c), cell(&ours), cell(&v));
+        }
+    }
+    md.push_str(&(f.notes)(o));
+    md
+}
+
+/// After `reproduce <id>`: the figures' sections of an existing `README.md` and their rows of
+/// the paper's numbers rewritten in place, as `reproduce all` writes them; every other part kept.
+/// Returns the figures whose verdicts on the paper's numbers entered or left "differs" (their
+/// bullets under "where we differ" are `reproduce all`'s to rewrite).
+pub fn refresh_readme(
+    outcomes: &Outcomes,
+    judge: &Judge,
+    figs: &Path,
+) -> anyhow::Result<Vec<&'static str>> {
+    let path = figs.join("README.md");
+    let Ok(mut md) = std::fs::read_to_string(&path) else {
+        return Ok(Vec::new());
+    };
+    let mut stale = Vec::new();
+    for (f, o) in outcomes {
+        let head = format!("\n## {} (`reproduce {}`)\n", f.title, f.id);
+        splice_section(&mut md, &head, &section(f, o, judge));
+        for (n, s) in numbers_of(f, o) {
+            let (row, v) = number_row(f, &n, &s, judge);
+            let lead = format!("| {} | `{}` |", f.id, n.quantity);
+            replace_line(&mut md, &lead, &row);
+            let bullet = format!("- **`{}`**:", n.quantity);
+            let listed = md.lines().any(|l| l.starts_with(&bullet));
+            if listed != v.starts_with("differs") {
+                stale.push(f.id);
+            } else if listed {
+                replace_line(&mut md, &bullet, &differ_bullet(&n, &s));
+            }
+        }
+    }
+    write_atomic(&path, md.as_bytes())?;
+    stale.dedup();
+    Ok(stale)
+}
+
+/// The text from `head` to the next heading (a line starting with `#`) or the end, replaced by
+/// `text`; false where `md` has no `head`.
+fn splice_section(md: &mut String, head: &str, text: &str) -> bool {
+    let Some(start) = md.find(head) else {
+        return false;
+    };
+    let end = md[start + 1..]
+        .find("\n#")
+        .map_or(md.len(), |k| start + 1 + k);
+    md.replace_range(start..end, text);
+    true
+}
+
+/// The first line of `md` starting with `lead`, replaced by `line`.
+fn replace_line(md: &mut String, lead: &str, line: &str) {
+    let at = if md.starts_with(lead) {
+        Some(0)
+    } else {
+        md.find(&format!("\n{lead}")).map(|k| k + 1)
+    };
+    if let Some(a) = at {
+        let e = md[a..].find('\n').map_or(md.len(), |k| a + k);
+        md.replace_range(a..e, line);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_section_and_a_row_are_replaced_in_place() {
+        let mut md = String::from(
+            "# T\n\n| a | `q` | 1 |\n| b | `r` | 2 |\n\n## A (`reproduce a`)\n\nold a\n\n## B (`reproduce b`)\n\nold b\n\n# Beyond\n\n## C (`reproduce c`)\n\nold c\n",
+        );
+        assert!(splice_section(
+            &mut md,
+            "\n## B (`reproduce b`)\n",
+            "\n## B (`reproduce b`)\n\nnew b\n"
+        ));
+        assert!(splice_section(
+            &mut md,
+            "\n## C (`reproduce c`)\n",
+            "\n## C (`reproduce c`)\n\nnew c\n"
+        ));
+        assert!(!splice_section(&mut md, "\n## D (`reproduce d`)\n", "x"));
+        replace_line(&mut md, "| b | `r` |", "| b | `r` | 3 |");
+        assert_eq!(
+            md,
+            "# T\n\n| a | `q` | 1 |\n| b | `r` | 3 |\n\n## A (`reproduce a`)\n\nold a\n\n## B (`reproduce b`)\n\nnew b\n\n# Beyond\n\n## C (`reproduce c`)\n\nnew c\n"
+        );
+    }
 }

@@ -72,6 +72,13 @@ pub fn run(a: &ReproduceArgs, ctx: &Context) -> anyhow::Result<bool> {
     report::paper_numbers(&view, &judge, &ctx.opts.out_dir)?;
     if a.id == "all" {
         report::readme(&view, &judge, &ctx.opts.out_dir, &dir)?;
+    } else {
+        for id in report::refresh_readme(&view, &judge, &dir)? {
+            eprintln!(
+                "{id}: a verdict on the paper's numbers changed; `reproduce all` rewrites the list of differences in {}",
+                dir.join("README.md").display()
+            );
+        }
     }
     let cpu_s: f64 = view
         .iter()

@@ -831,3 +831,36 @@ fn the_readme_s_experiment_examples_are_valid_plans() {
         }
     }
 }
+
+/// `reproduce <id>` rewrites that figure's section of an existing figures README in place, as
+/// `reproduce all` writes it, and keeps every other part.
+#[test]
+fn reproduce_one_figure_refreshes_its_readme_section() {
+    let committed = std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("paper_figures/README.md"),
+    )
+    .unwrap();
+    let body = "See [table1.md](table1.md).";
+    assert_eq!(committed.matches(body).count(), 1, "table1's section");
+    let dir = tmpdir("refresh");
+    let figs = dir.join("figs");
+    std::fs::create_dir_all(&figs).unwrap();
+    std::fs::write(
+        figs.join("README.md"),
+        committed.replace(body, "a stale section"),
+    )
+    .unwrap();
+    let o = bin()
+        .args(["reproduce", "table1", "--no-rerun", "--out"])
+        .arg(dir.join("out"))
+        .arg("--figures")
+        .arg(&figs)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let refreshed = std::fs::read_to_string(figs.join("README.md")).unwrap();
+    assert!(
+        refreshed == committed,
+        "the README differs from its committed copy"
+    );
+}
