@@ -19,10 +19,11 @@ pub const MODEL_VERSION: &str = "fourier-ao model 4";
 
 /// Configuration text that determines a job's numbers (recording options excluded). The calibrated
 /// MVM's stroke is written as used (the default when not given), so that a record computed under
-/// an earlier default is never taken for one of today's. Two changes of the model since model 4
+/// an earlier default is never taken for one of today's. Three changes of the model since model 4
 /// are marked on the records they concern, so those alone are computed again: a wind scaled above
-/// 1 (its screens are sized for the scaled wind; they wrapped around before) and PFC (its
-/// predictors run in closed-loop form, with a supervisor).
+/// 1 (its screens are sized for the scaled wind; they wrapped around before), PFC (its
+/// predictors run in closed-loop form, with a supervisor) and collocation on a lattice without
+/// slaved seams (`G` factored itself instead of `BᵀB`).
 fn physics_text(c: &PointConfig) -> String {
     let mut c = c.clone();
     c.outputs.rerun = false;
@@ -47,6 +48,16 @@ fn physics_text(c: &PointConfig) -> String {
         && !layout.is_fried()
     {
         text += " lattice: the phase at the actuators from the spectrum padded to a smooth size (Keys weights of the screens)";
+    }
+    if let CorrectorSpec::Dm {
+        layout,
+        projection: DmProjection::Deconvolution,
+        slave_seams: false,
+        ..
+    } = &c.corrector
+        && !layout.is_fried()
+    {
+        text += " collocation: G factored itself";
     }
     if c.controller.kind == ControllerKind::Pfc {
         text += " pfc: closed-loop form, supervisor";

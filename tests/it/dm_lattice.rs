@@ -463,3 +463,62 @@ fn the_phase_at_the_actuators_from_the_spectrum_is_the_pupil_grid_phase() {
     );
     assert!(err < 0.02 * rms, "{err} of {rms}");
 }
+
+/// Collocation passes the mirror through the phase at its actuators, `Σⱼ aⱼ IFⱼ(xᵢ) = φ(xᵢ)`:
+/// on the triangular lattice at each coupling of `ext-dm-hex` (where `G` itself is factored) and
+/// on the M4-like mirror with trimmed influence functions, free and slaved (`BᵀB`, least squares:
+/// measured 0.96 % of the tilt at the actuators).
+#[test]
+fn collocation_passes_through_the_phase_at_the_actuators() {
+    let n = 240;
+    let pupil = circular_pupil(n, 0.0);
+    let slope_m = 1e-7 / 30.0;
+    let tilt = Array2::from_shape_fn((n, n), |(i, j)| {
+        (j as f64 + 0.5 - n as f64 / 2.0) * slope_m
+            + 0.3 * (i as f64 + 0.5 - n as f64 / 2.0) * slope_m
+    });
+    let px_m = 8.0 / n as f64;
+    let at = |(x, y): (f64, f64)| (x / px_m) * slope_m + 0.3 * (y / px_m) * slope_m;
+    let m4 = || ActuatorLayout::M4Like {
+        pitch_m: 0.5,
+        rotation_deg: 0.0,
+    };
+    let cases = [
+        (spec(triangular(0.0), 0.15), 1e-10),
+        (spec(triangular(0.0), 0.3), 1e-10),
+        (spec(triangular(15.0), 0.5), 1e-10),
+        (spec(m4(), 0.3), 1e-10),
+        (
+            LatticeSpec {
+                slave_seams: true,
+                ..spec(m4(), 0.3)
+            },
+            0.2,
+        ),
+    ];
+    for (s, tol) in cases {
+        let dm = LatticeDm::new(&s, &pupil, 8.0).unwrap();
+        let mut c = LatticeCorrector::new(dm, &pupil, DmProjection::Deconvolution, false).unwrap();
+        let a = c.project(&tilt).to_vec();
+        let dm = c.dm();
+        let half = 4.0 - px_m;
+        let (mut e, mut ss) = (0.0, 0.0);
+        for &p in &dm.positions_m {
+            if p.0.abs() >= half || p.1.abs() >= half {
+                continue; // the bilinear sample is clamped at the grid's edge
+            }
+            let surface: f64 = (0..dm.n_actuators())
+                .map(|j| a[dm.dof[j]] * dm.influence_at(j, p.0, p.1))
+                .sum();
+            e += (surface - at(p)).powi(2);
+            ss += at(p).powi(2);
+        }
+        let rel = (e / ss).sqrt();
+        assert!(
+            rel < tol,
+            "{:?} slaved {}: {rel:.3e}",
+            s.layout,
+            s.slave_seams
+        );
+    }
+}

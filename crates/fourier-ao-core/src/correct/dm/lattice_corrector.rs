@@ -113,7 +113,11 @@ enum Solver {
         weight: Array2<f64>,
         weighted: Array2<f64>,
     },
-    /// Collocation: `Bᵀ B a = Bᵀ φ(x)`, `B` the actuator-to-command influence rows.
+    /// Collocation with one command per actuator: `G a = φ(x)`, `G_ij = IF_j(x_i)` symmetric
+    /// positive definite (a Gaussian kernel on the lattice), factored itself.
+    CollocationSquare { spd: SparseSpd },
+    /// Collocation with slaved actuators (or a `G` that is not positive definite): the least
+    /// squares `Bᵀ B a = Bᵀ φ(x)`, `B` the actuator-to-command influence rows.
     Collocation {
         spd: SparseSpd,
         rows: Vec<Vec<(usize, f64)>>,
@@ -237,6 +241,10 @@ impl LatticeCorrector {
                 dm.adjoint(weighted, &mut self.increment);
                 spd.solve(&mut self.increment);
             }
+            Solver::CollocationSquare { spd } => {
+                self.increment.copy_from_slice(&self.samples);
+                spd.solve(&mut self.increment);
+            }
             Solver::Collocation { spd, rows } => {
                 self.increment.fill(0.0);
                 for (row, &s) in rows.iter().zip(&self.samples) {
@@ -306,8 +314,15 @@ fn least_squares(dm: &LatticeDm, pupil: &Array2<f64>) -> Result<Solver, ParamErr
     })
 }
 
-/// The collocation projection: `B_{i,d} = Σ_{j: dof j = d} IF_j(x_i)`, `K = BᵀB`.
+/// The collocation projection: `G` itself where every actuator has its own command and `G` is
+/// positive definite (its factor has a quarter of the neighbours of `BᵀB`'s: a frame's solve
+/// costs about half); otherwise `B_{i,d} = Σ_{j: dof j = d} IF_j(x_i)`, `K = BᵀB`.
 fn collocation(dm: &LatticeDm) -> Result<Solver, ParamError> {
+    if dm.n_dof == dm.n_actuators()
+        && let Ok(spd) = SparseSpd::new(dm.n_dof, collocation_matrix(dm), 0.0)
+    {
+        return Ok(Solver::CollocationSquare { spd });
+    }
     let mut rows: Vec<BTreeMap<usize, f64>> = (0..dm.n_actuators())
         .map(|k| BTreeMap::from([(dm.dof[k], 1.0)]))
         .collect();
@@ -333,6 +348,22 @@ fn collocation(dm: &LatticeDm) -> Result<Solver, ParamError> {
         spd: SparseSpd::new(dm.n_dof, m, 1e-9)?,
         rows,
     })
+}
+
+/// The upper triangle of `G_ij = IF_j(x_i)` (symmetric: one radial influence per actuator,
+/// cut at one radius, zero across a seam from either side).
+fn collocation_matrix(dm: &LatticeDm) -> BTreeMap<(usize, usize), f64> {
+    let mut g: BTreeMap<(usize, usize), f64> = (0..dm.n_actuators())
+        .map(|k| {
+            let (x, y) = dm.positions_m[k];
+            ((k, k), dm.influence_at(k, x, y))
+        })
+        .collect();
+    for (i, j) in dm.neighbours(dm.cut_radius_m()) {
+        let (xi, yi) = dm.positions_m[i];
+        add_upper(&mut g, i, j, dm.influence_at(j, xi, yi));
+    }
+    g
 }
 
 impl Corrector for LatticeCorrector {
