@@ -62,10 +62,8 @@ fn e2e_once(point: &Point, label: &str, frames: usize) -> anyhow::Result<E2eRow>
         let (sx, sy) = slopes.as_slices();
         let mut pupil_phase = vec![0.0; npx * npx];
         (
-            Some(median_ms(ALONE_FRAMES, || alone.reconstruct(sx, sy))),
-            Some(median_ms(ALONE_FRAMES, || {
-                alone.phase_pupil(&mut pupil_phase)
-            })),
+            Some(time_us(ALONE_FRAMES, || alone.reconstruct(sx, sy)) / 1e3),
+            Some(time_us(ALONE_FRAMES, || alone.phase_pupil(&mut pupil_phase)) / 1e3),
         )
     };
     let ms = |s: f64| s / frames as f64 * 1e3;
@@ -97,17 +95,3 @@ fn calibrated_mvm(p: &Point) -> bool {
 
 /// Frames of the reconstructor timed alone after each end-to-end run.
 const ALONE_FRAMES: usize = 200;
-
-/// Median milliseconds of `frames` calls of `f` (after as many unmeasured calls).
-fn median_ms(frames: usize, mut f: impl FnMut()) -> f64 {
-    (0..frames).for_each(|_| f());
-    let mut t: Vec<f64> = (0..frames)
-        .map(|_| {
-            let t0 = Instant::now();
-            f();
-            t0.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    t.sort_by(f64::total_cmp);
-    t[frames / 2]
-}

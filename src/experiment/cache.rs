@@ -42,22 +42,21 @@ fn physics_text(c: &PointConfig) -> String {
     }
     if let CorrectorSpec::Dm {
         layout,
-        projection: DmProjection::Deconvolution | DmProjection::Sampling,
+        projection,
+        slave_seams,
         ..
     } = &c.corrector
         && !layout.is_fried()
     {
-        text += " lattice: the phase at the actuators from the spectrum padded to a smooth size (Keys weights of the screens)";
-    }
-    if let CorrectorSpec::Dm {
-        layout,
-        projection: DmProjection::Deconvolution,
-        slave_seams: false,
-        ..
-    } = &c.corrector
-        && !layout.is_fried()
-    {
-        text += " collocation: G factored itself";
+        if matches!(
+            projection,
+            DmProjection::Deconvolution | DmProjection::Sampling
+        ) {
+            text += " lattice: the phase at the actuators from the spectrum padded to a smooth size (Keys weights of the screens)";
+        }
+        if *projection == DmProjection::Deconvolution && !slave_seams {
+            text += " collocation: G factored itself";
+        }
     }
     if c.controller.kind == ControllerKind::Pfc {
         text += " pfc: closed-loop form, supervisor";
