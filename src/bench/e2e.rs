@@ -9,20 +9,30 @@ pub const E2E_RUNS: usize = 3;
 /// seeds) and reports the fastest run with its split: on a shared machine interference only ever
 /// adds time, so the fastest run is the best estimate of the code's speed.
 pub fn bench_e2e(point: &Point, label: &str, frames: usize) -> anyhow::Result<E2eRow> {
-    let mut best: Option<E2eRow> = None;
+    bench_e2e_estimating(point, label, frames).map(|(row, _)| row)
+}
+
+/// [`bench_e2e`], with the fastest run's Fourier-controller estimates per frame, ms (0 for
+/// another controller; they are part of its reconstruction stage).
+pub fn bench_e2e_estimating(
+    point: &Point,
+    label: &str,
+    frames: usize,
+) -> anyhow::Result<(E2eRow, f64)> {
+    let mut best: Option<(E2eRow, f64)> = None;
     for _ in 0..E2E_RUNS {
-        let row = e2e_once(point, label, frames)?;
+        let run = e2e_once(point, label, frames)?;
         if best
             .as_ref()
-            .is_none_or(|b| row.frames_per_s > b.frames_per_s)
+            .is_none_or(|b| run.0.frames_per_s > b.0.frames_per_s)
         {
-            best = Some(row);
+            best = Some(run);
         }
     }
     Ok(best.expect("at least one pass"))
 }
 
-fn e2e_once(point: &Point, label: &str, frames: usize) -> anyhow::Result<E2eRow> {
+fn e2e_once(point: &Point, label: &str, frames: usize) -> anyhow::Result<(E2eRow, f64)> {
     let mut config = point.config.clone();
     config.loop_.warmup_frames = 0;
     config.loop_.exposure_frames = frames;
@@ -67,7 +77,11 @@ fn e2e_once(point: &Point, label: &str, frames: usize) -> anyhow::Result<E2eRow>
         )
     };
     let ms = |s: f64| s / frames as f64 * 1e3;
-    Ok(E2eRow {
+    let estimate_ms = out[0]
+        .control
+        .as_ref()
+        .map_or(0.0, |c| c.estimate_s_per_frame * 1e3);
+    let row = E2eRow {
         config: label.into(),
         frames,
         frames_per_s: frames as f64 / wall,
@@ -79,7 +93,8 @@ fn e2e_once(point: &Point, label: &str, frames: usize) -> anyhow::Result<E2eRow>
         svd_s: None,
         reconstructor_ms,
         pupil_phase_ms,
-    })
+    };
+    Ok((row, estimate_ms))
 }
 
 /// Whether the point's corrector is the calibrated MVM.

@@ -384,6 +384,6 @@ mod pyramid;
 
 pub use control::control_timers;
 pub use dm::{DmBenchRow, dm_rows};
-pub use e2e::{E2E_RUNS, bench_e2e};
+pub use e2e::{E2E_RUNS, bench_e2e, bench_e2e_estimating};
 pub use mvm::prepare_mvm;
 pub use pyramid::prepare_pyramid;

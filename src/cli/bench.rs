@@ -4,7 +4,8 @@
 use super::input_error;
 use clap::Args;
 use fourier_ao::bench::{
-    BENCH_PASSES, OpsSpec, bench_all, bench_e2e, control_timers, pyramid_timers, run_timers,
+    BENCH_PASSES, OpsSpec, bench_all, bench_e2e, bench_e2e_estimating, control_timers,
+    pyramid_timers, run_timers,
 };
 use fourier_ao::experiment::Point;
 use fourier_ao::experiment::spec::SensorKind;
@@ -89,6 +90,24 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
         }
         return Ok(());
     }
+    // A figure's point, its sensor and noise switched as asked, ready to time.
+    let bench_point = |id: &str,
+                       pick: &dyn Fn(&Point) -> bool,
+                       kind: Option<SensorKind>|
+     -> anyhow::Result<Point> {
+        let plan = figure_plan(find(id).expect("registered"), false)?;
+        let base = plan.points.iter().find(|p| pick(p)).expect("case");
+        let mut config = base.config.clone();
+        config.outputs.psf = false;
+        if let Some(kind) = kind {
+            config.wfs.kind = kind;
+        }
+        if a.no_noise {
+            config.wfs.noise = false;
+        }
+        base.reconfigured(config)
+            .map_err(|e| input_error(format!("{}: {}", e.field, e.message)))
+    };
     if a.control_only {
         let rows = pool.install(|| -> anyhow::Result<_> {
             let (timers, estimates) = control_timers(spec.frames)?;
@@ -108,7 +127,7 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
                 r.us_per_frame
             );
         }
-        return Ok(());
+        return pool.install(|| control_loops(&bench_point, quick));
     }
     let rows = if a.e2e_only || a.e2e_loop.is_some() {
         Vec::new()
@@ -171,24 +190,6 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
             mvm / r.us_per_frame
         );
     }
-    // A figure's point, its sensor and noise switched as asked, ready to time.
-    let bench_point = |id: &str,
-                       pick: &dyn Fn(&Point) -> bool,
-                       kind: Option<SensorKind>|
-     -> anyhow::Result<Point> {
-        let plan = figure_plan(find(id).expect("registered"), false)?;
-        let base = plan.points.iter().find(|p| pick(p)).expect("case");
-        let mut config = base.config.clone();
-        config.outputs.psf = false;
-        if let Some(kind) = kind {
-            config.wfs.kind = kind;
-        }
-        if a.no_noise {
-            config.wfs.noise = false;
-        }
-        base.reconfigured(config)
-            .map_err(|e| input_error(format!("{}: {}", e.field, e.message)))
-    };
     // The SPHERE-like closed loop of fig-cl-psf's Gerchberg case, built like the experiment's.
     let point = bench_point("fig-cl-psf", &|p| p.case.starts_with("gerchberg"), None)?;
     let frames = if quick { 100 } else { 500 };
@@ -285,6 +286,63 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
         if let (Some(im), Some(svd)) = (e.interaction_matrix_s, e.svd_s) {
             println!("  calibration: interaction matrix {im:.1} s, SVD {svd:.1} s (one core)");
         }
+    }
+    Ok(())
+}
+
+/// A figure's point picked by a predicate, its sensor switched when asked, ready to time.
+type BenchPoint<'a> =
+    dyn Fn(&str, &dyn Fn(&Point) -> bool, Option<SensorKind>) -> anyhow::Result<Point> + 'a;
+
+/// What each controller adds to the loop's frame: `ext-control-magnitude`'s loop at magnitude 8
+/// (40×40, three layers, two frames of delay) with the integrator (the scan's gain 0.35), OFC
+/// and PFC (its telemetry in slope space, and on the spectrum), their telemetry shortened to 512
+/// frames (estimates every 256, from frame 512 on) so that the timed frames run the estimated
+/// laws. The reconstruction stage holds the law, the pseudo-open-loop path and the estimates;
+/// the estimates' share is printed apart.
+fn control_loops(bench_point: &BenchPoint<'_>, quick: bool) -> anyhow::Result<()> {
+    let frames = if quick { 600 } else { 1536 };
+    println!(
+        "\nthe loop of ext-control-magnitude at magnitude 8, {frames} frames (ms per frame):\n{:<24} {:>14} {:>10} {:>16} {:>12}",
+        "controller", "reconstruction", "estimate", "stage − estimate", "frames/s"
+    );
+    let mut integrator_ms = None;
+    for (label, case, gain, spectrum) in [
+        ("integrator", "integrator", Some(0.35), false),
+        ("ofc", "ofc", None, false),
+        ("pfc", "pfc", None, false),
+        ("pfc, spectrum telemetry", "pfc", None, true),
+    ] {
+        let point = bench_point(
+            "ext-control-magnitude",
+            &|p| {
+                p.case == case
+                    && p.config.source.magnitude == 8.0
+                    && gain.is_none_or(|g| p.config.loop_.gain == g)
+            },
+            None,
+        )?;
+        let mut config = point.config.clone();
+        config.controller.telemetry_frames = 512;
+        config.controller.psd_frames = 256;
+        config.controller.update_every_frames = 256;
+        config.controller.spectrum_telemetry = spectrum;
+        let point = point
+            .reconfigured(config)
+            .map_err(|e| input_error(format!("{}: {}", e.field, e.message)))?;
+        let (row, estimate_ms) = bench_e2e_estimating(&point, label, frames)?;
+        let stage = row.reconstruction_ms - estimate_ms;
+        let added = integrator_ms.map_or(String::new(), |i: f64| {
+            format!(
+                "  (+{:.0} % of the integrator's stage)",
+                100.0 * (stage / i - 1.0)
+            )
+        });
+        integrator_ms.get_or_insert(stage);
+        println!(
+            "{label:<24} {:>14.3} {estimate_ms:>10.3} {stage:>16.3} {:>12.0}{added}",
+            row.reconstruction_ms, row.frames_per_s
+        );
     }
     Ok(())
 }

@@ -167,7 +167,8 @@ pub enum Command {
     List,
     /// Reproduce every figure and table of the paper (`all`) or one of them.
     Reproduce(reproduce::ReproduceArgs),
-    /// `reference update [--fast]`: rewrite the regression references from a fresh run.
+    /// `reference update [ID …] [--fast]`: rewrite the regression references (of these ids only)
+    /// from a fresh run.
     Reference(check::ReferenceArgs),
     /// Time the reconstructors (tables/bench.csv) and the end-to-end loop (tables/bench_e2e.csv).
     Bench(bench::BenchArgs),

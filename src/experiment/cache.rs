@@ -22,7 +22,8 @@ pub const MODEL_VERSION: &str = "fourier-ao model 4";
 /// an earlier default is never taken for one of today's. Three changes of the model since model 4
 /// are marked on the records they concern, so those alone are computed again: a wind scaled above
 /// 1 (its screens are sized for the scaled wind; they wrapped around before), PFC (its
-/// predictors run in closed-loop form, with a supervisor) and collocation on a lattice without
+/// predictors run in closed-loop form, with a supervisor; its layers are searched on the
+/// directional likelihood and its gains solved by doubling) and collocation on a lattice without
 /// slaved seams (`G` factored itself instead of `BᵀB`).
 fn physics_text(c: &PointConfig) -> String {
     let mut c = c.clone();
@@ -59,7 +60,7 @@ fn physics_text(c: &PointConfig) -> String {
         }
     }
     if c.controller.kind == ControllerKind::Pfc {
-        text += " pfc: closed-loop form, supervisor";
+        text += " pfc: closed-loop form, supervisor; directional layer search, doubling Riccati";
     }
     text
 }

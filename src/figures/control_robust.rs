@@ -18,6 +18,7 @@ const INT: &str = "integrator";
 const OFC: &str = "ofc";
 const PFC: &str = "pfc";
 const OPEN: &str = "pfc open-loop form";
+const SPECTRUM: &str = "pfc spectrum telemetry";
 const CHANGE: [(&str, &str); 4] = [
     ("change integrator", "integrator, best gain"),
     ("change ofc", "OFC"),
@@ -55,6 +56,7 @@ pub const FIGURE: Figure = Figure {
         "given reversed",
         "given reversed, no guard",
         OPEN,
+        SPECTRUM,
     ],
     images: &["ext-control-robust.png"],
     numbers: &[],
@@ -217,6 +219,22 @@ fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
             judge.verdict(form.lo() > 0.0),
         ));
     }
+    if let (Some(spectrum), Some(slopes), Some(i)) = (
+        point(r, SPECTRUM),
+        best_at(r, PFC, 0.0),
+        best_at(r, INT, 0.0),
+    ) && let (Some(form), Some(gain)) = (gap(r, spectrum, slopes), gap(r, spectrum, i))
+    {
+        out.push((
+            "fourier-control.md §1 (the telemetry as a real-time computer records it): PFC fed telemetry formed on the spectrum, e + u(t − d) — no second reconstruction per frame — keeps its gain over the integrator's best gain (its 95 % CI above 0).".into(),
+            format!(
+                "spectrum − slope-space telemetry {} points; spectrum telemetry − best integrator {} points",
+                signed_points(&form),
+                signed_points(&gain)
+            ),
+            judge.verdict(gain.lo() > 0.0),
+        ));
+    }
     if let (Some(rev), Some(rev_ng), Some(o), Some(i)) = (
         point(r, "given reversed"),
         point(r, "given reversed, no guard"),
@@ -247,7 +265,7 @@ fn notes(o: &Outcome) -> String {
     let mut cases = vec![INT, OFC, PFC];
     cases.extend(CHANGE.iter().map(|c| c.0));
     cases.extend(GIVEN);
-    cases.push(OPEN);
+    cases.extend([OPEN, SPECTRUM]);
     for case in cases {
         for p in sorted_points(r, case, beta) {
             let c = p.first.output.control.as_ref();

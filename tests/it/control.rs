@@ -129,12 +129,15 @@ fn pfc_recovers_a_frozen_layers_velocity_and_sign() {
         v.1
     );
     assert!(likelihood > 0.5 && c.predicted_modes > 0);
+    // the leftover peaks near f = 0 (the slow part, the noise) score alike at ±v: no second layer
+    assert_eq!(c.layers.len(), 1, "layers {:?}", c.layers);
 }
 
 #[test]
-fn pfc_recovers_the_two_strong_layers_of_bonds_set() {
+fn pfc_recovers_bonds_three_layers() {
     // algorithms.md §10.2: 0.7 at 5 m/s towards 0°, 0.25 at 10 m/s towards 45°, 0.05 at 20 m/s
-    // towards 180° (the atmosphere's default); the last carries too little power to be found here.
+    // towards 180° (the atmosphere's default); the last one's peaks match in about 30 % of the
+    // modes, and almost none at its opposite velocity.
     let text = with("pfc", &[("magnitude = 10.0", "magnitude = 8.0")]).replace(
         "layers = [{ fraction = 1.0, altitude_m = 0.0, wind_speed_m_per_s = 15.0, wind_direction_deg = 30.0 }]\n",
         "",
@@ -143,7 +146,8 @@ fn pfc_recovers_the_two_strong_layers_of_bonds_set() {
     let c = r[0].output.control.as_ref().expect("a Fourier controller");
     eprintln!("layers {:?}", c.layers);
     let d45 = 10.0 * std::f64::consts::FRAC_1_SQRT_2;
-    for (vx, vy) in [(5.0, 0.0), (d45, d45)] {
+    assert_eq!(c.layers.len(), 3, "layers {:?}", c.layers);
+    for (vx, vy) in [(5.0, 0.0), (d45, d45), (-20.0, 0.0)] {
         assert!(
             c.layers
                 .iter()
@@ -246,8 +250,8 @@ fn bad_controller_settings_are_one_line_errors_naming_the_field() {
 #[test]
 fn pfc_beats_the_integrator_and_its_open_loop_form_on_an_oblique_layer() {
     // An oblique wind (45°) puts the servo lag on the diagonal frequencies, where the
-    // reconstruct-and-apply path errs most: the predictors' closed-loop form must hold there, and
-    // a reversed layer must cost more than the true one.
+    // reconstruct-and-apply path errs most: the predictors' closed-loop form must hold there (on
+    // either telemetry), and a reversed layer must cost more than the true one.
     let oblique = |kind: &str, extra: &[(&str, &str)]| {
         let mut e = vec![
             ("magnitude = 10.0", "magnitude = 8.0"),
@@ -273,11 +277,20 @@ fn pfc_beats_the_integrator_and_its_open_loop_form_on_an_oblique_layer() {
         "pfc",
         &[(at, "update_every_frames = 256\nopen_loop_prediction = true")],
     );
+    // the telemetry as a real-time computer records it: e + u(t − d) on the spectrum
+    let spectrum = oblique(
+        "pfc",
+        &[(at, "update_every_frames = 256\nspectrum_telemetry = true")],
+    );
     let (right, reversed) = (given(1.0), given(-1.0));
     let truth = oblique("pfc", &[(at, right.as_str())]);
     let wrong = oblique("pfc", &[(at, reversed.as_str())]);
     eprintln!(
-        "residual variance [rad²]: integrator {integrator:.4}, pfc {pfc:.4}, open-loop form {open:.4}, given {truth:.4}, reversed {wrong:.4}"
+        "residual variance [rad²]: integrator {integrator:.4}, pfc {pfc:.4}, open-loop form {open:.4}, spectrum telemetry {spectrum:.4}, given {truth:.4}, reversed {wrong:.4}"
+    );
+    assert!(
+        spectrum < integrator,
+        "pfc on spectrum telemetry {spectrum} against the integrator's {integrator}"
     );
     assert!(
         pfc < integrator,

@@ -21,7 +21,8 @@ pub struct ModePeaks {
 pub struct Layer {
     /// Velocity, m/s (`(v_x, v_y)`, the direction the layer moves towards).
     pub v_m_per_s: (f64, f64),
-    /// The share of the modes with peaks whose peak this velocity predicts, in `[0, 1]`.
+    /// Its directional likelihood ([`directional_map`]): the share of the modes with peaks whose
+    /// peak this velocity predicts, less the share the opposite velocity's would, in `[−1, 1]`.
     pub likelihood: f64,
 }
 
@@ -40,7 +41,7 @@ pub struct SearchParams {
     pub tolerance_f: f64,
     /// Layers at most.
     pub max_layers: usize,
-    /// Layers below this likelihood are not accepted.
+    /// Layers whose directional likelihood ([`directional_map`]) is below this are not accepted.
     pub min_likelihood: f64,
 }
 
@@ -87,38 +88,77 @@ fn predicted_f(modes: &ModeGrid, bin: usize, v: (f64, f64), frame_s: f64) -> f64
 /// with peaks whose predicted |f| lies in `[min_f, ½)`, a match weighing `1 − |Δf|/tolerance` for
 /// the nearest peak within the tolerance (so the map peaks at the velocity rather than plateauing
 /// over the tolerance); a velocity possible in fewer than 40 % of those modes scores 0 (Poyneer's
-/// rule). Row-major `(v_y, v_x)`, side `2·max/step + 1`.
+/// rule). Row-major `(v_y, v_x)`, side `2·max/step + 1`. Each mode is visited once and adds to
+/// every velocity's sums in the modes' order.
 pub fn likelihood_map(modes: &ModeGrid, peaks: &[ModePeaks], s: &SearchParams) -> Vec<f64> {
     let side = s.side();
-    let with_peaks = peaks.iter().filter(|p| !p.f.is_empty()).count().max(1);
-    let mut map = vec![0.0; side * side];
-    for iy in 0..side {
-        for ix in 0..side {
-            let v = (s.velocity(ix as f64), s.velocity(iy as f64));
-            let (mut possible, mut matched) = (0usize, 0.0);
-            for p in peaks.iter().filter(|p| !p.f.is_empty()) {
-                let f = predicted_f(modes, p.bin, v, s.frame_s);
-                if f.abs() < s.min_f || f.abs() >= 0.5 {
-                    continue;
-                }
-                possible += 1;
-                let nearest =
+    let with_peaks: Vec<&ModePeaks> = peaks.iter().filter(|p| !p.f.is_empty()).collect();
+    let v: Vec<f64> = (0..side).map(|i| s.velocity(i as f64)).collect();
+    let mut possible = vec![0u32; side * side];
+    let mut matched = vec![0.0; side * side];
+    for p in &with_peaks {
+        let (kx, ky) = modes.k_per_m(p.bin);
+        // the peaks padded to four with +∞ (never nearest), for a loop without branches
+        let few = p.f.len() <= 4;
+        let mut g = [f64::INFINITY; 4];
+        g[..p.f.len().min(4)].copy_from_slice(&p.f[..p.f.len().min(4)]);
+        for (iy, &vy) in v.iter().enumerate() {
+            let row = iy * side..(iy + 1) * side;
+            for ((&vx, n), m) in v
+                .iter()
+                .zip(&mut possible[row.clone()])
+                .zip(&mut matched[row])
+            {
+                // the predicted peak of this mode for velocity (vx, vy), cycles per frame
+                let f = -(kx * vx + ky * vy) * s.frame_s;
+                let valid = f.abs() >= s.min_f && f.abs() < 0.5;
+                let nearest = if few {
+                    ((g[0] - f).abs().min((g[1] - f).abs()))
+                        .min((g[2] - f).abs().min((g[3] - f).abs()))
+                } else {
                     p.f.iter()
                         .map(|&g| (g - f).abs())
-                        .fold(f64::INFINITY, f64::min);
-                matched += (1.0 - nearest / s.tolerance_f).max(0.0);
-            }
-            if possible * 10 >= with_peaks * 4 {
-                map[iy * side + ix] = matched / possible as f64;
+                        .fold(f64::INFINITY, f64::min)
+                };
+                // a velocity the mode cannot see adds nothing (+0 leaves a sum of +0 or more as it is)
+                *n += u32::from(valid);
+                *m += if valid {
+                    (1.0 - nearest / s.tolerance_f).max(0.0)
+                } else {
+                    0.0
+                };
             }
         }
     }
-    map
+    let needed = with_peaks.len().max(1) * 4;
+    possible
+        .iter()
+        .zip(&matched)
+        .map(|(&n, &m)| {
+            if n as usize * 10 >= needed {
+                m / n as f64
+            } else {
+                0.0
+            }
+        })
+        .collect()
 }
 
-/// Layers from the modes' peaks: the best velocity of the map, refined to the likelihood-weighted
-/// centroid of its neighbours within 75 % of the maximum (±2 cells), accepted above
-/// `min_likelihood`; the peaks it explains are removed and the search repeats, up to `max_layers`.
+/// The directional likelihood: the map less its value at the opposite velocity, `L(v) − L(−v)`.
+/// A frozen layer turns each mode one way (its peaks lie at `−k·vT` only), while the slow part,
+/// boiling and noise put peaks on both sides of zero and score alike at `±v` — near `v = 0` they
+/// would otherwise pass for a slow layer.
+pub fn directional_map(map: &[f64]) -> Vec<f64> {
+    map.iter()
+        .zip(map.iter().rev())
+        .map(|(a, b)| a - b)
+        .collect()
+}
+
+/// Layers from the modes' peaks: the best velocity of the directional map ([`directional_map`]),
+/// refined to the weighted centroid of its neighbours within 75 % of the maximum (±2 cells),
+/// accepted at `min_likelihood` or above; the peaks it explains are removed and the search
+/// repeats, up to `max_layers`.
 pub fn identify_layers(
     modes: &ModeGrid,
     mut peaks: Vec<ModePeaks>,
@@ -127,7 +167,7 @@ pub fn identify_layers(
     let side = s.side();
     let mut layers = Vec::new();
     while layers.len() < s.max_layers {
-        let map = likelihood_map(modes, &peaks, s);
+        let map = directional_map(&likelihood_map(modes, &peaks, s));
         let best = (0..map.len())
             .max_by(|&a, &b| map[a].total_cmp(&map[b]))
             .unwrap_or(0);
@@ -158,4 +198,87 @@ pub fn identify_layers(
         }
     }
     layers
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reconstruct::ReconGrid;
+
+    /// The map as first written, one velocity at a time over the modes: the reference the
+    /// mode-major map must equal bit for bit.
+    fn likelihood_map_reference(
+        modes: &ModeGrid,
+        peaks: &[ModePeaks],
+        s: &SearchParams,
+    ) -> Vec<f64> {
+        let side = s.side();
+        let with_peaks = peaks.iter().filter(|p| !p.f.is_empty()).count().max(1);
+        let mut map = vec![0.0; side * side];
+        for iy in 0..side {
+            for ix in 0..side {
+                let v = (s.velocity(ix as f64), s.velocity(iy as f64));
+                let (mut possible, mut matched) = (0usize, 0.0);
+                for p in peaks.iter().filter(|p| !p.f.is_empty()) {
+                    let f = predicted_f(modes, p.bin, v, s.frame_s);
+                    if f.abs() < s.min_f || f.abs() >= 0.5 {
+                        continue;
+                    }
+                    possible += 1;
+                    let nearest =
+                        p.f.iter()
+                            .map(|&g| (g - f).abs())
+                            .fold(f64::INFINITY, f64::min);
+                    matched += (1.0 - nearest / s.tolerance_f).max(0.0);
+                }
+                if possible * 10 >= with_peaks * 4 {
+                    map[iy * side + ix] = matched / possible as f64;
+                }
+            }
+        }
+        map
+    }
+
+    #[test]
+    fn the_mode_major_map_is_the_reference_bit_for_bit() {
+        let grid = ReconGrid::new(20, 3, 0.4).expect("grid");
+        let modes = ModeGrid::new(&grid);
+        let s = SearchParams {
+            max_m_per_s: 20.0,
+            step_m_per_s: 0.5,
+            frame_s: 1e-3,
+            min_f: 0.002,
+            tolerance_f: 0.5 / 512.0,
+            max_layers: 3,
+            min_likelihood: 0.1,
+        };
+        // a layer at (6, −3) m/s plus clutter on both sides of zero, none to five peaks a mode
+        let peaks: Vec<ModePeaks> = modes
+            .canonical()
+            .iter()
+            .enumerate()
+            .map(|(n, &bin)| {
+                let layer = predicted_f(&modes, bin, (6.0, -3.0), s.frame_s);
+                let f = [layer, 0.0031, -0.0031, 0.011, -0.2]
+                    .into_iter()
+                    .take(n % 6)
+                    .collect();
+                ModePeaks { bin, f }
+            })
+            .collect();
+        let fast = likelihood_map(&modes, &peaks, &s);
+        let reference = likelihood_map_reference(&modes, &peaks, &s);
+        assert_eq!(fast.len(), reference.len());
+        assert!(
+            fast.iter()
+                .zip(&reference)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
+        assert!(fast.iter().any(|&v| v > 0.5));
+        let layers = identify_layers(&modes, peaks, &s);
+        assert!(
+            (layers[0].v_m_per_s.0 - 6.0).abs() < 0.3 && (layers[0].v_m_per_s.1 + 3.0).abs() < 0.3,
+            "{layers:?}"
+        );
+    }
 }

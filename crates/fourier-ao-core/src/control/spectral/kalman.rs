@@ -21,50 +21,126 @@ pub fn riccati_scalar(a: f64, sigma2: f64, r: f64) -> (f64, f64) {
 }
 
 /// The steady-state filter gains `K_l` (x̂(t|t) = x̂(t|t−1) + K ν) of a model of `α.len()`
-/// components, by iterating the Riccati recursion on the Hermitian prior covariance until it
-/// changes by less than 1e-9 of its trace (at most 500 steps: a low-SNR mode converges slowly, and its replay on the telemetry, not the gain's last digits, decides whether it is used). Returns the gains and the
-/// steady-state innovation variance `Σ P + R`.
+/// components: the prior covariance `P` solves the filter Riccati equation
+/// `P = A P Aᴴ − A P Cᴴ (C P Cᴴ + R)⁻¹ C P Aᴴ + Q` (`A = diag α`, `C = [1 … 1]`, `Q = diag q`),
+/// found by doubling ([`riccati_doubling`]). Returns the gains `K = P Cᴴ / s` and the
+/// steady-state innovation variance `s = C P Cᴴ + R`.
 pub fn kalman_gains(alpha: &[Complex64], sigma2: &[f64], r: f64) -> (Vec<Complex64>, f64) {
-    let m = alpha.len();
-    let q: Vec<f64> = alpha
-        .iter()
-        .zip(sigma2)
-        .map(|(a, s)| (1.0 - a.norm_sqr()) * s)
-        .collect();
-    // P starts at the stationary covariance of independent components.
-    let mut p = vec![Complex64::new(0.0, 0.0); m * m];
-    for l in 0..m {
-        p[l * m + l] = Complex64::new(sigma2[l], 0.0);
-    }
-    let mut k = vec![Complex64::new(0.0, 0.0); m];
-    let mut s = r;
-    for _ in 0..500 {
-        // innovation variance s = C P Cᴴ + R, gain k = P Cᴴ / s (C = [1 … 1])
-        let pc: Vec<Complex64> = (0..m).map(|i| (0..m).map(|j| p[i * m + j]).sum()).collect();
-        s = pc.iter().map(|v| v.re).sum::<f64>() + r;
-        for i in 0..m {
-            k[i] = pc[i] / s;
+    let m = alpha.len().min(MAX_COMPONENTS);
+    let p = riccati_doubling(&alpha[..m], &sigma2[..m], r);
+    let pc: Vec<Complex64> = (0..m).map(|i| (0..m).map(|j| p[i * m + j]).sum()).collect();
+    let s = pc.iter().map(|v| v.re).sum::<f64>() + r;
+    (pc.iter().map(|v| v / s).collect(), s)
+}
+
+/// A square complex matrix of at most [`MAX_COMPONENTS`] rows, row-major with stride `m`.
+type Small = [Complex64; MAX_COMPONENTS * MAX_COMPONENTS];
+
+/// `a · b` (`m × m`); `ha`/`hb` take the conjugate transpose of `a`/`b`.
+fn mul(a: &Small, b: &Small, m: usize, ha: bool, hb: bool) -> Small {
+    let mut c = [Complex64::new(0.0, 0.0); MAX_COMPONENTS * MAX_COMPONENTS];
+    for i in 0..m {
+        for j in 0..m {
+            c[i * m + j] = (0..m)
+                .map(|l| {
+                    let x = if ha {
+                        a[l * m + i].conj()
+                    } else {
+                        a[i * m + l]
+                    };
+                    let y = if hb {
+                        b[j * m + l].conj()
+                    } else {
+                        b[l * m + j]
+                    };
+                    x * y
+                })
+                .sum();
         }
-        // posterior P⁺ = P − k s kᴴ, prior P' = A P⁺ Aᴴ + Q
-        let mut change = 0.0;
-        let mut trace = 0.0;
-        for i in 0..m {
+    }
+    c
+}
+
+/// `w⁻¹` (`m × m`) by Gauss–Jordan elimination with partial pivoting; `w = I + G H` with `G`,
+/// `H` positive semi-definite is never singular.
+fn inverse(w: &Small, m: usize) -> Small {
+    let mut a = *w;
+    let mut inv = [Complex64::new(0.0, 0.0); MAX_COMPONENTS * MAX_COMPONENTS];
+    for i in 0..m {
+        inv[i * m + i] = Complex64::new(1.0, 0.0);
+    }
+    for col in 0..m {
+        let pivot = (col..m)
+            .max_by(|&x, &y| {
+                a[x * m + col]
+                    .norm_sqr()
+                    .total_cmp(&a[y * m + col].norm_sqr())
+            })
+            .unwrap_or(col);
+        for j in 0..m {
+            a.swap(col * m + j, pivot * m + j);
+            inv.swap(col * m + j, pivot * m + j);
+        }
+        let d = a[col * m + col].inv();
+        for j in 0..m {
+            a[col * m + j] *= d;
+            inv[col * m + j] *= d;
+        }
+        for row in (0..m).filter(|&row| row != col) {
+            let f = a[row * m + col];
             for j in 0..m {
-                let post = p[i * m + j] - k[i] * k[j].conj() * s;
-                let mut next = alpha[i] * post * alpha[j].conj();
-                if i == j {
-                    next += q[i];
-                    trace += next.re;
-                }
-                change += (next - p[i * m + j]).norm();
-                p[i * m + j] = next;
+                a[row * m + j] -= f * a[col * m + j];
+                inv[row * m + j] -= f * inv[col * m + j];
             }
         }
-        if change <= 1e-9 * trace.max(f64::MIN_POSITIVE) {
+    }
+    inv
+}
+
+/// The stabilising solution `P` of the filter Riccati equation of [`kalman_gains`] by the
+/// structure-preserving doubling algorithm (Chu, Fan & Lin 2005) on the equivalent
+/// `X = Fᴴ X (I + G X)⁻¹ F + H` with `F = Aᴴ`, `G = Cᴴ R⁻¹ C`, `H = Q`:
+/// `W = I + G H`, `F ← F W⁻¹ F`, `G ← G + F W⁻¹ G Fᴴ`, `H ← H + Fᴴ H W⁻¹ F`, `H → P`. Each step
+/// doubles the horizon of the Riccati recursion, so a slow mode (`|α| → 1`, low signal to noise)
+/// converges in tens of steps where the recursion takes thousands. Stops when `H` changes by
+/// less than 1e-14 of its trace (at most 64 steps). Row-major `m × m`.
+pub fn riccati_doubling(alpha: &[Complex64], sigma2: &[f64], r: f64) -> Vec<Complex64> {
+    let m = alpha.len();
+    assert!(m <= MAX_COMPONENTS, "at most {MAX_COMPONENTS} components");
+    let zero = Complex64::new(0.0, 0.0);
+    let (mut f, mut g, mut h): (Small, Small, Small) = ([zero; 36], [zero; 36], [zero; 36]);
+    for i in 0..m {
+        f[i * m + i] = alpha[i].conj();
+        h[i * m + i] = Complex64::new((1.0 - alpha[i].norm_sqr()) * sigma2[i], 0.0);
+        for j in 0..m {
+            g[i * m + j] = Complex64::new(1.0 / r, 0.0);
+        }
+    }
+    for _ in 0..64 {
+        let mut w = mul(&g, &h, m, false, false);
+        for i in 0..m {
+            w[i * m + i] += 1.0;
+        }
+        let w_inv = inverse(&w, m);
+        let w_inv_f = mul(&w_inv, &f, m, false, false);
+        let w_inv_g = mul(&w_inv, &g, m, false, false);
+        let g_next = mul(&mul(&f, &w_inv_g, m, false, false), &f, m, false, true);
+        let h_next = mul(&mul(&f, &h, m, true, false), &w_inv_f, m, false, false);
+        f = mul(&f, &w_inv_f, m, false, false);
+        let (mut change, mut trace) = (0.0, 0.0);
+        for i in 0..m * m {
+            g[i] += g_next[i];
+            h[i] += h_next[i];
+            change += h_next[i].norm_sqr();
+        }
+        for i in 0..m {
+            trace += h[i * m + i].re;
+        }
+        if change.sqrt() <= 1e-14 * trace.max(f64::MIN_POSITIVE) {
             break;
         }
     }
-    (k, s)
+    h[..m * m].to_vec()
 }
 
 /// One mode's predictor: the model's `α_l`, `α_l^d`, gains `K_l` and state `x̂_l(t|t−1)`.
@@ -177,10 +253,53 @@ mod tests {
             let (ki, s) = kalman_gains(&[alpha], &[1.0], r);
             assert!(
                 (ki[0].re - k).abs() < 1e-8 && ki[0].im.abs() < 1e-12,
-                "iterated K"
+                "doubled K"
             );
             assert!((s - (p + r)).abs() < 1e-8);
         }
+    }
+
+    /// The doubling solution is the fixed point of the Riccati recursion `P ← A(P − k s kᴴ)Aᴴ + Q`
+    /// and the recursion's own limit, for a slow, low signal-to-noise model of four components
+    /// (the recursion needs thousands of steps there).
+    #[test]
+    fn doubling_solves_the_riccati_recursion() {
+        let alpha: Vec<Complex64> = [(0.998, 0.0), (0.998, 0.02), (0.995, -0.07), (0.98, 0.2)]
+            .iter()
+            .map(|&(a, w)| Complex64::from_polar(a, 2.0 * PI * w))
+            .collect();
+        let sigma2 = [0.5, 0.3, 0.15, 0.05];
+        let r = 2.0;
+        let m = alpha.len();
+        let step = |p: &[Complex64]| -> Vec<Complex64> {
+            let pc: Vec<Complex64> = (0..m).map(|i| (0..m).map(|j| p[i * m + j]).sum()).collect();
+            let s = pc.iter().map(|v| v.re).sum::<f64>() + r;
+            let mut next = vec![Complex64::new(0.0, 0.0); m * m];
+            for i in 0..m {
+                for j in 0..m {
+                    let post = p[i * m + j] - pc[i] * pc[j].conj() / s;
+                    next[i * m + j] = alpha[i] * post * alpha[j].conj();
+                }
+                next[i * m + i] += (1.0 - alpha[i].norm_sqr()) * sigma2[i];
+            }
+            next
+        };
+        let p = riccati_doubling(&alpha, &sigma2, r);
+        let trace: f64 = (0..m).map(|i| p[i * m + i].re).sum();
+        let fixed: f64 = step(&p).iter().zip(&p).map(|(a, b)| (a - b).norm()).sum();
+        assert!(
+            fixed < 1e-12 * trace,
+            "fixed-point residual {fixed:e} of trace {trace}"
+        );
+        let mut q = vec![Complex64::new(0.0, 0.0); m * m];
+        for i in 0..m {
+            q[i * m + i] = Complex64::new(sigma2[i], 0.0);
+        }
+        for _ in 0..20_000 {
+            q = step(&q);
+        }
+        let apart: f64 = q.iter().zip(&p).map(|(a, b)| (a - b).norm()).sum();
+        assert!(apart < 1e-9 * trace, "recursion's limit {apart:e} apart");
     }
 
     /// §5 test vector 5: the predictor's impulse response for d = 2 is libFTR's single-layer

@@ -134,19 +134,32 @@ impl FourierController {
 
     /// Whether the law needs the pseudo-open-loop spectrum each frame ([`pol::PolPath`]).
     pub fn needs_pol(&self) -> bool {
-        self.telemetry.is_some()
+        self.telemetry.is_some() && !self.spec.spectrum_telemetry
     }
 
     /// One frame: `spectrum` holds this frame's reconstruction `e(t)` (`N²`, transposed layout,
     /// radians) and is replaced by the command `u(t)`; `pol` is this frame's pseudo-open-loop
-    /// spectrum (same layout), which OFC and PFC need.
+    /// spectrum (same layout), which OFC and PFC need unless they form it on the spectrum
+    /// (`spectrum_telemetry`).
     pub fn step(&mut self, spectrum: &mut [Complex64], pol: Option<&[Complex64]>) {
         self.modes.hermitise(spectrum);
-        if let (Some(t), Some(z)) = (&mut self.telemetry, pol) {
+        if let Some(t) = &mut self.telemetry {
             let m = &self.modes;
             self.pol.clear();
-            self.pol
-                .extend(m.canonical().iter().map(|&i| m.hermitian_part(z, i)));
+            match pol {
+                Some(z) => self
+                    .pol
+                    .extend(m.canonical().iter().map(|&i| m.hermitian_part(z, i))),
+                // the spectrum form: this frame's error plus the command that made its correction
+                None => {
+                    let u = self.history.front().expect("delay ≥ 1");
+                    self.pol.extend(
+                        m.canonical()
+                            .iter()
+                            .map(|&i| m.hermitian_part(spectrum, i) + m.hermitian_part(u, i)),
+                    );
+                }
+            }
             t.push(self.pol.iter().copied());
         }
         self.frame += 1;

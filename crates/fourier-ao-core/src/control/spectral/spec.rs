@@ -47,7 +47,8 @@ pub struct ControllerSpec {
     pub max_wind_m_per_s: f64,
     /// PFC: velocity grid step, m/s.
     pub wind_step_m_per_s: f64,
-    /// PFC: a layer is accepted when at least this share of the modes' peaks match it.
+    /// PFC: a layer is accepted when the share of the modes' peaks its velocity matches exceeds
+    /// the share the opposite velocity matches by at least this (the directional likelihood).
     pub min_likelihood: f64,
     /// PFC: the layers' velocities `[v_x, v_y]` m/s taken as known instead of identified (the
     /// wind from another instrument; a wrong one shows the mis-identification failure). The
@@ -63,6 +64,13 @@ pub struct ControllerSpec {
     /// plus the command that made its correction) — the ablation of the closed-loop form.
     #[cfg_attr(feature = "serde", serde(skip_serializing_if = "std::ops::Not::not"))]
     pub open_loop_prediction: bool,
+    /// OFC, PFC: form the telemetry's pseudo-open loop on the spectrum, `e + u(t − d)` (what a
+    /// real-time computer records: no second reconstruction), instead of in slope space (the
+    /// default: the slopes of the applied correction added to the measured ones and
+    /// reconstructed). On the spectrum, a mode no sensor sees carries the controller's own
+    /// commands.
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "std::ops::Not::not"))]
+    pub spectrum_telemetry: bool,
 }
 
 #[cfg(feature = "serde")]
@@ -83,10 +91,11 @@ impl Default for ControllerSpec {
             layers: 3,
             max_wind_m_per_s: 40.0,
             wind_step_m_per_s: 0.5,
-            min_likelihood: 0.4,
+            min_likelihood: 0.1,
             given_layers: Vec::new(),
             replay_guard: true,
             open_loop_prediction: false,
+            spectrum_telemetry: false,
         }
     }
 }
