@@ -299,12 +299,12 @@ type BenchPoint<'a> =
 /// and PFC (its telemetry in slope space, and on the spectrum), their telemetry shortened to 512
 /// frames (estimates every 256, from frame 512 on) so that the timed frames run the estimated
 /// laws. The reconstruction stage holds the law, the pseudo-open-loop path and the estimates;
-/// the estimates' share is printed apart.
+/// the estimates' share is printed apart, and the loop's reconstructor timed alone beside it.
 fn control_loops(bench_point: &BenchPoint<'_>, quick: bool) -> anyhow::Result<()> {
     let frames = if quick { 600 } else { 1536 };
     println!(
-        "\nthe loop of ext-control-magnitude at magnitude 8, {frames} frames (ms per frame):\n{:<24} {:>14} {:>10} {:>16} {:>12}",
-        "controller", "reconstruction", "estimate", "stage − estimate", "frames/s"
+        "\nthe loop of ext-control-magnitude at magnitude 8, {frames} frames (ms per frame):\n{:<24} {:>14} {:>10} {:>16} {:>14} {:>12}",
+        "controller", "reconstruction", "estimate", "stage − estimate", "reconstructor", "frames/s"
     );
     let mut integrator_ms = None;
     for (label, case, gain, spectrum) in [
@@ -334,14 +334,17 @@ fn control_loops(bench_point: &BenchPoint<'_>, quick: bool) -> anyhow::Result<()
         let stage = row.reconstruction_ms - estimate_ms;
         let added = integrator_ms.map_or(String::new(), |i: f64| {
             format!(
-                "  (+{:.0} % of the integrator's stage)",
+                "  ({:+.0} % against the integrator's stage)",
                 100.0 * (stage / i - 1.0)
             )
         });
         integrator_ms.get_or_insert(stage);
+        // the loop's reconstructor alone on one frame's slopes (the kernel the law sits beside)
         println!(
-            "{label:<24} {:>14.3} {estimate_ms:>10.3} {stage:>16.3} {:>12.0}{added}",
-            row.reconstruction_ms, row.frames_per_s
+            "{label:<24} {:>14.3} {estimate_ms:>10.3} {stage:>16.3} {:>14.3} {:>12.0}{added}",
+            row.reconstruction_ms,
+            row.reconstructor_ms.unwrap_or(f64::NAN),
+            row.frames_per_s
         );
     }
     Ok(())
