@@ -2,7 +2,8 @@
 //! §3): peaks of each mode's POL PSD, then a search over velocities `v` for the planes of peaks
 //! `f = −k·v T` (cycles per frame) a frozen layer puts in every mode. The sign: a layer moving as
 //! `φ(x − vt)` turns mode `k` by `e^{−i2π k·v T}` per frame, whose forward temporal transform
-//! peaks at `−k·v T`.
+//! peaks at `−k·v T` — and not at `+k·v T`, which the search uses to tell a layer from the peaks
+//! on both sides of zero that the slow part and the noise leave ([`directional_map`]).
 
 use super::modes::ModeGrid;
 use super::telemetry::bin_frequency;
@@ -147,7 +148,9 @@ pub fn likelihood_map(modes: &ModeGrid, peaks: &[ModePeaks], s: &SearchParams) -
 /// The directional likelihood: the map less its value at the opposite velocity, `L(v) − L(−v)`.
 /// A frozen layer turns each mode one way (its peaks lie at `−k·vT` only), while the slow part,
 /// boiling and noise put peaks on both sides of zero and score alike at `±v` — near `v = 0` they
-/// would otherwise pass for a slow layer.
+/// would otherwise pass for a slow layer. The grid's cell `side − 1 − i` is the velocity
+/// opposite cell `i`'s exactly when `2·max/step` is a whole number (the defaults, 40 and 0.5), and
+/// within one step of it otherwise.
 pub fn directional_map(map: &[f64]) -> Vec<f64> {
     map.iter()
         .zip(map.iter().rev())

@@ -3,9 +3,11 @@
 //! a noise-free geometric SH of the same lenslets), reconstructed by the loop's own Fourier
 //! reconstructor: `z = R(s + S·c)`, the disturbance as an open-loop reconstructor would see it,
 //! independent of the controller wherever the geometric SH models the sensor (exactly for the
-//! geometric SH). It is the controller's telemetry (PSDs, identification, replays); the
+//! geometric SH). It is the controller's telemetry (PSDs, identification, replays) by default; the
 //! predictors themselves run on the spectrum's `e + u(t − d)`, which also carries the command
-//! outside the pupil that no sensor sees: telemetry formed from it would feed a law its own output.
+//! outside the pupil that no sensor sees. Telemetry formed from that (`spectrum_telemetry`) saves
+//! this path's second reconstruction per frame; in the modes no sensor sees it holds the law's
+//! own output, but those have no OFC gain and so no predictor.
 
 use crate::random::SimRng;
 use crate::reconstruct::Reconstructor;
