@@ -89,14 +89,19 @@ fn predicted_f(modes: &ModeGrid, bin: usize, v: (f64, f64), frame_s: f64) -> f64
 /// with peaks whose predicted |f| lies in `[min_f, ½)`, a match weighing `1 − |Δf|/tolerance` for
 /// the nearest peak within the tolerance (so the map peaks at the velocity rather than plateauing
 /// over the tolerance); a velocity possible in fewer than 40 % of those modes scores 0 (Poyneer's
-/// rule). Row-major `(v_y, v_x)`, side `2·max/step + 1`. Each mode is visited once and adds to
-/// every velocity's sums in the modes' order.
+/// rule). Row-major `(v_y, v_x)`, side `2·max/step + 1`. Each mode is visited once: along a row
+/// of the grid its predicted peak is monotone, so the velocities it can see and those near one of
+/// its peaks are runs of the row, found by bisection, and only the latter are evaluated; each
+/// velocity's sums take the modes in their order (the map is bit for bit the velocity-by-velocity
+/// one, kept as the test's reference).
 pub fn likelihood_map(modes: &ModeGrid, peaks: &[ModePeaks], s: &SearchParams) -> Vec<f64> {
     let side = s.side();
     let with_peaks: Vec<&ModePeaks> = peaks.iter().filter(|p| !p.f.is_empty()).collect();
     let v: Vec<f64> = (0..side).map(|i| s.velocity(i as f64)).collect();
-    let mut possible = vec![0u32; side * side];
+    // `possible` as differences along each row (summed at the end), `matched` as is
+    let mut starts = vec![0i32; side * (side + 1)];
     let mut matched = vec![0.0; side * side];
+    let mut bands: Vec<(usize, usize)> = Vec::with_capacity(4);
     for p in &with_peaks {
         let (kx, ky) = modes.k_per_m(p.bin);
         // the peaks padded to four with +∞ (never nearest), for a loop without branches
@@ -104,31 +109,67 @@ pub fn likelihood_map(modes: &ModeGrid, peaks: &[ModePeaks], s: &SearchParams) -
         let mut g = [f64::INFINITY; 4];
         g[..p.f.len().min(4)].copy_from_slice(&p.f[..p.f.len().min(4)]);
         for (iy, &vy) in v.iter().enumerate() {
-            let row = iy * side..(iy + 1) * side;
-            for ((&vx, n), m) in v
-                .iter()
-                .zip(&mut possible[row.clone()])
-                .zip(&mut matched[row])
-            {
-                // the predicted peak of this mode for velocity (vx, vy), cycles per frame
-                let f = -(kx * vx + ky * vy) * s.frame_s;
-                let valid = f.abs() >= s.min_f && f.abs() < 0.5;
-                let nearest = if few {
-                    ((g[0] - f).abs().min((g[1] - f).abs()))
-                        .min((g[2] - f).abs().min((g[3] - f).abs()))
+            // the predicted peak of this mode for velocity (vx, vy), cycles per frame: monotone
+            // along the row (non-decreasing in `j`, the column read backwards when kx > 0), so
+            // each condition on it holds on one run of columns, found by bisection
+            let f = |ix: usize| -(kx * v[ix] + ky * vy) * s.frame_s;
+            let col = |j: usize| if kx > 0.0 { side - 1 - j } else { j };
+            let first = |pred: &dyn Fn(f64) -> bool| partition_point(side, |j| !pred(f(col(j))));
+            let columns = |j0: usize, j1: usize| {
+                if kx > 0.0 {
+                    (side - j1, side - j0)
                 } else {
-                    p.f.iter()
-                        .map(|&g| (g - f).abs())
-                        .fold(f64::INFINITY, f64::min)
-                };
-                // a velocity the mode cannot see adds nothing (+0 leaves a sum of +0 or more as it is)
-                *n += u32::from(valid);
-                *m += if valid {
-                    (1.0 - nearest / s.tolerance_f).max(0.0)
-                } else {
-                    0.0
-                };
+                    (j0, j1)
+                }
+            };
+            // seen: min_f ≤ |f| < ½, one run each side of zero
+            let positive = columns(first(&|x| x >= s.min_f), first(&|x| x >= 0.5));
+            let negative = columns(first(&|x| x > -0.5), first(&|x| x > -s.min_f));
+            let row = iy * (side + 1);
+            for (c0, c1) in [positive, negative] {
+                if c0 < c1 {
+                    starts[row + c0] += 1;
+                    starts[row + c1] -= 1;
+                }
             }
+            // matched: only where a peak lies within the tolerance, |g − f| < tolerance
+            bands.clear();
+            for &gk in &p.f {
+                let j0 = first(&|x| gk - x < s.tolerance_f);
+                let j1 = first(&|x| gk - x <= -s.tolerance_f);
+                if j0 < j1 {
+                    bands.push(columns(j0, j1));
+                }
+            }
+            bands.sort_unstable();
+            let mut next = 0;
+            for &(c0, c1) in &bands {
+                for ix in c0.max(next)..c1 {
+                    let f = f(ix);
+                    if !(f.abs() >= s.min_f && f.abs() < 0.5) {
+                        continue;
+                    }
+                    let nearest = if few {
+                        ((g[0] - f).abs().min((g[1] - f).abs()))
+                            .min((g[2] - f).abs().min((g[3] - f).abs()))
+                    } else {
+                        p.f.iter()
+                            .map(|&g| (g - f).abs())
+                            .fold(f64::INFINITY, f64::min)
+                    };
+                    // the sum over the modes in their order, without its +0 terms
+                    matched[iy * side + ix] += (1.0 - nearest / s.tolerance_f).max(0.0);
+                }
+                next = next.max(c1);
+            }
+        }
+    }
+    let mut possible = vec![0u32; side * side];
+    for iy in 0..side {
+        let mut n = 0i32;
+        for ix in 0..side {
+            n += starts[iy * (side + 1) + ix];
+            possible[iy * side + ix] = n as u32;
         }
     }
     let needed = with_peaks.len().max(1) * 4;
@@ -156,6 +197,20 @@ pub fn directional_map(map: &[f64]) -> Vec<f64> {
         .zip(map.iter().rev())
         .map(|(a, b)| a - b)
         .collect()
+}
+
+/// The first `j` in `0..n` where `below(j)` is false, for a `below` true on a prefix.
+fn partition_point(n: usize, below: impl Fn(usize) -> bool) -> usize {
+    let (mut lo, mut hi) = (0, n);
+    while lo < hi {
+        let mid = lo + (hi - lo) / 2;
+        if below(mid) {
+            lo = mid + 1;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
 }
 
 /// Layers from the modes' peaks: the best velocity of the directional map ([`directional_map`]),
@@ -278,6 +333,39 @@ mod tests {
                 .all(|(a, b)| a.to_bits() == b.to_bits())
         );
         assert!(fast.iter().any(|&v| v > 0.5));
+        // scattered peaks (a fixed congruential sequence), none to six a mode, on grids whose
+        // sides are odd (step 0.5) and where 2·max/step is no whole number (step 0.3)
+        let mut x = 12345u64;
+        let mut next = || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let scattered: Vec<ModePeaks> = modes
+            .canonical()
+            .iter()
+            .map(|&bin| {
+                let count = (next() * 7.0) as usize;
+                let f = (0..count).map(|_| 0.12 * (next() - 0.5)).collect();
+                ModePeaks { bin, f }
+            })
+            .collect();
+        for step in [0.5, 0.3] {
+            let t = SearchParams {
+                step_m_per_s: step,
+                ..s
+            };
+            let fast = likelihood_map(&modes, &scattered, &t);
+            let reference = likelihood_map_reference(&modes, &scattered, &t);
+            assert!(
+                fast.iter()
+                    .zip(&reference)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "step {step}"
+            );
+            assert!(fast.iter().any(|&v| v > 0.0));
+        }
         let layers = identify_layers(&modes, peaks, &s);
         assert!(
             (layers[0].v_m_per_s.0 - 6.0).abs() < 0.3 && (layers[0].v_m_per_s.1 + 3.0).abs() < 0.3,
