@@ -81,7 +81,12 @@ pub fn find_peaks(psd: &[f64], floor: f64, spread: f64, min_f: f64, max_peaks: u
 
 /// The predicted peak of mode `bin` for velocity `v`, cycles per frame.
 fn predicted_f(modes: &ModeGrid, bin: usize, v: (f64, f64), frame_s: f64) -> f64 {
-    let (kx, ky) = modes.k_per_m(bin);
+    predicted_at(modes.k_per_m(bin), v, frame_s)
+}
+
+/// The predicted peak of the mode of spatial frequency `(k_x, k_y)` (cycles per metre) for
+/// velocity `v`, cycles per frame.
+fn predicted_at((kx, ky): (f64, f64), v: (f64, f64), frame_s: f64) -> f64 {
     -(kx * v.0 + ky * v.1) * frame_s
 }
 
@@ -103,16 +108,13 @@ pub fn likelihood_map(modes: &ModeGrid, peaks: &[ModePeaks], s: &SearchParams) -
     let mut matched = vec![0.0; side * side];
     let mut bands: Vec<(usize, usize)> = Vec::with_capacity(4);
     for p in &with_peaks {
-        let (kx, ky) = modes.k_per_m(p.bin);
-        // the peaks padded to four with +∞ (never nearest), for a loop without branches
-        let few = p.f.len() <= 4;
-        let mut g = [f64::INFINITY; 4];
-        g[..p.f.len().min(4)].copy_from_slice(&p.f[..p.f.len().min(4)]);
+        let k = modes.k_per_m(p.bin);
+        let kx = k.0;
         for (iy, &vy) in v.iter().enumerate() {
             // the predicted peak of this mode for velocity (vx, vy), cycles per frame: monotone
             // along the row (non-decreasing in `j`, the column read backwards when kx > 0), so
             // each condition on it holds on one run of columns, found by bisection
-            let f = |ix: usize| -(kx * v[ix] + ky * vy) * s.frame_s;
+            let f = |ix: usize| predicted_at(k, (v[ix], vy), s.frame_s);
             let col = |j: usize| if kx > 0.0 { side - 1 - j } else { j };
             let first = |pred: &dyn Fn(f64) -> bool| partition_point(side, |j| !pred(f(col(j))));
             let columns = |j0: usize, j1: usize| {
@@ -149,14 +151,10 @@ pub fn likelihood_map(modes: &ModeGrid, peaks: &[ModePeaks], s: &SearchParams) -
                     if !(f.abs() >= s.min_f && f.abs() < 0.5) {
                         continue;
                     }
-                    let nearest = if few {
-                        ((g[0] - f).abs().min((g[1] - f).abs()))
-                            .min((g[2] - f).abs().min((g[3] - f).abs()))
-                    } else {
+                    let nearest =
                         p.f.iter()
                             .map(|&g| (g - f).abs())
-                            .fold(f64::INFINITY, f64::min)
-                    };
+                            .fold(f64::INFINITY, f64::min);
                     // the sum over the modes in their order, without its +0 terms
                     matched[iy * side + ix] += (1.0 - nearest / s.tolerance_f).max(0.0);
                 }

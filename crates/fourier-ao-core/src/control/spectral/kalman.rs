@@ -36,9 +36,12 @@ pub fn kalman_gains(alpha: &[Complex64], sigma2: &[f64], r: f64) -> (Vec<Complex
 /// A square complex matrix of at most [`MAX_COMPONENTS`] rows, row-major with stride `m`.
 type Small = [Complex64; MAX_COMPONENTS * MAX_COMPONENTS];
 
+/// The zero [`Small`].
+const ZERO: Small = [Complex64::new(0.0, 0.0); MAX_COMPONENTS * MAX_COMPONENTS];
+
 /// `a · b` (`m × m`); `ha`/`hb` take the conjugate transpose of `a`/`b`.
 fn mul(a: &Small, b: &Small, m: usize, ha: bool, hb: bool) -> Small {
-    let mut c = [Complex64::new(0.0, 0.0); MAX_COMPONENTS * MAX_COMPONENTS];
+    let mut c = ZERO;
     for i in 0..m {
         for j in 0..m {
             c[i * m + j] = (0..m)
@@ -65,7 +68,7 @@ fn mul(a: &Small, b: &Small, m: usize, ha: bool, hb: bool) -> Small {
 /// `H` positive semi-definite is never singular.
 fn inverse(w: &Small, m: usize) -> Small {
     let mut a = *w;
-    let mut inv = [Complex64::new(0.0, 0.0); MAX_COMPONENTS * MAX_COMPONENTS];
+    let mut inv = ZERO;
     for i in 0..m {
         inv[i * m + i] = Complex64::new(1.0, 0.0);
     }
@@ -107,8 +110,7 @@ fn inverse(w: &Small, m: usize) -> Small {
 pub fn riccati_doubling(alpha: &[Complex64], sigma2: &[f64], r: f64) -> Vec<Complex64> {
     let m = alpha.len();
     assert!(m <= MAX_COMPONENTS, "at most {MAX_COMPONENTS} components");
-    let zero = Complex64::new(0.0, 0.0);
-    let (mut f, mut g, mut h): (Small, Small, Small) = ([zero; 36], [zero; 36], [zero; 36]);
+    let (mut f, mut g, mut h) = (ZERO, ZERO, ZERO);
     for i in 0..m {
         f[i * m + i] = alpha[i].conj();
         h[i * m + i] = Complex64::new((1.0 - alpha[i].norm_sqr()) * sigma2[i], 0.0);
