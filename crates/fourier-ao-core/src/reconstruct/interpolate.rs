@@ -150,8 +150,9 @@ impl<T: Real> PupilInterpolator<T> {
                 let col = &s.hr_cols[j * nh + off + i0..j * nh + off + i1];
                 for (a, z) in col.iter().enumerate() {
                     let o = (i0 + a) * side + 2 * j;
-                    out[o] = z.re;
-                    out[o + 1] = z.im;
+                    let pair = &mut out[o..o + 2];
+                    pair[0] = z.re;
+                    pair[1] = z.im;
                 }
             }
         }

@@ -3,10 +3,13 @@
 //!
 //! The read-out runs in two passes that give exactly the bits of the one-pass reference
 //! ([`Detector::read_out_reference`]): the random draws in the reference's order (one uniform or
-//! one `rand_distr` Poisson sample, then one normal, per pixel), then the inversion searches of
-//! four pixels at once, each lane doing the reference's products and sums in its order.
+//! one `rand_distr` Poisson sample, then one normal, per pixel) from the generator's own words
+//! computed eight blocks at a time ([`WideStream`], taken up once per frame), then the inversion
+//! searches of four pixels at once, each lane doing the reference's products and sums in its
+//! order.
 
 use crate::fastmath::exp_neg;
+use crate::random::{SimRng, WideStream};
 use rand::Rng;
 use rand_distr::{Distribution, Poisson, StandardNormal};
 
@@ -50,7 +53,23 @@ const INVERSION_MAX_LAMBDA: f64 = 30.0;
 
 impl Detector {
     /// Replaces the intensities of `pixels` (photons) by a noisy read-out.
-    pub fn read_out(&self, pixels: &mut [f64], s: &mut ReadoutScratch, rng: &mut impl Rng) {
+    pub fn read_out(&self, pixels: &mut [f64], s: &mut ReadoutScratch, rng: &mut SimRng) {
+        if !self.noise {
+            return;
+        }
+        let mut stream = WideStream::at(rng);
+        self.read_out_from(pixels, s, &mut stream);
+        stream.hand_back(rng);
+    }
+
+    /// [`Detector::read_out`] drawing from `stream` (a frame's spots read out in turn from one
+    /// stream: the words the generator would give them).
+    pub fn read_out_from(
+        &self,
+        pixels: &mut [f64],
+        s: &mut ReadoutScratch,
+        stream: &mut WideStream,
+    ) {
         if !self.noise {
             return;
         }
@@ -69,11 +88,11 @@ impl Detector {
             (s.uniform[i], s.fixed[i]) = if l <= 0.0 {
                 (0.0, 0.0)
             } else if l >= INVERSION_MAX_LAMBDA {
-                (0.0, poisson_rand_distr(l, rng))
+                (0.0, poisson_rand_distr(l, stream))
             } else {
-                (rng.random(), f64::NAN)
+                (stream.random(), f64::NAN)
             };
-            s.normal[i] = rng.sample(StandardNormal);
+            s.normal[i] = stream.sample(StandardNormal);
         }
         let quads = n / LANES * LANES;
         crate::simd::avx2(

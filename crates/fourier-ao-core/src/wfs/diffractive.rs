@@ -7,8 +7,8 @@ use super::detector::{Detector, ReadoutScratch};
 use super::lenslets::LensletGeometry;
 use super::spots::{FieldScratch, MAX_SPOT_SIDE, SpotOptics};
 use crate::param::{ParamError, require};
+use crate::random::{SimRng, WideStream};
 use ndarray::Array2;
-use rand::Rng;
 use std::f64::consts::PI;
 
 /// Detector and centroiding settings.
@@ -269,11 +269,12 @@ impl DiffractiveSh {
     }
 
     /// Slopes (radians of phase difference across `d`, at the WFS wavelength) of a phase given in
-    /// radians at the WFS wavelength on the pupil grid. Zero at invalid lenslets.
+    /// radians at the WFS wavelength on the pupil grid. Zero at invalid lenslets. The lenslets
+    /// are read out in turn from one [`WideStream`] of `rng` (the words `rng` would give).
     pub fn measure(
         &self,
         phase_rad: &Array2<f64>,
-        rng: &mut impl Rng,
+        rng: &mut SimRng,
         s: &mut ShScratch,
         sx: &mut Array2<f64>,
         sy: &mut Array2<f64>,
@@ -282,6 +283,7 @@ impl DiffractiveSh {
         self.optics.fill_field(phase_rad, &mut s.field);
         let relative = self.settings.threshold_relative > 0.0;
         let mut n = 0;
+        let mut stream = WideStream::at(rng);
         for ((m, q), &v) in self.geometry.valid.indexed_iter() {
             if !v {
                 sx[[m, q]] = 0.0;
@@ -290,7 +292,7 @@ impl DiffractiveSh {
             }
             self.optics.spot_from_field(m, q, &mut s.field);
             self.detector
-                .read_out(&mut s.field.spot, &mut s.readout, rng);
+                .read_out_from(&mut s.field.spot, &mut s.readout, &mut stream);
             if relative {
                 // Centroided below, once the frame's maximum is known.
                 s.spots[n * nd * nd..(n + 1) * nd * nd].copy_from_slice(&s.field.spot);
@@ -301,6 +303,7 @@ impl DiffractiveSh {
             sx[[m, q]] = x;
             sy[[m, q]] = y;
         }
+        stream.hand_back(rng);
         if relative {
             let threshold = self.frame_threshold(&s.spots);
             for ((m, q), spot) in self.stored_spots(&s.spots) {

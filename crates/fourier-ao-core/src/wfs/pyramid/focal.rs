@@ -108,17 +108,20 @@ impl<T: Real> FocalPath<T> {
         let (n, m) = (self.n, self.m);
         let off = m / 2 - n / 2;
         self.rows.fill(Complex::new(T::zero(), T::zero()));
-        let col = &self.groups[g].0;
-        for row in 0..n {
-            let dst = &mut self.rows[row * m + off..row * m + off + n];
-            for ((d, &p), &c) in dst
-                .iter_mut()
-                .zip(&self.phasor[row * n..(row + 1) * n])
-                .zip(col)
-            {
-                *d = p * c;
-            }
-        }
+        let (col, rows, phasor) = (&self.groups[g].0, &mut self.rows, &self.phasor);
+        crate::simd::avx2(
+            #[inline(always)]
+            || {
+                for row in 0..n {
+                    let dst = &mut rows[row * m + off..row * m + off + n];
+                    for ((d, &p), &c) in
+                        dst.iter_mut().zip(&phasor[row * n..(row + 1) * n]).zip(col)
+                    {
+                        *d = p * c;
+                    }
+                }
+            },
+        );
     }
 
     /// The focal plane of point `k` of group `g` after the row stage: the group's rows times the
@@ -126,14 +129,22 @@ impl<T: Real> FocalPath<T> {
     fn point_field(&mut self, g: usize, k: usize) {
         let (n, m) = (self.n, self.m);
         let off = m / 2 - n / 2;
-        self.field.fill(Complex::new(T::zero(), T::zero()));
-        let row_factor = &self.groups[g].1[k];
-        for (row, &f) in row_factor.iter().enumerate().take(n) {
-            let dst = &mut self.field[(row + off) * m..(row + off + 1) * m];
-            for (d, &v) in dst.iter_mut().zip(&self.rows[row * m..(row + 1) * m]) {
-                *d = v * f;
-            }
-        }
+        // Only the rows off the pupil are zeroed: the pupil's rows are overwritten whole below.
+        let zero = Complex::new(T::zero(), T::zero());
+        self.field[..off * m].fill(zero);
+        self.field[(off + n) * m..].fill(zero);
+        let (row_factor, field, rows) = (&self.groups[g].1[k], &mut self.field, &self.rows);
+        crate::simd::avx2(
+            #[inline(always)]
+            || {
+                for (row, &f) in row_factor.iter().enumerate().take(n) {
+                    let dst = &mut field[(row + off) * m..(row + off + 1) * m];
+                    for (d, &v) in dst.iter_mut().zip(&rows[row * m..(row + 1) * m]) {
+                        *d = v * f;
+                    }
+                }
+            },
+        );
     }
 
     /// `F⁻¹·e^{−iα|x|}·F` on each row (of `M`) of `block`.
@@ -145,11 +156,16 @@ impl<T: Real> FocalPath<T> {
         scratch: &mut [Complex<T>],
     ) {
         forward.process_with_scratch(block, scratch);
-        for row in block.chunks_exact_mut(mask_1d.len()) {
-            for (f, k) in row.iter_mut().zip(mask_1d) {
-                *f = *f * *k;
-            }
-        }
+        crate::simd::avx2(
+            #[inline(always)]
+            || {
+                for row in block.chunks_exact_mut(mask_1d.len()) {
+                    for (f, k) in row.iter_mut().zip(mask_1d) {
+                        *f = *f * *k;
+                    }
+                }
+            },
+        );
         inverse.process_with_scratch(block, scratch);
     }
 
@@ -183,9 +199,15 @@ impl<T: Real> FocalPath<T> {
                     &mut self.field,
                     &mut self.scratch,
                 );
-                for (i, f) in intensity_t.iter_mut().zip(&self.field) {
-                    *i += f.norm_sqr().to_f64().expect("finite");
-                }
+                let field = &self.field;
+                crate::simd::avx2(
+                    #[inline(always)]
+                    || {
+                        for (i, f) in intensity_t.iter_mut().zip(field) {
+                            *i += f.norm_sqr().to_f64().expect("finite");
+                        }
+                    },
+                );
             }
         }
     }

@@ -277,12 +277,16 @@ impl Pyramid {
         self.intensity_t.fill(0.0);
         self.focal
             .add_images_transposed(phase_rad, &mut self.intensity_t);
-        // Bin p × p into the detector (the intensity is in transposed layout: row c, column r).
+        // Bin p × p into the detector (the intensity is in transposed layout: row c, column r;
+        // `m = nD·p`): each detector pixel sums its columns in turn, each column's p rows in turn.
         let (m, p, nd) = (self.m, self.p, self.n_det);
         self.detector.fill(0.0);
-        for c in 0..m {
-            for r in 0..m {
-                self.detector[(r / p) * nd + c / p] += self.intensity_t[c * m + r];
+        for (c, column) in self.intensity_t.chunks_exact(m).enumerate() {
+            for (rb, rows) in column.chunks_exact(p).enumerate() {
+                let px = &mut self.detector[rb * nd + c / p];
+                for &v in rows {
+                    *px += v;
+                }
             }
         }
     }

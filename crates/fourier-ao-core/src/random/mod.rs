@@ -2,6 +2,9 @@
 //! stream is reproducible on any platform and thread count. Streams are derived by the experiment
 //! plan from (experiment, purpose, seed); the numerics only draw from what they are given.
 
+mod chacha8;
+
+pub use chacha8::WideStream;
 use rand::SeedableRng;
 
 /// The generator every random part of the simulation draws from.
