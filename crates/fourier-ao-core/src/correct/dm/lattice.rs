@@ -38,6 +38,8 @@ pub(crate) struct Patch {
 }
 
 impl Patch {
+    /// Rows of the patch (the least-squares projection's overlaps need it).
+    #[cfg(feature = "mvm")]
     pub fn rows(&self) -> usize {
         self.values.len() / self.cols.max(1)
     }
