@@ -206,18 +206,25 @@ impl LatticeDm {
     pub fn add_surface(&self, commands: &[f64], out: &mut Array2<f64>) {
         let n = self.n_px;
         let o = out.as_slice_mut().expect("standard layout");
-        for (p, &d) in self.patches.iter().zip(&self.dof) {
-            let a = commands[d];
-            if a == 0.0 {
-                continue;
-            }
-            for (r, vals) in p.values.chunks(p.cols.max(1)).enumerate() {
-                let row = &mut o[(p.row0 + r) * n + p.col0..][..p.cols];
-                for (o, v) in row.iter_mut().zip(vals) {
-                    *o += a * v;
+        // Each pixel's sum over the actuators in their order; the rows vectorised (AVX2 where
+        // the CPU has it, the same products and sums).
+        crate::simd::avx2(
+            #[inline(always)]
+            || {
+                for (p, &d) in self.patches.iter().zip(&self.dof) {
+                    let a = commands[d];
+                    if a == 0.0 {
+                        continue;
+                    }
+                    for (r, vals) in p.values.chunks(p.cols.max(1)).enumerate() {
+                        let row = &mut o[(p.row0 + r) * n + p.col0..][..p.cols];
+                        for (o, v) in row.iter_mut().zip(vals) {
+                            *o += a * v;
+                        }
+                    }
                 }
-            }
-        }
+            },
+        );
     }
 
     /// The adjoint of [`LatticeDm::add_surface`]: `g_d = Σ_{k: dof(k) = d} ⟨IF_k, v⟩`.
