@@ -51,8 +51,23 @@ fn lenslet_gradient(
     p: usize,
     at: impl Fn(usize, usize) -> (usize, usize),
 ) -> f64 {
-    let lit = |line: usize, k: usize| pupil[at(line, k)] >= LIT_TRANSMISSION;
     let (mut num, mut den) = (0.0, 0.0);
+    lit_runs(pupil, p, &at, |line, l, k| {
+        num += phase_rad[at(line, k)] - phase_rad[at(line, l)];
+        den += (k - l) as f64;
+    });
+    if den > 0.0 { num / den * p as f64 } else { 0.0 }
+}
+
+/// Visits, line by line and left to right, each run of two or more illuminated pixels of one
+/// lenslet along one axis as `(line, first, last)` (`at` as in [`lenslet_gradient`]).
+fn lit_runs(
+    pupil: &Array2<f64>,
+    p: usize,
+    at: impl Fn(usize, usize) -> (usize, usize),
+    mut visit: impl FnMut(usize, usize, usize),
+) {
+    let lit = |line: usize, k: usize| pupil[at(line, k)] >= LIT_TRANSMISSION;
     for line in 0..p {
         let mut k = 0;
         while k < p {
@@ -65,13 +80,11 @@ fn lenslet_gradient(
                 k += 1;
             }
             if k > l {
-                num += phase_rad[at(line, k)] - phase_rad[at(line, l)];
-                den += (k - l) as f64;
+                visit(line, l, k);
             }
             k += 1;
         }
     }
-    if den > 0.0 { num / den * p as f64 } else { 0.0 }
 }
 
 /// The lit runs of [`geometric_slopes`], found once for a pupil: for every lenslet (row-major)
@@ -104,38 +117,23 @@ impl RunPlan {
         plan
     }
 
-    /// One lenslet's runs along one axis, visited as [`lenslet_gradient`] visits them.
+    /// One lenslet's runs along one axis, in [`lenslet_gradient`]'s order.
     fn add(
         &mut self,
         pupil: &Array2<f64>,
         side: usize,
         at: impl Fn(usize, usize) -> (usize, usize),
     ) {
-        let p = self.p;
-        let lit = |line: usize, k: usize| pupil[at(line, k)] >= LIT_TRANSMISSION;
         let flat = |line: usize, k: usize| {
             let (r, c) = at(line, k);
             r * side + c
         };
         let (start, mut den) = (self.pairs.len(), 0.0);
-        for line in 0..p {
-            let mut k = 0;
-            while k < p {
-                if !lit(line, k) {
-                    k += 1;
-                    continue;
-                }
-                let l = k;
-                while k + 1 < p && lit(line, k + 1) {
-                    k += 1;
-                }
-                if k > l {
-                    self.pairs.push((flat(line, k), flat(line, l)));
-                    den += (k - l) as f64;
-                }
-                k += 1;
-            }
-        }
+        let pairs = &mut self.pairs;
+        lit_runs(pupil, self.p, &at, |line, l, k| {
+            pairs.push((flat(line, k), flat(line, l)));
+            den += (k - l) as f64;
+        });
         self.slopes.push((start, self.pairs.len(), den));
     }
 
