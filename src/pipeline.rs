@@ -76,8 +76,14 @@ pub fn run_and_tabulate(plan: Plan, ctx: &Context) -> anyhow::Result<ExperimentR
     if ctx.opts.rerun {
         crate::record::write_summary(&ctx.opts.out_dir, &result)?;
     }
+    let unconverged: usize = result.summary.iter().map(|s| s.unconverged).sum();
+    let health = match unconverged {
+        0 => String::new(),
+        1 => " (1 run not converged)".to_string(),
+        k => format!(" ({k} runs not converged)"),
+    };
     eprintln!(
-        "  {:<20} {:>4} jobs {:>7.1} s",
+        "  {:<20} {:>4} jobs {:>7.1} s{health}",
         result.plan.name,
         result.records.len(),
         t0.elapsed().as_secs_f64()

@@ -21,7 +21,7 @@ fn known_difference(quantity: &str) -> &'static str {
             "with the periodic condition (OOMAO's default `periodicCond = 1`) the unextended open loop is far better than the paper's number, so the paper's open-loop \"no extension\" run cannot have kept it"
         }
         "cl_none" => {
-            "without the periodic condition the unextended closed loop slowly diverges in several seeds; with it the paper's number is reproduced, so the paper's closed-loop \"no extension\" run kept OOMAO's default — the paper's two \"no extension\" numbers are consistent only with different settings"
+            "without the periodic condition the health check finds the unextended closed loop converged in every seed, but to a large residual in most of them; with it the paper's number is reproduced in the mean, so the paper's closed-loop \"no extension\" run kept OOMAO's default — the paper's two \"no extension\" numbers are consistent only with different settings; with it, too, several runs do not converge: their residual grows to hundreds of nm or micrometres rms while their K Strehl stays high, so what grows is confined to a small part of the pupil (the claim under Fig. 7 gives the runs' ranges)"
         }
         "cl_hudgin" | "cl_gerchberg" | "cl_zeropad_large" => {
             "our closed loop sits below the paper, and below the analytic budget of our own system (the note under Fig. 7); the measured budget (`ext-budget`) puts most of the difference from that analytic budget in aliasing and in the diffractive SH's non-linearity, which the theory leaves out, with noise and delay terms above their analytic values; the aliasing line `0.073 (d/r0)^{5/3}` is that of a full-lenslet average gradient, while the least-squares aliasing of this sensor's `d − d/P` slope model (the one OOMAO's geometric SH and the Rigaut filter use) is about twice it, and the closed loop measures more again (the numbers are under `ext-budget`); none of the conventions the paper leaves open, tried one at a time in `ext-conventions` (Strehl estimator, PSF sampling, warm-up, exposure, delay, gain, wind, SH field of view, threshold), reproduces the paper's three numbers, so no `conventions` preset is offered; the ordering of the methods holds"
@@ -107,7 +107,7 @@ pub fn readme(outcomes: &Outcomes, judge: &Judge, out: &Path, figs: &Path) -> an
     let mut differing = Vec::new();
     for (f, o) in outcomes {
         for (n, s) in numbers_of(f, o) {
-            let (row, v) = number_row(f, &n, &s, judge);
+            let (row, v) = number_row(f, o, &n, &s, judge);
             let _ = writeln!(md, "{row}");
             if v.starts_with("differs") {
                 differing.push((n, s));
@@ -140,17 +140,54 @@ pub fn readme(outcomes: &Outcomes, judge: &Judge, out: &Path, figs: &Path) -> an
     Ok(())
 }
 
-/// A figure's row of the paper's numbers and its verdict.
-fn number_row(f: &Figure, n: &PaperNumber, s: &Stat, judge: &Judge) -> (String, String) {
+/// A figure's row of the paper's numbers and its verdict; a mean over runs that did not all
+/// converge says how many did not.
+fn number_row(
+    f: &Figure,
+    o: &Outcome,
+    n: &PaperNumber,
+    s: &Stat,
+    judge: &Judge,
+) -> (String, String) {
     let v = judge.number(n, s);
+    let unconverged = o
+        .experiment()
+        .and_then(|r| n.point(r))
+        .map_or(0, |p| p.unconverged);
+    let health = match unconverged {
+        0 => String::new(),
+        k => format!(" — {k} of {} runs not converged", s.n),
+    };
     let row = format!(
-        "| {} | `{}` | {:.1} % | {} | {v} |",
+        "| {} | `{}` | {:.1} % | {}{health} | {v} |",
         f.id,
         n.quantity,
         n.paper * 100.0,
         pct(s)
     );
     (row, v)
+}
+
+/// The points of a figure's experiment whose closed loops did not all converge
+/// ([`crate::health::health`]), one line; empty when every run converged.
+pub fn unconverged_line(o: &Outcome) -> String {
+    let Some(r) = o.experiment() else {
+        return String::new();
+    };
+    let points: Vec<String> = r
+        .summary
+        .iter()
+        .filter(|p| p.unconverged > 0)
+        .map(|p| format!("`{}` {} of {}", p.label, p.unconverged, p.long_strehl.n))
+        .collect();
+    if points.is_empty() {
+        return String::new();
+    }
+    format!(
+        "\nRuns that did not converge (the `health` column of `{}.csv`: diverged, or still diverging at the end of the exposure), whose means above include them: {}.\n",
+        r.plan.name,
+        points.join(", ")
+    )
 }
 
 /// A bullet of "where we differ".
@@ -190,6 +227,7 @@ fn section(f: &Figure, o: &Outcome, judge: &Judge) -> String {
         }
     }
     md.push_str(&(f.notes)(o));
+    md.push_str(&unconverged_line(o));
     md
 }
 
@@ -211,7 +249,7 @@ pub fn refresh_readme(
         let head = format!("\n## {} (`reproduce {}`)\n", f.title, f.id);
         splice_section(&mut md, &head, &section(f, o, judge));
         for (n, s) in numbers_of(f, o) {
-            let (row, v) = number_row(f, &n, &s, judge);
+            let (row, v) = number_row(f, o, &n, &s, judge);
             let lead = format!("| {} | `{}` |", f.id, n.quantity);
             replace_line(&mut md, &lead, &row);
             let bullet = format!("- **`{}`**:", n.quantity);

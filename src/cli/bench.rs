@@ -230,8 +230,9 @@ pub fn run(a: &BenchArgs, out: &Path, quick: bool) -> anyhow::Result<()> {
             rows.push(pool.install(|| bench_e2e(&point, &label, frames))?);
         }
     }
-    // The true-scale ELT of ext-elt (80×80 lenslets of 0.5 m, 480-px pupil, 0.4 m spiders),
-    // with the paper's diffractive SH and with the geometric SH (the loop without the spots).
+    // The true-scale ELT of ext-elt (80×80 lenslets of 0.5 m, λ/d SH pixels, 480-px pupil,
+    // 0.4 m spiders), with the diffractive SH and with the geometric SH (the loop without the
+    // spots).
     let elt = |p: &Point| {
         p.case == "elt 0.4 | closed | gerchberg"
             && p.config.reconstructor.extension.iterations() == 2

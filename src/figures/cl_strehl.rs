@@ -5,7 +5,7 @@
 use super::common::{budget_note, strehl_vs_iteration};
 use super::{Claim, Figure, Judge, Outcome, PaperNumber, Source, expect_experiment, pct};
 use crate::experiment_file;
-use crate::results::Stat;
+use crate::results::{ExperimentResult, PointSummary, Stat, exposure_rms_nm};
 
 const FILE: (&str, &str) = experiment_file!("fig-cl-strehl");
 
@@ -100,17 +100,26 @@ fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
         (ours("cl_none"), ours("cl_hudgin"), ours("cl_gerchberg"), gp)
     {
         let np = ours("cl_none_periodic");
+        let point = |q: &str| number(q).point(r);
+        let runs = |q: &str| point(q).map_or(String::new(), |s| runs_note(r, s));
+        let unconverged = point("cl_none_periodic").map_or(0, |s| s.unconverged);
         out.push((
             format!("Closed loop without extension: {:.1} %.", paper("cl_none")),
             format!(
-                "window 0, no periodic condition: {} (the loop slowly diverges in some seeds); window 0 with the periodic condition (OOMAO's default `periodicCond = 1`): {}",
+                "window 0, no periodic condition: {} ({}); window 0 with the periodic condition (OOMAO's default `periodicCond = 1`): {} ({})",
                 pct(&n),
-                np.map_or("—".into(), |p| pct(&p))
+                runs("cl_none"),
+                np.map_or("—".into(), |p| pct(&p)),
+                runs("cl_none_periodic")
             ),
             format!(
-                "{} without, {} with the periodic condition",
+                "{} without, {} with the periodic condition{}",
                 judge.verdict(within("cl_none", &n)),
-                np.map_or("—".into(), |p| judge.verdict(within("cl_none_periodic", &p)))
+                np.map_or("—".into(), |p| judge.verdict(within("cl_none_periodic", &p))),
+                match unconverged {
+                    0 => String::new(),
+                    k => format!(" (in the mean over its runs, {k} of which did not converge)"),
+                }
             ),
         ));
         out.push((
@@ -151,4 +160,25 @@ fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
         ));
     }
     out
+}
+
+/// How a point's runs ended, from their records: how many converged ([`crate::health::health`])
+/// and the range of their exposure residual and K Strehl over the seeds.
+fn runs_note(r: &ExperimentResult, s: &PointSummary) -> String {
+    let jobs: Vec<_> = r.records.iter().filter(|j| j.point == s.point).collect();
+    let range = |v: Vec<f64>| {
+        v.iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+                (lo.min(x), hi.max(x))
+            })
+    };
+    let (rms_lo, rms_hi) = range(jobs.iter().map(|j| exposure_rms_nm(j)).collect());
+    let (k_lo, k_hi) = range(jobs.iter().map(|j| 100.0 * j.output.long_strehl).collect());
+    let health = match s.unconverged {
+        0 => "every run converged".to_string(),
+        k => format!("{k} of {} runs not converged", jobs.len()),
+    };
+    format!(
+        "{health}; residual {rms_lo:.0}–{rms_hi:.0} nm rms, K Strehl {k_lo:.1}–{k_hi:.1} % over the seeds"
+    )
 }

@@ -79,6 +79,16 @@ pub fn strehl_rms_cells(p: &PointSummary) -> String {
     )
 }
 
+/// `", 6 of 10 runs not converged"` for a point whose closed loops did not all converge
+/// ([`crate::health::health`]); empty when they did.
+pub fn unconverged_note(p: &PointSummary) -> String {
+    let runs = p.long_strehl.n;
+    match p.unconverged {
+        0 => String::new(),
+        k => format!(", {k} of {runs} runs not converged"),
+    }
+}
+
 pub fn seeds_note(r: &ExperimentResult) -> String {
     format!("mean of {} seeds, 95 % CI", r.n_seeds())
 }
@@ -119,11 +129,8 @@ fn gerchberg_series(
 
 /// Strehl-vs-iteration figure (open or closed loop), one panel per window.
 pub fn strehl_vs_iteration(r: &ExperimentResult, stem: &Path, title: &str) -> anyhow::Result<()> {
-    let none = r.select("none", None, None).first().map(|s| s.long_strehl);
-    let none_p = r
-        .select("none + periodic", None, None)
-        .first()
-        .map(|s| s.long_strehl);
+    let none = r.select("none", None, None).first().copied();
+    let none_p = r.select("none + periodic", None, None).first().copied();
     let what = if r.closed_loop() {
         "fitting+aliasing+servo+noise"
     } else {
@@ -154,21 +161,15 @@ pub fn strehl_vs_iteration(r: &ExperimentResult, stem: &Path, title: &str) -> an
                 max_it,
             ));
         }
-        if let Some(st) = none {
-            p.curves.push(flat_curve(
-                "no extension, no window",
-                PALETTE[3],
-                st,
-                max_it,
-            ));
-        }
-        if let Some(st) = none_p {
-            p.curves.push(flat_curve(
-                "no window, periodic condition",
-                PALETTE[4],
-                st,
-                max_it,
-            ));
+        for (s, name, color) in [
+            (none, "no extension, no window", PALETTE[3]),
+            (none_p, "no window, periodic condition", PALETTE[4]),
+        ] {
+            if let Some(s) = s {
+                let label = format!("{name}{}", unconverged_note(s));
+                p.curves
+                    .push(flat_curve(&label, color, s.long_strehl, max_it));
+            }
         }
         // Zoom on the extensions; the no-extension reference is off-scale when far below (its value is in the legend).
         let lo = p

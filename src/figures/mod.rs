@@ -45,7 +45,7 @@ pub mod table1;
 
 use crate::experiment::Plan;
 use crate::probe::{ProbeFn, ProbeResult};
-use crate::results::{BenchRow, ExperimentResult, ParameterRows, Stat};
+use crate::results::{BenchRow, ExperimentResult, ParameterRows, PointSummary, Stat};
 use std::path::Path;
 
 /// In the order `reproduce all` runs them.
@@ -166,8 +166,12 @@ pub struct PaperNumber {
 impl PaperNumber {
     /// Our long-exposure K Strehl at this number's point.
     pub fn ours(&self, r: &ExperimentResult) -> Option<Stat> {
+        self.point(r).map(|s| s.long_strehl)
+    }
+
+    /// The sweep point this number is read at.
+    pub fn point<'a>(&self, r: &'a ExperimentResult) -> Option<&'a PointSummary> {
         r.pick(self.case, self.window, self.periodic, self.iterations)
-            .map(|s| s.long_strehl)
     }
 
     /// The number named `quantity` among `numbers`.

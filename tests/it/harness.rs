@@ -798,7 +798,7 @@ fn each_budget_switch_off_makes_its_term_zero() {
         assert!(c.terms[0].mean > 0.0 && c.terms[2].mean >= 0.0);
     }
     let on = small_budget("", "budget-on");
-    // Without extension the loop diverges in some seeds (paper §4.2), so its differences are noise.
+    // Without extension the loop does not converge in some seeds (its health), so its differences are noise.
     for c in on.iter().filter(|c| c.reconstructor != "none + periodic") {
         println!(
             "{}: full {:.4}, terms {:?}, closure {:+.4}",

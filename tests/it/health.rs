@@ -4,7 +4,10 @@
 //! same loop converges and nothing is flagged.
 
 use fourier_ao::experiment::{Plan, RunOptions, run_plan};
+use fourier_ao::figures::Outcome;
 use fourier_ao::health::{Health, advice, health, verdicts};
+use fourier_ao::report::unconverged_line;
+use fourier_ao::results::{ExperimentResult, summarise};
 
 const NEWCOMER: &str = include_str!("../data/health/newcomer.toml");
 
@@ -44,6 +47,19 @@ fn the_newcomers_experiment_is_warned_about_and_flagged() {
         assert!(v.contains("field of view"), "{v}");
     }
 
+    // The study's section says which points' means include such runs, and how many.
+    let result = Outcome::Experiment(ExperimentResult {
+        summary: summarise(&records),
+        plan: p.clone(),
+        records: records.clone(),
+    });
+    let line = unconverged_line(&result);
+    for s in summarise(&records).iter().filter(|s| s.unconverged > 0) {
+        let named = format!("`{}` {} of 2", s.label, s.unconverged);
+        assert!(line.contains(&named), "{named}: {line}");
+    }
+    assert!(line.contains("newcomer.csv"), "{line}");
+
     let fixed = NEWCOMER.replace(
         "n_lenslets = 20\n",
         "n_lenslets = 20\npixel_scale_lambda_over_d = 1.0\n",
@@ -53,6 +69,12 @@ fn the_newcomers_experiment_is_warned_about_and_flagged() {
     let out = crate::common::fresh_tmpdir("health", "fixed");
     let records = run_plan(&p, &RunOptions::new(&out, false, Some(2))).unwrap();
     assert!(verdicts(&p, &records).is_empty());
+    let result = Outcome::Experiment(ExperimentResult {
+        summary: summarise(&records),
+        plan: p.clone(),
+        records: records.clone(),
+    });
+    assert_eq!(unconverged_line(&result), "");
     for r in records.iter().filter(|r| r.case == "gerchberg 2") {
         assert!(
             r.output.long_strehl > 0.7,

@@ -6,7 +6,7 @@ pub(super) fn claims(o: &Outcome, judge: &Judge) -> Vec<Claim> {
     let Some(r) = o.experiment() else {
         return Vec::new();
     };
-    // The loop without extension diverges in some seeds (paper §4.2): its differences are noise,
+    // The loop without extension does not converge in some seeds (its health): its differences are noise,
     // so the claims are on the loops that converge (its row stays in the table).
     let b: Vec<CaseBudget> = budgets(r)
         .into_iter()
