@@ -157,7 +157,8 @@ pub fn advice(plan: &Plan) -> Vec<String> {
 /// How a closed loop ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Health {
-    /// Converged (or an open loop, which has nothing to converge).
+    /// Converged (or an open loop or a loop without a corrector, which have nothing to
+    /// converge).
     Converged,
     /// The exposure's mean residual is above the turbulence of the uncorrected first frames.
     Diverged {
@@ -193,7 +194,9 @@ pub const GROWTH: f64 = 1.5;
 pub fn health(r: &JobRecord) -> Health {
     let l = &r.config.loop_;
     let series = &r.output.residual_rms_nm;
-    if l.mode != LoopMode::Closed || series.len() <= l.warmup_frames {
+    // Without a corrector (the budget's fitting run) the residual is the turbulence itself.
+    let uncorrected = matches!(r.config.corrector, CorrectorSpec::None);
+    if l.mode != LoopMode::Closed || uncorrected || series.len() <= l.warmup_frames {
         return Health::Converged;
     }
     let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len().max(1) as f64;

@@ -3,6 +3,7 @@
 //! before it runs and flagged after, point and seed named; with a detector of 1 λ/d pixels the
 //! same loop converges and nothing is flagged.
 
+use fourier_ao::experiment::spec::CorrectorSpec;
 use fourier_ao::experiment::{Plan, RunOptions, run_plan};
 use fourier_ao::figures::Outcome;
 use fourier_ao::health::{Health, advice, health, verdicts};
@@ -38,6 +39,11 @@ fn the_newcomers_experiment_is_warned_about_and_flagged() {
             .find(|r| r.case == case && r.seed == 0)
             .unwrap();
         assert!(matches!(health(r), Health::Diverged { .. }), "{case}");
+        // The same residual with no corrector in the loop (the budget's fitting run, whose
+        // residual is the turbulence) has nothing to converge.
+        let mut uncorrected = r.clone();
+        uncorrected.config.corrector = CorrectorSpec::None;
+        assert_eq!(health(&uncorrected), Health::Converged, "{case}");
     }
     for (r, v) in unhealthy.iter().zip(&flagged) {
         assert!(
