@@ -3,6 +3,7 @@
 //! number about our results comes from the outcomes of this run; the paper's numbers come from
 //! the figures' data.
 
+use crate::figures::common::unconverged_note;
 use crate::figures::{Figure, Judge, Outcome, PaperNumber, numbers_of, pct};
 use crate::io::write_atomic;
 use crate::results::Stat;
@@ -150,14 +151,11 @@ fn number_row(
     judge: &Judge,
 ) -> (String, String) {
     let v = judge.number(n, s);
-    let unconverged = o
+    let health = o
         .experiment()
         .and_then(|r| n.point(r))
-        .map_or(0, |p| p.unconverged);
-    let health = match unconverged {
-        0 => String::new(),
-        k => format!(" — {k} of {} runs not converged", s.n),
-    };
+        .and_then(unconverged_note)
+        .map_or(String::new(), |n| format!(" — {n}"));
     let row = format!(
         "| {} | `{}` | {:.1} % | {}{health} | {v} |",
         f.id,

@@ -2,7 +2,7 @@
 //! and 6, with and without the periodic condition; Hudgin extension, no extension and larger
 //! zero-padding windows as references.
 
-use super::common::{budget_note, strehl_vs_iteration};
+use super::common::{budget_note, strehl_vs_iteration, unconverged_note};
 use super::{Claim, Figure, Judge, Outcome, PaperNumber, Source, expect_experiment, pct};
 use crate::experiment_file;
 use crate::results::{ExperimentResult, PointSummary, Stat, exposure_rms_nm};
@@ -174,10 +174,7 @@ fn runs_note(r: &ExperimentResult, s: &PointSummary) -> String {
     };
     let (rms_lo, rms_hi) = range(jobs.iter().map(|j| exposure_rms_nm(j)).collect());
     let (k_lo, k_hi) = range(jobs.iter().map(|j| 100.0 * j.output.long_strehl).collect());
-    let health = match s.unconverged {
-        0 => "every run converged".to_string(),
-        k => format!("{k} of {} runs not converged", jobs.len()),
-    };
+    let health = unconverged_note(s).unwrap_or_else(|| "every run converged".into());
     format!(
         "{health}; residual {rms_lo:.0}–{rms_hi:.0} nm rms, K Strehl {k_lo:.1}–{k_hi:.1} % over the seeds"
     )

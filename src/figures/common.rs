@@ -79,14 +79,15 @@ pub fn strehl_rms_cells(p: &PointSummary) -> String {
     )
 }
 
-/// `", 6 of 10 runs not converged"` for a point whose closed loops did not all converge
-/// ([`crate::health::health`]); empty when they did.
-pub fn unconverged_note(p: &PointSummary) -> String {
-    let runs = p.long_strehl.n;
-    match p.unconverged {
-        0 => String::new(),
-        k => format!(", {k} of {runs} runs not converged"),
-    }
+/// `"6 of 10 runs not converged"` for a point whose closed loops did not all converge
+/// ([`crate::health::health`]); `None` when they did.
+pub fn unconverged_note(p: &PointSummary) -> Option<String> {
+    (p.unconverged > 0).then(|| {
+        format!(
+            "{} of {} runs not converged",
+            p.unconverged, p.long_strehl.n
+        )
+    })
 }
 
 pub fn seeds_note(r: &ExperimentResult) -> String {
@@ -166,7 +167,8 @@ pub fn strehl_vs_iteration(r: &ExperimentResult, stem: &Path, title: &str) -> an
             (none_p, "no window, periodic condition", PALETTE[4]),
         ] {
             if let Some(s) = s {
-                let label = format!("{name}{}", unconverged_note(s));
+                let health = unconverged_note(s).map_or(String::new(), |n| format!(", {n}"));
+                let label = format!("{name}{health}");
                 p.curves
                     .push(flat_curve(&label, color, s.long_strehl, max_it));
             }
