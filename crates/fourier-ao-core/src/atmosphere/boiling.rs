@@ -26,9 +26,6 @@ pub fn band_edge_per_m(pitch_m: f64) -> f64 {
 
 /// The boiling part of an atmosphere, advanced frame by frame.
 pub struct Boiling {
-    n_px: usize,
-    /// Pupil pixels per coarse pixel.
-    q: usize,
     /// The bins in the band (FFT order) and their `√psd·df`.
     bins: Vec<(usize, f64)>,
     /// Per-frame memory `a`.
@@ -43,6 +40,7 @@ pub struct Boiling {
     fft: Fft2,
     scratch: Fft2Scratch,
     field: Vec<Complex64>,
+    upsample: Bicubic,
 }
 
 impl Boiling {
@@ -80,8 +78,6 @@ impl Boiling {
         let fft = Fft2::new(m, &mut FftPlanner::new());
         let scratch = fft.make_scratch();
         let mut b = Self {
-            n_px,
-            q,
             coefficients: vec![Complex64::new(0.0, 0.0); bins.len()],
             bins,
             a: (-frame_s / spec.boiling_time_s).exp(),
@@ -92,6 +88,7 @@ impl Boiling {
             fft,
             scratch,
             field: vec![Complex64::new(0.0, 0.0); m * m],
+            upsample: Bicubic::new(m, q, n_px),
         };
         b.restart();
         b
@@ -125,14 +122,12 @@ impl Boiling {
     /// The phase of the current coefficients: the real part of the inverse transform on the
     /// coarse grid, interpolated onto the pupil window at the grid's corner.
     fn transform(&mut self) {
-        let m = self.fft.n();
         self.field.fill(Complex64::new(0.0, 0.0));
         for ((i, _), c) in self.bins.iter().zip(&self.coefficients) {
             self.field[*i] = *c;
         }
         self.fft.inverse(&mut self.field, &mut self.scratch);
-        let field = &self.field;
-        self.phase_rad = upsample_bicubic(|i, j| field[i * m + j].re, m, self.q, self.n_px);
+        self.upsample.apply(&self.field, &mut self.phase_rad);
     }
 
     /// Adds the boiling OPD of frame `step` (m, `opd_per_rad` metres per radian) to `out`. The
@@ -151,9 +146,61 @@ impl Boiling {
     }
 }
 
-/// The `n × n` pupil-grid samples of a periodic `m × m` coarse image (`coarse(row, column)`), `q`
-/// pupil pixels per coarse pixel, pixel `(0, 0)` on coarse pixel `(1, 1)`: separable Keys bicubic
-/// (exact at `q = 1`). Only the coarse pixels under the window are read.
+/// Separable Keys bicubic interpolation of a periodic `m × m` coarse image onto an `n × n`
+/// pupil grid, `q` pupil pixels per coarse pixel, pixel `(0, 0)` on coarse pixel `(1, 1)` (exact
+/// at `q = 1`): the taps of every output column and row found once, the pass along x kept
+/// between frames. Only the coarse pixels under the window are read.
+struct Bicubic {
+    m: usize,
+    n: usize,
+    /// Per output index `k`: the coarse index of its first tap and the four Keys weights.
+    taps: Vec<(usize, [f64; 4])>,
+    /// The pass along x: `n.div_ceil(q) + 4` coarse rows of `n` samples.
+    along_x: Vec<f64>,
+}
+
+impl Bicubic {
+    fn new(m: usize, q: usize, n: usize) -> Self {
+        let taps = (0..n)
+            .map(|k| {
+                let (i, t) = (1 + k / q, (k % q) as f64 / q as f64);
+                (i - 1, super::screen::keys_weights(t))
+            })
+            .collect();
+        let rows = n.div_ceil(q) + 4;
+        Self {
+            m,
+            n,
+            taps,
+            along_x: vec![0.0; rows * n],
+        }
+    }
+
+    /// `out[k][j] = Σ_b w_k[b] Σ_c w_j[c] re(coarse[k₀ + b][j₀ + c])`, each sum over its four
+    /// taps in order (`coarse` row-major `m × m`; `out` `n × n`).
+    fn apply(&mut self, coarse: &[Complex64], out: &mut Array2<f64>) {
+        let (m, n) = (self.m, self.n);
+        for (r, row) in self.along_x.chunks_exact_mut(n).enumerate() {
+            let src = &coarse[(r % m) * m..][..m];
+            for (o, (i, w)) in row.iter_mut().zip(&self.taps) {
+                let at = |b: usize| src[(i + b) % m].re;
+                *o = w[0] * at(0) + w[1] * at(1) + w[2] * at(2) + w[3] * at(3);
+            }
+        }
+        let out = out.as_slice_mut().expect("standard layout");
+        for (row, (i, w)) in out.chunks_exact_mut(n).zip(&self.taps) {
+            let x = |b: usize| &self.along_x[(i + b) * n..][..n];
+            let (x0, x1, x2, x3) = (x(0), x(1), x(2), x(3));
+            for (j, o) in row.iter_mut().enumerate() {
+                *o = w[0] * x0[j] + w[1] * x1[j] + w[2] * x2[j] + w[3] * x3[j];
+            }
+        }
+    }
+}
+
+/// The interpolation as first written (each output sample's taps found where it is computed,
+/// every sum `Σ` over an iterator): the reference [`Bicubic`] reproduces bit for bit.
+#[cfg(test)]
 fn upsample_bicubic(
     coarse: impl Fn(usize, usize) -> f64,
     m: usize,
@@ -237,7 +284,8 @@ mod tests {
             o.mapv(|v| (v - mean).powi(2)).mean().unwrap_or(0.0)
         };
         let mut b = Boiling::new(&s, n, dx, 1e-3, pitch, 11);
-        assert_eq!(b.q, 1);
+        // one pupil pixel per coarse pixel: every tap is the coarse sample itself
+        assert!(b.upsample.taps.iter().all(|(_, w)| *w == [0.0, 1.0, 0.0, 0.0]));
         let mut boiling = 0.0;
         for t in 0..300 {
             let mut o = Array2::zeros((n, n));
@@ -283,5 +331,24 @@ mod tests {
             .fold(0.0, f64::max);
         assert!(worst < 0.01, "worst {worst}");
         assert_eq!(upsample_bicubic(at, m, 1, 8)[[2, 3]], coarse[[3, 4]]);
+    }
+
+    /// The interpolation with its taps found once has the bits of the reference, for coarse
+    /// grids the window wraps around and for `q = 1`, over two frames through the same buffers.
+    #[test]
+    fn the_planned_upsampling_matches_the_reference_bit_for_bit() {
+        for (m, q, n) in [(32, 4, 48), (16, 3, 50), (12, 1, 12), (20, 5, 37)] {
+            let mut plan = Bicubic::new(m, q, n);
+            let mut out = Array2::zeros((n, n));
+            for frame in 0..2 {
+                let coarse: Vec<Complex64> = (0..m * m)
+                    .map(|k| Complex64::new((0.7 * k as f64 + frame as f64).sin() * 1e3, 0.5))
+                    .collect();
+                plan.apply(&coarse, &mut out);
+                let want = upsample_bicubic(|i, j| coarse[i * m + j].re, m, q, n);
+                let bits = |a: &Array2<f64>| a.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert!(bits(&out) == bits(&want), "m {m} q {q} n {n} frame {frame}");
+            }
+        }
     }
 }

@@ -109,7 +109,9 @@ impl PhaseScreen {
             rng,
         );
         if subharmonics {
-            let mut low = Array2::<f64>::zeros((n, n));
+            // Sub-harmonics (Lane et al. 1992): three levels of 3 × 3 frequencies around zero,
+            // each a separable phasor e^{2πi fx x} e^{2πi fy y} of amplitude `cn`.
+            let mut components = Vec::new();
             for level in 1..=3 {
                 let dfp = df / 3f64.powi(level);
                 for i in -1i32..=1 {
@@ -122,22 +124,16 @@ impl PhaseScreen {
                         }
                         let amp = psd(fx, fy).sqrt() * dfp;
                         let cn = Complex64::new(a, b) * amp;
-                        // Separable phasor: e^{2πi fx x} e^{2πi fy y}.
                         let ex: Vec<Complex64> = (0..n)
                             .map(|col| {
                                 Complex64::from_polar(1.0, 2.0 * PI * fx * col as f64 * dx_m)
                             })
                             .collect();
-                        for row in 0..n {
-                            let ey =
-                                cn * Complex64::from_polar(1.0, 2.0 * PI * fy * row as f64 * dx_m);
-                            for col in 0..n {
-                                low[[row, col]] += (ey * ex[col]).re;
-                            }
-                        }
+                        components.push((cn, fy, ex));
                     }
                 }
             }
+            let low = subharmonic_sum(n, dx_m, &components);
             let mean = low.mean().unwrap_or(0.0);
             phase.zip_mut_with(&low, |p, l| *p += l - mean);
         }
@@ -219,7 +215,27 @@ fn fft_screen(
     let fft = Fft2::new(n, &mut FftPlanner::new());
     let mut s = fft.make_scratch();
     fft.inverse(&mut c, &mut s);
-    Array2::from_shape_fn((n, n), |(i, j)| c[i * n + j].re)
+    Array2::from_shape_vec((n, n), c.iter().map(|z| z.re).collect()).expect("n × n")
+}
+
+/// A sub-harmonic component: amplitude `cn`, frequency `fy` (cycles/m) and its phasor along x
+/// at each column.
+type Subharmonic = (Complex64, f64, Vec<Complex64>);
+
+/// `Σ_c re(cn_c e^{2πi fy_c y} e^{2πi fx_c x})` on the `n × n` grid of pitch `dx_m`, row by row,
+/// each pixel adding the components in their order.
+fn subharmonic_sum(n: usize, dx_m: f64, components: &[Subharmonic]) -> Array2<f64> {
+    let mut low = Array2::<f64>::zeros((n, n));
+    for (row, out) in low.rows_mut().into_iter().enumerate() {
+        let out = out.into_slice().expect("standard layout");
+        for (cn, fy, ex) in components {
+            let ey = cn * Complex64::from_polar(1.0, 2.0 * PI * fy * row as f64 * dx_m);
+            for (l, e) in out.iter_mut().zip(ex) {
+                *l += (ey * e).re;
+            }
+        }
+    }
+    low
 }
 
 /// The two passes of [`PhaseScreen::add_window`] (in a function so they can be compiled for AVX2).
@@ -321,6 +337,41 @@ mod tests {
     /// The window has, pixel for pixel, the bits of the Keys sum
     /// written out (x taps first, then y taps, then scaled and added), inside the screen and
     /// across its periodic edge.
+    /// The sub-harmonics summed row by row have the bits of the sum component by component over
+    /// the whole grid (the loop as first written).
+    #[test]
+    fn the_subharmonics_row_by_row_match_the_component_loop_bit_for_bit() {
+        let (n, dx) = (37, 0.07);
+        let components: Vec<Subharmonic> = (0..8)
+            .map(|c| {
+                let (fx, fy) = (0.013 * (c as f64 - 3.5), 0.009 * (c as f64 - 2.0));
+                let ex = (0..n)
+                    .map(|col| Complex64::from_polar(1.0, 2.0 * PI * fx * col as f64 * dx))
+                    .collect();
+                (
+                    Complex64::new(0.3 * c as f64 - 1.0, 0.7 - 0.2 * c as f64),
+                    fy,
+                    ex,
+                )
+            })
+            .collect();
+        let mut want = Array2::<f64>::zeros((n, n));
+        for (cn, fy, ex) in &components {
+            for row in 0..n {
+                let ey = cn * Complex64::from_polar(1.0, 2.0 * PI * fy * row as f64 * dx);
+                for col in 0..n {
+                    want[[row, col]] += (ey * ex[col]).re;
+                }
+            }
+        }
+        let got = subharmonic_sum(n, dx, &components);
+        assert!(
+            got.iter()
+                .zip(&want)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
+    }
+
     #[test]
     fn the_window_matches_the_keys_sum_bit_for_bit() {
         let n = 24;

@@ -208,10 +208,27 @@ impl ScienceCamera {
                 s.field[i * n + j] = Complex64::new(s.re[i * np + j], s.im[i * np + j]);
             }
         }
-        self.fft.forward(&mut s.field, &mut s.fft);
+        // the padding's rows are zero: the first pass transforms the pupil's rows only
+        self.fft.forward_rows(&mut s.field, &mut s.fft, 0..np);
+        self.add_shifted_intensity(&s.field, acc);
+    }
+
+    /// `acc += |field|² / dl_on_axis`, `fftshift`ed: image row `i` is spectrum row `(i + n/2) mod
+    /// n`, and each row is two runs of the spectrum's (the same terms as the pixel-by-pixel sum).
+    fn add_shifted_intensity(&self, field: &[Complex64], acc: &mut Array2<f64>) {
+        let n = self.fft.n();
         let h = n / 2;
-        for ((i, j), a) in acc.indexed_iter_mut() {
-            *a += s.field[((i + h) % n) * n + (j + h) % n].norm_sqr() / self.dl_on_axis;
+        assert!(acc.dim() == (n, n), "the image is psf_side × psf_side");
+        let acc = acc.as_slice_mut().expect("standard layout");
+        for (i, row) in acc.chunks_exact_mut(n).enumerate() {
+            let src = &field[((i + h) % n) * n..][..n];
+            let (left, right) = row.split_at_mut(n - h);
+            for (a, f) in left.iter_mut().zip(&src[h..]) {
+                *a += f.norm_sqr() / self.dl_on_axis;
+            }
+            for (a, f) in right.iter_mut().zip(&src[..h]) {
+                *a += f.norm_sqr() / self.dl_on_axis;
+            }
         }
     }
 

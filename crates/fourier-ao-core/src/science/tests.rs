@@ -99,3 +99,61 @@ fn on_axis_strehl_over_lit_pixels_matches_the_full_sum_bit_for_bit() {
         );
     }
 }
+
+/// The image as first written: the full 2-D transform, then every pixel of the accumulator
+/// read at its shifted index.
+fn add_image_reference(cam: &ScienceCamera, opd_m: &Array2<f64>, acc: &mut Array2<f64>) {
+    let (n, np) = (cam.fft.n(), cam.pupil.nrows());
+    let mut s = cam.make_scratch();
+    let amp = cam.pupil.as_slice().expect("standard layout");
+    let opd = opd_m.as_slice().expect("standard layout");
+    phasors(amp, opd, 2.0 * PI / cam.wavelength_m, &mut s.re, &mut s.im);
+    if cam.coronagraph == Coronagraph::Perfect {
+        cam.remove_coherent(&mut s.re, &mut s.im);
+    }
+    for i in 0..np {
+        for j in 0..np {
+            s.field[i * n + j] = Complex64::new(s.re[i * np + j], s.im[i * np + j]);
+        }
+    }
+    cam.fft.forward(&mut s.field, &mut s.fft);
+    let h = n / 2;
+    for ((i, j), a) in acc.indexed_iter_mut() {
+        *a += s.field[((i + h) % n) * n + (j + h) % n].norm_sqr() / cam.dl_on_axis;
+    }
+}
+
+/// The image from the pupil's rows only, read row by row, has the bits of the reference, with
+/// and without the coronagraph, at even and odd sides, over two accumulated frames.
+#[test]
+fn the_accumulated_image_matches_the_full_transform_bit_for_bit() {
+    for (np, pad) in [(24, 1), (21, 2), (20, 3), (18, 4)] {
+        let pupil = Array2::from_shape_fn((np, np), |(i, j)| {
+            let (x, y) = (j as f64 - 0.5 * np as f64, i as f64 - 0.5 * np as f64);
+            let r = x.hypot(y) / (0.5 * np as f64);
+            if r < 1.0 && x.abs() > 0.8 {
+                1.0 - 0.3 * r
+            } else {
+                0.0
+            }
+        });
+        for coronagraph in [Coronagraph::None, Coronagraph::Perfect] {
+            let cam = ScienceCamera::new(&pupil, 1.6e-6, pad).with_coronagraph(coronagraph);
+            let side = cam.psf_side();
+            let (mut got, mut want) = (Array2::zeros((side, side)), Array2::zeros((side, side)));
+            let mut s = cam.make_scratch();
+            for frame in 0..2 {
+                let opd = Array2::from_shape_fn((np, np), |(i, j)| {
+                    3e-7 * ((0.37 * i as f64 + 0.11 * j as f64 + frame as f64).sin())
+                });
+                cam.add_psf(&opd, &mut s, &mut got);
+                add_image_reference(&cam, &opd, &mut want);
+            }
+            let bits = |a: &Array2<f64>| a.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert!(
+                bits(&got) == bits(&want),
+                "np {np} pad {pad} {coronagraph:?}"
+            );
+        }
+    }
+}
