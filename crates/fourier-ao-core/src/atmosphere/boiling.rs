@@ -285,7 +285,12 @@ mod tests {
         };
         let mut b = Boiling::new(&s, n, dx, 1e-3, pitch, 11);
         // one pupil pixel per coarse pixel: every tap is the coarse sample itself
-        assert!(b.upsample.taps.iter().all(|(_, w)| *w == [0.0, 1.0, 0.0, 0.0]));
+        assert!(
+            b.upsample
+                .taps
+                .iter()
+                .all(|(_, w)| *w == [0.0, 1.0, 0.0, 0.0])
+        );
         let mut boiling = 0.0;
         for t in 0..300 {
             let mut o = Array2::zeros((n, n));

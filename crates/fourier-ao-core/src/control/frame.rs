@@ -14,6 +14,9 @@ struct Frame {
     slopes: Slopes,
     opd_per_rad_m: f64,
     camera_scratch: Option<CameraScratch>,
+    /// The closed loop's turbulence variance over the science mask this frame (m²), found with
+    /// the residual's.
+    turbulence_var_m2: Option<f64>,
 }
 
 /// Seconds since `t`, and `t` moved to now.
@@ -105,7 +108,14 @@ fn observe(lane: &mut Lane, f: &mut Frame, science: &SciencePath) -> f64 {
         .camera
         .as_ref()
         .map_or(f64::NAN, |c| c.strehl_on_axis(resid));
-    let var = masked_variance(resid, &science.mask);
+    // a closed loop judges its residual against the turbulence: both variances in one pass
+    let var = if f.closed {
+        let (var, turbulence) = masked_variance_pair(resid, &f.turbulence_m, &science.mask);
+        f.turbulence_var_m2 = Some(turbulence);
+        var
+    } else {
+        masked_variance(resid, &science.mask)
+    };
     if science.camera.is_some() {
         lane.out.strehl.push(strehl);
     }
@@ -192,6 +202,7 @@ pub fn run(
         slopes: Slopes::zeros(sensor.geometry().n_lenslets),
         opd_per_rad_m: opd_per_rad_m(science.wfs_wavelength_m),
         camera_scratch: science.camera.as_ref().map(|c| c.make_scratch()),
+        turbulence_var_m2: None,
     };
     let k_wfs = 2.0 * PI / science.wfs_wavelength_m;
     let mut psd_turbulence: Vec<f64> = Vec::new();
@@ -200,10 +211,6 @@ pub fn run(
     for step in 0..params.warmup_frames + params.exposure_frames {
         let mut t = Instant::now();
         turbulence.opd_m(step * params.stride(), &mut f.turbulence_m);
-        if closed {
-            // what a closed loop's convergence is judged against (open loops have none)
-            turbulence_rms_nm.push(masked_variance(&f.turbulence_m, &science.mask).sqrt() * 1e9);
-        }
         shared.atmosphere_s += lap(&mut t);
         f.step = step;
         f.exposing = step >= params.warmup_frames;
@@ -219,6 +226,10 @@ pub fn run(
         }
         for (lane, obs) in lanes.iter_mut().zip(observers.iter_mut()) {
             frame_step(lane, &mut f, sensor, science, rng, &mut **obs);
+        }
+        // what a closed loop's convergence is judged against (open loops have none)
+        if let Some(var) = f.turbulence_var_m2.take() {
+            turbulence_rms_nm.push(var.sqrt() * 1e9);
         }
     }
     let optical_gains = match (sensor.optical_gains(), lanes.first()) {

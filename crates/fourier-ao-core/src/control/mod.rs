@@ -30,7 +30,7 @@ pub use spectral::{ControllerKind, ControllerSpec, FourierController};
 
 use crate::atmosphere::{NoTurbulence, Turbulence};
 use crate::correct::{Corrector, Estimate, IdealCorrector, opd_per_rad_m};
-use crate::metrics::{PetalMetric, PsdEstimator, masked_variance};
+use crate::metrics::{PetalMetric, PsdEstimator, masked_variance, masked_variance_pair};
 use crate::param::{ParamError, require};
 use crate::random::SimRng;
 use crate::reconstruct::{ReconGrid, Reconstructor};

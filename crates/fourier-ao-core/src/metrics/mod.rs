@@ -123,3 +123,57 @@ pub fn masked_variance(values: &Array2<f64>, mask: &Array2<f64>) -> f64 {
         s2 / c - (s / c).powi(2)
     }
 }
+
+/// [`masked_variance`] of `a` and of `b` over the same `mask`, in one pass: each variance's sums
+/// take the same terms in the same order as alone (the same bits), the two chains of additions
+/// side by side.
+pub fn masked_variance_pair(a: &Array2<f64>, b: &Array2<f64>, mask: &Array2<f64>) -> (f64, f64) {
+    let (Some(x), Some(y), Some(m)) = (a.as_slice(), b.as_slice(), mask.as_slice()) else {
+        return (masked_variance(a, mask), masked_variance(b, mask));
+    };
+    if x.len() != m.len() || y.len() != m.len() {
+        return (masked_variance(a, mask), masked_variance(b, mask));
+    }
+    let (mut s, mut s2, mut t, mut t2, mut c) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for ((&u, &v), &w) in x.iter().zip(y).zip(m) {
+        if w > 0.0 {
+            s += u;
+            s2 += u * u;
+            t += v;
+            t2 += v * v;
+            c += 1.0;
+        }
+    }
+    if c == 0.0 {
+        (0.0, 0.0)
+    } else {
+        (s2 / c - (s / c).powi(2), t2 / c - (t / c).powi(2))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The pair in one pass has the bits of the two variances alone, on a mask with dark and
+    /// fractional pixels.
+    #[test]
+    fn the_variance_pair_matches_the_two_alone_bit_for_bit() {
+        let n = 53;
+        let mask = Array2::from_shape_fn((n, n), |(i, j)| {
+            let r = (i as f64 - 26.0).hypot(j as f64 - 26.0) / 26.0;
+            if r < 1.0 && r > 0.2 {
+                1.0 - 0.5 * r
+            } else {
+                0.0
+            }
+        });
+        let a = Array2::from_shape_fn((n, n), |(i, j)| (0.31 * i as f64 + 0.17 * j as f64).sin());
+        let b = Array2::from_shape_fn((n, n), |(i, j)| 1e-7 * (i * j) as f64 + 3e-8);
+        let (va, vb) = masked_variance_pair(&a, &b, &mask);
+        assert_eq!(va.to_bits(), masked_variance(&a, &mask).to_bits());
+        assert_eq!(vb.to_bits(), masked_variance(&b, &mask).to_bits());
+        let dark = Array2::zeros((n, n));
+        assert_eq!(masked_variance_pair(&a, &b, &dark), (0.0, 0.0));
+    }
+}
