@@ -334,9 +334,6 @@ mod tests {
         let same = draw(Some((fc, 1.0)), SpatialBand::Full);
         assert_eq!(full.phase_rad, same.phase_rad);
     }
-    /// The window has, pixel for pixel, the bits of the Keys sum
-    /// written out (x taps first, then y taps, then scaled and added), inside the screen and
-    /// across its periodic edge.
     /// The sub-harmonics summed row by row have the bits of the sum component by component over
     /// the whole grid (the loop as first written).
     #[test]
@@ -372,6 +369,9 @@ mod tests {
         );
     }
 
+    /// The window has, pixel for pixel, the bits of the Keys sum
+    /// written out (x taps first, then y taps, then scaled and added), inside the screen and
+    /// across its periodic edge.
     #[test]
     fn the_window_matches_the_keys_sum_bit_for_bit() {
         let n = 24;

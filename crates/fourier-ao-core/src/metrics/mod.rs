@@ -117,6 +117,11 @@ pub fn masked_variance(values: &Array2<f64>, mask: &Array2<f64>) -> f64 {
         }
         _ => values.iter().zip(mask).for_each(|(&v, &m)| add(v, m)),
     }
+    mean_removed_variance(s, s2, c)
+}
+
+/// `⟨v²⟩ − ⟨v⟩²` from the sums `s = Σv`, `s2 = Σv²` over `c` pixels (0 over none).
+fn mean_removed_variance(s: f64, s2: f64, c: f64) -> f64 {
     if c == 0.0 {
         0.0
     } else {
@@ -144,11 +149,10 @@ pub fn masked_variance_pair(a: &Array2<f64>, b: &Array2<f64>, mask: &Array2<f64>
             c += 1.0;
         }
     }
-    if c == 0.0 {
-        (0.0, 0.0)
-    } else {
-        (s2 / c - (s / c).powi(2), t2 / c - (t / c).powi(2))
-    }
+    (
+        mean_removed_variance(s, s2, c),
+        mean_removed_variance(t, t2, c),
+    )
 }
 
 #[cfg(test)]
