@@ -68,6 +68,7 @@ impl JobRecorder {
             meta.recording_id,
             meta.name,
             job_blueprint(meta.contents),
+            Some(&format!("job {:?}", meta.contents)),
         )?;
         Ok(Self {
             stream,

@@ -22,12 +22,14 @@ pub use probe::write_probe;
 pub use summary::write_summary;
 
 use ndarray::Array2;
-use rerun::blueprint::Blueprint;
+use rerun::blueprint::{Blueprint, BlueprintActivation};
+use rerun::log::LogMsg;
 use rerun::{
-    BarChart, Color, ColorModel, Image, RecordingStream, RecordingStreamBuilder, Scalars,
-    SeriesLines, TimeColumn,
+    ApplicationId, BarChart, Color, ColorModel, Image, RecordingStream, RecordingStreamBuilder,
+    Scalars, SeriesLines, TimeColumn,
 };
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 
 /// A recording being written to `tmp`, renamed to `path` when [`close`](Self::close)d.
 struct FileStream {
@@ -46,6 +48,7 @@ impl FileStream {
         recording_id: &str,
         name: &str,
         blueprint: Blueprint,
+        shared_as: Option<&str>,
     ) -> anyhow::Result<Self> {
         if let Some(d) = path.parent() {
             std::fs::create_dir_all(d)?;
@@ -58,11 +61,16 @@ impl FileStream {
             name_of.unwrap_or_default(),
             std::process::id()
         ));
-        let rec = RecordingStreamBuilder::new(application_id(app_id))
+        let app = application_id(app_id);
+        let layout = blueprint_msgs(&app, blueprint, shared_as)?;
+        let rec = RecordingStreamBuilder::new(app)
             .recording_id(recording_id)
             .send_properties(false)
-            .with_blueprint(blueprint)
             .save(&tmp)?;
+        // the layout right after the store's info, as `with_blueprint` would send it
+        for msg in layout.iter() {
+            rec.record_msg(msg.clone());
+        }
         rec.set_log_time_enabled(false);
         rec.send_recording_name(name)?;
         Ok(Self {
@@ -83,6 +91,48 @@ impl FileStream {
     }
 }
 
+/// The messages of `blueprint` for application `app`; a layout `shared_as` a kind is built once
+/// per application and kind in a process and sent again into every recording of that kind.
+/// rerun 0.36.3 builds a blueprint's messages in a memory recording whose sink holds a handle to
+/// that same recording, so it is never dropped and its two threads run until the process ends.
+/// One layout per recording (`with_blueprint`) would keep two threads per recorded run — 6 000
+/// a third of the way through a cold `reproduce all`, waking on their flush ticks, under a limit
+/// of 32 768 processes and threads; one per kind keeps two per job layout and two per layout of
+/// its own (one per experiment: the comparison, the probe maps).
+fn blueprint_msgs(
+    app: &ApplicationId,
+    blueprint: Blueprint,
+    shared_as: Option<&str>,
+) -> anyhow::Result<Arc<Vec<LogMsg>>> {
+    static SHARED: Mutex<Vec<(String, Arc<Vec<LogMsg>>)>> = Mutex::new(Vec::new());
+    let key = shared_as.map(|kind| format!("{app:?} {kind}"));
+    let mut shared = SHARED.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, msgs)) = shared.iter().find(|(k, _)| Some(k) == key.as_ref()) {
+        return Ok(msgs.clone());
+    }
+    let (capture, storage) = RecordingStreamBuilder::new(app.clone())
+        .send_properties(false)
+        .memory()?;
+    let activation = BlueprintActivation {
+        make_active: true,
+        make_default: true,
+    };
+    blueprint.send(&capture, activation)?;
+    let own = capture.store_info().map(|info| info.store_id);
+    let msgs: Vec<LogMsg> = storage
+        .take()
+        .into_iter()
+        .filter(|m| Some(m.store_id()) != own.as_ref())
+        .collect();
+    // the memory sink holds a handle to `capture`: swapping it out lets both drop
+    capture.disconnect();
+    let msgs = Arc::new(msgs);
+    if let Some(key) = key {
+        shared.push((key, msgs.clone()));
+    }
+    Ok(msgs)
+}
+
 /// A long-exposure PSF (units of the diffraction-limited peak) as a map of its log10.
 fn log10_psf_map(psf: &Array2<f64>) -> Image {
     scalar_map(&psf.mapv(|v| v.max(1e-9).log10()), 1.0)
@@ -90,7 +140,7 @@ fn log10_psf_map(psf: &Array2<f64>) -> Image {
 
 /// An application id from an experiment name: characters rerun would rewrite (`.` among them)
 /// become `_`, so the viewer shows the name as given.
-fn application_id(name: &str) -> rerun::ApplicationId {
+fn application_id(name: &str) -> ApplicationId {
     let clean: String = name
         .chars()
         .map(|c| {
@@ -101,7 +151,7 @@ fn application_id(name: &str) -> rerun::ApplicationId {
             }
         })
         .collect();
-    rerun::ApplicationId::try_new(clean).unwrap_or_else(|_| "fourier-ao".into())
+    ApplicationId::try_new(clean).unwrap_or_else(|_| "fourier-ao".into())
 }
 
 /// A scalar series at steps `first_step …` as one chunk, with its legend name (and colour).
@@ -172,4 +222,61 @@ fn log10_psd_bars(psd: &[(f64, f64)], at: BarSlot) -> BarChart {
         .with_abscissa(x)
         .with_widths(widths)
         .with_color(Color::from_rgb(at.rgb[0], at.rgb[1], at.rgb[2]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::layout::{JobContents, job_blueprint};
+    use super::*;
+    use crate::record::inspect::read_rrd;
+
+    /// This process's threads whose name starts with `prefix` (`None` without `/proc`).
+    fn threads_named(prefix: &str) -> Option<usize> {
+        let tasks = std::fs::read_dir("/proc/self/task").ok()?;
+        let named = tasks
+            .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("comm")).ok())
+            .filter(|name| name.starts_with(prefix))
+            .count();
+        Some(named)
+    }
+
+    #[test]
+    fn recordings_of_one_layout_leave_no_threads_behind() {
+        // rerun names each stream's forwarding thread `RecordingStream::batcher_to_sink`
+        let Some(before) = threads_named("RecordingStream") else {
+            return;
+        };
+        let dir = std::env::temp_dir().join(format!("fourier-ao-threads-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let contents = JobContents {
+            psf: true,
+            psd: true,
+            petals: false,
+        };
+        for i in 0..40 {
+            let path = dir.join(format!("{i}.rrd"));
+            let s = FileStream::open(
+                &path,
+                "ext-threads",
+                &format!("r{i}"),
+                "run",
+                job_blueprint(contents),
+                Some("job"),
+            )
+            .unwrap();
+            s.rec.log("x", &Scalars::new([1.0])).unwrap();
+            s.close().unwrap();
+        }
+        let after = threads_named("RecordingStream").unwrap();
+        assert!(
+            after < before + 20,
+            "{before} → {after} forwarding threads after 40 recordings"
+        );
+        // the layout is in every file, the last as the first
+        for i in [0, 39] {
+            let c = read_rrd(&dir.join(format!("{i}.rrd"))).unwrap();
+            assert!(!c.views.is_empty(), "recording {i} has no layout");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

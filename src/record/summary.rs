@@ -140,6 +140,7 @@ pub fn write_summary(out: &Path, result: &ExperimentResult) -> anyhow::Result<Op
         &format!("{}-summary", plan.name),
         &format!("{} · mean of {seeds} seeds", plan.name),
         summary_blueprint(&entries),
+        None,
     )?;
     let rec = &stream.rec;
     // One bar slot per point with a PSD, and one for the turbulence.
