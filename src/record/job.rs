@@ -67,7 +67,7 @@ impl JobRecorder {
             meta.app_id,
             meta.recording_id,
             meta.name,
-            job_blueprint(meta.contents),
+            || job_blueprint(meta.contents),
             Some(&format!("job {:?}", meta.contents)),
         )?;
         Ok(Self {

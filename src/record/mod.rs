@@ -39,15 +39,15 @@ struct FileStream {
 }
 
 impl FileStream {
-    /// A stream to `path` (written as `.<file>.<pid>.0.tmp` beside it) with its blueprint and its name, and nothing
-    /// of the wall clock (no `log_time` timeline, no start time: the viewer then titles the
-    /// recording by its name).
+    /// A stream to `path` (written as `.<file>.<pid>.0.tmp` beside it) with the layout
+    /// `blueprint` builds and its name, and nothing of the wall clock (no `log_time` timeline, no
+    /// start time: the viewer then titles the recording by its name).
     fn open(
         path: &Path,
         app_id: &str,
         recording_id: &str,
         name: &str,
-        blueprint: Blueprint,
+        blueprint: impl FnOnce() -> Blueprint,
         shared_as: Option<&str>,
     ) -> anyhow::Result<Self> {
         if let Some(d) = path.parent() {
@@ -91,8 +91,9 @@ impl FileStream {
     }
 }
 
-/// The messages of `blueprint` for application `app`; a layout `shared_as` a kind is built once
-/// per application and kind in a process and sent again into every recording of that kind.
+/// The messages of the layout `blueprint` builds for application `app`; a layout `shared_as` a
+/// kind is built once per application and kind in a process and sent again into every recording
+/// of that kind.
 /// rerun 0.36.3 builds a blueprint's messages in a memory recording whose sink holds a handle to
 /// that same recording, so it is never dropped and its two threads run until the process ends.
 /// One layout per recording (`with_blueprint`) would keep two threads per recorded run — 6 000
@@ -101,7 +102,7 @@ impl FileStream {
 /// its own (one per experiment: the comparison, the probe maps).
 fn blueprint_msgs(
     app: &ApplicationId,
-    blueprint: Blueprint,
+    blueprint: impl FnOnce() -> Blueprint,
     shared_as: Option<&str>,
 ) -> anyhow::Result<Arc<Vec<LogMsg>>> {
     static SHARED: Mutex<Vec<(String, Arc<Vec<LogMsg>>)>> = Mutex::new(Vec::new());
@@ -117,7 +118,7 @@ fn blueprint_msgs(
         make_active: true,
         make_default: true,
     };
-    blueprint.send(&capture, activation)?;
+    blueprint().send(&capture, activation)?;
     let own = capture.store_info().map(|info| info.store_id);
     let msgs: Vec<LogMsg> = storage
         .take()
@@ -260,7 +261,7 @@ mod tests {
                 "ext-threads",
                 &format!("r{i}"),
                 "run",
-                job_blueprint(contents),
+                || job_blueprint(contents),
                 Some("job"),
             )
             .unwrap();

@@ -28,7 +28,7 @@ pub fn write_probe(out: &Path, r: &ProbeResult) -> anyhow::Result<Option<PathBuf
         &r.name,
         &format!("{}-probe", r.name),
         &format!("{} · probe", r.name),
-        probe_blueprint(&views),
+        || probe_blueprint(&views),
         None,
     )?;
     for m in &r.maps {

@@ -139,7 +139,7 @@ pub fn write_summary(out: &Path, result: &ExperimentResult) -> anyhow::Result<Op
         &format!("{}-summary", plan.name),
         &format!("{}-summary", plan.name),
         &format!("{} · mean of {seeds} seeds", plan.name),
-        summary_blueprint(&entries),
+        || summary_blueprint(&entries),
         None,
     )?;
     let rec = &stream.rec;
